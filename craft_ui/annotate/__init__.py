@@ -1,0 +1,1 @@
+"""Image ⇄ board: calibration, cable tracing, grasp selection, synthetic overhead renderer."""

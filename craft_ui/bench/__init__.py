@@ -1,0 +1,1 @@
+"""Benchmarks: the simulated Table II / III study and speed figures."""

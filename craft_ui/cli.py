@@ -1,0 +1,288 @@
+"""The ``craft-ui`` command.
+
+Every subcommand takes BOARD as a board.json path, a folder holding one, or a name in
+``static_boards/``; no BOARD means the default board. ``--json`` prints exactly one JSON
+object on stdout (logs go to stderr). Bad input exits with status 2 and a one-line error
+that says what to fix, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from craft_ui.errors import CraftError
+
+log = logging.getLogger("craft_ui")
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line with exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _print_json(obj: Any) -> None:
+    sys.stdout.write(json.dumps(obj, indent=None, separators=(", ", ": ")) + "\n")
+    sys.stdout.flush()
+
+
+def _add_board(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "board",
+        nargs="?",
+        default=None,
+        metavar="BOARD",
+        help="board.json path, folder, or static board name (default: the default board)",
+    )
+
+
+def _add_route(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--route",
+        "-r",
+        default=None,
+        help="route text like '0, -1, +2, 3' or a route name from the board file (default: 'default')",
+    )
+
+
+def _add_planner(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--planner", choices=("craft", "baseline"), default="craft")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a planner parameter (Table I), e.g. --param omega=2; repeatable",
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Commands
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from craft_ui.board import board_json_schema
+
+    text = json.dumps(board_json_schema(), indent=2) + "\n"
+    if args.output:
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    from craft_ui.board import load_board
+    from craft_ui.planner import difficulty
+
+    board = load_board(args.board)
+    route = board.route(args.route)
+    d = difficulty(board, route)
+    if args.json:
+        _print_json(d.to_json())
+        return 0
+    print(f"board {board.name}   route {route}")
+    print(f"S = {d.score:.3f}   tier {d.tier}")
+    print(
+        f"  fixtures: N_u = {d.n_unimanual}, N_b = {d.n_bimanual}  ->  w1·(N_u + η·N_b)/N = {d.fixture_term:.3f}"
+    )
+    print(f"  turning:  Σθ_r = {d.turning_deg:.1f}°  ->  w2·Σθ_r/θ_max = {d.turning_term:.3f}")
+    for item, theta in zip(route.items[1:-1], d.turning_per_item_deg[1:-1], strict=True):
+        print(f"    {item!s:>5}: θ_r = {theta:.1f}°")
+    return 0
+
+
+def _planner_params(pairs: list[str]) -> Any:
+    from craft_ui.planner.params import PlannerParams, parse_param_overrides
+
+    overrides = parse_param_overrides(pairs)
+    return PlannerParams().with_(**overrides) if overrides else PlannerParams()
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from craft_ui.board import load_board
+    from craft_ui.planner import build_plan_for_board
+
+    board = load_board(args.board)
+    route = board.route(args.route)
+    params = _planner_params(args.param)
+    plan = build_plan_for_board(board, route, params=params, planner=args.planner)
+    if args.json:
+        _print_json(plan.to_json())
+        return 0
+    d = plan.difficulty
+    print(f"board {board.name}   route {plan.route}   planner {plan.planner}")
+    print(f"S = {d.score:.3f} (tier {d.tier}), {len(plan.steps)} steps")
+    for s in plan.steps:
+        p = s.pose
+        print(
+            f"{s.index:4d}  {s.arm:5s} {s.role:6s} {s.primitive:10s} F{s.fixture:<3d} {s.phase:5s} "
+            f"{s.action:7s} x={p.x_m:+.3f} y={p.y_m:+.3f} z={p.z_m:+.3f} yaw={p.yaw_deg:+7.1f}° "
+            f"v={s.speed_m_s:.2f}"
+        )
+    for note in plan.notes:
+        print(f"note: {note}")
+    return 0
+
+
+def cmd_trace(args: argparse.Namespace) -> int:
+    from craft_ui.annotate.cli import run_trace
+
+    return run_trace(args, print_json=_print_json)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from craft_ui.annotate.cli import run_render
+
+    return run_render(args, print_json=_print_json)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from craft_ui.robot.sim.cli import run_sim
+
+    return run_sim(args, print_json=_print_json)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from craft_ui.app.cli import run_serve
+
+    return run_serve(args)
+
+
+def cmd_preview(args: argparse.Namespace) -> int:
+    from craft_ui.app.cli import run_preview
+
+    return run_preview(args)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from craft_ui.bench.cli import run_bench
+
+    return run_bench(args, print_json=_print_json)
+
+
+# --------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``craft-ui`` (exposed for tests and docs)."""
+    parser = _Parser(prog="craft-ui", description=__doc__.split("\n\n")[0])
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages to stderr")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("serve", help="open the operator GUI in the browser")
+    _add_board(p)
+    p.add_argument("--backend", choices=("sim", "real", "none"), default="none")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--controller", default="127.0.0.1", help="YuMi controller address (real backend)")
+    p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("score", help="difficulty S of a route (eq. 8) and its tier")
+    _add_board(p)
+    _add_route(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_score)
+
+    p = sub.add_parser("plan", help="plan the gripper steps for a route")
+    _add_board(p)
+    _add_route(p)
+    p.add_argument("--json", action="store_true")
+    _add_planner(p)
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("trace", help="trace the cable from F0 in the overhead image")
+    _add_board(p)
+    p.add_argument("--image", default=None, help="PNG to trace (default: the board's image)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_trace)
+
+    p = sub.add_parser("sim", help="run a route in the MuJoCo simulation")
+    _add_board(p)
+    _add_route(p)
+    p.add_argument("--json", action="store_true")
+    _add_planner(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--gripper", choices=("craft", "caging"), default="craft",
+                   help="roller (low-friction) CRAFT gripper or a plain caging gripper")
+    p.add_argument("--video", default=None, metavar="PATH",
+                   help="write the run as a video (.mp4/.gif) or an image sequence folder")
+    p.add_argument("--overhead", default=None, metavar="PNG",
+                   help="write an overhead render of the final state")
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("render", help="render a synthetic overhead image of the board")
+    _add_board(p)
+    p.add_argument("-o", "--output", required=True, metavar="PNG")
+    p.add_argument("--seed", type=int, default=0, help="seed of the cable's random lay")
+    p.add_argument("--width", type=int, default=1280)
+    p.add_argument("--height", type=int, default=720)
+    p.add_argument("--tilt-deg", type=float, default=0.0, help="camera tilt from straight down")
+    p.add_argument("--lighting", type=float, default=0.0, help="lighting gradient strength, 0–1")
+    p.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma, 0–255 scale")
+    p.add_argument("--blur", type=float, default=0.0, help="Gaussian blur sigma, pixels")
+    p.add_argument("--distractor", action="store_true", help="add a distractor object")
+    p.add_argument("--engine", choices=("auto", "mujoco", "opencv"), default="auto")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("preview", help="write the pre-run plan preview as an image")
+    _add_board(p)
+    _add_route(p)
+    _add_planner(p)
+    p.add_argument("-o", "--output", required=True, metavar="PNG")
+    p.set_defaults(func=cmd_preview)
+
+    p = sub.add_parser("bench", help="the simulated benchmark (Table II / III)")
+    p.add_argument("--tiers", default="1,2,3,4")
+    p.add_argument("--configs", type=int, default=2, metavar="K", help="configurations per tier")
+    p.add_argument("--trials", type=int, default=1, metavar="T", help="trials per configuration")
+    p.add_argument("--planner", default="craft,baseline", help="comma-separated: craft, baseline")
+    p.add_argument("--gripper", default="craft", help="comma-separated: craft, caging")
+    p.add_argument("--out", default="bench-results", metavar="DIR")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the board file")
+    p.add_argument("-o", "--output", default=None)
+    p.set_defaults(func=cmd_schema)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``craft-ui`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        stream=sys.stderr,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except CraftError as err:
+        sys.stderr.write(f"craft-ui {args.command}: error: {_one_line(str(err))}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("craft-ui: interrupted\n")
+        return 130
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

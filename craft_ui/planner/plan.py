@@ -1,0 +1,153 @@
+"""The planner's output: a :class:`Plan` of :class:`Step`s, and its JSON form ``craft_ui.plan/1``."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Literal
+
+from craft_ui.planner.difficulty import Difficulty
+
+PLAN_SCHEMA = "craft_ui.plan/1"
+
+Arm = Literal["left", "right"]
+Role = Literal["lead", "follow"]
+Primitive = Literal["initial", "unimanual", "bimanual", "hand_swap", "baseline"]
+Action = Literal["move", "cage", "grip", "release", "slide"]
+
+ARMS: tuple[Arm, ...] = ("left", "right")
+ACTIONS: tuple[Action, ...] = ("move", "cage", "grip", "release", "slide")
+
+
+def other_arm(arm: Arm) -> Arm:
+    """The arm that is not ``arm``."""
+    return "left" if arm == "right" else "right"
+
+
+@dataclasses.dataclass(frozen=True)
+class Pose:
+    """A gripper target in the board frame: TCP position (metres) and yaw about z (radians).
+
+    The tool always points down (-z); ``yaw_rad`` is the direction of the jaws' closing
+    axis' normal, i.e. the cable direction the gripper cages across.
+    """
+
+    x_m: float
+    y_m: float
+    z_m: float
+    yaw_rad: float = 0.0
+
+    @property
+    def xyz(self) -> tuple[float, float, float]:
+        return (self.x_m, self.y_m, self.z_m)
+
+    @property
+    def yaw_deg(self) -> float:
+        return math.degrees(self.yaw_rad)
+
+    def to_json(self) -> dict[str, float]:
+        return {"x_m": self.x_m, "y_m": self.y_m, "z_m": self.z_m, "yaw_deg": self.yaw_deg}
+
+    @staticmethod
+    def from_json(d: dict[str, Any]) -> Pose:
+        return Pose(float(d["x_m"]), float(d["y_m"]), float(d["z_m"]), math.radians(float(d["yaw_deg"])))
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One command for one gripper.
+
+    Attributes:
+        index: position in the plan, from 0.
+        arm: which YuMi arm.
+        role: whether that arm leads (routes) or follows (holds slack, inserts) here.
+        primitive: which primitive produced it.
+        fixture: the fixture id the primitive works on.
+        item: index of the route item (0 = F0) the primitive works on; revisits of one
+            fixture have different items.
+        phase: the paper's label (``G1`` … ``G5``, ``G̃3`` written ``Gt3``, …).
+        action: ``move`` (caged or empty, the cable follows), ``cage`` (close loosely so
+            the cable slides), ``grip`` (pinch), ``release`` (open), ``slide`` (move while
+            caged, letting the cable run through the jaws).
+        pose: target in the board frame.
+        speed_m_s: Cartesian speed of the motion to ``pose``.
+        completes_item: True on the last step of an item's primitive: the point at which the
+            item's routed check is made.
+    """
+
+    index: int
+    arm: Arm
+    role: Role
+    primitive: Primitive
+    fixture: int
+    item: int
+    phase: str
+    action: Action
+    pose: Pose
+    speed_m_s: float
+    completes_item: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "arm": self.arm,
+            "role": self.role,
+            "primitive": self.primitive,
+            "fixture": self.fixture,
+            "item": self.item,
+            "phase": self.phase,
+            "action": self.action,
+            "pose": self.pose.to_json(),
+            "speed_m_s": self.speed_m_s,
+            "completes_item": self.completes_item,
+        }
+
+    @staticmethod
+    def from_json(d: dict[str, Any]) -> Step:
+        return Step(
+            index=int(d["index"]),
+            arm=d["arm"],
+            role=d["role"],
+            primitive=d["primitive"],
+            fixture=int(d["fixture"]),
+            item=int(d.get("item", 0)),
+            phase=str(d["phase"]),
+            action=d["action"],
+            pose=Pose.from_json(d["pose"]),
+            speed_m_s=float(d["speed_m_s"]),
+            completes_item=bool(d.get("completes_item", False)),
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """An ordered list of steps for a route on a board.
+
+    Attributes:
+        route: canonical route text.
+        planner: ``craft`` or ``baseline``.
+        steps: the commands, in execution order (``steps[k].index == k``).
+        difficulty: eq. 8 for the route.
+        notes: human-readable remarks the planner made (e.g. why a hand swap happened).
+    """
+
+    route: str
+    planner: str
+    steps: tuple[Step, ...]
+    difficulty: Difficulty
+    notes: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``craft-ui plan --json`` object (DESIGN.md)."""
+        return {
+            "schema": PLAN_SCHEMA,
+            "route": self.route,
+            "planner": self.planner,
+            "difficulty": self.difficulty.to_json(),
+            "steps": [s.to_json() for s in self.steps],
+            "notes": list(self.notes),
+        }
+
+    def steps_for_item(self, item: int) -> tuple[Step, ...]:
+        """The steps working on one route item."""
+        return tuple(s for s in self.steps if s.item == item)

@@ -1,0 +1,122 @@
+"""The one interface the supervisor and the app use to drive a robot, simulated or real.
+
+Backends (``craft_ui.robot.sim``, ``craft_ui.robot.real``) implement :class:`Backend`; one
+contract test suite (``tests/robot/test_backend_contract.py``) runs against each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from types import TracebackType
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.planner.plan import Arm, Pose, Step
+
+
+class GripperState(enum.StrEnum):
+    """What a gripper's jaws are doing."""
+
+    OPEN = "open"
+    CAGE = "cage"
+    """Closed loosely: the cable is held inside but slides through."""
+    GRIP = "grip"
+    """Closed on the cable: it does not slide."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmState:
+    """One arm's measured state.
+
+    Attributes:
+        joints_rad: the 7 joint angles in ABB's physical order (1, 2, 7, 3, 4, 5, 6).
+        tcp: TCP pose in the board frame.
+        gripper: jaw state.
+    """
+
+    joints_rad: tuple[float, ...]
+    tcp: Pose
+    gripper: GripperState
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotState:
+    """A snapshot of the robot (and, in simulation, the cable).
+
+    Attributes:
+        time_s: robot time since connect (simulated time in sim), seconds.
+        arms: state per arm.
+        moving: whether a step is executing.
+        cable_xyz_m: the cable centreline in the board frame, shape (N, 3), F0 first;
+            None where the backend cannot see the cable (real robot without perception).
+    """
+
+    time_s: float
+    arms: dict[Arm, ArmState]
+    moving: bool
+    cable_xyz_m: npt.NDArray[np.float64] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class StepResult:
+    """The outcome of :meth:`Backend.execute`.
+
+    Attributes:
+        step_index: the step's index.
+        ok: it ran to the end.
+        stopped: :meth:`Backend.stop` interrupted it.
+        failure: one line saying what went wrong, or None.
+        duration_s: robot time the step took.
+        routed: for a step with ``completes_item``, the routed check of that item (None if
+            the backend cannot check, or the step completes no item).
+    """
+
+    step_index: int
+    ok: bool
+    stopped: bool = False
+    failure: str | None = None
+    duration_s: float = 0.0
+    routed: bool | None = None
+
+
+class BackendError(Exception):
+    """A backend cannot do what was asked (not connected, controller gone, motors off…).
+
+    Its message is one line for the operator.
+    """
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """A dual-arm robot that executes plan steps.
+
+    Lifecycle: ``connect()`` / ``close()``, or use it as a context manager. ``execute``
+    blocks until the step is done, failed or stopped. ``stop()`` may be called from any
+    thread at any time: it halts motion at once, makes a running ``execute`` return with
+    ``stopped=True``, and every later ``execute`` is refused until ``connect()`` again.
+    """
+
+    name: str
+    """Short name shown to the operator ("sim", "real")."""
+
+    def connect(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def execute(self, step: Step) -> StepResult: ...
+
+    def stop(self) -> None: ...
+
+    def state(self) -> RobotState: ...
+
+    def __enter__(self) -> Backend: ...
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None: ...
