@@ -73,6 +73,8 @@ class Step:
         speed_m_s: Cartesian speed of the motion to ``pose``.
         completes_item: True on the last step of an item's primitive: the point at which the
             item's routed check is made.
+        sign: the route item's wrap sign (+1 clockwise, -1 counter-clockwise, 0 unsigned), so
+            a backend can check the item without the route.
     """
 
     index: int
@@ -86,6 +88,7 @@ class Step:
     pose: Pose
     speed_m_s: float
     completes_item: bool = False
+    sign: int = 0
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -100,6 +103,7 @@ class Step:
             "pose": self.pose.to_json(),
             "speed_m_s": self.speed_m_s,
             "completes_item": self.completes_item,
+            "sign": self.sign,
         }
 
     @staticmethod
@@ -116,6 +120,7 @@ class Step:
             pose=Pose.from_json(d["pose"]),
             speed_m_s=float(d["speed_m_s"]),
             completes_item=bool(d.get("completes_item", False)),
+            sign=int(d.get("sign", 0)),
         )
 
 
