@@ -114,7 +114,9 @@ class FixtureGeometry:
 
 
 DEFAULT_FIXTURE_GEOMETRY: Mapping[FixtureType, FixtureGeometry] = {
-    FixtureType.PEG: FixtureGeometry(height_m=0.035, radius_m=0.010, slot_width_m=0.0, length_m=0.0),
+    FixtureType.PEG: FixtureGeometry(
+        height_m=0.035, radius_m=0.010, slot_width_m=0.0, length_m=0.0
+    ),
     FixtureType.C_CLIP: FixtureGeometry(
         height_m=0.030, radius_m=0.012, slot_width_m=0.007, length_m=0.0
     ),
@@ -199,7 +201,9 @@ class Grid:
     def holes_xy(self) -> npt.NDArray[np.float64]:
         """All hole centres, shape (nx·ny, 2), row-major in j then i."""
         ii, jj = np.meshgrid(np.arange(self.nx), np.arange(self.ny))
-        return np.stack([ii.ravel() * self.pitch_m, jj.ravel() * self.pitch_m], axis=1)
+        return np.stack([ii.ravel() * self.pitch_m, jj.ravel() * self.pitch_m], axis=1).astype(
+            np.float64
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -292,7 +296,7 @@ class Camera:
     @property
     def H(self) -> npt.NDArray[np.float64]:
         """The homography as a NumPy array."""
-        return np.asarray(self.H_pixel_from_board, dtype=float)
+        return np.asarray(self.H_pixel_from_board, dtype=np.float64)
 
     def pixel_from_board(self, xy_board: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Project board-frame points (…, 2) in metres to pixels (…, 2)."""
@@ -300,7 +304,7 @@ class Camera:
 
     def board_from_pixel(self, uv: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Back-project pixels (…, 2) to board-frame points (…, 2) on the plane z = 0."""
-        return _apply_homography(np.linalg.inv(self.H), uv)
+        return _apply_homography(np.linalg.inv(self.H).astype(np.float64), uv)
 
 
 def _apply_homography(H: npt.NDArray[np.float64], pts: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -393,7 +397,7 @@ class Arrangement:
 
     def replace(self, fixture: Fixture) -> Arrangement:
         """A copy with the fixture of the same id replaced (or added)."""
-        return Arrangement(tuple(f for f in self.fixtures if f.id != fixture.id) + (fixture,))
+        return Arrangement((*(f for f in self.fixtures if f.id != fixture.id), fixture))
 
     def without(self, fixture_id: int) -> Arrangement:
         """A copy without one fixture."""
@@ -514,6 +518,7 @@ def parse_route(text: str, arrangement: Arrangement) -> Route:
     last = len(pieces) - 1
     for k, (raw, s, e) in enumerate(pieces):
         where = f"item {k + 1}"
+        shown = raw if raw.isprintable() else raw.encode("unicode_escape").decode("ascii")
         if not raw:
             raise RouteError(
                 f"{where} is empty (two separators in a row?); remove the extra comma",
@@ -523,7 +528,7 @@ def parse_route(text: str, arrangement: Arrangement) -> Route:
         m = _ITEM_RE.match(raw)
         if m is None:
             raise RouteError(
-                f"{where} '{raw}' is not a fixture id; write a number with an optional sign, like +2 or -7",
+                f"{where} '{shown}' is not a fixture id; write a number with an optional sign, like +2 or -7",
                 item=k,
                 span=(s, e),
             )
@@ -532,13 +537,13 @@ def parse_route(text: str, arrangement: Arrangement) -> Route:
         sign: Literal[-1, 0, 1] = 1 if sign_txt == "+" else (-1 if sign_txt == "-" else 0)
         if k == 0 and fid != 0:
             raise RouteError(
-                f"{where} '{raw}': a route starts at 0, the connector F0; write 0, {raw}, …",
+                f"{where} '{shown}': a route starts at 0, the connector F0; write 0, {shown}, …",
                 item=k,
                 span=(s, e),
             )
         if fid not in arrangement:
             raise RouteError(
-                f"{where} '{raw}': there is no fixture {fid} on this board "
+                f"{where} '{shown}': there is no fixture {fid} on this board "
                 f"(fixtures: {', '.join(map(str, arrangement.ids))})",
                 item=k,
                 span=(s, e),
@@ -547,27 +552,27 @@ def parse_route(text: str, arrangement: Arrangement) -> Route:
         label = fixture.type.label
         if items and items[-1].fixture_id == fid:
             raise RouteError(
-                f"{where} '{raw}': fixture {fid} again right after itself; "
+                f"{where} '{shown}': fixture {fid} again right after itself; "
                 f"two consecutive visits to one fixture are not allowed",
                 item=k,
                 span=(s, e),
             )
         if fixture.type.signed and sign == 0:
             raise RouteError(
-                f"{where} '{raw}': fixture {fid} is a {label} and needs a sign: "
+                f"{where} '{shown}': fixture {fid} is a {label} and needs a sign: "
                 f"+{fid} (clockwise) or -{fid} (counter-clockwise)",
                 item=k,
                 span=(s, e),
             )
         if not fixture.type.signed and sign != 0:
             raise RouteError(
-                f"{where} '{raw}': fixture {fid} is a {label}; {label}s take no sign, write {fid}",
+                f"{where} '{shown}': fixture {fid} is a {label}; {label}s take no sign, write {fid}",
                 item=k,
                 span=(s, e),
             )
         if fixture.type.endpoint_only and 0 < k < last:
             raise RouteError(
-                f"{where} '{raw}': fixture {fid} is a {label}; a connector or Y-clip may only be "
+                f"{where} '{shown}': fixture {fid} is a {label}; a connector or Y-clip may only be "
                 f"the first or the last item",
                 item=k,
                 span=(s, e),
@@ -773,7 +778,14 @@ def _model_at(loc: tuple[int | str, ...]) -> type[pydantic.BaseModel] | None:
         if part not in fields:
             return None
         ann = fields[part].annotation
-        model = next((a for a in _flatten_annotation(ann) if isinstance(a, type) and issubclass(a, pydantic.BaseModel)), None)
+        model = next(
+            (
+                a
+                for a in _flatten_annotation(ann)
+                if isinstance(a, type) and issubclass(a, pydantic.BaseModel)
+            ),
+            None,
+        )
         if model is None:
             return None
     return model
@@ -850,7 +862,7 @@ def board_from_dict(data: Any, *, source_dir: Path | None = None) -> Board:
         grid=Grid(m.grid.nx, m.grid.ny, m.grid.pitch_m),
         fixtures=Arrangement(fixtures),
         placement=(
-            Placement(tuple(m.placement.xyz_m), m.placement.yaw_deg) if m.placement else Placement()
+            Placement(m.placement.xyz_m, m.placement.yaw_deg) if m.placement else Placement()
         ),
         cable=CableSpec(m.cable.length_m, m.cable.radius_m) if m.cable else CableSpec(),
         image=m.image,
@@ -895,7 +907,9 @@ def board_to_dict(board: Board) -> dict[str, Any]:
     if board.image is not None:
         out["image"] = board.image
     if board.camera is not None:
-        cam: dict[str, Any] = {"H_pixel_from_board": [list(r) for r in board.camera.H_pixel_from_board]}
+        cam: dict[str, Any] = {
+            "H_pixel_from_board": [list(r) for r in board.camera.H_pixel_from_board]
+        }
         if board.camera.image_size_px is not None:
             cam["image_size_px"] = list(board.camera.image_size_px)
         if board.camera.K is not None:
@@ -1010,7 +1024,9 @@ def load_board(board: str | os.PathLike[str] | None = None) -> Board:
     return board_from_text(text, source_dir=path.parent.resolve(), origin=str(path))
 
 
-def board_from_text(text: str, *, source_dir: Path | None = None, origin: str = "board file") -> Board:
+def board_from_text(
+    text: str, *, source_dir: Path | None = None, origin: str = "board file"
+) -> Board:
     """Parse board file text (see :func:`load_board`)."""
     try:
         data = json.loads(text)

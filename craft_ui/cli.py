@@ -175,7 +175,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``craft-ui`` (exposed for tests and docs)."""
-    parser = _Parser(prog="craft-ui", description=__doc__.split("\n\n")[0])
+    parser = _Parser(prog="craft-ui", description="Cable-routing workbench (CRAFT).")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages to stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
@@ -185,7 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=("sim", "real", "none"), default="none")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
-    p.add_argument("--controller", default="127.0.0.1", help="YuMi controller address (real backend)")
+    p.add_argument(
+        "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
+    )
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("score", help="difficulty S of a route (eq. 8) and its tier")
@@ -213,12 +215,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     _add_planner(p)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--gripper", choices=("craft", "caging"), default="craft",
-                   help="roller (low-friction) CRAFT gripper or a plain caging gripper")
-    p.add_argument("--video", default=None, metavar="PATH",
-                   help="write the run as a video (.mp4/.gif) or an image sequence folder")
-    p.add_argument("--overhead", default=None, metavar="PNG",
-                   help="write an overhead render of the final state")
+    p.add_argument(
+        "--gripper",
+        choices=("craft", "caging"),
+        default="craft",
+        help="roller (low-friction) CRAFT gripper or a plain caging gripper",
+    )
+    p.add_argument(
+        "--video",
+        default=None,
+        metavar="PATH",
+        help="write the run as a video (.mp4/.gif) or an image sequence folder",
+    )
+    p.add_argument(
+        "--overhead",
+        default=None,
+        metavar="PNG",
+        help="write an overhead render of the final state",
+    )
     p.set_defaults(func=cmd_sim)
 
     p = sub.add_parser("render", help="render a synthetic overhead image of the board")

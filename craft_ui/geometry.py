@@ -74,7 +74,7 @@ def resample(polyline: npt.ArrayLike, spacing: float) -> Array:
     total = float(cum[-1]) if len(cum) else 0.0
     if total == 0.0:
         return p.copy()
-    n = max(int(math.ceil(total / spacing)), 1)
+    n = max(math.ceil(total / spacing), 1)
     s = np.linspace(0.0, total, n + 1)
     return np.stack([np.interp(s, cum, p[:, d]) for d in range(p.shape[1])], axis=1)
 
@@ -142,7 +142,7 @@ def random_cable_lay(
     start = board.grid.xy_of_hole(f0.hole) + (g0.length_m / 2.0) * np.array(
         [math.cos(yaw0), math.sin(yaw0)]
     )
-    n_steps = int(round(board.cable.length_m / spacing_m))
+    n_steps = round(board.cable.length_m / spacing_m)
     lo = np.array([-margin_m, -margin_m])
     hi = np.array(board.grid.size_m) + margin_m
     centre = (lo + hi) / 2.0

@@ -50,7 +50,9 @@ class Pose:
 
     @staticmethod
     def from_json(d: dict[str, Any]) -> Pose:
-        return Pose(float(d["x_m"]), float(d["y_m"]), float(d["z_m"]), math.radians(float(d["yaw_deg"])))
+        return Pose(
+            float(d["x_m"]), float(d["y_m"]), float(d["z_m"]), math.radians(float(d["yaw_deg"]))
+        )
 
 
 @dataclasses.dataclass(frozen=True)
