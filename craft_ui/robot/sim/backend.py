@@ -1,0 +1,574 @@
+"""``SimBackend``: the :class:`~craft_ui.robot.backend.Backend` protocol on the MuJoCo scene.
+
+How a step runs:
+
+* The TCP follows a straight line to the step's pose with a minimum-jerk profile whose mean
+  speed is the step's ``speed_m_s``. Every control period (10 ms) one differential-IK step
+  (mink, joint and velocity limits) turns the profile's pose into joint targets for the
+  arm's position servos (with velocity feed-forward); the arm's simulated TCP carries the
+  cage (see :mod:`craft_ui.robot.sim.gripper`).
+* Before any motion the target is solved for reachability on the robot-only model; a target
+  out of reach fails the step with a clear text and nothing moves.
+* While a gripper holds the cable (``cage`` or ``grip``), its tunnel turns with the cable: the
+  yaw follows the direction from the routed cable, 6 cm back toward F0, to the cage (a
+  U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b).
+  Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π
+  nearest the current one, sparing the wrist).
+* ``cage``/``grip`` at board level close around the cable: the cage is centred on the nearest
+  cable point within 3 cm of the pose (the local correction a camera-guided grasp makes),
+  aligned with it, lowered until its jaw is just under the board, and the jaw closes; ``grip``
+  then pins the nearest cable vertex to the cage. ``release`` opens (and unpins) where the
+  gripper is, then moves to the pose. ``move`` and ``slide`` only move.
+* A gripper that should hold the cable but has none inside its tunnel fails the step
+  ("dropped the cable"); this is checked during and after every motion.
+* After a step with ``completes_item`` the item's routed check
+  (:func:`craft_ui.robot.sim.checks.check_item`) on the simulated cable fills ``routed``.
+
+``stop()`` only sets an event; the stepping loop looks at it every control period, so a
+running ``execute`` returns ``stopped=True`` within one period of simulated time, and later
+calls are refused until ``connect()``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from types import TracebackType
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.board import Board
+from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
+from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Step
+from craft_ui.robot.backend import ArmState, BackendError, GripperState, RobotState, StepResult
+from craft_ui.robot.sim import gripper as grip
+from craft_ui.robot.sim.checks import RoutedCheck, check_item
+from craft_ui.robot.sim.ik import tool_down_rotation
+from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, build_scene
+
+Array = npt.NDArray[np.float64]
+
+MAX_SPEED_M_S = 0.5
+"""Fastest Cartesian TCP speed a step may ask for."""
+
+YAW_RATE_RAD_S = 3.0
+"""Fastest the tunnel turns (about 170°/s)."""
+
+FOLLOW_BACK_M = 0.06
+"""How far back toward F0 along the cable the held tunnel's yaw is aimed from."""
+
+SNAP_RADIUS_M = 0.03
+"""A board-level grasp is centred on the nearest cable point within this distance."""
+
+BOARD_LEVEL_M = 0.02
+"""A grasp pose at or below this height is a grasp of a cable lying on the board."""
+
+JAW_TIME_S = 0.3
+"""Time given to the jaw to close or open."""
+
+DESCENT_SPEED_M_S = 0.05
+"""Speed of the last vertical approach of a board-level grasp."""
+
+TRACKING_LIMIT_M = 0.02
+"""The simulated TCP may lag its command by at most this much before a step fails."""
+
+
+def min_jerk(s: float) -> float:
+    """The minimum-jerk profile 10s³ − 15s⁴ + 6s⁵ on [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def yaw_of(R: Array) -> float:
+    """Yaw of a TCP frame's x axis (the tunnel axis)."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
+def nearest_equivalent_yaw(yaw: float, reference: float) -> float:
+    """``yaw`` or ``yaw + π`` (the tunnel is symmetric), whichever is nearest ``reference``,
+    unwrapped to lie within π/2 of it."""
+    d = wrap_pi(yaw - reference)
+    if d > math.pi / 2:
+        d -= math.pi
+    elif d < -math.pi / 2:
+        d += math.pi
+    return reference + d
+
+
+class StepFailed(Exception):
+    """Internal: ends a step early with a failure text."""
+
+
+class _Stopped(Exception):
+    """Internal: ``stop()`` was called while a step ran."""
+
+
+class SimBackend:
+    """The simulated YuMi with caging grippers on a board.
+
+    Args:
+        board: the board to simulate.
+        seed: seed of the cable's initial lay.
+        gripper: ``craft`` (roller, low friction) or ``caging`` (plain caging jaws).
+        realtime: pace the simulation to the wall clock (for the GUI); otherwise as fast as
+            the machine allows.
+        config: numerical settings (defaults when None).
+    """
+
+    name = "sim"
+
+    def __init__(
+        self,
+        board: Board,
+        *,
+        seed: int = 0,
+        gripper: str = "craft",
+        realtime: bool = False,
+        config: SimConfig | None = None,
+    ) -> None:
+        grip.cage_spec(gripper)  # validates the kind early
+        self.board = board
+        self.seed = seed
+        self.gripper = gripper
+        self.realtime = realtime
+        self.config = config or SimConfig()
+        self._scene: SimScene | None = None
+        self._connected = False
+        self._stopped = False
+        self._stop = threading.Event()
+        self._moving = False
+        self._t0 = 0.0
+        self._grip: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
+        self._cmd_pos: dict[Arm, Array] = {}
+        self._cmd_yaw: dict[Arm, float] = {}
+        self._q_cmd: dict[Arm, Array] = {}
+        self._observers: list[tuple[Callable[[SimScene], None], float, list[float]]] = []
+        self.last_check: RoutedCheck | None = None
+
+    # -- lifecycle ----------------------------------------------------------------------
+
+    def connect(self) -> None:
+        """Build the scene (first call) and arm the backend. After ``stop()`` it re-arms
+        without resetting the scene: the cable and robot stay where they stopped."""
+        if self._scene is None:
+            try:
+                sc = build_scene(self.board, self.seed, gripper=self.gripper, config=self.config)
+            except SimError as err:
+                raise BackendError(str(err)) from None
+            self._scene = sc
+            self._t0 = float(sc.data.time)
+            for arm in ARMS:
+                p, R = sc.tcp_pose(arm)
+                self._cmd_pos[arm] = p
+                self._cmd_yaw[arm] = yaw_of(R)
+                self._q_cmd[arm] = sc.arm_q(arm)
+        self._stop.clear()
+        self._stopped = False
+        self._connected = True
+
+    def close(self) -> None:
+        """Stop anything running and release the scene."""
+        self._stop.set()
+        self._connected = False
+        self._scene = None
+
+    def __enter__(self) -> SimBackend:
+        self.connect()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def stop(self) -> None:
+        """Halt at once (safe from any thread); ``execute`` is refused until ``connect()``."""
+        self._stopped = True
+        self._stop.set()
+
+    @property
+    def scene(self) -> SimScene:
+        """The live simulation (for rendering); BackendError before ``connect()``."""
+        if self._scene is None:
+            raise BackendError("the simulation is not connected; call connect() first")
+        return self._scene
+
+    def add_observer(self, fn: Callable[[SimScene], None], period_s: float) -> None:
+        """Call ``fn(scene)`` every ``period_s`` of simulated time while steps run (video)."""
+        self._observers.append((fn, period_s, [-math.inf]))
+
+    # -- state --------------------------------------------------------------------------
+
+    def state(self) -> RobotState:
+        """Joints, TCP poses (board frame), gripper states and the cable polyline."""
+        sc = self.scene
+        with sc.lock:
+            arms: dict[Arm, ArmState] = {}
+            for arm in ARMS:
+                p, R = sc.tcp_pose(arm)
+                arms[arm] = ArmState(
+                    joints_rad=tuple(float(v) for v in sc.arm_q(arm)),
+                    tcp=Pose(float(p[0]), float(p[1]), float(p[2]), yaw_of(R)),
+                    gripper=self._grip[arm],
+                )
+            return RobotState(
+                time_s=float(sc.data.time) - self._t0,
+                arms=arms,
+                moving=self._moving,
+                cable_xyz_m=sc.cable_xyz(),
+            )
+
+    def cable_xyz(self) -> Array:
+        """The simulated cable centreline (board frame, F0 first)."""
+        sc = self.scene
+        with sc.lock:
+            return sc.cable_xyz()
+
+    # -- execution ----------------------------------------------------------------------
+
+    def execute(self, step: Step) -> StepResult:
+        """Run one step to completion (see the module docstring for what each action does).
+
+        Raises:
+            BackendError: not connected, or stopped and not reconnected.
+        """
+        if not self._connected or self._scene is None:
+            raise BackendError("the simulation is not connected; call connect() first")
+        if self._stopped:
+            raise BackendError("the simulation was stopped; call connect() to resume")
+        sc = self._scene
+        t_start = float(sc.data.time)
+        self._moving = True
+        wall0 = time.perf_counter()
+        self._wall_ref = (wall0, t_start)
+        try:
+            self._validate(step)
+            self._run(sc, step)
+            self._check_holding(sc, step)
+            routed: bool | None = None
+            if step.completes_item:
+                self.last_check = self.check(step.fixture, step.sign)
+                routed = self.last_check.routed
+            return StepResult(
+                step.index, True, duration_s=float(sc.data.time) - t_start, routed=routed
+            )
+        except _Stopped:
+            return StepResult(
+                step.index,
+                False,
+                stopped=True,
+                failure="stopped",
+                duration_s=float(sc.data.time) - t_start,
+            )
+        except StepFailed as err:
+            return StepResult(
+                step.index,
+                False,
+                failure=f"step {step.index} ({step.arm} arm, {step.phase}): {err}",
+                duration_s=float(sc.data.time) - t_start,
+                routed=False if step.completes_item else None,
+            )
+        except SimError as err:
+            return StepResult(
+                step.index, False, failure=str(err), duration_s=float(sc.data.time) - t_start
+            )
+        finally:
+            self._moving = False
+
+    def check(self, fixture_id: int, sign: int) -> RoutedCheck:
+        """The routed check of a fixture on the current simulated cable."""
+        f = self.board.fixtures.by_id(fixture_id)
+        return check_item(
+            self.cable_xyz(),
+            f,
+            self.board.grid.xy_of_hole(f.hole),
+            self.board.fixture_geometry[f.type],
+            sign,
+            self.board.cable.radius_m,
+        )
+
+    # -- internals ----------------------------------------------------------------------
+
+    def _validate(self, step: Step) -> None:
+        if step.arm not in ARMS:
+            raise StepFailed(f"unknown arm {step.arm!r}; valid: {', '.join(ARMS)}")
+        if step.action not in ACTIONS:
+            raise StepFailed(f"unknown action {step.action!r}; valid: {', '.join(ACTIONS)}")
+        p = step.pose
+        if not all(math.isfinite(v) for v in (p.x_m, p.y_m, p.z_m, p.yaw_rad)):
+            raise StepFailed("the target pose is not finite")
+        if not 0.0 < step.speed_m_s <= MAX_SPEED_M_S:
+            raise StepFailed(f"speed {step.speed_m_s:g} m/s is outside (0, {MAX_SPEED_M_S}] m/s")
+        if not self.board.in_reach(p.xyz):
+            raise StepFailed(
+                f"target ({p.x_m:.3f}, {p.y_m:.3f}, {p.z_m:.3f}) m (board frame) is outside the workspace"
+            )
+
+    def _run(self, sc: SimScene, step: Step) -> None:
+        arm = step.arm
+        target = np.array(step.pose.xyz)
+        # The jaw cannot go into the board: the lowest a cage centre can be is where the jaw's
+        # face just meets it (the capture height).
+        target[2] = max(target[2], sc.cage.capture_height_m)
+        held = self._grip[arm] is not GripperState.OPEN
+        if step.action in ("move", "slide"):
+            self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=held)
+        elif step.action in ("cage", "grip"):
+            if held:
+                # Already holding: carry the cable to the pose, then tighten or loosen.
+                self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=True)
+            else:
+                self._approach_and_close(sc, arm, step)
+            if step.action == "grip":
+                self._pinch(sc, arm)
+                self._grip[arm] = GripperState.GRIP
+            else:
+                self._unpinch(sc, arm)
+                self._grip[arm] = GripperState.CAGE
+            if not self._holds_cable(sc, arm):
+                raise StepFailed(
+                    f"the gripper closed on nothing: no cable in its jaws at "
+                    f"({target[0]:.3f}, {target[1]:.3f}) m"
+                )
+        elif step.action == "release":
+            self._unpinch(sc, arm)
+            self._set_jaw(sc, arm, open_=True)
+            self._grip[arm] = GripperState.OPEN
+            self._run_for(sc, JAW_TIME_S, arm)
+            self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=False)
+
+    def _approach_and_close(self, sc: SimScene, arm: Arm, step: Step) -> None:
+        target = np.array(step.pose.xyz)
+        yaw = step.pose.yaw_rad
+        self._set_jaw(sc, arm, open_=True)
+        if target[2] <= BOARD_LEVEL_M:
+            with sc.lock:
+                cable = sc.cable_xyz()
+            d = np.linalg.norm(cable[:, :2] - target[:2], axis=1)
+            k = int(np.argmin(d))
+            if d[k] <= SNAP_RADIUS_M and cable[k, 2] <= BOARD_LEVEL_M:
+                s = arc_lengths(cable)
+                pt, _ = point_at_arc(cable, float(s[k]))
+                a, _ = point_at_arc(cable, float(s[k]) - 0.02)
+                b, _ = point_at_arc(cable, float(s[k]) + 0.02)
+                # The projection of the pose onto the cable near vertex k.
+                tangent = b[:2] - a[:2]
+                yaw = math.atan2(tangent[1], tangent[0])
+                u = tangent / max(float(np.linalg.norm(tangent)), 1e-9)
+                along = float(np.dot(target[:2] - pt[:2], u))
+                along = min(max(along, -0.02), 0.02)
+                target[:2] = pt[:2] + along * u
+            capture = sc.cage.capture_height_m
+            above = np.array([target[0], target[1], capture + 0.03])
+            self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
+            below = np.array([target[0], target[1], capture])
+            self._move(sc, arm, below, yaw, min(step.speed_m_s, DESCENT_SPEED_M_S), follow=False)
+        else:
+            self._move(sc, arm, target, yaw, step.speed_m_s, follow=False)
+        self._set_jaw(sc, arm, open_=False)
+        self._run_for(sc, JAW_TIME_S, arm)
+
+    def _set_jaw(self, sc: SimScene, arm: Arm, *, open_: bool) -> None:
+        with sc.lock:
+            sc.data.ctrl[sc.jaw_act[arm]] = sc.cage.jaw_travel_m if open_ else 0.0
+
+    def _pinch(self, sc: SimScene, arm: Arm) -> None:
+        with sc.lock:
+            m, d = sc.model, sc.data
+            p_cage, _ = sc.cage_pose(arm)
+            cable = sc.cable_xyz()
+            order = np.argsort(np.linalg.norm(cable - p_cage, axis=1))
+            for k in order:
+                body = int(sc.vertex_body[k])
+                if body > 0 and m.body_jntnum[body] == 3:
+                    break
+            else:
+                raise StepFailed("no free cable vertex to pinch")
+            eq = sc.pinch_eq[arm]
+            m.eq_obj2id[eq] = body
+            R_v = d.xmat[body].reshape(3, 3)
+            m.eq_data[eq, :] = 0.0
+            m.eq_data[eq, 3:6] = R_v.T @ (p_cage - d.xpos[body])
+            d.eq_active[eq] = 1
+
+    def _unpinch(self, sc: SimScene, arm: Arm) -> None:
+        with sc.lock:
+            sc.data.eq_active[sc.pinch_eq[arm]] = 0
+
+    def _holds_cable(self, sc: SimScene, arm: Arm) -> bool:
+        """Whether the cable passes through the closed tunnel of an arm's cage."""
+        with sc.lock:
+            if sc.data.qpos[sc.jaw_qpos_adr[arm]] > 0.5 * sc.cage.jaw_travel_m:
+                return False
+            p, R = sc.cage_pose(arm)
+            local = (sc.cable_xyz() - p) @ R
+        lim = sc.cage.inner_m / 2.0 + 0.002
+        x = local[:, 0]
+        for k in range(len(local) - 1):
+            if (x[k] <= 0.0 < x[k + 1]) or (x[k + 1] <= 0.0 < x[k]):
+                t = x[k] / (x[k] - x[k + 1])
+                q = local[k] + t * (local[k + 1] - local[k])
+                if abs(q[1]) <= lim and abs(q[2]) <= lim:
+                    return True
+        return False
+
+    def _check_holding(self, sc: SimScene, step: Step) -> None:
+        for arm in ARMS:
+            if self._grip[arm] is not GripperState.OPEN and not self._holds_cable(sc, arm):
+                raise StepFailed(f"the {arm} gripper dropped the cable")
+
+    def _follow_yaw(self, sc: SimScene, arm: Arm, current: float) -> float:
+        """The yaw that aligns a held tunnel with the cable arriving from F0's side."""
+        with sc.lock:
+            p, _ = sc.cage_pose(arm)
+            cable = sc.cable_xyz()
+        s = arc_lengths(cable)
+        k = int(np.argmin(np.linalg.norm(cable - p, axis=1)))
+        back, _ = point_at_arc(cable, max(float(s[k]) - FOLLOW_BACK_M, 0.0))
+        v = p[:2] - back[:2]
+        if float(np.linalg.norm(v)) < 0.01:
+            return current
+        return nearest_equivalent_yaw(math.atan2(v[1], v[0]), current)
+
+    def _reachable_yaw(
+        self, sc: SimScene, arm: Arm, target: Array, yaws: list[float]
+    ) -> tuple[float, Array]:
+        """Of the candidate tunnel yaws, the one whose IK solution keeps the joints furthest
+        from their limits, and that solution; StepFailed when none is reachable."""
+        ik = sc.ik[arm]
+        best: tuple[float, float, Array] | None = None
+        first_err = None
+        for yaw in yaws:
+            res = ik.solve(target, tool_down_rotation(yaw), self._q_cmd[arm], max_iters=200)
+            if first_err is None:
+                first_err = res
+            if not res.ok:
+                continue
+            q = np.asarray(res.q_rad)
+            margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
+            if best is None or margin > best[0]:
+                best = (margin, yaw, q)
+        if best is None:
+            assert first_err is not None
+            raise StepFailed(
+                f"target ({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) m is out of the {arm} "
+                f"arm's reach (IK error {first_err.position_error_m * 1000:.1f} mm, "
+                f"{math.degrees(first_err.rotation_error_rad):.1f}°)"
+            )
+        return best[1], best[2]
+
+    def _move(
+        self, sc: SimScene, arm: Arm, target: Array, yaw: float, speed: float, *, follow: bool
+    ) -> None:
+        p0 = self._cmd_pos[arm].copy()
+        yaw0 = self._cmd_yaw[arm]
+        if follow:
+            yaw1, q_goal = self._reachable_yaw(sc, arm, target, [yaw0])
+        else:
+            near = nearest_equivalent_yaw(yaw, yaw0)
+            yaw1, q_goal = self._reachable_yaw(
+                sc, arm, target, [near, near - math.pi, near + math.pi]
+            )
+        # The differential IK's null space is pulled toward the goal solution, so it stays on
+        # the branch that is known to reach the target instead of running into a limit.
+        ik = sc.ik[arm]
+        posture = ik.posture_rad.copy()
+        ik.set_posture(q_goal)
+        try:
+            self._move_line(sc, arm, p0, target, yaw0, yaw1, speed, follow=follow)
+        finally:
+            ik.set_posture(posture)
+
+    def _move_line(
+        self,
+        sc: SimScene,
+        arm: Arm,
+        p0: Array,
+        target: Array,
+        yaw0: float,
+        yaw1: float,
+        speed: float,
+        *,
+        follow: bool,
+    ) -> None:
+        dist = float(np.linalg.norm(target - p0))
+        dt = self.config.control_period_s
+        duration = max(dist / speed, 0.0 if follow else abs(yaw1 - yaw0) / YAW_RATE_RAD_S, dt)
+        n = max(math.ceil(duration / dt), 1)
+        yaw_now = yaw0
+        for k in range(1, n + 1):
+            s = min_jerk(k / n)
+            p = p0 + s * (target - p0)
+            if follow:
+                want = self._follow_yaw(sc, arm, yaw_now)
+                step_max = YAW_RATE_RAD_S * dt
+                yaw_now += min(max(want - yaw_now, -step_max), step_max)
+            else:
+                yaw_now = yaw0 + s * (yaw1 - yaw0)
+            self._command(sc, arm, p, yaw_now)
+            self._tick(sc)
+            if k % 10 == 0:
+                self._check_tracking(sc, arm)
+                if follow and not self._holds_cable(sc, arm):
+                    raise StepFailed(f"the {arm} gripper dropped the cable")
+        # Let the servo catch up with the final target.
+        for _ in range(30):
+            if self._tracking_error(sc, arm) < 0.001:
+                break
+            self._command(sc, arm, target, yaw_now)
+            self._tick(sc)
+        self._check_tracking(sc, arm)
+
+    def _command(self, sc: SimScene, arm: Arm, p: Array, yaw: float) -> None:
+        dt = self.config.control_period_s
+        q_prev = self._q_cmd[arm]
+        q = sc.ik[arm].step(q_prev, p, tool_down_rotation(yaw), dt)
+        self._q_cmd[arm] = q
+        self._cmd_pos[arm] = p.copy()
+        self._cmd_yaw[arm] = yaw
+        qd = (q - q_prev) / dt
+        lead = 120.0 / 3000.0  # kv / kp of the servos: velocity feed-forward
+        with sc.lock:
+            sc.data.ctrl[sc.arm_act[arm]] = q + lead * qd
+
+    def _tracking_error(self, sc: SimScene, arm: Arm) -> float:
+        with sc.lock:
+            p, _ = sc.tcp_pose(arm)
+        return float(np.linalg.norm(p - self._cmd_pos[arm]))
+
+    def _check_tracking(self, sc: SimScene, arm: Arm) -> None:
+        err = self._tracking_error(sc, arm)
+        if err > TRACKING_LIMIT_M:
+            raise StepFailed(
+                f"the {arm} arm cannot follow the path (TCP {err * 1000:.0f} mm off its command; "
+                "a joint limit or singularity)"
+            )
+
+    def _run_for(self, sc: SimScene, seconds: float, arm: Arm) -> None:
+        n = max(round(seconds / self.config.control_period_s), 1)
+        for _ in range(n):
+            self._tick(sc)
+
+    def _tick(self, sc: SimScene) -> None:
+        """One control period of physics; honours stop() and real-time pacing."""
+        if self._stop.is_set():
+            raise _Stopped()
+        with sc.lock:
+            sc.step(self.config.substeps)
+            now = float(sc.data.time)
+        for fn, period, last in self._observers:
+            if now - last[0] >= period - 1e-9:
+                last[0] = now
+                with sc.lock:
+                    fn(sc)
+        if self.realtime:
+            wall0, sim0 = self._wall_ref
+            ahead = (now - sim0) - (time.perf_counter() - wall0)
+            if ahead > 0:
+                self._stop.wait(ahead)

@@ -1,0 +1,253 @@
+"""Inverse kinematics of one YuMi arm, on a robot-only MuJoCo model.
+
+The primary solver is mink (QP-based differential IK with joint-position and joint-velocity
+limits); when mink raises (an infeasible QP near a limit) a damped-least-squares step on
+``mj_jacSite`` is used instead, with the same limits enforced by clamping. IK never runs on
+the simulation model: the cable's hundreds of DOFs would only slow it down (notes/mujoco.md §3).
+
+Targets are TCP poses in the model's world frame (the board frame in the simulation), the
+tool pointing down and the tunnel axis at a yaw; see :func:`tool_down_rotation`.
+"""
+
+# pyright: reportAttributeAccessIssue=false
+# (mujoco's compiled bindings ship no type information pyright can read)
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+
+import mink
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.planner.plan import Arm
+from craft_ui.robot.sim import yumi
+
+Array = npt.NDArray[np.float64]
+
+POSITION_TOLERANCE_M = 2e-3
+"""A converged solution is within this distance of the target position."""
+
+ROTATION_TOLERANCE_RAD = math.radians(3.0)
+"""… and within this angle of the target orientation."""
+
+
+def tool_down_rotation(yaw_rad: float) -> Array:
+    """World rotation of the TCP frame for a tool pointing down (-z) with its x axis (the
+    cage's tunnel, i.e. the cable direction) at ``yaw_rad``."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    # Columns: x = (c, s, 0), y = Rz(yaw)·(0, -1, 0), z = (0, 0, -1)  (Rz(yaw)·Rx(π)).
+    return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+
+
+def rotation_error_rad(R_a: Array, R_b: Array) -> float:
+    """Angle of the rotation taking R_b to R_a."""
+    cos = (float(np.trace(R_a.T @ R_b)) - 1.0) / 2.0
+    return math.acos(min(max(cos, -1.0), 1.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class IkResult:
+    """The outcome of :meth:`ArmIk.solve`.
+
+    Attributes:
+        q_rad: joint angles (physical order) of the best solution found.
+        ok: the solution meets :data:`POSITION_TOLERANCE_M` and :data:`ROTATION_TOLERANCE_RAD`.
+        position_error_m, rotation_error_rad: remaining error at ``q_rad``.
+        iterations: solver iterations used.
+        solver: ``"mink"`` or ``"dls"`` (the fallback), whichever produced the last step.
+    """
+
+    q_rad: tuple[float, ...]
+    ok: bool
+    position_error_m: float
+    rotation_error_rad: float
+    iterations: int
+    solver: str
+
+
+class ArmIk:
+    """IK for one arm of a robot placed at ``base_pos``/``base_yaw_rad`` in the world.
+
+    Not thread-safe per call, but guarded by a lock so one instance can be shared.
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        *,
+        base_pos: npt.ArrayLike = (0.0, 0.0, 0.0),
+        base_yaw_rad: float = 0.0,
+        posture_rad: npt.ArrayLike | None = None,
+    ) -> None:
+        self.arm: Arm = arm
+        self.model = mujoco.MjModel.from_xml_string(
+            yumi.robot_only_xml(arm, base_pos=base_pos, base_yaw_rad=base_yaw_rad)
+        )
+        self.data = mujoco.MjData(self.model)
+        self._site = mujoco.mj_name2id(
+            self.model, mujoco.mjtObj.mjOBJ_SITE, yumi.tcp_site_name(arm)
+        )
+        self.lower = np.array([lo for lo, _ in yumi.JOINT_LIMITS_RAD])
+        self.upper = np.array([hi for _, hi in yumi.JOINT_LIMITS_RAD])
+        self.vmax = np.array(yumi.JOINT_VELOCITY_LIMITS_RAD_S)
+        self._lock = threading.Lock()
+        self._cfg = mink.Configuration(self.model)
+        self._frame = mink.FrameTask(
+            yumi.tcp_site_name(arm),
+            "site",
+            position_cost=1.0,
+            orientation_cost=0.3,
+            lm_damping=1e-3,
+        )
+        self._posture = mink.PostureTask(self.model, cost=2e-3)
+        self.posture_rad = np.asarray(
+            posture_rad if posture_rad is not None else yumi.abb_home_rad(arm), dtype=float
+        )
+        self._posture.set_target(self.posture_rad)
+        names = [yumi.joint_name(arm, k) for k in range(7)]
+        self._limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(self.model, gain=0.95),
+            mink.VelocityLimit(self.model, dict(zip(names, self.vmax.tolist(), strict=True))),
+        ]
+
+    # -- kinematics ---------------------------------------------------------------------
+
+    def fk(self, q_rad: npt.ArrayLike) -> tuple[Array, Array]:
+        """TCP position and rotation (world frame) at joint angles ``q_rad``."""
+        with self._lock:
+            return self._fk(np.asarray(q_rad, dtype=float))
+
+    def _fk(self, q: Array) -> tuple[Array, Array]:
+        self.data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        site = self.data.site_xpos[self._site].copy()
+        R = self.data.site_xmat[self._site].reshape(3, 3).copy()
+        return site, R
+
+    def set_posture(self, posture_rad: npt.ArrayLike) -> None:
+        """The configuration the null space is pulled toward."""
+        self.posture_rad = np.asarray(posture_rad, dtype=float)
+        self._posture.set_target(self.posture_rad)
+
+    # -- solvers ------------------------------------------------------------------------
+
+    def step(self, q_rad: npt.ArrayLike, target_pos: Array, target_R: Array, dt: float) -> Array:
+        """One differential-IK step of length ``dt`` from ``q_rad`` toward the target, within the
+        joint-position and joint-velocity limits. Returns the new joint angles."""
+        with self._lock:
+            return self._step(np.asarray(q_rad, dtype=float), target_pos, target_R, dt)[0]
+
+    def _step(self, q: Array, p: Array, R: Array, dt: float) -> tuple[Array, str]:
+        try:
+            self._cfg.update(q)
+            self._frame.set_target(
+                mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(R), p)
+            )
+            vel = mink.solve_ik(
+                self._cfg,
+                [self._frame, self._posture],
+                dt,
+                "daqp",
+                damping=1e-3,
+                limits=self._limits,
+            )
+            q_new = q + vel * dt
+            solver = "mink"
+        except (mink.MinkError, ValueError, np.linalg.LinAlgError):
+            q_new = self._dls_step(q, p, R, dt)
+            solver = "dls"
+        return np.clip(q_new, self.lower, self.upper), solver
+
+    def _dls_step(self, q: Array, p: Array, R: Array, dt: float) -> Array:
+        """Damped least squares on the 6-D pose error with a null-space pull to the posture;
+        joint speeds are scaled into the velocity limits."""
+        pos, R_now = self._fk(q)
+        jacp = np.zeros((3, self.model.nv))
+        jacr = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self._site)
+        J = np.vstack([jacp, jacr])
+        e_rot = _rotation_vector(R @ R_now.T)
+        err = np.concatenate([p - pos, 0.5 * e_rot])
+        lam = 1e-2
+        JJt = J @ J.T + lam**2 * np.eye(6)
+        dq = J.T @ np.linalg.solve(JJt, err)
+        N = np.eye(7) - J.T @ np.linalg.solve(JJt, J)
+        dq += N @ (0.05 * (self.posture_rad - q))
+        scale = float(np.max(np.abs(dq) / (self.vmax * dt)))
+        if scale > 1.0:
+            dq /= scale
+        return q + dq
+
+    def solve(
+        self,
+        target_pos: npt.ArrayLike,
+        target_R: Array,
+        q_seed: npt.ArrayLike,
+        *,
+        max_iters: int = 150,
+        dt: float = 0.05,
+    ) -> IkResult:
+        """Converge to a target from a seed (used to check reachability before moving).
+
+        The iteration uses the same limited steps as :meth:`step`, so a solution it finds is
+        one the arm can track; a target outside the arm's reach or joint limits ends with
+        ``ok=False`` and the remaining error.
+        """
+        p = np.asarray(target_pos, dtype=float)
+        res = self._solve_from(p, target_R, np.asarray(q_seed, dtype=float), max_iters, dt)
+        if res.ok:
+            return res
+        # A far target may need another branch: retry from the posture the arm is pulled to.
+        alt = self._solve_from(p, target_R, self.posture_rad, max_iters, dt)
+        if alt.ok or alt.position_error_m < res.position_error_m:
+            return alt
+        return res
+
+    def _solve_from(
+        self, p: Array, target_R: Array, q_seed: Array, max_iters: int, dt: float
+    ) -> IkResult:
+        with self._lock:
+            q = np.clip(q_seed, self.lower, self.upper)
+            best: tuple[float, Array, float, float] | None = None
+            solver = "mink"
+            used = 0
+            for k in range(1, max_iters + 1):
+                used = k
+                q, solver = self._step(q, p, target_R, dt)
+                pos, R_now = self._fk(q)
+                e_p = float(np.linalg.norm(pos - p))
+                e_r = rotation_error_rad(R_now, target_R)
+                score = e_p + 0.05 * e_r
+                if best is None or score < best[0]:
+                    best = (score, q.copy(), e_p, e_r)
+                if e_p < 0.2 * POSITION_TOLERANCE_M and e_r < 0.2 * ROTATION_TOLERANCE_RAD:
+                    break
+            assert best is not None
+            _, q_best, e_p, e_r = best
+            ok = e_p <= POSITION_TOLERANCE_M and e_r <= ROTATION_TOLERANCE_RAD
+            return IkResult(tuple(q_best.tolist()), ok, e_p, e_r, used, solver)
+
+
+def _rotation_vector(R: Array) -> Array:
+    """Axis·angle of a rotation matrix."""
+    cos = (float(np.trace(R)) - 1.0) / 2.0
+    angle = math.acos(min(max(cos, -1.0), 1.0))
+    if angle < 1e-9:
+        return np.zeros(3)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = math.sin(angle)
+    if s < 1e-6:
+        # Near π: take the axis from the symmetric part.
+        A = (R + np.eye(3)) / 2.0
+        axis = A[:, int(np.argmax(np.diag(A)))]
+        return unit_vec(axis) * angle
+    return w * (angle / (2.0 * s))
+
+
+def unit_vec(v: Array) -> Array:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
