@@ -1,0 +1,316 @@
+"""ABB YuMi (IRB 14000) arm kinematics in pure numpy: forward kinematics and damped least-squares IK.
+
+The joint frames are those of the public URDF (OrebroUniversity/yumi, BSD-2-Clause), which
+both the simulator's model and the real backend use. Frames:
+
+- **robot frame**: the YuMi base frame on the mounting surface (x forward, z up); the URDF's
+  ``yumi_base_link`` sits 0.1 m above it.
+- **TCP**: 0.13 m out along the gripper base's z axis (between the fingertips). With the
+  tool pointing down, the TCP's z axis is the robot's −z, and its y axis is the direction of
+  the cable the jaws cage across (the jaws close along the TCP's x axis). A tool-down pose
+  with yaw ψ therefore has ``R = [[-sin ψ, cos ψ, 0], [cos ψ, sin ψ, 0], [0, 0, -1]]``
+  (columns x, y, z).
+
+Joint vectors are always in ABB's **physical order** (1, 2, 7, 3, 4, 5, 6), radians: the
+7th axis (RAPID's external axis ``eax_a``) sits between joints 2 and 3.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+ArmName = Literal["left", "right"]
+
+JOINT_NAMES: tuple[str, ...] = ("j1", "j2", "j7", "j3", "j4", "j5", "j6")
+"""The arm joints in physical order."""
+
+Z_BASE_LINK_M = 0.1
+"""Height of the URDF's ``yumi_base_link`` above the robot frame's origin."""
+
+TCP_OFFSET_M = 0.13
+"""TCP distance from the gripper base along its z axis (the fingertips are at 0.136 m)."""
+
+JOINT_LOWER_RAD = np.array([-2.9409, -2.5045, -2.9409, -2.1555, -5.0615, -1.5359, -3.9968])
+JOINT_UPPER_RAD = np.array([2.9409, 0.7592, 2.9409, 1.3963, 5.0615, 2.4086, 3.9968])
+JOINT_VMAX_RAD_S = np.array([3.1416, 3.1416, 3.1416, 3.1416, 6.9813, 6.9813, 6.9813])
+"""Joint limits and maximum joint speeds from the URDF, physical order."""
+
+
+def _rpy(roll: float, pitch: float, yaw: float) -> npt.NDArray[np.float64]:
+    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) · Ry(pitch) · Rx(roll)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _transform(
+    xyz: tuple[float, float, float], rpy: tuple[float, float, float]
+) -> npt.NDArray[np.float64]:
+    T = np.eye(4)
+    T[:3, :3] = _rpy(*rpy)
+    T[:3, 3] = xyz
+    return T
+
+
+_HALF_PI = math.pi / 2
+# Parent → child joint origins in physical order (j2, j7, j3, j4, j5, j6); every axis is local z.
+_CHAIN: tuple[npt.NDArray[np.float64], ...] = (
+    _transform((0.03, 0.0, 0.1), (_HALF_PI, 0.0, 0.0)),
+    _transform((-0.03, 0.17283, 0.0), (-_HALF_PI, 0.0, 0.0)),
+    _transform((-0.04188, 0.0, 0.07873), (_HALF_PI, -_HALF_PI, 0.0)),
+    _transform((0.0405, 0.16461, 0.0), (-_HALF_PI, 0.0, 0.0)),
+    _transform((-0.027, 0.0, 0.10039), (_HALF_PI, 0.0, 0.0)),
+    _transform((0.027, 0.029, 0.0), (-_HALF_PI, 0.0, 0.0)),
+)
+_T_BASE = {
+    "right": _transform((0.05355, -0.07250, 0.41492 + Z_BASE_LINK_M), (-0.9795, -0.5682, -2.3155)),
+    "left": _transform((0.05355, 0.07250, 0.41492 + Z_BASE_LINK_M), (0.9781, -0.5716, 2.3180)),
+}
+_T_FLANGE_TCP = _transform((0.0, 0.0, 0.007), (0.0, 0.0, math.pi)) @ _transform(
+    (0.0, 0.0, TCP_OFFSET_M), (0.0, 0.0, 0.0)
+)
+
+HOME_RAD: dict[ArmName, npt.NDArray[np.float64]] = {
+    # ABB's calibration pose [0, -130, 30, 0, 40, 0, ∓135]° given in j1…j7 order, stored physical.
+    "right": np.radians([0.0, -130.0, -135.0, 30.0, 0.0, 40.0, 0.0]),
+    "left": np.radians([0.0, -130.0, 135.0, 30.0, 0.0, 40.0, 0.0]),
+}
+"""The calibration (home) pose per arm, physical order."""
+
+READY_RAD: dict[ArmName, npt.NDArray[np.float64]] = {
+    # Tool down 0.12 m over the board's middle, elbow out; the left arm mirrors the right
+    # (j1, j7, j4, j6 change sign). The IK's posture bias and its default seed.
+    "right": np.radians([75.0, -61.0, -102.0, 20.0, 45.0, -46.0, -22.0]),
+    "left": np.radians([-75.0, -61.0, 102.0, 20.0, -45.0, -46.0, 22.0]),
+}
+
+
+def _rot_z(q: float) -> npt.NDArray[np.float64]:
+    c, s = math.cos(q), math.sin(q)
+    T = np.eye(4)
+    T[0, 0], T[0, 1], T[1, 0], T[1, 1] = c, -s, s, c
+    return T
+
+
+def joint_frames(arm: ArmName, q_rad: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
+    """The 7 joint frames (after each joint's rotation) and the TCP frame, in the robot frame.
+
+    Args:
+        arm: which arm.
+        q_rad: 7 joint angles, physical order, radians.
+
+    Returns:
+        8 homogeneous 4×4 transforms ``T_robot_joint_k`` (k = 0…6) then ``T_robot_tcp``.
+    """
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape != (7,):
+        raise ValueError(f"q_rad must have 7 joint angles (physical order), got shape {q.shape}")
+    frames = []
+    T = _T_BASE[arm] @ _rot_z(q[0])
+    frames.append(T)
+    for k, T_parent_child in enumerate(_CHAIN, start=1):
+        T = T @ T_parent_child @ _rot_z(q[k])
+        frames.append(T)
+    frames.append(T @ _T_FLANGE_TCP)
+    return tuple(frames)
+
+
+def fk(arm: ArmName, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``T_robot_tcp``: the TCP pose (4×4) of one arm for joint angles ``q_rad`` (physical order)."""
+    return joint_frames(arm, q_rad)[-1]
+
+
+def jacobian(arm: ArmName, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """The TCP's geometric Jacobian (6×7): rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in the robot frame."""
+    frames = joint_frames(arm, q_rad)
+    p_tcp = frames[-1][:3, 3]
+    J = np.empty((6, 7))
+    for k in range(7):
+        z = frames[k][:3, 2]
+        J[:3, k] = np.cross(z, p_tcp - frames[k][:3, 3])
+        J[3:, k] = z
+    return J
+
+
+def tool_down_rotation(yaw_rad: float) -> npt.NDArray[np.float64]:
+    """The TCP orientation (3×3, robot frame) pointing down with the cable axis at ``yaw_rad``."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[-s, c, 0.0], [c, s, 0.0], [0.0, 0.0, -1.0]])
+
+
+def tool_yaw_rad(R_robot_tcp: npt.NDArray[np.float64]) -> float:
+    """The yaw of the TCP's cable axis (its y axis) projected on the robot's xy plane."""
+    return math.atan2(float(R_robot_tcp[1, 1]), float(R_robot_tcp[0, 1]))
+
+
+def _rotation_error(
+    R_target: npt.NDArray[np.float64], R: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """Axis-angle vector (robot frame) rotating ``R`` onto ``R_target``."""
+    R_err = R_target @ R.T
+    cos_a = float(np.clip((np.trace(R_err) - 1.0) / 2.0, -1.0, 1.0))
+    angle = math.acos(cos_a)
+    v = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]])
+    if angle < 1e-9:
+        return 0.5 * v
+    sin_a = math.sin(angle)
+    if sin_a < 1e-6:
+        # Near π the skew part vanishes: take the axis from the symmetric part.
+        axis = np.sqrt(np.clip((np.diag(R_err) + 1.0) / 2.0, 0.0, None))
+        k = int(np.argmax(axis))
+        signs = np.sign(R_err[k] + R_err[:, k])
+        signs[k] = 1.0
+        return angle * axis * signs
+    return angle / (2.0 * sin_a) * v
+
+
+@dataclasses.dataclass(frozen=True)
+class IKResult:
+    """The outcome of :func:`solve_ik`.
+
+    Attributes:
+        q_rad: joint angles found (physical order), within the joint limits.
+        ok: position and orientation errors are within tolerance.
+        position_error_m: remaining TCP position error, metres.
+        rotation_error_rad: remaining TCP orientation error, radians.
+        iterations: DLS iterations used.
+    """
+
+    q_rad: npt.NDArray[np.float64]
+    ok: bool
+    position_error_m: float
+    rotation_error_rad: float
+    iterations: int
+
+
+def solve_ik(
+    arm: ArmName,
+    T_robot_tcp_target: npt.NDArray[np.float64],
+    q_seed_rad: npt.ArrayLike | None = None,
+    *,
+    restarts: int = 6,
+    **options: float,
+) -> IKResult:
+    """:func:`solve_ik_once`, retried from fixed perturbations of the ready pose if it fails.
+
+    DLS with clamped joint limits can stall against a limit; a few deterministic restarts
+    (and one without the posture pull) find the solution where there is one.
+
+    Args:
+        arm: which arm.
+        T_robot_tcp_target: the wanted TCP pose (4×4, robot frame).
+        q_seed_rad: first seed (physical order); :data:`READY_RAD` if None.
+        restarts: extra attempts after the first.
+        **options: passed to :func:`solve_ik_once`.
+
+    Returns:
+        The first result that meets the tolerances, else the one with the least position error.
+    """
+    best = solve_ik_once(arm, T_robot_tcp_target, q_seed_rad, **options)  # type: ignore[arg-type]
+    if best.ok or restarts <= 0:
+        return best
+    rng = np.random.default_rng(0)
+    for k in range(restarts):
+        seed = READY_RAD[arm] + rng.normal(0.0, 0.5, 7)
+        opts = dict(options)
+        if k == 0:
+            seed, opts["posture_gain"] = (
+                (READY_RAD[arm] if q_seed_rad is None else np.asarray(q_seed_rad)),
+                0.0,
+            )
+        r = solve_ik_once(arm, T_robot_tcp_target, seed, **opts)  # type: ignore[arg-type]
+        if r.ok:
+            return r
+        if r.position_error_m < best.position_error_m:
+            best = r
+    return best
+
+
+def solve_ik_once(
+    arm: ArmName,
+    T_robot_tcp_target: npt.NDArray[np.float64],
+    q_seed_rad: npt.ArrayLike | None = None,
+    *,
+    max_iterations: int = 200,
+    tol_m: float = 1e-4,
+    tol_rad: float = 1e-3,
+    damping: float = 0.05,
+    max_step_rad: float = 0.2,
+    posture_gain: float = 0.05,
+) -> IKResult:
+    """Damped least-squares IK for one arm's TCP pose, joint limits by clamping.
+
+    The redundant (7th) degree of freedom is resolved by a null-space pull toward
+    :data:`READY_RAD`, so successive solves along a path stay on one elbow branch.
+
+    Args:
+        arm: which arm.
+        T_robot_tcp_target: the wanted TCP pose (4×4, robot frame).
+        q_seed_rad: start configuration (physical order); :data:`READY_RAD` if None.
+        max_iterations: iteration bound.
+        tol_m: position tolerance, metres.
+        tol_rad: orientation tolerance, radians.
+        damping: DLS damping λ (the solve is ``Jᵀ(JJᵀ + λ²I)⁻¹ e``).
+        max_step_rad: largest joint change per iteration, radians.
+        posture_gain: weight of the null-space pull toward the ready pose.
+
+    Returns:
+        The best configuration found; ``ok`` says whether it meets the tolerances.
+    """
+    q = np.array(READY_RAD[arm] if q_seed_rad is None else q_seed_rad, dtype=float)
+    q = np.clip(q, JOINT_LOWER_RAD, JOINT_UPPER_RAD)
+    p_target = T_robot_tcp_target[:3, 3]
+    R_target = T_robot_tcp_target[:3, :3]
+    lam2 = damping**2
+    # Weight orientation error by a lever arm so metres and radians are commensurate.
+    w_rot = 0.1
+    err_p = err_r = math.inf
+    it = 0
+    for it in range(1, max_iterations + 1):
+        frames = joint_frames(arm, q)
+        T = frames[-1]
+        e_p = p_target - T[:3, 3]
+        e_r = _rotation_error(R_target, T[:3, :3])
+        err_p, err_r = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
+        if err_p <= tol_m and err_r <= tol_rad:
+            return IKResult(q, True, err_p, err_r, it - 1)
+        J = np.empty((6, 7))
+        p_tcp = T[:3, 3]
+        for k in range(7):
+            z = frames[k][:3, 2]
+            J[:3, k] = np.cross(z, p_tcp - frames[k][:3, 3])
+            J[3:, k] = z * w_rot
+        e = np.concatenate([e_p, e_r * w_rot])
+        JJt = J @ J.T
+        dq = J.T @ np.linalg.solve(JJt + lam2 * np.eye(6), e)
+        # Null-space projector of the damped pseudo-inverse.
+        J_pinv = J.T @ np.linalg.inv(JJt + 1e-6 * np.eye(6))
+        dq += (np.eye(7) - J_pinv @ J) @ (posture_gain * (READY_RAD[arm] - q))
+        step = float(np.max(np.abs(dq)))
+        if step > max_step_rad:
+            dq *= max_step_rad / step
+        q = np.clip(q + dq, JOINT_LOWER_RAD, JOINT_UPPER_RAD)
+    T = fk(arm, q)
+    err_p = float(np.linalg.norm(p_target - T[:3, 3]))
+    err_r = float(np.linalg.norm(_rotation_error(R_target, T[:3, :3])))
+    return IKResult(q, err_p <= tol_m and err_r <= tol_rad, err_p, err_r, it)
+
+
+def tool_down_target(xyz_robot_m: npt.ArrayLike, yaw_rad: float) -> npt.NDArray[np.float64]:
+    """``T_robot_tcp`` for a tool-down TCP at ``xyz_robot_m`` with cable-axis yaw ``yaw_rad``."""
+    T = np.eye(4)
+    T[:3, :3] = tool_down_rotation(yaw_rad)
+    T[:3, 3] = np.asarray(xyz_robot_m, dtype=float)[:3]
+    return T

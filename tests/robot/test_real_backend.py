@@ -1,0 +1,263 @@
+"""The real YuMi backend against the fake controller on 127.0.0.1: streaming, STOP, faults, RWS errors."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from craft_ui.board import Board, load_board
+from craft_ui.planner.plan import Action, Arm, Pose, Step
+from craft_ui.robot import yumi_kinematics as yk
+from craft_ui.robot.backend import BackendError, GripperState
+from craft_ui.robot.real import ControllerError, FakeYuMiController, YuMiBackend, YuMiConfig
+from craft_ui.robot.real.egm import joints_from_egm, joints_to_egm
+
+PERIOD_S = 0.004
+
+
+@pytest.fixture(scope="module")
+def board() -> Board:
+    return load_board(None)
+
+
+@pytest.fixture
+def fake() -> Iterator[FakeYuMiController]:
+    with FakeYuMiController(seed=1, initial_q_rad=yk.READY_RAD) as f:
+        yield f
+
+
+@pytest.fixture
+def robot(fake: FakeYuMiController, board: Board) -> Iterator[YuMiBackend]:
+    b = fake.backend(board, rws_timeout_s=0.3, watchdog_s=0.1)
+    b.connect()
+    yield b
+    b.close()
+
+
+def _move(
+    index: int,
+    x: float,
+    y: float,
+    z: float,
+    *,
+    arm: Arm = "right",
+    action: Action = "move",
+    yaw_deg: float = 0.0,
+    speed: float = 0.15,
+) -> Step:
+    return Step(
+        index,
+        arm,
+        "lead",
+        "unimanual",
+        1,
+        1,
+        "G1",
+        action,
+        Pose(x, y, z, math.radians(yaw_deg)),
+        speed,
+    )
+
+
+def test_joint_order_and_units_of_the_egm_mapping() -> None:
+    q = np.radians(
+        [10.0, 20.0, 70.0, 30.0, 40.0, 50.0, 60.0]
+    )  # physical order j1 j2 j7 j3 j4 j5 j6
+    rax, eax = joints_to_egm(q)
+    np.testing.assert_allclose(rax, [10, 20, 30, 40, 50, 60])
+    np.testing.assert_allclose(eax, [70])
+    np.testing.assert_allclose(joints_from_egm(rax, eax), q)
+
+
+def test_connect_starts_rapid_and_reports_the_measured_joints(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    assert fake.rapid_running
+    st = robot.state()
+    assert set(st.arms) == {"left", "right"}
+    for arm in ("left", "right"):
+        np.testing.assert_allclose(st.arms[arm].joints_rad, fake.joints(arm), atol=1e-9)  # type: ignore[arg-type]
+        assert st.arms[arm].gripper is GripperState.OPEN
+    assert st.cable_xyz_m is None
+    robot.connect()  # idempotent while connected
+
+
+def test_a_short_plan_streams_to_its_targets(fake: FakeYuMiController, robot: YuMiBackend) -> None:
+    targets = [(0.25, 0.12, 0.08), (0.27, 0.14, 0.06)]
+    for i, xyz in enumerate(targets):
+        r = robot.execute(_move(i, *xyz))
+        assert r.ok, r.failure
+        assert r.duration_s > 0
+        tcp = robot.state().arms["right"].tcp
+        np.testing.assert_allclose(tcp.xyz, xyz, atol=1e-3)
+    cmds = fake.commands("right")
+    assert len(cmds) > 100
+    # Every command is within one period's joint-speed budget of the one before.
+    q = np.array([c.q_rad for c in cmds])
+    assert np.max(np.abs(np.diff(q, axis=0))) < 3.2 * PERIOD_S * 1.01
+
+
+def test_cage_and_release_drive_the_smartgripper(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    r = robot.execute(_move(0, 0.25, 0.12, 0.08, action="cage"))
+    assert r.ok, r.failure
+    assert fake.gripper_mm("right") == pytest.approx(
+        2000 * robot.config.cable_radius_m + 3.0, abs=0.2
+    )
+    assert robot.state().arms["right"].gripper is GripperState.CAGE
+    r = robot.execute(_move(1, 0.25, 0.12, 0.08, action="release"))
+    assert r.ok and fake.gripper_mm("right") == pytest.approx(25.0, abs=0.2)
+
+
+def test_stop_mid_motion_sends_nothing_more_and_halts_within_a_period(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    results = []
+    t = threading.Thread(
+        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
+    )
+    t.start()
+    deadline = time.monotonic() + 10
+    q0 = fake.joints("right")
+    while np.max(np.abs(fake.joints("right") - q0)) < 0.05 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert robot.state().moving
+    t_call = time.monotonic()
+    robot.stop()
+    t_return = time.monotonic()
+    sent = robot.commands_sent
+    last_tx = robot.last_command_monotonic_s
+    assert last_tx is not None and last_tx <= t_return
+    time.sleep(3 * PERIOD_S)
+    q_halted = fake.joints("right")
+    time.sleep(0.15)
+    t.join(timeout=2)
+    assert robot.commands_sent == sent, "a command left after stop() returned"
+    np.testing.assert_array_equal(fake.joints("right"), q_halted)
+    assert results and results[0].stopped and not results[0].ok
+    assert not fake.rapid_running
+    assert t_return - t_call < robot.config.rws_timeout_s + 0.1
+    with pytest.raises(BackendError, match="stopped"):
+        robot.execute(_move(1, 0.25, 0.1, 0.06))
+    robot.connect()
+    assert robot.execute(_move(1, 0.25, 0.1, 0.08)).ok
+
+
+def test_packet_loss_slows_the_stream_but_the_plan_completes(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    fake.drop_probability = 0.1
+    r = robot.execute(_move(0, 0.25, 0.12, 0.08))
+    assert r.ok, r.failure
+    np.testing.assert_allclose(robot.state().arms["right"].tcp.xyz, (0.25, 0.12, 0.08), atol=1e-3)
+
+
+def test_a_controller_that_vanishes_mid_step_fails_it_with_a_clear_reason(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    results = []
+    t = threading.Thread(
+        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
+    )
+    t.start()
+    time.sleep(0.3)
+    fake.vanish()
+    t.join(timeout=5)
+    assert results and not results[0].ok and not results[0].stopped
+    assert "stopped answering" in (results[0].failure or "")
+    with pytest.raises(ControllerError, match="stopped answering"):
+        robot.execute(_move(1, 0.25, 0.1, 0.06))
+    with pytest.raises(ControllerError, match="did not answer"):
+        robot.connect()
+
+
+def test_motors_off_mid_step_fails_it_and_reconnect_switches_them_on(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    results = []
+    t = threading.Thread(
+        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
+    )
+    t.start()
+    time.sleep(0.3)
+    fake.motors_off()
+    t.join(timeout=5)
+    assert results and not results[0].ok
+    assert "motors off" in (results[0].failure or "")
+    robot.connect()
+    assert fake.ctrl_state == "motoron"
+    assert robot.execute(_move(1, 0.25, 0.1, 0.08)).ok
+
+
+def test_emergency_stop_fails_the_step_and_blocks_connect(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    results = []
+    t = threading.Thread(
+        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
+    )
+    t.start()
+    time.sleep(0.3)
+    fake.emergency_stop()
+    t.join(timeout=5)
+    assert results and not results[0].ok
+    with pytest.raises(ControllerError, match="emergency stop"):
+        robot.connect()
+
+
+def test_an_unreachable_target_fails_before_anything_moves(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    q0 = fake.joints("right")
+    r = robot.execute(_move(0, 0.9, -0.5, 0.05))
+    assert not r.ok and "cannot reach" in (r.failure or "")
+    time.sleep(0.05)
+    np.testing.assert_array_equal(fake.joints("right"), q0)
+
+
+def test_a_step_faster_than_the_limit_is_refused(robot: YuMiBackend) -> None:
+    r = robot.execute(_move(0, 0.25, 0.12, 0.08, speed=0.5))
+    assert not r.ok and "exceeds" in (r.failure or "")
+
+
+def test_connect_to_nothing_is_a_one_line_error(board: Board) -> None:
+    with FakeYuMiController() as f:
+        port = f.rws_port
+    b = YuMiBackend(
+        board, YuMiConfig(rws_port=port, egm_ports={"left": 0, "right": 0}, rws_timeout_s=0.3)
+    )
+    with pytest.raises(ControllerError, match="cannot reach the controller") as err:
+        b.connect()
+    assert "\n" not in str(err.value)
+    b.close()
+
+
+def test_manual_mode_is_refused(board: Board) -> None:
+    with FakeYuMiController(opmode="MANR") as f:
+        b = f.backend(board, rws_timeout_s=0.3)
+        with pytest.raises(ControllerError, match="AUTO"):
+            b.connect()
+        b.close()
+
+
+def test_no_egm_packets_is_a_clear_error(board: Board) -> None:
+    with FakeYuMiController() as f:
+        b = f.backend(board, rws_timeout_s=0.3, first_packet_timeout_s=0.2)
+        f.set_egm_ports({"left": 9, "right": 9})  # the controller sends elsewhere
+        with pytest.raises(ControllerError, match="no EGM packet"):
+            b.connect()
+        b.close()
+
+
+def test_execute_before_connect_is_refused(board: Board) -> None:
+    b = YuMiBackend(board, YuMiConfig(egm_ports={"left": 0, "right": 0}))
+    with pytest.raises(BackendError, match="not connected"):
+        b.execute(_move(0, 0.25, 0.1, 0.06))
+    b.close()
+    b.close()

@@ -1,0 +1,70 @@
+"""YuMi kinematics: FK against the URDF reference values, the Jacobian against finite differences, IK round trips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from craft_ui.robot import yumi_kinematics as yk
+
+
+def test_home_tcp_matches_the_urdf_model() -> None:
+    # The converted URDF model's home TCP (notes: MuJoCo and ikpy agree to 0.1 mm).
+    np.testing.assert_allclose(
+        yk.fk("right", yk.HOME_RAD["right"])[:3, 3], [0.1029, -0.1527, 0.2394], atol=2e-4
+    )
+
+
+def test_the_left_arm_mirrors_the_right() -> None:
+    mirror = np.array([-1, 1, -1, 1, -1, 1, -1])
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = rng.uniform(yk.JOINT_LOWER_RAD, yk.JOINT_UPPER_RAD) * 0.5
+        p_r = yk.fk("right", q)[:3, 3]
+        p_l = yk.fk("left", q * mirror)[:3, 3]
+        np.testing.assert_allclose(p_l, p_r * [1, -1, 1], atol=2e-3)
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_jacobian_matches_finite_differences(arm: yk.ArmName) -> None:
+    q = yk.READY_RAD[arm] + 0.1
+    J = yk.jacobian(arm, q)
+    eps = 1e-6
+    T0 = yk.fk(arm, q)
+    for k in range(7):
+        dq = np.zeros(7)
+        dq[k] = eps
+        T1 = yk.fk(arm, q + dq)
+        np.testing.assert_allclose((T1[:3, 3] - T0[:3, 3]) / eps, J[:3, k], atol=1e-5)
+        dR = (T1[:3, :3] - T0[:3, :3]) / eps @ T0[:3, :3].T
+        omega = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+        np.testing.assert_allclose(omega, J[3:, k], atol=1e-5)
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_ik_reaches_tool_down_targets_over_the_board(arm: yk.ArmName) -> None:
+    sign = 1 if arm == "left" else -1
+    for x in (0.25, 0.4):
+        for y in (0.05, 0.2):
+            for yaw in (0.0, 1.2):
+                T = yk.tool_down_target([x, sign * y, 0.05], yaw)
+                r = yk.solve_ik(arm, T)
+                assert r.ok, (x, y, yaw, r)
+                assert np.all(r.q_rad >= yk.JOINT_LOWER_RAD) and np.all(
+                    r.q_rad <= yk.JOINT_UPPER_RAD
+                )
+                np.testing.assert_allclose(
+                    yk.fk(arm, r.q_rad)[:3, 3], [x, sign * y, 0.05], atol=2e-4
+                )
+                assert yk.tool_yaw_rad(yk.fk(arm, r.q_rad)[:3, :3]) == pytest.approx(yaw, abs=3e-3)
+
+
+def test_ik_reports_an_unreachable_target() -> None:
+    r = yk.solve_ik("right", yk.tool_down_target([1.5, 0.0, 0.05], 0.0))
+    assert not r.ok
+    assert r.position_error_m > 0.5
+
+
+def test_fk_rejects_a_wrong_joint_count() -> None:
+    with pytest.raises(ValueError, match="7 joint angles"):
+        yk.fk("right", [0.0] * 6)
