@@ -1,1 +1,20 @@
-"""The viser operator GUI."""
+"""The viser operator GUI: board view, annotation, calibration, route, plan preview.
+
+Layers: ``state`` (pure snapshots, intents, the reducer) → ``app`` (the loop that applies
+intents, one ``panel_*`` module per panel) → ``scene`` (drawing only). ``board_view`` and
+``preview`` are pure geometry and image drawing, usable without a server.
+"""
+
+from craft_ui.app.app import OperatorApp as OperatorApp
+from craft_ui.app.app import pick_fixture as pick_fixture
+from craft_ui.app.autosave import AutosaveStore as AutosaveStore
+from craft_ui.app.autosave import state_dir as state_dir
+from craft_ui.app.errors import AppError as AppError
+from craft_ui.app.errors import CalibrationError as CalibrationError
+from craft_ui.app.errors import PhotoError as PhotoError
+from craft_ui.app.preview import render_preview as render_preview
+from craft_ui.app.state import AppState as AppState
+from craft_ui.app.state import Intent as Intent
+from craft_ui.app.state import Services as Services
+from craft_ui.app.state import initial_state as initial_state
+from craft_ui.app.state import reduce as reduce

@@ -1,0 +1,517 @@
+"""The operator GUI: one :class:`OperatorApp` owns the viser server, the state and the loop.
+
+Threading model. viser runs sync callbacks on a thread pool, concurrently. Callbacks here
+only build an intent and call :meth:`OperatorApp.enqueue`; a single loop thread takes
+intents off the queue, applies them with :func:`craft_ui.app.state.reduce`, and then, once
+per batch, redraws the scene (``scene.py``), mirrors the state into the widgets (one
+``panel_*.py`` module per panel), carries out the effects (notifications, files,
+downloads), autosaves, and calls the subscribers.
+
+Extension point (used by the execution panel, ``app/execution.py``)::
+
+    def install(app: OperatorApp) -> None:
+        with app.extension_tab("Execution"):        # a GUI tab of its own
+            stop = app.server.gui.add_button("STOP")
+        stop.on_click(lambda e: app.call_in_loop(lambda: backend.stop()))
+        app.subscribe(lambda old, new: ...)         # called on the loop thread after changes
+        # draw under /execution in app.server.scene; read app.state (a frozen snapshot)
+
+    OperatorApp(server, ..., extensions=(install,))
+
+``app.enqueue(intent)`` accepts the intents of ``state.py``; ``app.call_in_loop(fn)`` runs
+any function on the loop thread (for work that must not race the state); subscribers get
+``(previous, current)`` snapshots.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import logging
+import queue
+import shutil
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import viser
+
+from craft_ui.board import Board, board_from_text, load_board, resolve_board_path, save_board
+from craft_ui.errors import CraftError
+
+from . import state as st
+from .autosave import AutosaveStore
+from .board_view import plate_extent, ray_hit_plane
+from .panel_calibration import CalibrationPanel
+from .panel_control import ControlPanel
+from .panel_files import FilesPanel
+from .panel_fixtures import FixturesPanel
+from .panel_plan import PlanPanel
+from .panel_route import RoutePanel
+from .robot_model import RobotMesh
+from .scene import SceneView
+
+log = logging.getLogger(__name__)
+
+Subscriber = Callable[[st.AppState, st.AppState], None]
+Extension = Callable[["OperatorApp"], None]
+
+
+class _Panel(Protocol):
+    def sync(self, s: st.AppState) -> None: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class _Call:
+    """Run a function on the loop thread."""
+
+    fn: Callable[[], None]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Barrier:
+    """Marks a point in the queue; set once everything before it has been drawn."""
+
+    done: threading.Event
+
+
+class OperatorApp:
+    """The GUI on a viser server.
+
+    Args:
+        server: the viser server (the GUI uses its shared scene and GUI, so every browser
+            sees the same board).
+        state: the first snapshot (see :func:`craft_ui.app.state.initial_state`).
+        services: planner, photo reader, tracer.
+        autosave: where edits are autosaved; None disables autosave.
+        robot_meshes: the YuMi to draw (``robot_model.yumi_home_meshes()``).
+        extensions: functions called with the app once the GUI is built.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        state: st.AppState,
+        services: st.Services,
+        *,
+        autosave: AutosaveStore | None = None,
+        robot_meshes: tuple[RobotMesh, ...] = (),
+        extensions: tuple[Extension, ...] = (),
+        initial_effects: tuple[st.Effect, ...] = (),
+    ) -> None:
+        self.server = server
+        self.services = services
+        self.autosave = autosave
+        self._state = state
+        self._queue: queue.Queue[st.Intent | _Call | _Barrier] = queue.Queue()
+        self._subscribers: list[Subscriber] = []
+        self._syncing = False
+        self._stop = threading.Event()
+        self._pending_notices: list[st.Notice] = list(
+            e for e in initial_effects if isinstance(e, st.Notice)
+        )
+        self.notices: deque[st.Notice] = deque(maxlen=200)
+        """Recent notifications (also those for Python-side requests), newest last."""
+        self.last_autosave: Path | None = None
+        self._autosaved_edits = state.edits
+        self._next_tick = 0.0
+
+        server.scene.set_up_direction("+z")
+        self.scene = SceneView(server, robot_meshes=robot_meshes)
+        self._set_initial_camera(state.board)
+        tabs = server.gui.add_tab_group()
+        self._tabs = tabs
+        with tabs.add_tab("Board"):
+            self.files = FilesPanel(self)
+            self.fixtures = FixturesPanel(self)
+            self.calibration = CalibrationPanel(self)
+        with tabs.add_tab("Route & plan"):
+            self.route = RoutePanel(self)
+            self.plan = PlanPanel(self)
+        with tabs.add_tab("Control"):
+            self.control = ControlPanel(self)
+        self._panels: list[_Panel] = [
+            self.files,
+            self.fixtures,
+            self.calibration,
+            self.route,
+            self.plan,
+            self.control,
+        ]
+        server.scene.on_click()(self._on_scene_click)
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+        self._redraw(state, None)
+        for ext in extensions:
+            ext(self)
+        self._thread = threading.Thread(target=self._loop, name="craft-ui-gui", daemon=True)
+        self._thread.start()
+
+    # -- public surface ----------------------------------------------------------------
+
+    @property
+    def state(self) -> st.AppState:
+        """The latest snapshot (immutable; safe to read from any thread)."""
+        return self._state
+
+    def enqueue(self, intent: st.Intent) -> None:
+        """Queue an intent for the loop thread (safe from any thread)."""
+        self._queue.put(intent)
+
+    def call_in_loop(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` on the loop thread, in order with the queued intents."""
+        self._queue.put(_Call(fn))
+
+    def subscribe(self, fn: Subscriber) -> None:
+        """Call ``fn(previous, current)`` on the loop thread after every state change."""
+        self._subscribers.append(fn)
+
+    @contextlib.contextmanager
+    def extension_tab(self, label: str) -> Iterator[None]:
+        """A GUI tab for an extension panel; build its widgets inside the ``with``."""
+        with self._tabs.add_tab(label):
+            yield
+
+    def wait_idle(self, timeout_s: float = 10.0) -> None:
+        """Block until every intent queued so far is applied and drawn (tests, benchmarks)."""
+        ev = threading.Event()
+        self._queue.put(_Barrier(ev))
+        if not ev.wait(timeout_s):
+            raise TimeoutError("the GUI loop did not finish its queue in time")
+
+    def close(self) -> None:
+        """Stop the loop thread (the server is the caller's to stop)."""
+        self._stop.set()
+        self._queue.put(_Call(lambda: None))
+        self._thread.join(timeout=5.0)
+
+    def notify(
+        self, client_id: int | None, title: str, body: str = "", color: st.NoticeColor = "blue"
+    ) -> None:
+        """Show a notification to one client (None: every client); safe from any thread."""
+        self.call_in_loop(lambda: self._deliver(st.Notice(client_id, title, body, color)))
+
+    # -- helpers for the panels ----------------------------------------------------------
+
+    def on_gui(self, handle: Any, make: Callable[[int | None], st.Intent | None]) -> None:
+        """Wire a widget: on a change by a user, ``make(client_id)`` builds the intent.
+
+        Changes the loop itself makes while mirroring the state are ignored, so a widget
+        never feeds its own update back.
+        """
+
+        def cb(event: Any) -> None:
+            if self._syncing and threading.current_thread() is self._thread_or_main():
+                return
+            intent = make(event.client_id)
+            if intent is not None:
+                self.enqueue(intent)
+
+        if isinstance(handle, viser.GuiButtonHandle):
+            handle.on_click(cb)
+        else:
+            handle.on_update(cb)
+
+    def set_widget(self, handle: Any, value: Any) -> None:
+        """Set a widget's value from the state (only when it differs)."""
+        if handle.value != value:
+            handle.value = value
+
+    def request_open_static(self, name: str, client_id: int | None) -> None:
+        self.call_in_loop(lambda: self._open_path(resolve_board_path(name), client_id))
+
+    def request_open_path(self, path: Path, client_id: int | None = None) -> None:
+        self.call_in_loop(lambda: self._open_path(Path(path), client_id))
+
+    def request_revert(self, client_id: int | None) -> None:
+        def revert() -> None:
+            s = self._state
+            if s.source_path is None:
+                return
+            if self.autosave is not None:
+                self.autosave.discard(s.source_path, s.board.name)
+            self._open_path(s.source_path, client_id, restore=False)
+
+        self.call_in_loop(revert)
+
+    def request_open_upload(self, filename: str, content: bytes, client_id: int | None) -> None:
+        def open_upload() -> None:
+            try:
+                text = content.decode("utf-8")
+                board = board_from_text(text, source_dir=None, origin=filename)
+            except UnicodeDecodeError:
+                self._deliver(
+                    st.Notice(
+                        client_id, "Not a board file", f"{filename} is not UTF-8 JSON text", "red"
+                    )
+                )
+                return
+            except CraftError as err:
+                self._deliver(st.Notice(client_id, "Board not opened", str(err), "red"))
+                return
+            self._apply(st.LoadBoard(board, None, client_id=client_id))
+
+        self.call_in_loop(open_upload)
+
+    def request_photo_upload(self, filename: str, content: bytes, client_id: int | None) -> None:
+        def store_photo() -> None:
+            root = self.autosave.root if self.autosave is not None else Path.cwd()
+            digest = hashlib.sha1(content).hexdigest()[:12]
+            path = root / "photos" / f"{digest}{Path(filename).suffix.lower()}"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if not path.exists():
+                path.write_bytes(content)
+            self._apply(st.SetPhoto(path, client_id=client_id))
+
+        self.call_in_loop(store_photo)
+
+    # -- viser callbacks (thread pool): translate, enqueue, return ----------------------
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        client.gui.add_markdown(f"You are browser **#{client.client_id}**", order=-1000)
+        self.enqueue(st.ClientJoined(client_id=client.client_id))
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self.enqueue(st.ClientLeft(client_id=client.client_id))
+
+    def _on_scene_click(self, event: viser.SceneClickEvent) -> None:
+        self.enqueue(self.click_intent(event.ray_origin, event.ray_direction, event.client_id))
+
+    def click_intent(
+        self, ray_origin: Any, ray_direction: Any, client_id: int | None = None
+    ) -> st.Click:
+        """The intent for a click ray in the world (robot) frame: where it meets the board
+        plane, the fixture it hits first, and (while calibrating) the raw-photo pixel."""
+        s = self._state
+        T = s.board.placement.T_robot_board
+        xy = ray_hit_plane(ray_origin, ray_direction, T)
+        ext = plate_extent(s.board)
+        hit = pick_fixture(s.board, ray_origin, ray_direction)
+        uv = None
+        if (
+            xy is not None
+            and s.mode == "calibrate"
+            and self.scene.T_board_from_raw_photo is not None
+        ):
+            q = np.linalg.inv(self.scene.T_board_from_raw_photo) @ (xy[0], xy[1], 1.0)
+            uv = (float(q[0] / q[2]), float(q[1] / q[2]))
+        if xy is None or not ext.contains(xy):
+            return st.Click(None, uv, hit_fixture=hit, client_id=client_id)
+        return st.Click((float(xy[0]), float(xy[1])), uv, hit_fixture=hit, client_id=client_id)
+
+    # -- the loop ---------------------------------------------------------------------
+
+    def _thread_or_main(self) -> threading.Thread:
+        return getattr(self, "_thread", threading.main_thread())
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            timeout = None
+            if self._state.playing:
+                timeout = max(0.0, self._next_tick - time.monotonic())
+            try:
+                first = self._queue.get(timeout=timeout)
+            except queue.Empty:
+                first = st.Tick()
+            batch = [first]
+            while True:
+                try:
+                    batch.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            before = self._state
+            barriers: list[_Barrier] = []
+            for item in batch:
+                if isinstance(item, _Barrier):
+                    barriers.append(item)
+                    continue
+                try:
+                    if isinstance(item, _Call):
+                        item.fn()
+                    else:
+                        self._apply(item)
+                except CraftError as err:
+                    cid = getattr(item, "client_id", None)
+                    self._deliver(st.Notice(cid, "Not done", str(err), "red"))
+                except Exception:
+                    log.exception("GUI request %r failed", item)
+                    cid = getattr(item, "client_id", None)
+                    self._deliver(st.Notice(cid, "Internal error", "see the server log", "red"))
+            if self._state.playing and (not before.playing or isinstance(first, st.Tick)):
+                self._next_tick = time.monotonic() + 1.0 / max(self.plan.steps_per_s, 0.1)
+            try:
+                self._redraw(self._state, before)
+            except Exception:
+                log.exception("redraw failed")
+            for b in barriers:
+                b.done.set()
+
+    def _apply(self, intent: st.Intent) -> None:
+        out = st.reduce(self._state, intent, self.services)
+        self._state = out.state
+        for eff in out.effects:
+            self._effect(eff)
+
+    def _effect(self, eff: st.Effect) -> None:
+        match eff:
+            case st.Notice():
+                self._deliver(eff)
+            case st.WriteBoard(client_id=cid, board=board, path=path):
+                try:
+                    written = write_board_with_photo(board, path)
+                except (OSError, CraftError) as err:
+                    self._deliver(st.Notice(cid, "Not saved", f"cannot write {path}: {err}", "red"))
+                    return
+                self._deliver(st.Notice(cid, "Saved", str(written), "green"))
+            case st.SendDownload(client_id=cid, filename=name, content=content):
+                clients = self.server.get_clients()
+                if cid is not None and cid in clients:
+                    clients[cid].send_file_download(name, content)
+                else:
+                    self.server.send_file_download(name, content)
+
+    def _deliver(self, n: st.Notice) -> None:
+        self.notices.append(n)
+        clients = self.server.get_clients()
+        targets = (
+            clients.values()
+            if n.client_id is None
+            else [clients[n.client_id]]
+            if n.client_id in clients
+            else []
+        )
+        for c in targets:
+            c.add_notification(
+                n.title, n.body, color=n.color, auto_close_seconds=6.0 if n.color != "red" else 10.0
+            )
+        if n.color == "red":
+            log.info("refused (client %s): %s: %s", n.client_id, n.title, n.body)
+
+    def _redraw(self, s: st.AppState, before: st.AppState | None) -> None:
+        self.scene.draw(s)
+        self._syncing = True
+        try:
+            for p in self._panels:
+                p.sync(s)
+        finally:
+            self._syncing = False
+        for n in self._pending_notices:
+            self._deliver(n)
+        self._pending_notices.clear()
+        if self.autosave is not None and s.edits != self._autosaved_edits:
+            try:
+                self.last_autosave = self.autosave.save(
+                    st.board_for_file(s), s.route_text, s.source_path
+                )
+                self._autosaved_edits = s.edits
+            except (OSError, CraftError) as err:
+                log.warning("autosave failed: %s", err)
+        if before is not None and before is not s:
+            for fn in self._subscribers:
+                try:
+                    fn(before, s)
+                except Exception:
+                    log.exception("state subscriber failed")
+
+    def _open_path(self, path: Path, client_id: int | None, *, restore: bool = True) -> None:
+        board, route_text, notices = open_board_with_autosave(path, self.autosave, restore=restore)
+        for n in notices:
+            self._deliver(dataclasses.replace(n, client_id=client_id))
+        self._apply(st.LoadBoard(board, path, route_text, client_id=client_id))
+        self._set_initial_camera(board)
+
+    def _set_initial_camera(self, board: Board) -> None:
+        ext = plate_extent(board)
+        cx, cy = ext.centre_xy_m
+        centre = board.placement.robot_from_board((cx, cy, 0.0))
+        cam = self.server.initial_camera
+        # Look down at the board from above and in front of it, robot behind.
+        cam.position = tuple(centre + np.array([0.55, 0.0, 0.75]))
+        cam.look_at = tuple(centre)
+        cam.up = (0.0, 0.0, 1.0)
+
+
+def pick_fixture(board: Board, ray_origin: Any, ray_direction: Any) -> int | None:
+    """The fixture a click ray hits first (each fixture taken as its bounding cylinder), or
+    None; so a click on a tall fixture seen at an angle selects it."""
+    T = board.placement.T_robot_board
+    R, t = T[:3, :3], T[:3, 3]
+    o = R.T @ (np.asarray(ray_origin, dtype=float) - t)
+    d = R.T @ np.asarray(ray_direction, dtype=float)
+    best: tuple[float, int] | None = None
+    for f in board.fixtures:
+        g = board.fixture_geometry[f.type]
+        r = max(g.radius_m, g.length_m / 2.0)
+        c = board.grid.xy_of_hole(f.hole)
+        # Closest approach of the ray to the fixture's axis, then check the height.
+        oc = o[:2] - c
+        a = float(d[0] ** 2 + d[1] ** 2)
+        if a < 1e-12:
+            continue
+        b = float(oc @ d[:2])
+        disc = b * b - a * (float(oc @ oc) - r * r)
+        if disc < 0:
+            continue
+        for s_hit in ((-b - np.sqrt(disc)) / a, (-b + np.sqrt(disc)) / a):
+            z = o[2] + s_hit * d[2]
+            if s_hit > 0 and 0.0 <= z <= g.height_m:
+                if best is None or s_hit < best[0]:
+                    best = (float(s_hit), f.id)
+                break
+        # The top cap: the ray meets z = h inside the radius.
+        if abs(d[2]) > 1e-12:
+            s_top = (g.height_m - o[2]) / d[2]
+            p = o[:2] + s_top * d[:2]
+            if s_top > 0 and float(np.hypot(*(p - c))) <= r and (best is None or s_top < best[0]):
+                best = (float(s_top), f.id)
+    return None if best is None else best[1]
+
+
+def open_board_with_autosave(
+    path: Path, autosave: AutosaveStore | None, *, restore: bool = True
+) -> tuple[Board, str | None, list[st.Notice]]:
+    """Read a board file, or its autosave when one exists (the edits of a crashed or
+    closed session). Returns (board, route text or None, notices for the operator)."""
+    board = load_board(path)
+    path = resolve_board_path(path).resolve()
+    if autosave is None or not restore:
+        return board, None, []
+    restored = autosave.load(path, board.name)
+    if restored is None:
+        return board, None, []
+    rb = restored.board
+    if rb.image_path() is not None and rb.image_path() == board.image_path():
+        rb = rb.with_(image=board.image)  # the autosave holds the same photo by absolute path
+    if rb == board and restored.route_text == board.routes.get("default", restored.route_text):
+        return board, None, []
+    note = st.Notice(
+        None,
+        "Restored unsaved edits",
+        f"from {restored.saved_at}; 'Revert to file' discards them",
+        "yellow",
+    )
+    return rb, restored.route_text, [note]
+
+
+def write_board_with_photo(board: Board, path: Path) -> Path:
+    """Save a board file; its photo is copied beside it (as ``overhead<ext>``) unless it is
+    already there, so the saved folder is complete on its own."""
+    target = Path(path)
+    if target.suffix != ".json":
+        target = target / "board.json"
+    img = board.image_path()
+    if img is not None and img.is_file():
+        dest_dir = target.parent.resolve()
+        if img.resolve().parent != dest_dir:
+            dest_dir.mkdir(parents=True, exist_ok=True)
+            dest = dest_dir / f"overhead{img.suffix.lower()}"
+            shutil.copyfile(img, dest)
+            board = board.with_(image=dest.name)
+        else:
+            board = board.with_(image=img.name)
+    return save_board(board, target)

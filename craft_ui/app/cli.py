@@ -1,0 +1,164 @@
+"""``craft-ui serve`` and ``craft-ui preview``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from craft_ui.board import load_board, resolve_board_path
+
+from .errors import AppError
+from .services import default_services, load_photo
+
+log = logging.getLogger("craft_ui.app")
+
+_OPEN_HOSTS = {"0.0.0.0", "::", ""}
+
+
+def _planner_params(pairs: list[str]) -> Any:
+    from craft_ui.planner.params import PlannerParams, parse_param_overrides
+
+    overrides = parse_param_overrides(pairs)
+    return PlannerParams().with_(**overrides) if overrides else PlannerParams()
+
+
+def run_preview(args: argparse.Namespace) -> int:
+    """Write the pre-run plan preview (top view over the photo) as a PNG."""
+    from craft_ui.planner import build_plan_for_board
+
+    from .preview import render_preview
+    from .services import trace_with_perception
+
+    board = load_board(args.board)
+    route = board.route(args.route)
+    photo = None
+    trace = None
+    if board.image_path() is not None:
+        photo = load_photo(board.image_path())  # type: ignore[arg-type]
+        if board.camera is not None:
+            trace = trace_with_perception(board, photo, route)
+    initial = None
+    if trace is not None and trace.status == "complete":
+        import numpy as np
+
+        initial = np.asarray(trace.points_xy_m, dtype=float)
+    plan = build_plan_for_board(
+        board,
+        route,
+        params=_planner_params(getattr(args, "param", []) or []),
+        planner=getattr(args, "planner", "craft"),
+        initial_cable=initial,
+    )
+    img = render_preview(board, route, plan, photo_rgb=photo.rgb if photo else None, trace=trace)
+    out = Path(args.output)
+    if out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        raise AppError(f"-o {out}: write a .png (or .jpg) file")
+    if out.parent and not out.parent.exists():
+        raise AppError(f"-o {out}: folder {str(out.parent)!r} does not exist")
+    ok, buf = cv2.imencode(out.suffix.lower(), img)
+    if not ok:
+        raise AppError(f"-o {out}: could not encode the image")
+    try:
+        out.write_bytes(buf.tobytes())
+    except OSError as err:
+        raise AppError(f"-o {out}: cannot write: {err.strerror}") from None
+    print(f"wrote {out} ({img.shape[1]}×{img.shape[0]} px, {len(plan.steps)} steps, route {route})")
+    return 0
+
+
+def _execution_extension(args: argparse.Namespace) -> Any:
+    """The execution panel for ``--backend sim|real`` (``craft_ui.app.execution``)."""
+    if args.backend == "none":
+        return None
+    try:
+        execution = importlib.import_module("craft_ui.app.execution")
+    except ImportError as err:
+        raise AppError(
+            f"--backend {args.backend}: the execution panel is not available ({err}); "
+            "serve with --backend none to annotate and preview only"
+        ) from None
+    make = getattr(execution, "execution_extension", None)
+    if make is None:
+        raise AppError(
+            f"--backend {args.backend}: craft_ui.app.execution has no execution_extension(args); "
+            "serve with --backend none"
+        )
+    return make(args)
+
+
+def build_app(
+    board_arg: str | None,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    extensions: tuple[Any, ...] = (),
+    autosave_root: Path | None = None,
+    verbose: bool = False,
+) -> Any:
+    """A running :class:`~craft_ui.app.app.OperatorApp` for a board (its autosave restored),
+    on a new viser server. The caller stops it (``app.close(); app.server.stop()``)."""
+    import viser
+
+    from . import state as st
+    from .app import OperatorApp, open_board_with_autosave
+    from .autosave import AutosaveStore
+    from .robot_model import yumi_home_meshes
+
+    path = resolve_board_path(board_arg).resolve()
+    store = AutosaveStore(autosave_root)
+    board, route_text, notices = open_board_with_autosave(path, store)
+    services = default_services()
+    state, effects = st.initial_state(board, services, source_path=path, route_text=route_text)
+    server = viser.ViserServer(host=host, port=port, label="craft_ui", verbose=verbose)
+    server.gui.configure_theme(
+        control_width="large", show_share_button=False, brand_color=(40, 110, 235)
+    )
+    return OperatorApp(
+        server,
+        state,
+        services,
+        autosave=store,
+        robot_meshes=yumi_home_meshes(),
+        extensions=extensions,
+        initial_effects=(*notices, *effects),
+    )
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    """Serve the operator GUI until interrupted."""
+    if args.host in _OPEN_HOSTS or not args.host.startswith(("127.", "localhost", "::1")):
+        sys.stderr.write(
+            f"WARNING: serving on {args.host or 'every interface'}: anyone who can reach this "
+            "machine on the network can drive the robot from their browser. Use the default "
+            "--host 127.0.0.1 unless the network is trusted.\n"
+        )
+    if not 0 <= args.port <= 65535:
+        raise AppError(f"--port {args.port}: give a port number from 0 to 65535")
+    ext = _execution_extension(args)
+    app = build_app(args.board, host=args.host, port=args.port, extensions=(ext,) if ext else ())
+    port = app.server.get_port()
+    shown = "127.0.0.1" if args.host in _OPEN_HOSTS else args.host
+    if port != args.port:
+        sys.stderr.write(f"port {args.port} is busy; using {port}\n")
+    print(
+        f"craft-ui: open http://{shown}:{port}/  (board {app.state.board.name}; Ctrl+C stops)",
+        flush=True,
+    )
+    if app.last_autosave is None and app.autosave is not None:
+        log.info("edits autosave to %s", app.autosave.root)
+    stop = threading.Event()
+    try:
+        stop.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.close()
+        app.server.stop()
+    return 0

@@ -1,0 +1,75 @@
+"""The files panel: open a ready-made board, upload a board or a photo, save, download,
+revert to the file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from craft_ui.board import static_board_names
+
+from . import state as st
+
+if TYPE_CHECKING:
+    from .app import OperatorApp
+
+_PHOTO_TYPES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+
+
+class FilesPanel:
+    def __init__(self, app: OperatorApp) -> None:
+        gui = app.server.gui
+        self.app = app
+        names = static_board_names() or ["(none)"]
+        with gui.add_folder("Board file"):
+            self.status = gui.add_markdown("")
+            self.board = gui.add_dropdown("Ready-made board", names, initial_value=names[0])
+            self.open = gui.add_button("Open board")
+            self.upload_board = gui.add_upload_button(
+                "Upload board.json", mime_type="application/json"
+            )
+            self.upload_photo = gui.add_upload_button("Upload overhead photo", mime_type="image/*")
+            self.save_path = gui.add_text(
+                "Save to", "", hint="path of the board.json to write on the server"
+            )
+            self.save = gui.add_button("Save")
+            self.download = gui.add_button("Download board.json")
+            self.revert = gui.add_button("Revert to file", hint="discard the autosaved edits")
+
+        app.on_gui(self.open, lambda e: app.request_open_static(self.board.value, e))
+        app.on_gui(
+            self.save, lambda e: st.SaveBoard(Path(self.save_path.value).expanduser(), client_id=e)
+        )
+        app.on_gui(self.download, lambda e: st.DownloadBoard(client_id=e))
+        app.on_gui(self.revert, app.request_revert)
+
+        @self.upload_board.on_upload
+        def _(event) -> None:
+            f = event.target.value
+            app.request_open_upload(f.name, f.content, event.client_id)
+
+        @self.upload_photo.on_upload
+        def _(event) -> None:
+            f = event.target.value
+            suffix = Path(f.name).suffix.lower()
+            if suffix not in _PHOTO_TYPES:
+                app.notify(
+                    event.client_id, "Not a photo", f"{f.name}: upload a PNG or JPEG image", "red"
+                )
+                return
+            app.request_photo_upload(f.name, f.content, event.client_id)
+
+    def sync(self, s: st.AppState) -> None:
+        src = str(s.source_path) if s.source_path else "uploaded"
+        photo = (
+            "no photo" if s.photo is None else f"photo {s.photo.size_px[0]}×{s.photo.size_px[1]}"
+        )
+        if s.photo is not None and s.board.camera is None:
+            photo += " (not calibrated)"
+        self.status.content = (
+            f"**{s.board.name}** · {len(s.board.fixtures)} fixtures · {photo}\n\n"
+            f"from `{src}` · edits autosaved"
+        )
+        if not self.save_path.value and s.source_path is not None:
+            self.app.set_widget(self.save_path, str(s.source_path))
+        self.revert.disabled = s.source_path is None

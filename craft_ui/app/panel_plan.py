@@ -1,0 +1,91 @@
+"""The plan panel: the Plan button, the timeline (slider, play, step) and the current step."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from . import state as st
+
+if TYPE_CHECKING:
+    from .app import OperatorApp
+
+_ACTION_WORDS = {
+    "move": "moves (cable follows)",
+    "cage": "closes loosely (cable slides)",
+    "grip": "grips the cable",
+    "release": "opens",
+    "slide": "slides along the cable",
+}
+
+
+def step_md(s: st.AppState) -> str:
+    """The current step in words: index, primitive, fixture, arm, role, action, target."""
+    if s.plan is None:
+        if s.plan_problem:
+            return f"**No plan**: {s.plan_problem}"
+        return "No plan yet: press **Plan**."
+    stp = s.current_step
+    if stp is None:
+        return "The plan has no steps."
+    p = stp.pose
+    return (
+        f"**Step {stp.index + 1} / {len(s.plan.steps)}** · {stp.phase} · {stp.primitive}\n\n"
+        f"**{stp.arm}** arm ({stp.role}) at **F{stp.fixture}** (route item {stp.item}) "
+        f"{_ACTION_WORDS.get(stp.action, stp.action)}\n\n"
+        f"target x = {p.x_m * 1000:.0f} mm, y = {p.y_m * 1000:.0f} mm, z = {p.z_m * 1000:.0f} mm, "
+        f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s"
+    )
+
+
+class PlanPanel:
+    def __init__(self, app: OperatorApp) -> None:
+        gui = app.server.gui
+        self.app = app
+        with gui.add_folder("Plan preview"):
+            self.plan = gui.add_button("Plan", color="blue")
+            self.summary = gui.add_markdown("")
+            self.slider = gui.add_slider(
+                "Step", min=0, max=1, step=1, initial_value=0, disabled=True
+            )
+            self.prev = gui.add_button("◀ Step back", disabled=True)
+            self.next = gui.add_button("Step forward ▶", disabled=True)
+            self.playing = gui.add_checkbox("Play", False, disabled=True)
+            self.rate = gui.add_slider(
+                "Steps per second", min=0.5, max=10.0, step=0.5, initial_value=2.0
+            )
+            self.current = gui.add_markdown("")
+        app.on_gui(self.plan, lambda e: st.RequestPlan(client_id=e))
+        app.on_gui(self.slider, lambda e: st.SetStep(int(self.slider.value), client_id=e))
+        app.on_gui(self.prev, lambda e: st.StepBy(-1, client_id=e))
+        app.on_gui(self.next, lambda e: st.StepBy(1, client_id=e))
+        app.on_gui(self.playing, lambda e: st.SetPlaying(bool(self.playing.value), client_id=e))
+
+    @property
+    def steps_per_s(self) -> float:
+        return float(self.rate.value)
+
+    def sync(self, s: st.AppState) -> None:
+        n = 0 if s.plan is None else len(s.plan.steps)
+        has = n > 0
+        self.plan.disabled = s.route is None
+        # A one-step slider needs max > min in the browser; pin it at 1 and disable it.
+        new_max = max(n - 1, 1)
+        if self.slider.max != new_max:
+            self.slider.max = new_max
+        self.slider.disabled = n < 2
+        self.app.set_widget(self.slider, s.step_index)
+        self.prev.disabled = not has or s.step_index <= 0
+        self.next.disabled = not has or s.step_index >= n - 1
+        self.playing.disabled = not has
+        self.app.set_widget(self.playing, s.playing)
+        if s.plan is None:
+            self.summary.content = ""
+        else:
+            arms = {a: sum(1 for x in s.plan.steps if x.arm == a) for a in ("left", "right")}
+            notes = "".join(f"\n\n_{note}_" for note in s.plan.notes)
+            self.summary.content = (
+                f"{n} steps ({s.plan.planner}): left {arms['left']} "
+                f"(<span style='color:#286ee8'>blue</span>), right {arms['right']} "
+                f"(<span style='color:#eb4632'>red</span>){notes}"
+            )
+        self.current.content = step_md(s)

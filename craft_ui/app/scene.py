@@ -1,0 +1,330 @@
+"""Scene drawing: turns :class:`~craft_ui.app.state.AppState` snapshots into viser nodes.
+
+:class:`SceneView` only draws. :meth:`SceneView.draw` compares the new snapshot with the
+one it drew last and touches only the parts that changed (one fixture added redraws one
+fixture), inside ``server.atomic()`` so a change lands in the browser in one piece.
+
+Scene tree (world = robot frame, metres)::
+
+    /robot                 the YuMi at home (the simulator's model)
+    /board                 the board frame, at ``board.placement``
+      /plate | /raw_photo  board texture (photo warped through H, or the drawn hole grid);
+                           the raw photo while calibrating
+      /fixtures/f<id>      one group per fixture, with its label
+      /selection           ring round the selected fixture
+      /route/flat, /route/3d   the desired route over the photo and at cable height
+      /trace               the traced cable and the chosen grasp points
+      /plan/<arm>/...      waypoints per arm, pose frames, phase labels; /plan/current
+      /calib               calibration references and the pending click
+    /execution             reserved for the execution panel
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import viser
+
+from craft_ui.board import Board, Fixture
+from craft_ui.planner import Plan
+
+from .board_view import (
+    PlateExtent,
+    drawn_plate_texture,
+    plate_extent,
+    points_to_segments,
+    raw_photo_geometry,
+    route_path_xy,
+    warp_photo_to_board,
+    yaw_to_wxyz,
+)
+from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
+from .robot_model import RobotMesh
+from .state import AppState
+
+ARM_RGB: dict[str, tuple[int, int, int]] = {"left": (40, 110, 235), "right": (235, 70, 50)}
+ROUTE_RGB = (250, 200, 0)
+TRACE_RGB = (20, 200, 220)
+ROUTE_LIFT_M = 0.0008
+"""The flat route is drawn just above the plate, so it is never hidden inside it."""
+
+
+def _plate_key(s: AppState) -> tuple[object, ...]:
+    return (s.board.grid, s.photo, s.board.camera, s.mode)
+
+
+class SceneView:
+    """Draws snapshots into a viser scene (the server's, so every browser sees the same)."""
+
+    def __init__(
+        self, server: viser.ViserServer, *, robot_meshes: tuple[RobotMesh, ...] = ()
+    ) -> None:
+        self.server = server
+        self.scene = server.scene
+        self._last: AppState | None = None
+        self._fixtures_drawn: dict[int, Fixture] = {}
+        self._robot_meshes = robot_meshes
+        self.extent: PlateExtent | None = None
+        self.T_board_from_raw_photo: np.ndarray | None = None
+        """While calibrating: the 3×3 map from raw photo pixels to board (x, y, 1)."""
+
+    def draw(self, s: AppState) -> None:
+        """Bring the scene up to date with ``s``."""
+        last = self._last
+        with self.server.atomic():
+            if last is None:
+                self._draw_robot()
+            if last is None or last.board.placement != s.board.placement:
+                T = s.board.placement.T_robot_board
+                self.scene.add_frame(
+                    "/board",
+                    show_axes=False,
+                    position=tuple(T[:3, 3]),
+                    wxyz=yaw_to_wxyz(math.radians(s.board.placement.yaw_deg)),
+                )
+            if last is None or _plate_key(last) != _plate_key(s):
+                self._draw_plate(s)
+            if last is None or last.board != s.board or last.selected != s.selected:
+                self._draw_fixtures(s.board)
+                self._draw_selection(s)
+            if last is None or last.route != s.route or last.board != s.board:
+                self._draw_route(s)
+            if last is None or last.trace != s.trace:
+                self._draw_trace(s)
+            if last is None or last.plan is not s.plan:
+                self._draw_plan(s.plan)
+            if last is None or last.plan is not s.plan or last.step_index != s.step_index:
+                self._draw_current_step(s)
+            if last is None or (last.calib_points, last.calib_pending_uv, last.mode) != (
+                s.calib_points,
+                s.calib_pending_uv,
+                s.mode,
+            ):
+                self._draw_calibration(s)
+        self._last = s
+
+    # -- parts ------------------------------------------------------------------------
+
+    def _draw_robot(self) -> None:
+        self.scene.add_frame("/robot", show_axes=False)
+        if not self._robot_meshes:
+            self.scene.add_frame("/robot/base", axes_length=0.1, axes_radius=0.004)
+            self.scene.add_label("/robot/base/label", "YuMi base", position=(0.0, 0.0, 0.12))
+            return
+        for k, m in enumerate(self._robot_meshes):
+            self.scene.add_mesh_simple(
+                f"/robot/geoms{k}", m.vertices, m.faces, color=m.rgb, flat_shading=False
+            )
+
+    def _draw_plate(self, s: AppState) -> None:
+        ext = plate_extent(s.board)
+        self.extent = ext
+        self.scene.remove_by_name("/board/plate")
+        self.scene.remove_by_name("/board/raw_photo")
+        self.T_board_from_raw_photo = None
+        if s.mode == "calibrate" and s.photo is not None:
+            rw, rh, T = raw_photo_geometry(ext, s.photo.size_px)
+            self.T_board_from_raw_photo = T
+            cx, cy = ext.centre_xy_m
+            self.scene.add_image(
+                "/board/raw_photo",
+                s.photo.rgb,
+                rw,
+                rh,
+                format="jpeg",
+                jpeg_quality=90,
+                position=(cx, cy, 0.0),
+                receive_shadow=False,
+                cast_shadow=False,
+            )
+            return
+        if s.photo is not None and s.board.camera is not None:
+            tex = warp_photo_to_board(s.photo.rgb, s.board.camera.H, ext)
+            fmt = "jpeg"
+        else:
+            tex = drawn_plate_texture(s.board, ext)
+            fmt = "png"
+        cx, cy = ext.centre_xy_m
+        self.scene.add_image(
+            "/board/plate",
+            tex,
+            ext.width_m,
+            ext.height_m,
+            format=fmt,
+            jpeg_quality=90,
+            position=(cx, cy, 0.0),
+            receive_shadow=False,
+            cast_shadow=False,
+        )
+
+    def _draw_fixtures(self, board: Board) -> None:
+        want = {f.id: f for f in board.fixtures}
+        for fid in list(self._fixtures_drawn):
+            if fid not in want:
+                self.scene.remove_by_name(f"/board/fixtures/f{fid}")
+                del self._fixtures_drawn[fid]
+        for fid, f in want.items():
+            if (
+                self._fixtures_drawn.get(fid) == f
+                and self._last is not None
+                and (self._last.board.fixture_geometry == board.fixture_geometry)
+            ):
+                continue
+            g = board.fixture_geometry[f.type]
+            x, y = board.grid.xy_of_hole(f.hole)
+            name = f"/board/fixtures/f{fid}"
+            self.scene.add_frame(
+                name,
+                show_axes=False,
+                position=(float(x), float(y), 0.0),
+                wxyz=yaw_to_wxyz(f.yaw_rad),
+            )
+            mesh = fixture_mesh(f.type, g)
+            self.scene.add_mesh_simple(
+                f"{name}/body",
+                np.asarray(mesh.vertices, np.float32),
+                np.asarray(mesh.faces, np.int32),
+                color=FIXTURE_RGB[f.type],
+            )
+            self.scene.add_label(
+                f"{name}/label",
+                f"F{fid}",
+                position=(0.0, 0.0, g.height_m + 0.012),
+                font_screen_scale=0.9,
+                anchor="bottom-center",
+            )
+            self._fixtures_drawn[fid] = f
+
+    def _draw_selection(self, s: AppState) -> None:
+        f = s.selected_fixture
+        if f is None:
+            self.scene.remove_by_name("/board/selection")
+            return
+        g = s.board.fixture_geometry[f.type]
+        x, y = s.board.grid.xy_of_hole(f.hole)
+        r = max(g.radius_m, g.length_m / 2.0) + 0.004
+        ring = ring_mesh(r, 0.0025)
+        self.scene.add_mesh_simple(
+            "/board/selection",
+            np.asarray(ring.vertices, np.float32),
+            np.asarray(ring.faces, np.int32),
+            color=(255, 230, 0),
+            position=(float(x), float(y), 0.0006),
+        )
+
+    def _draw_route(self, s: AppState) -> None:
+        if s.route is None or len(s.route) < 2:
+            self.scene.remove_by_name("/board/route")
+            return
+        xy = route_path_xy(s.board, s.route)
+        flat = np.concatenate([xy, np.full((len(xy), 1), ROUTE_LIFT_M)], axis=1)
+        # In 3D the cable runs at about half a peg's height, where the wraps hold it.
+        z_cable = 0.5 * min(g.height_m for g in s.board.fixture_geometry.values())
+        lifted = np.concatenate([xy, np.full((len(xy), 1), z_cable)], axis=1)
+        self.scene.add_line_segments(
+            "/board/route/flat", points_to_segments(flat), colors=ROUTE_RGB, thickness=0.0025
+        )
+        self.scene.add_line_segments(
+            "/board/route/3d", points_to_segments(lifted), colors=(255, 150, 0), thickness=0.003
+        )
+
+    def _draw_trace(self, s: AppState) -> None:
+        self.scene.remove_by_name("/board/trace")
+        tr = s.trace
+        if tr is None or len(tr.points_xy_m) < 2:
+            return
+        xy = np.asarray(tr.points_xy_m, dtype=float)
+        pts = np.concatenate([xy, np.full((len(xy), 1), 0.0015)], axis=1)
+        self.scene.add_line_segments(
+            "/board/trace/cable", points_to_segments(pts), colors=TRACE_RGB, thickness=0.002
+        )
+        for name, grasp in (("follow", tr.grasp_follow), ("lead", tr.grasp_lead)):
+            if grasp is None:
+                continue
+            gx, gy = grasp.xy_m
+            self.scene.add_frame(
+                f"/board/trace/grasp_{name}",
+                axes_length=0.02,
+                axes_radius=0.0015,
+                position=(gx, gy, 0.002),
+                wxyz=yaw_to_wxyz(grasp.yaw_rad),
+            )
+            self.scene.add_label(
+                f"/board/trace/grasp_{name}/label", f"grasp {name}", position=(0.0, 0.0, 0.01)
+            )
+
+    def _draw_plan(self, plan: Plan | None) -> None:
+        self.scene.remove_by_name("/board/plan")
+        if plan is None or not plan.steps:
+            return
+        for arm in ("left", "right"):
+            steps = [st for st in plan.steps if st.arm == arm]
+            if not steps:
+                continue
+            pos = np.array([st.pose.xyz for st in steps], dtype=np.float32)
+            wxyz = np.array([yaw_to_wxyz(st.pose.yaw_rad) for st in steps], dtype=np.float32)
+            rgb = ARM_RGB[arm]
+            if len(pos) >= 2:
+                self.scene.add_line_segments(
+                    f"/board/plan/{arm}/path", points_to_segments(pos), colors=rgb, thickness=0.0015
+                )
+            self.scene.add_batched_axes(
+                f"/board/plan/{arm}/frames", wxyz, pos, axes_length=0.012, axes_radius=0.0008
+            )
+            self.scene.add_point_cloud(
+                f"/board/plan/{arm}/points", pos, colors=rgb, point_size=0.004, point_shape="circle"
+            )
+            for st in steps:
+                if st.phase.startswith("G") or st.action in ("grip", "release"):
+                    self.scene.add_label(
+                        f"/board/plan/{arm}/labels/s{st.index}",
+                        st.phase,
+                        position=(st.pose.x_m, st.pose.y_m, st.pose.z_m + 0.004),
+                        font_screen_scale=0.7,
+                        anchor="bottom-left",
+                    )
+
+    def _draw_current_step(self, s: AppState) -> None:
+        st = s.current_step
+        if st is None:
+            self.scene.remove_by_name("/board/plan_current")
+            return
+        rgb = ARM_RGB[st.arm]
+        name = "/board/plan_current"
+        self.scene.add_frame(
+            name,
+            axes_length=0.03,
+            axes_radius=0.0018,
+            position=st.pose.xyz,
+            wxyz=yaw_to_wxyz(st.pose.yaw_rad),
+        )
+        # Two jaws across the gripper's x axis: open, caging (loose) or gripping (shut).
+        gap = {"release": 0.03, "cage": 0.012, "grip": 0.006}.get(st.action, 0.02)
+        for side in (1, -1):
+            self.scene.add_box(
+                f"{name}/jaw{'p' if side > 0 else 'n'}",
+                color=rgb,
+                dimensions=(0.008, 0.004, 0.025),
+                position=(0.0, side * gap / 2.0, 0.0125),
+            )
+        self.scene.add_label(
+            f"{name}/label",
+            f"{st.index}: {st.phase} {st.action}",
+            position=(0.0, 0.0, 0.035),
+            anchor="bottom-center",
+        )
+
+    def _draw_calibration(self, s: AppState) -> None:
+        self.scene.remove_by_name("/board/calib")
+        if s.mode != "calibrate" or self.T_board_from_raw_photo is None:
+            return
+        T = self.T_board_from_raw_photo
+        marks = [(p.uv_px, f"({p.hole[0]}, {p.hole[1]})", (0, 200, 0)) for p in s.calib_points]
+        if s.calib_pending_uv is not None:
+            marks.append((s.calib_pending_uv, "?", (255, 60, 60)))
+        for k, (uv, text, rgb) in enumerate(marks):
+            x, y, w = T @ (uv[0], uv[1], 1.0)
+            pos = (float(x / w), float(y / w), 0.001)
+            self.scene.add_icosphere(f"/board/calib/p{k}", radius=0.003, color=rgb, position=pos)
+            self.scene.add_label(f"/board/calib/p{k}/label", text, position=(0.0, 0.0, 0.006))

@@ -1,0 +1,103 @@
+"""The real services behind :class:`~craft_ui.app.state.Services`: the planner, photo
+reading, and the perception tracer where ``craft_ui.annotate`` provides one."""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from craft_ui.board import Board, Route
+from craft_ui.planner import Plan
+
+from .errors import PhotoError
+from .state import CableTrace, Grasp, Photo, Services
+
+log = logging.getLogger(__name__)
+
+
+def load_photo(path: Path) -> Photo:
+    """Read an image file as RGB.
+
+    Raises:
+        PhotoError: the file is missing or is not an image OpenCV can read.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise PhotoError(
+            f'photo {str(p)!r} does not exist; fix the board\'s "image" or upload the photo'
+        )
+    data = np.fromfile(p, dtype=np.uint8)
+    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if bgr is None:
+        raise PhotoError(f"photo {str(p)!r} is not a readable image; use a PNG or JPEG")
+    return Photo(
+        path=p.resolve(),
+        rgb=np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8),
+        mtime_ns=p.stat().st_mtime_ns,
+    )
+
+
+def plan_with_planner(board: Board, route: Route, trace: CableTrace | None) -> Plan:
+    """The CRAFT planner for (board, route), from the traced cable when there is one."""
+    from craft_ui import planner
+
+    build = getattr(planner, "build_plan_for_board", None)
+    if build is None:
+        from .errors import AppError
+
+        raise AppError("this installation has no planner (craft_ui.planner.build_plan_for_board)")
+    initial = None
+    if trace is not None and trace.status == "complete" and len(trace.points_xy_m) >= 2:
+        initial = np.asarray(trace.points_xy_m, dtype=float)
+    return build(board, route, initial_cable=initial)
+
+
+def _grasp(obj: Any) -> Grasp | None:
+    if obj is None:
+        return None
+    xy = getattr(obj, "xy_m", None)
+    if xy is None:
+        return None
+    yaw = getattr(obj, "yaw_rad", None)
+    if yaw is None:
+        yaw = math.radians(float(getattr(obj, "yaw_deg", 0.0)))
+    return Grasp((float(xy[0]), float(xy[1])), float(yaw), float(getattr(obj, "arc_m", 0.0)))
+
+
+def perception_tracer() -> Any:
+    """``craft_ui.annotate.trace_cable`` where perception provides it, else None."""
+    try:
+        from craft_ui import annotate
+    except ImportError:
+        return None
+    return getattr(annotate, "trace_cable", None)
+
+
+def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace | None:
+    """The cable traced from F0 in the photo (``craft_ui.annotate.trace_cable``), with the
+    initial grasps for the route's F1 and F2; None where perception is not installed."""
+    trace = perception_tracer()
+    if trace is None:
+        return None
+    result = trace(photo.rgb, board, route=route)
+    pts = np.asarray(result.points_board_m, dtype=float).reshape(-1, 2)
+    return CableTrace(
+        status=str(result.status),
+        points_xy_m=tuple((float(x), float(y)) for x, y in pts),
+        grasp_follow=_grasp(result.grasp_follow),
+        grasp_lead=_grasp(result.grasp_lead),
+    )
+
+
+def default_services() -> Services:
+    """Planner, photo reader and (where installed) the tracer."""
+    return Services(
+        plan=plan_with_planner,
+        load_photo=load_photo,
+        trace=trace_with_perception if perception_tracer() is not None else None,
+    )

@@ -1,0 +1,88 @@
+"""Shared fixtures of the GUI tests: boards, a photo with a known homography, services."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from craft_ui.app.services import load_photo
+from craft_ui.app.state import Services
+from craft_ui.board import Board, Camera, load_board, save_board
+from craft_ui.planner import Plan, Pose, Step, difficulty
+
+# A camera looking straight down with the image rotated 90° against the board and
+# mildly tilted: u grows with board y, v with board x, so a wrong orientation shows.
+H_TEST = np.array([[0.0, 1500.0, 60.0], [1400.0, 0.0, 40.0], [0.0, 0.15, 1.0]])
+
+
+def photo_of(board: Board, H: np.ndarray, size_px: tuple[int, int] = (900, 700)) -> np.ndarray:
+    """An RGB photo of the board through H: grey plate, dark holes, a red disc on every
+    fixture's hole, so the warped texture can be checked against the hole positions."""
+    w, h = size_px
+    img = np.full((h, w, 3), 30, np.uint8)
+    corners = np.array([[-0.02, -0.02], [0.38, -0.02], [0.38, 0.51], [-0.02, 0.51]])
+    uv = _project(H, corners)
+    cv2.fillPoly(img, [np.round(uv).astype(np.int32)], (200, 200, 190))
+    for xy in board.grid.holes_xy():
+        u, v = _project(H, xy[None])[0]
+        cv2.circle(img, (round(u), round(v)), 3, (70, 70, 70), -1)
+    for f in board.fixtures:
+        u, v = _project(H, board.grid.xy_of_hole(f.hole)[None])[0]
+        cv2.circle(img, (round(u), round(v)), 8, (220, 30, 30), -1)
+    return img
+
+
+def _project(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    p = np.concatenate([xy, np.ones((len(xy), 1))], axis=1) @ H.T
+    return p[:, :2] / p[:, 2:3]
+
+
+@pytest.fixture
+def board() -> Board:
+    return load_board("demo_tier2")
+
+
+@pytest.fixture
+def photo_board(tmp_path: Path, board: Board) -> Board:
+    """demo_tier2 with a synthetic photo and its true homography, saved under tmp_path."""
+    img = photo_of(board, H_TEST)
+    cv2.imwrite(str(tmp_path / "overhead.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    cam = Camera(
+        H_pixel_from_board=tuple(tuple(float(v) for v in r) for r in H_TEST),  # type: ignore[arg-type]
+        image_size_px=(img.shape[1], img.shape[0]),
+    )
+    b = board.with_(image="overhead.png", camera=cam)
+    path = save_board(b, tmp_path / "board.json")
+    return load_board(path)
+
+
+def line_plan(board: Board, route, trace) -> Plan:
+    """A test double of the planner: two steps per route item, alternating arms."""
+    steps = []
+    for k, item in enumerate(route.items[1:], start=1):
+        x, y = board.xy_of(item.fixture_id)
+        for phase in ("G1", "G2"):
+            steps.append(
+                Step(
+                    index=len(steps),
+                    arm="right" if k % 2 else "left",
+                    role="lead",
+                    primitive="unimanual",
+                    fixture=item.fixture_id,
+                    item=k,
+                    phase=phase,
+                    action="move",
+                    pose=Pose(float(x), float(y), 0.05, math.pi / 4),
+                    speed_m_s=0.1,
+                )
+            )
+    return Plan(str(route), "craft", tuple(steps), difficulty(board, route))
+
+
+@pytest.fixture
+def services() -> Services:
+    return Services(plan=line_plan, load_photo=load_photo, trace=None)

@@ -1,0 +1,192 @@
+"""The GUI's rules, driven through intents on the pure reducer (no viser)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from craft_ui.app import state as st
+from craft_ui.app.state import AppState, Notice, Services, initial_state, reduce
+from craft_ui.board import Board, FixtureType
+
+
+def run(s: AppState, services: Services, *intents: st.Intent) -> tuple[AppState, list[st.Effect]]:
+    effects: list[st.Effect] = []
+    for it in intents:
+        out = reduce(s, it, services)
+        s = out.state
+        effects.extend(out.effects)
+    return s, effects
+
+
+def notes(effects: list[st.Effect]) -> list[Notice]:
+    return [e for e in effects if isinstance(e, Notice)]
+
+
+def hole_xy(board: Board, i: int, j: int) -> tuple[float, float]:
+    x, y = board.grid.xy_of_hole((i, j))
+    return (float(x), float(y))
+
+
+def test_click_places_fixture_snapped_to_nearest_hole(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    x, y = hole_xy(board, 5, 7)
+    s, eff = run(
+        s, services, st.SetNewFixture(FixtureType.U_CLIP, 30.0), st.Click((x + 0.004, y - 0.005))
+    )
+    f = s.board.fixtures.by_id(4)
+    assert (f.type, f.hole, f.yaw_deg) == (FixtureType.U_CLIP, (5, 7), 30.0)
+    assert s.selected == 4 and not eff
+
+
+def test_click_off_board_changes_nothing_and_says_so(board: Board, services: Services) -> None:
+    s0, _ = initial_state(board, services)
+    s, eff = run(s0, services, st.Click((-0.5, 0.1), client_id=3))
+    assert s.board == s0.board
+    assert len(eff) == 1 and isinstance(eff[0], Notice) and eff[0].client_id == 3
+    assert "off the board" in notes(eff)[0].title
+
+
+def test_ids_reuse_smallest_free_and_peg_has_no_yaw(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.SetNewFixture(FixtureType.PEG, 45.0), st.Click(hole_xy(board, 3, 3)))
+    assert s.board.fixtures.by_id(4).yaw_deg is None
+    s, _ = run(s, services, st.DeleteFixture(2), st.Click(hole_xy(board, 4, 4)))
+    assert s.board.fixtures.by_id(2).hole == (4, 4)
+
+
+def test_click_on_fixture_selects_and_move_mode_moves(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.Click(hole_xy(board, 20, 15)))
+    assert s.selected == 1 and len(s.board.fixtures) == 4
+    s, _ = run(s, services, st.SetClickAction("move"), st.Click(hole_xy(board, 21, 16)))
+    assert s.board.fixtures.by_id(1).hole == (21, 16)
+
+
+def test_f0_cannot_be_deleted_or_retyped(board: Board, services: Services) -> None:
+    s0, _ = initial_state(board, services)
+    s, eff = run(s0, services, st.DeleteFixture(0), st.SetFixtureType(0, FixtureType.PEG))
+    assert s.board == s0.board
+    assert [e.body for e in eff if isinstance(e, Notice)] and all(
+        "F0" in e.body for e in eff if isinstance(e, Notice)
+    )
+
+
+def test_undo_redo_restore_boards_and_routes(board: Board, services: Services) -> None:
+    s0, _ = initial_state(board, services)
+    s1, eff = run(s0, services, st.DeleteFixture(3))
+    # The default route used fixture 3: set aside, reported, and the typed route flags it.
+    assert "default" not in s1.board.routes and any(
+        "set aside" in e.title for e in eff if isinstance(e, Notice)
+    )
+    assert s1.route_problem is not None and s1.route_problem.item == 3
+    s2, _ = run(s1, services, st.Undo())
+    assert s2.board == s0.board and s2.route is not None
+    s3, _ = run(s2, services, st.Redo())
+    assert s3.board == s1.board
+
+
+def test_retype_and_yaw(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.SetFixtureType(1, FixtureType.C_CLIP), st.SetFixtureYaw(1, 450.0))
+    f = s.board.fixtures.by_id(1)
+    assert f.type is FixtureType.C_CLIP and f.yaw_deg == 90.0
+    s, _ = run(s, services, st.SetFixtureType(1, FixtureType.PEG))
+    assert s.board.fixtures.by_id(1).yaw_deg is None
+    s2, eff = run(s, services, st.SetFixtureYaw(1, 10.0))
+    assert s2.board == s.board and eff
+
+
+def test_route_errors_point_at_item_and_difficulty_updates(
+    board: Board, services: Services
+) -> None:
+    s, _ = initial_state(board, services)
+    assert s.difficulty is not None and s.difficulty.tier == 2
+    s, _ = run(s, services, st.SetRouteText("0, 1, +2"))
+    assert s.route is None and s.route_problem is not None
+    assert s.route_problem.item == 1 and s.route_problem.span == (3, 4)
+    assert "needs a sign" in s.route_problem.message
+    s, _ = run(s, services, st.SetRouteText("0, -1, +2"))
+    assert s.route is not None and s.difficulty is not None
+
+
+def test_plan_timeline_and_stale_plan_dropped(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, eff = run(s, services, st.RequestPlan())
+    assert s.plan is not None and any(
+        isinstance(e, Notice) and e.title == "Plan ready" for e in eff
+    )
+    n = len(s.plan.steps)
+    s, _ = run(s, services, st.SetStep(99))
+    assert s.step_index == n - 1
+    s, _ = run(s, services, st.StepBy(-2), st.SetPlaying(True))
+    assert s.playing
+    for _ in range(n):
+        s, _ = run(s, services, st.Tick())
+    assert s.step_index == n - 1 and not s.playing
+    s, _ = run(s, services, st.Click(hole_xy(board, 2, 30)))
+    assert s.plan is None
+
+
+def test_plan_refused_while_route_is_bad(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, eff = run(s, services, st.SetRouteText("0, 7"), st.RequestPlan())
+    assert s.plan is None and any("no fixture 7" in e.body for e in eff if isinstance(e, Notice))
+
+
+def test_control_one_client_at_a_time(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.ClientJoined(client_id=1), st.ClientJoined(client_id=2))
+    s, _ = run(s, services, st.SetRouteText("0, -1", client_id=1))
+    assert s.controller == 1
+    s2, eff = run(s, services, st.SetRouteText("0, +1", client_id=2))
+    assert s2.route_text == "0, -1" and notes(eff)[0].client_id == 2
+    assert "watching" in notes(eff)[0].title
+    s3, eff = run(s2, services, st.TakeControl(client_id=2), st.SetRouteText("0, +1", client_id=2))
+    assert s3.controller == 2 and s3.route_text == "0, +1"
+    assert {e.client_id for e in eff if isinstance(e, Notice)} == {1, 2}
+    s4, _ = run(s3, services, st.ClientLeft(client_id=2))
+    assert s4.controller is None and s4.clients == frozenset({1})
+
+
+def test_calibration_fits_homography_and_applies(photo_board: Board, services: Services) -> None:
+    from tests.app.conftest import H_TEST, _project
+
+    s, _ = initial_state(photo_board.with_(camera=None), services)
+    assert s.mode == "calibrate" and s.needs_calibration
+    holes = [(1, 1), (30, 1), (30, 40), (1, 40), (15, 20)]
+    for hole in holes[:3]:
+        u, v = _project(H_TEST, photo_board.grid.xy_of_hole(hole)[None])[0]
+        s, _ = run(s, services, st.Click(None, (float(u), float(v))), st.AddCalibPoint(hole))
+    s_bad, eff = run(s, services, st.ApplyCalibration())
+    assert s_bad.board.camera is None and "at least 4" in notes(eff)[0].body
+    for hole in holes[3:]:
+        u, v = _project(H_TEST, photo_board.grid.xy_of_hole(hole)[None])[0]
+        s, _ = run(s, services, st.Click(None, (float(u) + 0.3, float(v))), st.AddCalibPoint(hole))
+    fit = s.calib_fit
+    assert fit is not None and 0.0 < fit.rms_px < 0.5
+    s, eff = run(s, services, st.ApplyCalibration())
+    assert s.board.camera is not None and s.mode == "annotate"
+    assert s.board.camera.reprojection_error_px == pytest.approx(fit.rms_px)
+    assert np.allclose(s.board.camera.H / s.board.camera.H[2, 2], H_TEST, rtol=1e-3, atol=0.5)
+
+
+def test_calibration_click_outside_photo_refused(photo_board: Board, services: Services) -> None:
+    s, _ = initial_state(photo_board.with_(camera=None), services)
+    s2, eff = run(s, services, st.Click(None, (-5.0, 10.0)))
+    assert s2.calib_pending_uv is None and eff
+
+
+def test_save_writes_typed_route_as_default(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, eff = run(s, services, st.SetRouteText("0, +1, -2"), st.DownloadBoard())
+    dl = eff[-1]
+    assert isinstance(dl, st.SendDownload) and b'"default": "0, +1, -2"' in dl.content
+
+
+def test_missing_photo_is_reported_not_fatal(board: Board, services: Services) -> None:
+    b = dataclasses.replace(board, image="nowhere.png")
+    s, eff = initial_state(b, services)
+    assert s.photo is None and any("does not exist" in e.body for e in eff if isinstance(e, Notice))
