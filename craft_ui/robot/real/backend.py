@@ -231,6 +231,10 @@ class YuMiBackend:
         times = [t for ch in self._channels.values() if (t := ch.state().last_tx_monotonic_s)]
         return max(times) if times else None
 
+    def command_times(self, arm: Arm) -> list[float]:
+        """``time.monotonic()`` of the arm's most recent EGM commands (for benchmarks)."""
+        return self._channels[arm].recent_tx_times()
+
     @property
     def commands_sent(self) -> int:
         return sum(ch.state().tx_count for ch in self._channels.values())

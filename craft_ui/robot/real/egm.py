@@ -9,6 +9,7 @@ trajectory by one period rather than skipping a sample.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import socket
@@ -119,6 +120,7 @@ class EgmChannel:
         self._tx = 0
         self._last_rx: float | None = None
         self._last_tx: float | None = None
+        self._tx_times: collections.deque[float] = collections.deque(maxlen=8192)
         self._motors_on = False
         self._rapid_running = False
         self._streaming = False
@@ -201,6 +203,11 @@ class EgmChannel:
             self._traj_i = 0
             self._traj_done = done
             return done
+
+    def recent_tx_times(self) -> list[float]:
+        """``time.monotonic()`` of the most recent commands sent (up to 8192), oldest first."""
+        with self._lock:
+            return list(self._tx_times)
 
     def state(self) -> ChannelState:
         with self._lock:
@@ -311,6 +318,7 @@ class EgmChannel:
                 self._q_cmd = np.array(q_cmd, dtype=float)
                 self._tx += 1
                 self._last_tx = time.monotonic()
+                self._tx_times.append(self._last_tx)
 
 
 def angle_error_rad(a: npt.ArrayLike, b: npt.ArrayLike) -> float:
