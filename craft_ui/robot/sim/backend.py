@@ -477,6 +477,9 @@ class SimBackend:
             )
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
+        if not follow:
+            self._move_joints(sc, arm, q_goal, target, yaw1, speed)
+            return
         ik = sc.ik[arm]
         posture = ik.posture_rad.copy()
         ik.set_posture(q_goal)
@@ -522,6 +525,37 @@ class SimBackend:
             if self._tracking_error(sc, arm) < 0.001:
                 break
             self._command(sc, arm, target, yaw_now)
+            self._tick(sc)
+        self._check_tracking(sc, arm)
+
+    def _move_joints(
+        self, sc: SimScene, arm: Arm, q_goal: Array, target: Array, yaw: float, speed: float
+    ) -> None:
+        """A free move (nothing held): interpolate the joints to the IK solution of the target,
+        minimum-jerk, taking as long as the TCP distance at ``speed`` or the joint velocity
+        limits need. Only a held cable needs the straight Cartesian line."""
+        q0 = self._q_cmd[arm].copy()
+        dist = float(np.linalg.norm(target - self._cmd_pos[arm]))
+        dt = self.config.control_period_s
+        vmax = sc.ik[arm].vmax
+        # The minimum-jerk peak speed is 1.875 times the mean.
+        t_joint = float(np.max(1.875 * np.abs(q_goal - q0) / vmax))
+        n = max(math.ceil(max(dist / speed, t_joint, dt) / dt), 1)
+        lead = 120.0 / 3000.0
+        for k in range(1, n + 1):
+            q_prev = self._q_cmd[arm]
+            q = q0 + min_jerk(k / n) * (q_goal - q0)
+            self._q_cmd[arm] = q
+            with sc.lock:
+                sc.data.ctrl[sc.arm_act[arm]] = q + lead * (q - q_prev) / dt
+            self._tick(sc)
+        self._cmd_pos[arm] = target.copy()
+        self._cmd_yaw[arm] = yaw
+        for _ in range(30):
+            if self._tracking_error(sc, arm) < 0.001:
+                break
+            with sc.lock:
+                sc.data.ctrl[sc.arm_act[arm]] = q_goal
             self._tick(sc)
         self._check_tracking(sc, arm)
 

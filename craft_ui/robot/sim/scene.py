@@ -353,9 +353,15 @@ def scene_xml(
     # Board: top surface at z = 0.
     half = (nx / 2.0 + BOARD_MARGIN_M, ny / 2.0 + BOARD_MARGIN_M)
     parts.append(
-        f'<geom name="board" type="box" size="{half[0]} {half[1]} 0.01" pos="{cx} {cy} -0.01" '
+        f'<geom name="board" type="box" size="{half[0]} {half[1]} 0.005" pos="{cx} {cy} -0.0049" '
         f'contype="1" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001" solref="{solref}" '
         f'solimp="0.95 0.99 0.001" rgba="0.93 0.93 0.9 1"/>'
+    )
+    # The table the board stands on: a long cable may lie beyond the board's edge.
+    parts.append(
+        f'<geom name="table" type="plane" size="1.5 1.5 0.1" pos="{cx} {cy} 0" '
+        f'contype="1" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001" solref="{solref}" '
+        f'solimp="0.95 0.99 0.001" rgba="0.55 0.55 0.58 1"/>'
     )
     holes = board.grid.holes_xy()
     for x, y in holes:
@@ -463,10 +469,7 @@ def build_scene(
         n_vertices=n_vertices,
     )
     _index(sc)
-    try:
-        lay = random_cable_lay(board, seed)
-    except ValueError as err:
-        raise SimError(str(err)) from None
+    lay = _cable_lay(board, seed)
     _lay_cable(sc, lay)
     for arm in ARMS:
         p_board = board.placement.board_from_robot(READY_TCP_ROBOT_M[arm])
@@ -485,6 +488,18 @@ def build_scene(
     if settle:
         sc.step(round(config.settle_s / config.timestep_s))
     return sc
+
+
+def _cable_lay(board: Board, seed: int) -> Array:
+    """The seeded random lay; a long cable on a crowded board may not fit within the default
+    margin, so it is then allowed to spill further onto the table around the board."""
+    last: ValueError | None = None
+    for margin in (0.06, 0.12, 0.2):
+        try:
+            return random_cable_lay(board, seed, margin_m=margin)
+        except ValueError as err:
+            last = err
+    raise SimError(f"{last}; use a shorter cable or fewer fixtures")
 
 
 def _index(sc: SimScene) -> None:

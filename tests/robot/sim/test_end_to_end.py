@@ -1,0 +1,43 @@
+"""One whole simulated routing run of a tier-1 board, and the ``craft-ui sim`` command."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from craft_ui.board import load_board
+from craft_ui.cli import main
+from craft_ui.planner import difficulty
+from craft_ui.robot.sim import simulate_route
+
+
+@pytest.mark.slow
+def test_tier1_board_routes_completely_in_time() -> None:
+    board = load_board("tier1_clip")
+    assert difficulty(board, board.route()).tier == 1
+    t0 = time.perf_counter()
+    run = simulate_route(board, None, planner="craft", seed=0, gripper="craft")
+    wall = time.perf_counter() - t0
+    assert run.failure is None, run.failure
+    assert run.routed == (True, True)
+    assert run.completion_ratio == 1.0
+    assert run.execution_time_s > 5.0  # the motions took simulated time
+    assert wall < 120.0
+
+
+def test_sim_command_rejects_a_bad_route_with_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["sim", "tier1_clip", "--route", "0, 7", "--json"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "no fixture 7" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_sim_command_prints_the_design_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["sim", "tier1_clip", "--route", "0, +1", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"routed", "completion_ratio", "execution_time_s", "wall_time_s", "failure"}
+    assert len(out["routed"]) == 1 and isinstance(out["routed"][0], bool)

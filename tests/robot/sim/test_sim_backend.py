@@ -1,0 +1,210 @@
+"""The simulated backend: IK reach and limits, caging vs gripping, stop() from a thread."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from craft_ui.board import Arrangement, Board, Fixture, FixtureType, Grid
+from craft_ui.geometry import arc_lengths, point_at_arc
+from craft_ui.planner.plan import Pose, Step
+from craft_ui.robot.backend import BackendError, GripperState
+from craft_ui.robot.sim import SimBackend, build_scene, render_overhead, yumi
+from craft_ui.robot.sim.ik import ArmIk, tool_down_rotation
+
+
+def _board() -> Board:
+    return Board(
+        name="sim-test",
+        grid=Grid(30, 40, 0.0125),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (2, 4), 0.0),
+                Fixture(1, FixtureType.PEG, (22, 30)),
+            )
+        ),
+    )
+
+
+def test_yumi_forward_kinematics_matches_the_urdf_home_tcp() -> None:
+    ik = ArmIk("right")
+    p, _ = ik.fk(yumi.abb_home_rad("right"))
+    # notes/mujoco.md §2.2: home TCP of the right arm from the URDF (mesh model and ikpy).
+    np.testing.assert_allclose(p, (0.1029, -0.1527, 0.2394), atol=5e-4)
+
+
+def test_ik_reaches_a_board_target_within_limits() -> None:
+    ik = ArmIk("right")
+    target = np.array([0.35, -0.15, 0.03])
+    res = ik.solve(target, tool_down_rotation(0.4), yumi.abb_home_rad("right"))
+    assert res.ok, res
+    q = np.asarray(res.q_rad)
+    assert np.all(q >= ik.lower - 1e-9) and np.all(q <= ik.upper + 1e-9)
+    p, _ = ik.fk(q)
+    assert np.linalg.norm(p - target) < 2e-3
+
+
+def test_ik_reports_an_unreachable_target() -> None:
+    ik = ArmIk("right")
+    res = ik.solve((0.9, -0.2, 0.02), tool_down_rotation(0.0), yumi.abb_home_rad("right"))
+    assert not res.ok
+    assert res.position_error_m > 0.1
+
+
+def test_ik_step_respects_velocity_limits() -> None:
+    ik = ArmIk("right")
+    q0 = np.asarray(yumi.abb_home_rad("right"))
+    dt = 0.01
+    q1 = ik.step(q0, np.array([0.4, -0.2, 0.02]), tool_down_rotation(0.0), dt)
+    assert np.all(np.abs(q1 - q0) <= ik.vmax * dt * 1.001)
+
+
+@pytest.fixture(scope="module")
+def backend() -> SimBackend:
+    b = SimBackend(_board(), seed=1)
+    b.connect()
+    return b
+
+
+def test_unreachable_step_fails_clearly_and_moves_nothing(backend: SimBackend) -> None:
+    before = backend.state()
+    far = Step(0, "right", "lead", "unimanual", 1, 1, "G3", "move", Pose(0.30, -0.45, 0.05), 0.1)
+    res = backend.execute(far)
+    assert not res.ok and not res.stopped
+    assert res.failure is not None and "right arm" in res.failure
+    after = backend.state()
+    np.testing.assert_allclose(
+        after.arms["right"].joints_rad, before.arms["right"].joints_rad, atol=1e-3
+    )
+
+
+def _vertex_at_gripper(backend: SimBackend) -> int:
+    """Index of the cable vertex nearest the right gripper's TCP."""
+    cable = backend.cable_xyz()
+    tcp = np.array(backend.state().arms["right"].tcp.xyz)
+    return int(np.argmin(np.linalg.norm(cable - tcp, axis=1)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("action", ["cage", "grip"])
+def test_caged_cable_slides_and_gripped_cable_does_not(action: str) -> None:
+    b = SimBackend(_board(), seed=1)
+    with b:
+        cable = b.cable_xyz()
+        exit_xy = cable[0, :2]
+        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+        s0 = float(arc_lengths(cable)[k])
+        p, _ = point_at_arc(cable, s0)
+        u = (p[:2] - exit_xy) / np.linalg.norm(p[:2] - exit_xy)
+        if action == "cage":
+            # Pull away from F0 to s0 + 6 cm: an inextensible cable must run through the jaws.
+            end_xy = exit_xy + u * (s0 + 0.06)
+        else:
+            # Toward F0, where there is slack: a pinched cable moves with the gripper.
+            end_xy = p[:2] - 0.05 * u
+        steps = [
+            Step(0, "right", "lead", "initial", 1, 1, "G0", action, Pose(p[0], p[1], 0.0), 0.15),  # type: ignore[arg-type]
+            Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.05), 0.1),
+            Step(
+                2,
+                "right",
+                "lead",
+                "initial",
+                1,
+                1,
+                "G2",
+                "slide",
+                Pose(end_xy[0], end_xy[1], 0.05),
+                0.1,
+            ),
+        ]
+        first = b.execute(steps[0])
+        assert first.ok, first.failure
+        # The material point of the cable that is in the jaws now...
+        k_grasp = _vertex_at_gripper(b)
+        for st in steps[1:]:
+            r = b.execute(st)
+            assert r.ok, r.failure
+        expected = GripperState.CAGE if action == "cage" else GripperState.GRIP
+        assert b.state().arms["right"].gripper is expected
+        # ... is still there when gripped, and has run out of the jaws when caged.
+        tcp = np.array(b.state().arms["right"].tcp.xyz)
+        offset = float(np.linalg.norm(b.cable_xyz()[k_grasp] - tcp))
+        if action == "cage":
+            assert offset > 0.04
+        else:
+            assert offset < 0.015
+        x, y, _ = b.state().arms["right"].tcp.xyz
+        rel = b.execute(
+            Step(3, "right", "lead", "initial", 1, 1, "G3", "release", Pose(x, y, 0.1), 0.1)
+        )
+        assert rel.ok and b.state().arms["right"].gripper is GripperState.OPEN
+
+
+def test_closing_on_nothing_is_reported(backend: SimBackend) -> None:
+    # A board-level grasp far from any cable: the jaws close on air.
+    cable = backend.cable_xyz()
+    spot = np.array([0.30, 0.05])
+    assert np.min(np.linalg.norm(cable[:, :2] - spot, axis=1)) > 0.05
+    res = backend.execute(
+        Step(0, "left", "follow", "initial", 1, 1, "GF", "cage", Pose(spot[0], spot[1], 0.0), 0.15)
+    )
+    assert not res.ok and res.failure is not None and "closed on nothing" in res.failure
+    backend.execute(
+        Step(
+            1,
+            "left",
+            "follow",
+            "initial",
+            1,
+            1,
+            "GF",
+            "release",
+            Pose(spot[0], spot[1], 0.08),
+            0.15,
+        )
+    )
+
+
+def test_stop_from_another_thread_halts_a_running_step() -> None:
+    b = SimBackend(_board(), seed=1)
+    with b:
+        x, y, z = b.state().arms["right"].tcp.xyz
+        slow = Step(0, "right", "lead", "unimanual", 1, 1, "G1", "move", Pose(x + 0.1, y, z), 0.01)
+        out: list = []
+        worker = threading.Thread(target=lambda: out.append(b.execute(slow)))
+        worker.start()
+        deadline = time.monotonic() + 20
+        while not b.state().moving and time.monotonic() < deadline:
+            time.sleep(0.002)
+        time.sleep(0.1)
+        t_stop = b.state().time_s
+        b.stop()
+        worker.join(5.0)
+        assert not worker.is_alive()
+        assert out[0].stopped and not out[0].ok
+        # Halted at once: at most one control period of simulated time after stop().
+        assert b.state().time_s - t_stop <= 0.05
+        with pytest.raises(BackendError):
+            b.execute(slow)
+        b.connect()
+        assert b.execute(
+            Step(1, "right", "lead", "unimanual", 1, 1, "G1", "move", Pose(x, y, z + 0.01), 0.1)
+        ).ok
+
+
+def test_render_overhead_maps_fixtures_to_their_pixels() -> None:
+    board = _board()
+    sc = build_scene(board, 0, settle=False)
+    rgb, H = render_overhead(sc, 320, 240)
+    assert rgb.shape == (240, 320, 3) and rgb.dtype == np.uint8
+    xy = board.xy_of(1)
+    u, v, w = H @ np.array([xy[0], xy[1], 1.0])
+    # The peg (blue) is drawn where the homography says.
+    px = rgb[round(v / w), round(u / w)].astype(int)
+    assert px[2] > px[0] + 40, px
+    assert math.isfinite(float(np.sum(H)))
