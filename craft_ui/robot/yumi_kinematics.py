@@ -200,13 +200,14 @@ def solve_ik(
     T_robot_tcp_target: npt.NDArray[np.float64],
     q_seed_rad: npt.ArrayLike | None = None,
     *,
-    restarts: int = 6,
+    restarts: int = 12,
     **options: float,
 ) -> IKResult:
     """:func:`solve_ik_once`, retried from fixed perturbations of the ready pose if it fails.
 
-    DLS with clamped joint limits can stall against a limit; a few deterministic restarts
-    (and one without the posture pull) find the solution where there is one.
+    DLS with clamped joint limits can stall against a limit; deterministic restarts (the
+    seed without the posture pull, perturbations of the ready pose, then seeds anywhere
+    within the limits) find a solution where there is one, nearest branches first.
 
     Args:
         arm: which arm.
@@ -223,13 +224,16 @@ def solve_ik(
         return best
     rng = np.random.default_rng(0)
     for k in range(restarts):
-        seed = READY_RAD[arm] + rng.normal(0.0, 0.5, 7)
         opts = dict(options)
         if k == 0:
-            seed, opts["posture_gain"] = (
-                (READY_RAD[arm] if q_seed_rad is None else np.asarray(q_seed_rad)),
-                0.0,
-            )
+            seed = READY_RAD[arm] if q_seed_rad is None else np.asarray(q_seed_rad, dtype=float)
+            opts["posture_gain"] = 0.0
+        elif k < restarts // 2:
+            seed = READY_RAD[arm] + rng.normal(0.0, 0.5, 7)
+        else:
+            # Other elbow and wrist branches: anywhere within the limits.
+            seed = rng.uniform(JOINT_LOWER_RAD, JOINT_UPPER_RAD)
+            opts["posture_gain"] = 0.0
         r = solve_ik_once(arm, T_robot_tcp_target, seed, **opts)  # type: ignore[arg-type]
         if r.ok:
             return r
@@ -249,6 +253,7 @@ def solve_ik_once(
     damping: float = 0.05,
     max_step_rad: float = 0.2,
     posture_gain: float = 0.05,
+    posture_rad: npt.ArrayLike | None = None,
 ) -> IKResult:
     """Damped least-squares IK for one arm's TCP pose, joint limits by clamping.
 
@@ -264,13 +269,17 @@ def solve_ik_once(
         tol_rad: orientation tolerance, radians.
         damping: DLS damping λ (the solve is ``Jᵀ(JJᵀ + λ²I)⁻¹ e``).
         max_step_rad: largest joint change per iteration, radians.
-        posture_gain: weight of the null-space pull toward the ready pose.
+        posture_gain: weight of the null-space pull toward the posture.
+        posture_rad: the posture the null space is pulled toward; :data:`READY_RAD` if None.
+            Following a path, pulling toward the goal's solution keeps every waypoint on the
+            branch known to reach the goal.
 
     Returns:
         The best configuration found; ``ok`` says whether it meets the tolerances.
     """
     q = np.array(READY_RAD[arm] if q_seed_rad is None else q_seed_rad, dtype=float)
     q = np.clip(q, JOINT_LOWER_RAD, JOINT_UPPER_RAD)
+    posture = READY_RAD[arm] if posture_rad is None else np.asarray(posture_rad, dtype=float)
     p_target = T_robot_tcp_target[:3, 3]
     R_target = T_robot_tcp_target[:3, :3]
     lam2 = damping**2
@@ -297,7 +306,7 @@ def solve_ik_once(
         dq = J.T @ np.linalg.solve(JJt + lam2 * np.eye(6), e)
         # Null-space projector of the damped pseudo-inverse.
         J_pinv = J.T @ np.linalg.inv(JJt + 1e-6 * np.eye(6))
-        dq += (np.eye(7) - J_pinv @ J) @ (posture_gain * (READY_RAD[arm] - q))
+        dq += (np.eye(7) - J_pinv @ J) @ (posture_gain * (posture - q))
         step = float(np.max(np.abs(dq)))
         if step > max_step_rad:
             dq *= max_step_rad / step

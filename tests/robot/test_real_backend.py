@@ -33,7 +33,7 @@ def fake() -> Iterator[FakeYuMiController]:
 
 @pytest.fixture
 def robot(fake: FakeYuMiController, board: Board) -> Iterator[YuMiBackend]:
-    b = fake.backend(board, rws_timeout_s=0.3, watchdog_s=0.1)
+    b = fake.backend(board, rws_timeout_s=0.3)
     b.connect()
     yield b
     b.close()
@@ -261,3 +261,15 @@ def test_execute_before_connect_is_refused(board: Board) -> None:
         b.execute(_move(0, 0.25, 0.1, 0.06))
     b.close()
     b.close()
+
+
+def test_a_wrong_rws_password_is_a_clear_error(board: Board) -> None:
+    with FakeYuMiController(password="secret") as f:
+        b = f.backend(board, rws_timeout_s=0.3)
+        with pytest.raises(ControllerError, match="rejected the RWS login"):
+            b.connect()
+        b.close()
+        good = f.backend(board, rws_timeout_s=0.3, rws_password="secret")
+        good.connect()
+        assert f.rapid_running
+        good.close()

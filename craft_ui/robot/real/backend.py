@@ -296,7 +296,14 @@ class YuMiBackend:
     def _trajectory(
         self, step: Step, q_start: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64] | str:
-        """Joint samples, one per EGM period, of a straight TCP line to the step's pose."""
+        """Joint samples, one per EGM period, to the step's pose (or a one-line reason why not).
+
+        The goal is solved first (with restarts); the TCP then follows a straight line whose
+        waypoints are solved with the null space pulled toward the goal's solution, so the
+        path stays on the branch that reaches it. If no straight path exists (a joint limit
+        in the way), a joint-space move is used when its TCP stays inside the workspace and
+        no lower than the lower of its two ends.
+        """
         cfg = self.config
         arm = step.arm
         T0 = yk.fk(arm, q_start)
@@ -304,42 +311,44 @@ class YuMiBackend:
         yaw0 = yk.tool_yaw_rad(T0[:3, :3])
         p1 = self.board.placement.robot_from_board(step.pose.xyz)
         yaw1 = step.pose.yaw_rad + math.radians(self.board.placement.yaw_deg)
-        # Parallel jaws are symmetric: ψ and ψ + π cage the cable alike; turn the shorter way.
-        d_yaw = math.remainder(yaw1 - yaw0, math.pi)
         length_m = float(np.linalg.norm(p1 - p0))
         tilt = float(np.linalg.norm(T0[:3, 2] - np.array([0.0, 0.0, -1.0])))
+        # Parallel jaws are symmetric: ψ and ψ + π cage the cable alike; take the shorter
+        # turn, or the other one if only it is reachable.
+        d_short = math.remainder(yaw1 - yaw0, math.pi)
+        d_long = d_short - math.copysign(math.pi, d_short) if d_short != 0 else math.pi
+        if length_m < 1e-4 and abs(d_short) < math.radians(0.2) and tilt < 1e-3:
+            return np.empty((0, 7))
+        goal = None
+        d_yaw = d_short
+        for d in (d_short, d_long):
+            r = yk.solve_ik(arm, yk.tool_down_target(p1, yaw0 + d), q_start)
+            if r.ok:
+                goal, d_yaw = r, d
+                break
+        if goal is None:
+            x, y, z = step.pose.xyz
+            return (
+                f"step {step.index}: the {arm} arm cannot reach ({x:.3f}, {y:.3f}, {z:.3f}) m "
+                f"(board frame) at yaw {step.pose.yaw_deg:.0f}°"
+            )
         n = max(
             1,
             math.ceil(
                 max(length_m / cfg.waypoint_spacing_m, abs(d_yaw) / math.radians(1.0), tilt * 50)
             ),
         )
-        if length_m < 1e-4 and abs(d_yaw) < math.radians(0.2) and tilt < 1e-3:
-            return np.empty((0, 7))
-        waypoints = [q_start]
-        q = q_start
-        for k in range(1, n + 1):
-            s = k / n
-            T = yk.tool_down_target(p0 + s * (p1 - p0), yaw0 + s * d_yaw)
-            if k < n and tilt > 1e-3:
-                # Bring a tilted tool down gradually along the path.
-                R0 = T0[:3, :3]
-                T[:3, :3] = _slerp(R0, T[:3, :3], s)
-            r = yk.solve_ik(arm, T, q, restarts=0, max_iterations=60)
-            if not r.ok:
-                x, y, z = step.pose.xyz
-                return (
-                    f"step {step.index}: the {arm} arm cannot reach ({x:.3f}, {y:.3f}, {z:.3f}) m "
-                    f"(board frame) at yaw {step.pose.yaw_deg:.0f}° on a straight path "
-                    f"(IK error {1000 * r.position_error_m:.1f} mm)"
-                )
-            if angle_error_rad(r.q_rad, q) > 0.35:
-                return (
-                    f"step {step.index}: the {arm} arm's path to ({step.pose.x_m:.3f}, "
-                    f"{step.pose.y_m:.3f}) m flips its elbow or wrist; add a waypoint"
-                )
-            q = r.q_rad
-            waypoints.append(q)
+        waypoints = self._straight_path(arm, q_start, T0, p1, yaw0, d_yaw, tilt, n, goal.q_rad)
+        if waypoints is None and self._gripper[arm] is GripperState.OPEN:
+            # Only an empty gripper may leave the straight line: a held cable would be dragged.
+            waypoints = self._joint_path(arm, q_start, goal.q_rad, p0, p1)
+        if waypoints is None:
+            return (
+                f"step {step.index}: the {arm} arm has no safe path to ({step.pose.x_m:.3f}, "
+                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: a joint limit blocks the straight "
+                "line; add a waypoint"
+            )
+        n = len(waypoints) - 1
         Q = np.array(waypoints)
         # Time each segment by its slowest limit (TCP speed, joint speeds), then lay a
         # minimum-jerk profile over that time-distance: its peak rate is 1.875× the mean.
@@ -354,6 +363,63 @@ class YuMiBackend:
         tau = np.arange(1, ticks + 1) / ticks
         u = (10 * tau**3 - 15 * tau**4 + 6 * tau**5) * u_knots[-1]
         return np.stack([np.interp(u, u_knots, Q[:, k]) for k in range(7)], axis=1)
+
+    def _straight_path(
+        self,
+        arm: Arm,
+        q_start: npt.NDArray[np.float64],
+        T0: npt.NDArray[np.float64],
+        p1: npt.NDArray[np.float64],
+        yaw0: float,
+        d_yaw: float,
+        tilt: float,
+        n: int,
+        q_goal: npt.NDArray[np.float64],
+    ) -> list[npt.NDArray[np.float64]] | None:
+        """Joint waypoints of the straight TCP line, or None where it cannot be followed."""
+        p0 = T0[:3, 3]
+        waypoints = [q_start]
+        q = q_start
+        for k in range(1, n + 1):
+            s = k / n
+            T = yk.tool_down_target(p0 + s * (p1 - p0), yaw0 + s * d_yaw)
+            if k < n and tilt > 1e-3:
+                # Bring a tilted tool down gradually along the path.
+                T[:3, :3] = _slerp(T0[:3, :3], T[:3, :3], s)
+            last = k == n
+            r = yk.solve_ik_once(
+                arm,
+                T,
+                q,
+                max_iterations=200 if last else 60,
+                tol_m=1e-4 if last else 5e-4,
+                tol_rad=2e-3 if last else 1e-2,
+                posture_rad=q_goal,
+                posture_gain=0.1,
+            )
+            if not r.ok or angle_error_rad(r.q_rad, q) > 0.35:
+                return None
+            q = r.q_rad
+            waypoints.append(q)
+        return waypoints
+
+    def _joint_path(
+        self,
+        arm: Arm,
+        q_start: npt.NDArray[np.float64],
+        q_goal: npt.NDArray[np.float64],
+        p0: npt.NDArray[np.float64],
+        p1: npt.NDArray[np.float64],
+    ) -> list[npt.NDArray[np.float64]] | None:
+        """A joint-space line, if its TCP stays in the workspace and above the lower end."""
+        n = max(2, math.ceil(float(np.max(np.abs(q_goal - q_start))) / math.radians(1.0)))
+        z_min = min(float(p0[2]), float(p1[2])) - 1e-3
+        path = [q_start + (k / n) * (q_goal - q_start) for k in range(n + 1)]
+        for q in path:
+            p = yk.fk(arm, q)[:3, 3]
+            if p[2] < z_min or not self.board.workspace.contains_robot(p, tol_m=0.02):
+                return None
+        return path
 
     def _play(self, ch: EgmChannel, traj: npt.NDArray[np.float64]) -> str | None:
         cfg = self.config

@@ -18,10 +18,13 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import hashlib
 import heapq
+import hmac
 import json
 import logging
 import random
+import secrets
 import socket
 import threading
 import time
@@ -42,6 +45,7 @@ from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.real.backend import YuMiBackend, _tighten_gil_switch_interval
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import joints_from_egm, joints_to_egm
+from craft_ui.robot.real.errors import ControllerError
 
 log = logging.getLogger(__name__)
 # The generated protobuf module builds its classes at import time; pyright cannot see them.
@@ -92,6 +96,9 @@ class FakeYuMiController:
         seed: seed of the packet-drop draws.
         initial_q_rad: start joints per arm (physical order); the home pose by default.
         opmode: operating mode reported over RWS.
+        rws_port: the RWS port on 127.0.0.1 (0 picks a free one).
+        username: the RWS user (HTTP Digest authentication, as on the controller).
+        password: its password.
     """
 
     def __init__(
@@ -102,8 +109,15 @@ class FakeYuMiController:
         seed: int = 0,
         initial_q_rad: Mapping[Arm, npt.ArrayLike] | None = None,
         opmode: str = "AUTO",
+        rws_port: int = 0,
+        username: str = "Default User",
+        password: str = "robotics",
     ) -> None:
+        self.username = username
+        self.password = password
+        self._nonces: set[str] = set()
         self.period_s = period_s
+        self._rws_port_wanted = rws_port
         self.drop_probability = 0.0
         """Probability that any one EGM packet (either way) is lost."""
         self.lag_s = 0.0
@@ -138,7 +152,13 @@ class FakeYuMiController:
         if self._http is not None:
             return self
         _tighten_gil_switch_interval()
-        self._http = ThreadingHTTPServer((LOOPBACK, 0), _make_handler(self))
+        try:
+            self._http = ThreadingHTTPServer((LOOPBACK, self._rws_port_wanted), _make_handler(self))
+        except OSError as err:
+            raise ControllerError(
+                f"the fake controller cannot listen on {LOOPBACK}:{self._rws_port_wanted} "
+                f"({err.strerror}): choose another --rws-port"
+            ) from None
         self._http.daemon_threads = True
         t = threading.Thread(
             target=self._http.serve_forever,
@@ -187,6 +207,10 @@ class FakeYuMiController:
     def backend(self, board: Board, **config: Any) -> YuMiBackend:
         """A real backend wired to this fake: its RWS port, and EGM on free local ports.
 
+        The watchdog defaults to 0.5 s rather than 0.1 s: the fake shares the backend's
+        process (and GIL), and on a loaded machine its packets can be late by more than a
+        real controller's ever are.
+
         Args:
             board: the board the backend works on.
             **config: further :class:`~craft_ui.robot.real.config.YuMiConfig` fields.
@@ -197,6 +221,7 @@ class FakeYuMiController:
                 "rws_port": self.rws_port,
                 "egm_ports": {"left": 0, "right": 0},
                 "egm_period_s": self.period_s,
+                "watchdog_s": 0.5,
                 **config,
             }
         )
@@ -452,6 +477,34 @@ class FakeYuMiController:
             self.signals[f"cmd_GripperState_{side}"] = 0
 
 
+_REALM = "validusers@robapi.abb"
+
+
+def _md5(text: str) -> str:
+    return hashlib.md5(text.encode()).hexdigest()
+
+
+def _digest_ok(ctrl: FakeYuMiController, method: str, header: str | None) -> bool:
+    """Check an HTTP Digest (RFC 2617, MD5, qop=auth) Authorization header."""
+    if not header or not header.startswith("Digest "):
+        return False
+    fields = dict(
+        (k.strip(), v.strip().strip('"'))
+        for k, v in (part.split("=", 1) for part in header[7:].split(",") if "=" in part)
+    )
+    needed = ("username", "realm", "nonce", "uri", "response", "nc", "cnonce", "qop")
+    if any(k not in fields for k in needed) or fields["nonce"] not in ctrl._nonces:
+        return False
+    if fields["username"] != ctrl.username or fields["realm"] != _REALM:
+        return False
+    ha1 = _md5(f"{ctrl.username}:{_REALM}:{ctrl.password}")
+    ha2 = _md5(f"{method}:{fields['uri']}")
+    expected = _md5(
+        f"{ha1}:{fields['nonce']}:{fields['nc']}:{fields['cnonce']}:{fields['qop']}:{ha2}"
+    )
+    return hmac.compare_digest(expected, fields["response"])
+
+
 def _state(obj: dict[str, Any]) -> dict[str, Any]:
     return {"_embedded": {"_state": [obj]}}
 
@@ -472,10 +525,22 @@ def _make_handler(ctrl: FakeYuMiController) -> type[BaseHTTPRequestHandler]:
                 ctrl._closing.wait(2.0)
                 self.close_connection = True
                 return
-            url = urlsplit(self.path)
-            query = {k: v[0] for k, v in parse_qs(url.query).items()}
             length = int(self.headers.get("Content-Length") or 0)
             body = self.rfile.read(length).decode("utf-8") if length else ""
+            if not _digest_ok(ctrl, method, self.headers.get("Authorization")):
+                nonce = secrets.token_hex(16)
+                with ctrl._lock:
+                    ctrl._nonces.add(nonce)
+                self.send_response(401)
+                self.send_header(
+                    "WWW-Authenticate", f'Digest realm="{_REALM}", nonce="{nonce}", qop="auth"'
+                )
+                self.send_header("Content-Type", "text/plain")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
+            url = urlsplit(self.path)
+            query = {k: v[0] for k, v in parse_qs(url.query).items()}
             form = {k: v[0] for k, v in parse_qs(body).items()}
             status, payload = ctrl._rws(method, url.path, query, form)
             data = b"" if payload is None else json.dumps(payload).encode()

@@ -57,6 +57,11 @@ class RwsLink:
                 f"unexpected RWS reply to '{what}' from {url} ({err!r}): is this an IRC5 with RobotWare 6?"
             ) from None
         except Exception as err:
+            if "401" in str(err):
+                raise ControllerError(
+                    f"the controller at {url} rejected the RWS login of user "
+                    f"'{self._config.rws_user}': check rws_user and rws_password"
+                ) from None
             # abb_robot_client raises bare Exception for HTTP errors without a status body.
             raise ControllerError(f"RWS '{what}' at {url} failed: {err}") from None
 
