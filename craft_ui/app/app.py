@@ -431,7 +431,7 @@ class OperatorApp:
         centre = board.placement.robot_from_board((cx, cy, 0.0))
         cam = self.server.initial_camera
         # Look down at the board from above and in front of it, robot behind.
-        cam.position = tuple(centre + np.array([0.55, 0.0, 0.75]))
+        cam.position = tuple(centre + np.array([0.42, 0.0, 0.5]))
         cam.look_at = tuple(centre)
         cam.up = (0.0, 0.0, 1.0)
 

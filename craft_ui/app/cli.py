@@ -13,6 +13,7 @@ from typing import Any
 import cv2
 
 from craft_ui.board import load_board, resolve_board_path
+from craft_ui.errors import CraftError
 
 from .errors import AppError
 from .services import default_services, load_photo
@@ -43,7 +44,10 @@ def run_preview(args: argparse.Namespace) -> int:
     if board.image_path() is not None:
         photo = load_photo(board.image_path())  # type: ignore[arg-type]
         if board.camera is not None:
-            trace = trace_with_perception(board, photo, route)
+            try:
+                trace = trace_with_perception(board, photo, route)
+            except CraftError as err:
+                log.warning("cable not traced, planning with the default lay: %s", err)
     initial = None
     if trace is not None and trace.status == "complete":
         import numpy as np

@@ -88,4 +88,9 @@ class PlanPanel:
                 f"(<span style='color:#286ee8'>blue</span>), right {arms['right']} "
                 f"(<span style='color:#eb4632'>red</span>){notes}"
             )
-        self.current.content = step_md(s)
+        text = step_md(s)
+        if s.trace_problem:
+            text += f"\n\n_Cable not traced ({s.trace_problem}); the plan assumes the default lay._"
+        elif s.trace is not None:
+            text += f"\n\n_Cable traced from the photo: {s.trace.status}._"
+        self.current.content = text

@@ -155,6 +155,8 @@ class AppState:
         plan / plan_problem: the last plan for (board, route), dropped on any edit.
         step_index / playing: the timeline.
         trace: the cable traced in the photo, when perception is available.
+        trace_problem: why the cable could not be traced (the plan then assumes the
+            default lay).
         undo / redo: previous and undone boards.
         controller: the client id that holds control, or None.
         clients: connected client ids.
@@ -181,6 +183,7 @@ class AppState:
     step_index: int = 0
     playing: bool = False
     trace: CableTrace | None = None
+    trace_problem: str | None = None
     undo: tuple[Board, ...] = ()
     redo: tuple[Board, ...] = ()
     controller: int | None = None
@@ -882,11 +885,13 @@ def _route_head(route: Route | None) -> tuple[int, ...] | None:
 
 def _with_trace(s: AppState, services: Services) -> AppState:
     if services.trace is None or s.photo is None or s.board.camera is None:
-        return dataclasses.replace(s, trace=None)
+        return dataclasses.replace(s, trace=None, trace_problem=None)
     try:
-        return dataclasses.replace(s, trace=services.trace(s.board, s.photo, s.route))
-    except CraftError:
-        return dataclasses.replace(s, trace=None)
+        return dataclasses.replace(
+            s, trace=services.trace(s.board, s.photo, s.route), trace_problem=None
+        )
+    except CraftError as err:
+        return dataclasses.replace(s, trace=None, trace_problem=str(err))
 
 
 def _with_calib_points(s: AppState, pts: tuple[CalibPoint, ...]) -> AppState:

@@ -1,0 +1,265 @@
+"""The GUI on a real viser server, driven without a browser: rays, widgets, scene nodes,
+autosave and restore, uploads, save, the preview command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import viser
+
+from craft_ui.app import state as st
+from craft_ui.app.app import OperatorApp
+from craft_ui.app.autosave import AutosaveStore
+from craft_ui.app.cli import build_app, run_preview, run_serve
+from craft_ui.app.errors import AppError
+from craft_ui.board import Board, FixtureType, board_to_json, load_board
+
+
+@pytest.fixture
+def app(board: Board, services: st.Services, tmp_path: Path) -> Iterator[OperatorApp]:
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s, eff = st.initial_state(board, services, source_path=None)
+    a = OperatorApp(
+        server, s, services, autosave=AutosaveStore(tmp_path / "state"), initial_effects=eff
+    )
+    yield a
+    a.close()
+    server.stop()
+
+
+def ray_to_hole(board: Board, hole: tuple[int, int], *, offset=(0.25, 0.05, 0.6)):
+    x, y = board.grid.xy_of_hole(hole)
+    target = board.placement.robot_from_board((x, y, 0.0))
+    origin = target + np.asarray(offset)
+    return origin, (target - origin) / np.linalg.norm(target - origin)
+
+
+def node(app: OperatorApp, name: str) -> object | None:
+    return app.server.scene.get_handle_by_name(name)
+
+
+def test_click_ray_places_fixture_and_draws_it(app: OperatorApp) -> None:
+    b = app.state.board
+    app.fixtures.new_type.value = "u_clip"
+    app.fixtures.new_yaw.value = 90.0
+    app.enqueue(app.click_intent(*ray_to_hole(b, (6, 9))))
+    app.wait_idle()
+    f = app.state.board.fixtures.at_hole((6, 9))
+    assert f is not None and f.type is FixtureType.U_CLIP and f.yaw_deg == 90.0
+    assert node(app, f"/board/fixtures/f{f.id}/body") is not None
+    assert "| F4 ◀ | U-clip | (6, 9) | 90 |" in app.fixtures.table.content
+
+
+def test_click_off_board_notifies_and_changes_nothing(app: OperatorApp) -> None:
+    before = app.state.board
+    origin = np.array([0.3, 0.0, 0.5])
+    app.enqueue(app.click_intent(origin, (-1.0, 0.0, 0.0)))  # towards the horizon
+    app.enqueue(
+        app.click_intent(origin, np.array([0.9, 0.9, -0.1]) / np.linalg.norm([0.9, 0.9, -0.1]))
+    )
+    app.wait_idle()
+    assert app.state.board == before
+    assert [n.title for n in list(app.notices)[-2:]] == ["Click off the board"] * 2
+
+
+def test_selected_fixture_widgets_retype_move_and_delete(app: OperatorApp) -> None:
+    b = app.state.board
+    app.enqueue(app.click_intent(*ray_to_hole(b, b.fixtures.by_id(2).hole)))
+    app.wait_idle()
+    assert app.state.selected == 2 and app.fixtures.selected.value == "F2 C-clip"
+    app.fixtures.sel_yaw.value = 30.0
+    app.wait_idle()
+    assert app.state.board.fixtures.by_id(2).yaw_deg == 30.0
+    app.fixtures.click_action.value = "move the selected fixture"
+    app.enqueue(app.click_intent(*ray_to_hole(b, (13, 29))))
+    app.wait_idle()
+    assert app.state.board.fixtures.by_id(2).hole == (13, 29)
+    app.fixtures.delete.value = True  # a click
+    app.wait_idle()
+    assert 2 not in app.state.board.fixtures and node(app, "/board/fixtures/f2") is None
+    app.fixtures.undo.value = True
+    app.wait_idle()
+    assert (
+        app.state.board.fixtures.by_id(2).hole == (13, 29)
+        and node(app, "/board/fixtures/f2") is not None
+    )
+
+
+def test_route_text_updates_check_score_and_route_drawing(app: OperatorApp) -> None:
+    app.route.text.value = "0, 1, +2"
+    app.wait_idle()
+    assert "needs a sign" in app.route.status.content and "<mark" in app.route.status.content
+    assert node(app, "/board/route/flat") is None
+    app.route.text.value = "0, +1, -2, 3"
+    app.wait_idle()
+    assert "✔" in app.route.status.content and "tier" in app.route.score.content
+    assert node(app, "/board/route/flat") is not None and node(app, "/board/route/3d") is not None
+
+
+def test_plan_button_timeline_and_step_description(app: OperatorApp) -> None:
+    app.plan.plan.value = True
+    app.wait_idle()
+    plan = app.state.plan
+    assert plan is not None
+    assert (
+        node(app, "/board/plan/right/path") is not None
+        and node(app, "/board/plan/left/frames") is not None
+    )
+    assert app.plan.slider.max == len(plan.steps) - 1 and not app.plan.slider.disabled
+    app.plan.slider.value = 3
+    app.wait_idle()
+    assert app.state.step_index == 3 and "Step 4 /" in app.plan.current.content
+    app.plan.next.value = True
+    app.wait_idle()
+    assert app.state.step_index == 4 and app.plan.slider.value == 4
+    current = app.server.scene.get_handle_by_name("/board/plan_current")
+    assert current is not None and np.allclose(current.position, plan.steps[4].pose.xyz)
+
+
+def test_playback_advances_on_its_own(app: OperatorApp) -> None:
+    import time
+
+    app.plan.plan.value = True
+    app.plan.rate.value = 10.0
+    app.wait_idle()
+    app.plan.playing.value = True
+    time.sleep(0.6)
+    app.wait_idle()
+    assert app.state.step_index >= 3
+
+
+def test_watcher_edits_are_refused(app: OperatorApp) -> None:
+    app.enqueue(st.ClientJoined(client_id=11))
+    app.enqueue(st.ClientJoined(client_id=12))
+    app.enqueue(st.SetRouteText("0, +1", client_id=11))
+    app.enqueue(st.SetRouteText("0, -1", client_id=12))
+    app.enqueue(app.click_intent(*ray_to_hole(app.state.board, (3, 3)), client_id=12))
+    app.wait_idle()
+    assert app.state.controller == 11 and app.state.route_text == "0, +1"
+    assert app.state.board.fixtures.at_hole((3, 3)) is None
+    assert [n.client_id for n in app.notices if n.title == "You are watching"] == [12, 12]
+    # The shared widget shows the holder's text again, not the refused one.
+    assert app.route.text.value == "0, +1"
+    assert "browser #11" in app.control.info.content
+
+
+def test_every_edit_is_autosaved_and_restored(tmp_path: Path) -> None:
+    src = tmp_path / "b" / "board.json"
+    src.parent.mkdir()
+    src.write_text(board_to_json(load_board("demo_tier2")))
+    root = tmp_path / "state"
+    app = build_app(str(src), port=0, autosave_root=root)
+    try:
+        app.enqueue(st.SetNewFixture(FixtureType.PEG))
+        app.enqueue(app.click_intent(*ray_to_hole(app.state.board, (8, 8))))
+        app.enqueue(st.SetRouteText("0, -1, +4"))
+        app.wait_idle()
+        saved = app.last_autosave
+        assert saved is not None and saved.is_file()
+        doc = json.loads(saved.read_text())
+        assert doc["route_text"] == "0, -1, +4" and [8, 8] in [
+            f["hole"] for f in doc["board"]["fixtures"]
+        ]
+    finally:
+        app.close()
+        app.server.stop()
+    # A new session (after a crash or a closed tab) comes back with the edits.
+    app2 = build_app(str(src), port=0, autosave_root=root)
+    try:
+        app2.wait_idle()
+        assert app2.state.board.fixtures.at_hole((8, 8)) is not None
+        assert app2.state.route_text == "0, -1, +4"
+        assert any(n.title == "Restored unsaved edits" for n in app2.notices)
+        app2.request_revert(None)
+        app2.wait_idle()
+        assert app2.state.board.fixtures.at_hole((8, 8)) is None
+    finally:
+        app2.close()
+        app2.server.stop()
+    assert load_board(src).fixtures.at_hole((8, 8)) is None  # the file itself is untouched
+
+
+def test_upload_board_and_photo_then_calibrate_mode(app: OperatorApp, photo_board: Board) -> None:
+    assert photo_board.image_path() is not None
+    bad = b'{"schema": "craft_ui.board/1", "name": "x"}'
+    app.request_open_upload("x.json", bad, None)
+    app.wait_idle()
+    assert app.notices[-1].title == "Board not opened" and "grid" in app.notices[-1].body
+    text = board_to_json(load_board("tier1_pegs")).encode()
+    app.request_open_upload("board.json", text, None)
+    app.wait_idle()
+    assert app.state.board.name == "tier1_pegs" and app.state.source_path is None
+    app.request_photo_upload("top.png", photo_board.image_path().read_bytes(), None)  # type: ignore[union-attr]
+    app.wait_idle()
+    assert app.state.photo is not None and app.state.mode == "calibrate"
+    assert node(app, "/board/raw_photo") is not None and node(app, "/board/plate") is None
+    # A click on the raw photo records the pixel under it.
+    b = app.state.board
+    T = app.scene.T_board_from_raw_photo
+    assert T is not None
+    xy = T @ (450.0, 350.0, 1.0)
+    target = b.placement.robot_from_board((xy[0] / xy[2], xy[1] / xy[2], 0.0))
+    app.enqueue(app.click_intent(target + np.array([0.0, 0.0, 0.5]), (0, 0, -1.0)))
+    app.wait_idle()
+    assert app.state.calib_pending_uv is not None
+    assert np.allclose(app.state.calib_pending_uv, (450.0, 350.0), atol=1e-6)
+
+
+def test_save_writes_board_and_copies_photo(
+    app: OperatorApp, photo_board: Board, tmp_path: Path
+) -> None:
+    app.enqueue(st.LoadBoard(photo_board, None))
+    app.enqueue(st.SetRouteText("0, +1, -2, 3"))
+    out = tmp_path / "saved" / "board.json"
+    app.enqueue(st.SaveBoard(out))
+    app.wait_idle()
+    assert app.notices[-1].title == "Saved"
+    back = load_board(out)
+    assert back.routes["default"] == "0, +1, -2, 3" and back.image == "overhead.png"
+    assert (out.parent / "overhead.png").is_file() and back.camera == photo_board.camera
+    assert node(app, "/board/plate") is not None
+
+
+def test_save_to_unwritable_path_says_so(app: OperatorApp, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    app.enqueue(st.SaveBoard(blocker / "board.json"))
+    app.wait_idle()
+    assert app.notices[-1].title == "Not saved"
+
+
+def test_preview_command_writes_png(photo_board: Board, tmp_path: Path) -> None:
+    pytest.importorskip("craft_ui.planner.build")
+    out = tmp_path / "preview.png"
+    assert photo_board.source_dir is not None
+    args = argparse.Namespace(
+        board=str(photo_board.source_dir / "board.json"),
+        route=None,
+        planner="craft",
+        param=[],
+        output=str(out),
+    )
+    assert run_preview(args) == 0
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[0] > 700
+    # The route (yellow) is drawn over the photo near F1's hole.
+    args.output = str(tmp_path / "nope" / "p.png")
+    with pytest.raises(AppError, match="does not exist"):
+        run_preview(args)
+
+
+def test_serve_refuses_backend_without_execution_panel(capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("craft_ui.app.execution") is not None:
+        pytest.skip("the execution panel is installed")
+    args = argparse.Namespace(board=None, backend="sim", host="0.0.0.0", port=8080)
+    with pytest.raises(AppError, match="--backend sim"):
+        run_serve(args)
+    assert "anyone who can reach this machine" in capsys.readouterr().err

@@ -1,0 +1,162 @@
+"""The GUI in a real headless Chromium (Debian's /usr/bin/chromium through Playwright):
+the page loads offline, a click on the photo places a fixture on the hole, a typed route
+shows its score, Plan draws the waypoints and the timeline moves, a second browser
+watches. Screenshots go to test-artifacts/."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from craft_ui.app import testing as bt
+from craft_ui.app.app import OperatorApp
+from craft_ui.app.cli import build_app
+from craft_ui.board import Board
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        bt.chromium_path() is None, reason="Debian's chromium is not installed (/usr/bin/chromium)"
+    ),
+]
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with bt.browser() as b:
+        yield b
+
+
+@pytest.fixture
+def app(photo_board: Board, tmp_path: Path) -> Iterator[OperatorApp]:
+    assert photo_board.source_dir is not None
+    a = build_app(
+        str(photo_board.source_dir / "board.json"), port=0, autosave_root=tmp_path / "state"
+    )
+    # The default HDRI map stalls software WebGL for seconds; lights alone suffice here.
+    a.server.scene.configure_environment_map(None)
+    yield a
+    a.close()
+    a.server.stop()
+
+
+@pytest.fixture
+def page(app: OperatorApp, browser: Any) -> Iterator[bt.OfflinePage]:
+    p = bt.OfflinePage(browser, app.server.get_port())
+    p.open()
+    yield p
+    p.close()  # before the server stops, or stopping waits on keep-alive sockets
+
+
+def shot(page: Any, name: str) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / name))
+
+
+def only_client(app: OperatorApp, known: set[int] | None = None) -> Any:
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        clients = [
+            c for cid, c in app.server.get_clients().items() if not known or cid not in known
+        ]
+        if clients:
+            return clients[0]
+        time.sleep(0.05)
+    raise AssertionError("the browser never connected")
+
+
+def click_hole(app: OperatorApp, page: Any, client: Any, hole: tuple[int, int]) -> None:
+    b = app.state.board
+    x, y = b.grid.xy_of_hole(hole)
+    box = page.locator("canvas").first.bounding_box()
+    u, v = bt.project_to_screen(
+        client.camera,
+        b.placement.robot_from_board((x, y, 0.0)),
+        {"width": int(box["width"]), "height": int(box["height"])},
+    )
+    page.mouse.click(box["x"] + u, box["y"] + v)
+
+
+def top_view(app: OperatorApp, client: Any, height_m: float = 0.8) -> None:
+    b = app.state.board
+    c = b.placement.robot_from_board((*(np.array(b.grid.size_m) / 2.0), 0.0))
+    bt.set_top_view(client, c, height_m)
+    time.sleep(0.5)
+
+
+def test_page_offline_click_on_photo_places_fixture_on_hole(
+    app: OperatorApp, page: bt.OfflinePage
+) -> None:
+    client = only_client(app)
+    top_view(app, client)
+    click_hole(app, page.page, client, (5, 7))
+    bt.wait_node(page.page, "/board/fixtures/f4")
+    f = app.state.board.fixtures.by_id(4)
+    assert f.hole == (5, 7)
+    # The table in the panel lists it.
+    page.page.get_by_text("Fixtures", exact=True).click()
+    page.page.get_by_text("(5, 7)").first.wait_for()
+    shot(page.page, "gui_click_fixture.png")
+    # Zoomed on F1: the photo's red marker of F1 lies under the drawn peg.
+    xy = app.state.board.xy_of(1)
+    bt.set_top_view(client, app.state.board.placement.robot_from_board((xy[0], xy[1], 0.0)), 0.15)
+    time.sleep(0.8)
+    shot(page.page, "gui_photo_alignment_F1.png")
+    assert page.external_requests == []
+
+
+def test_route_typed_shows_score_plan_and_timeline(app: OperatorApp, page: bt.OfflinePage) -> None:
+    p = page.page
+    p.get_by_role("tab", name="Route & plan").click()
+    field = bt.gui_input(p, "Route")
+    field.fill("0, 1, +2")
+    field.press("Enter")
+    p.get_by_text("needs a sign", exact=False).first.wait_for(timeout=10_000)
+    field.fill("0, -1, +2, 3")
+    field.press("Enter")
+    p.get_by_text("route is valid", exact=False).wait_for(timeout=10_000)
+    p.get_by_text("tier 2", exact=False).first.wait_for()
+    p.get_by_role("button", name="Plan").click()
+    bt.wait_node(p, "/board/plan/right/path")
+    bt.wait_node(p, "/board/plan_current")
+    assert app.state.plan is not None
+    p.get_by_role("button", name="Step forward ▶").click()
+    p.get_by_text("Step 2 /", exact=False).wait_for(timeout=10_000)
+    assert app.state.step_index == 1
+    slider = p.get_by_role("slider").first
+    slider.focus()
+    for _ in range(3):
+        slider.press("ArrowRight")
+    p.get_by_text("Step 5 /", exact=False).wait_for(timeout=10_000)
+    assert app.state.step_index == 4
+    shot(p, "gui_plan_timeline.png")
+
+
+def test_second_browser_watches_and_is_refused(
+    app: OperatorApp, page: bt.OfflinePage, browser: Any
+) -> None:
+    first = only_client(app)
+    top_view(app, first)
+    click_hole(app, page.page, first, (6, 12))
+    bt.wait_node(page.page, "/board/fixtures/f4")
+    second_page = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        second_page.open()
+        # The late joiner sees the same board, with the fixture the first one placed.
+        bt.wait_node(second_page.page, "/board/fixtures/f4")
+        second = only_client(app, known={first.client_id})
+        top_view(app, second)
+        click_hole(app, second_page.page, second, (20, 30))
+        second_page.page.get_by_text("You are watching").wait_for(timeout=10_000)
+        assert app.state.board.fixtures.at_hole((20, 30)) is None
+        shot(second_page.page, "gui_second_browser_refused.png")
+    finally:
+        second_page.close()
