@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import json
 import math
 import os
@@ -365,15 +366,24 @@ class Arrangement:
     def __len__(self) -> int:
         return len(self.fixtures)
 
+    @functools.cached_property
+    def _by_id(self) -> dict[int, Fixture]:
+        # An index, so that by_id and `in` are O(1): the planner and eq. 8 look up every
+        # route item, and a linear scan made a 1000-fixture route quadratic.
+        return {f.id: f for f in self.fixtures}
+
     def __contains__(self, fixture_id: object) -> bool:
-        return any(f.id == fixture_id for f in self.fixtures)
+        try:
+            return fixture_id in self._by_id
+        except TypeError:  # unhashable: no fixture has it as an id
+            return False
 
     def by_id(self, fixture_id: int) -> Fixture:
         """The fixture with this id; KeyError if there is none."""
-        for f in self.fixtures:
-            if f.id == fixture_id:
-                return f
-        raise KeyError(fixture_id)
+        try:
+            return self._by_id[fixture_id]
+        except KeyError:
+            raise KeyError(fixture_id) from None
 
     @property
     def ids(self) -> tuple[int, ...]:
