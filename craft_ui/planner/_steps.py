@@ -1,0 +1,341 @@
+"""What the CRAFT and baseline planners share: the route's stops, the reach check, the
+initial grasps on the traced cable, the choice of the lead arm, and a step writer that
+tracks both arms and refuses every waypoint below the board or out of reach.
+
+Plain floats instead of small NumPy arrays: the planner handles a few 2-D points per step,
+where ``math`` is ten times faster than array arithmetic (``craft_ui.bench.plan_speed``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.board import Z0_M, Board, Fixture, FixtureGeometry, Route
+from craft_ui.errors import PlanError
+from craft_ui.geometry import point_at_arc, polyline_length, wrap_pi
+from craft_ui.planner.difficulty import Difficulty
+from craft_ui.planner.params import PlannerParams
+from craft_ui.planner.plan import Action, Arm, Plan, Pose, Primitive, Step
+
+XY = tuple[float, float]
+
+
+# --------------------------------------------------------------------------------------
+# Small planar helpers
+
+
+def dist(a: XY, b: XY) -> float:
+    return math.hypot(b[0] - a[0], b[1] - a[1])
+
+
+def unit_from(a: XY, b: XY, fallback: XY = (1.0, 0.0)) -> XY:
+    """unit(b − a), or ``fallback`` when a = b."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = math.hypot(dx, dy)
+    return (dx / n, dy / n) if n > 0.0 else fallback
+
+
+def along(p: XY, direction: XY, length: float) -> XY:
+    return (p[0] + length * direction[0], p[1] + length * direction[1])
+
+
+def heading(v: XY) -> float:
+    return math.atan2(v[1], v[0])
+
+
+def heading_from(a: XY, b: XY, fallback: float = 0.0) -> float:
+    """Direction of b − a (the cable from a to b), or ``fallback`` when a = b."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return math.atan2(dy, dx) if (dx or dy) else fallback
+
+
+# --------------------------------------------------------------------------------------
+# The route, resolved against the board once
+
+
+@dataclasses.dataclass(frozen=True)
+class Stop:
+    """One route item with what the planner needs of its fixture.
+
+    Attributes:
+        k: route index (0 = F0).
+        fixture: the fixture.
+        xy: board-frame position of its hole, metres.
+        sign: +1 clockwise, -1 counter-clockwise, 0 unsigned.
+        geometry: h, r, slot size of its type.
+        turn_deg: θ_r of eq. 8 at this item (0 for the first and the last).
+    """
+
+    k: int
+    fixture: Fixture
+    xy: XY
+    sign: int
+    geometry: FixtureGeometry
+    turn_deg: float
+
+    @property
+    def where(self) -> str:
+        """How an error names this item: "fixture 3 (peg, route item 2)"."""
+        return f"fixture {self.fixture.id} ({self.fixture.type.label}, route item {self.k})"
+
+
+def route_stops(board: Board, route: Route, diff: Difficulty) -> list[Stop]:
+    """The route's items resolved against the board (one dictionary, no per-item scans).
+
+    Raises:
+        PlanError: the route has only F0, or names a fixture the board lacks.
+    """
+    if len(route.items) < 2:
+        raise PlanError("nothing to route after F0: add fixtures to the route, e.g. 0, +1")
+    by_id = {f.id: f for f in board.fixtures}
+    pitch = board.grid.pitch_m
+    stops = []
+    for k, it in enumerate(route.items):
+        f = by_id.get(it.fixture_id)
+        if f is None:
+            raise PlanError(f"route item {k}: there is no fixture {it.fixture_id} on this board")
+        xy = ((f.hole[0] - 1) * pitch, (f.hole[1] - 1) * pitch)
+        stops.append(
+            Stop(k, f, xy, it.sign, board.fixture_geometry[f.type], diff.turning_per_item_deg[k])
+        )
+    return stops
+
+
+def travel_height(board: Board, params: PlannerParams) -> float:
+    """z of free moves (approach, retreat): ω times the tallest fixture type on the board."""
+    types = {f.type for f in board.fixtures}
+    return Z0_M + params.omega * max(board.fixture_geometry[t].height_m for t in types)
+
+
+# --------------------------------------------------------------------------------------
+# Reach
+
+
+class Reach:
+    """``Board.in_reach`` for many points: the board → robot transform computed once.
+
+    Points on the box's boundary count as outside (``Board.in_reach`` admits 1e-9 more), so
+    every waypoint this accepts is accepted there too, whatever the round-off.
+    """
+
+    def __init__(self, board: Board) -> None:
+        yaw = math.radians(board.placement.yaw_deg)
+        self._c, self._s = math.cos(yaw), math.sin(yaw)
+        self._t = tuple(float(v) for v in board.placement.xyz_m)
+        ws = board.workspace
+        self._box = (ws.x_m, ws.y_m, ws.z_m)
+
+    def robot_y(self, x: float, y: float) -> float:
+        """Robot-frame y of a board-frame point (which arm's side it is on)."""
+        return self._s * x + self._c * y + self._t[1]
+
+    def contains(self, x: float, y: float, z: float) -> bool:
+        (x0, x1), (y0, y1), (z0, z1) = self._box
+        xr = self._c * x - self._s * y + self._t[0]
+        yr = self._s * x + self._c * y + self._t[1]
+        zr = z + self._t[2]
+        return x0 < xr < x1 and y0 < yr < y1 and z0 <= zr < z1
+
+
+def lead_arm_for(reach: Reach, xy: XY) -> Arm:
+    """The arm whose half of the workspace holds ``xy``: the YuMi's right arm works the
+    robot's −y half, the left arm the +y half (y = 0 goes to the right arm)."""
+    return "right" if reach.robot_y(*xy) <= 0.0 else "left"
+
+
+def gripper_sign(arm: Arm) -> int:
+    """sign(gripper) of eq. 6: +1 for the right arm, −1 for the left."""
+    return 1 if arm == "right" else -1
+
+
+# --------------------------------------------------------------------------------------
+# The traced cable
+
+
+def as_polyline(initial_cable: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """The traced cable as an (N, 2) float array.
+
+    Raises:
+        PlanError: not an (N ≥ 2, 2) array of finite numbers.
+    """
+    try:
+        p = np.asarray(initial_cable, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PlanError("initial_cable must be an (N, 2) array of board-frame points") from None
+    if p.ndim != 2 or p.shape[0] < 2 or p.shape[1] < 2 or not np.all(np.isfinite(p[:, :2])):
+        raise PlanError(
+            f"initial_cable must be an (N ≥ 2, 2) array of finite board-frame points, "
+            f"not shape {p.shape}"
+        )
+    return p[:, :2]
+
+
+@dataclasses.dataclass(frozen=True)
+class CableGrasp:
+    """A grasp on the traced cable: point, cable direction there, arc length from F0."""
+
+    xy: XY
+    cable_yaw: float
+    arc_m: float
+
+
+def grasp_on_cable(cable: npt.NDArray[np.float64], arc_m: float, who: str) -> CableGrasp:
+    """The point ``arc_m`` along the traced cable from F0 (IV-B.1).
+
+    Raises:
+        PlanError: the traced cable is shorter than ``arc_m``.
+    """
+    length = polyline_length(cable)
+    if arc_m > length + 1e-9:
+        raise PlanError(
+            f"{who} grasps the cable {arc_m:.3f} m from F0, but the traced cable is only "
+            f"{length:.3f} m long"
+        )
+    p, t = point_at_arc(cable, arc_m)
+    return CableGrasp((float(p[0]), float(p[1])), math.atan2(float(t[1]), float(t[0])), arc_m)
+
+
+def initial_grasps(
+    stops: list[Stop], cable: npt.NDArray[np.float64]
+) -> tuple[CableGrasp, CableGrasp]:
+    """G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2 along the traced cable (IV-B.1).
+
+    With F1 the last item there is no F2; d(F1,F2) is then taken as d(F0,F1) (the cable
+    continuing straight past F1, as for the last item's virtual P_{i+2}).
+    """
+    d01 = dist(stops[0].xy, stops[1].xy)
+    d12 = dist(stops[1].xy, stops[2].xy) if len(stops) > 2 else d01
+    return (
+        grasp_on_cable(cable, d01 / 2.0, "G_F"),
+        grasp_on_cable(cable, d01 + d12 / 2.0, "G_L"),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Step writer
+
+
+class StepWriter:
+    """Appends steps for both arms, tracking each arm's pose and whether it holds the cable.
+
+    Every pose is checked on the way in: z ≥ z0 and inside the reach envelope; a failure
+    raises :class:`PlanError` naming the current route item's fixture.
+    """
+
+    def __init__(self, board: Board, params: PlannerParams, lead: Arm) -> None:
+        self.params = params
+        self.reach = Reach(board)
+        self.z_travel = travel_height(board, params)
+        self.lead: Arm = lead
+        self.steps: list[Step] = []
+        self.pose: dict[Arm, Pose | None] = {"left": None, "right": None}
+        self.holding: dict[Arm, bool] = {"left": False, "right": False}
+        self.notes: list[str] = []
+        self._stop: Stop | None = None
+        self._primitive: Primitive = "initial"
+
+    @property
+    def follow(self) -> Arm:
+        return "left" if self.lead == "right" else "right"
+
+    def working_on(self, stop: Stop, primitive: Primitive) -> None:
+        """Set the route item and primitive of the steps that follow."""
+        self._stop = stop
+        self._primitive = primitive
+
+    @property
+    def stop(self) -> Stop:
+        assert self._stop is not None, "working_on() first"
+        return self._stop
+
+    def in_reach(self, x: float, y: float, z: float) -> bool:
+        return z >= Z0_M and self.reach.contains(x, y, z)
+
+    def add(
+        self,
+        arm: Arm,
+        phase: str,
+        action: Action,
+        x: float,
+        y: float,
+        z: float,
+        yaw: float,
+        speed: float,
+    ) -> None:
+        stop = self.stop
+        if not self.in_reach(x, y, z):
+            where = "below the board" if z < Z0_M else "outside the robot's reach"
+            raise PlanError(
+                f"{stop.where}: the {arm} gripper's {phase} waypoint "
+                f"({x:.3f}, {y:.3f}, {z:.3f}) m is {where}; move the fixture away from the "
+                f"edge of the reach envelope (or change the board placement)"
+            )
+        pose = Pose(x, y, z, wrap_pi(yaw))
+        self.steps.append(
+            Step(
+                index=len(self.steps),
+                arm=arm,
+                role="lead" if arm == self.lead else "follow",
+                primitive=self._primitive,
+                fixture=stop.fixture.id,
+                item=stop.k,
+                phase=phase,
+                action=action,
+                pose=pose,
+                speed_m_s=speed,
+                sign=stop.sign,
+            )
+        )
+        self.pose[arm] = pose
+
+    def act(self, arm: Arm, phase: str, action: Action) -> None:
+        """An action in place (``cage``, ``grip``, ``release``)."""
+        p = self.pose[arm]
+        assert p is not None, f"the {arm} arm has no pose yet"
+        self.add(arm, phase, action, p.x_m, p.y_m, p.z_m, p.yaw_rad, self.params.approach_speed_m_s)
+        if action in ("cage", "grip"):
+            self.holding[arm] = True
+        elif action == "release":
+            self.holding[arm] = False
+
+    def grasp(
+        self, arm: Arm, phase: str, xy: XY, z: float, cable_yaw: float, action: Action
+    ) -> None:
+        """Approach from above at the travel height, descend to the cable, close."""
+        v = self.params.approach_speed_m_s
+        above = max(self.z_travel, z)
+        self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v)
+        if z < above:
+            self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v)
+        self.act(arm, phase, action)
+
+    def release(self, arm: Arm, phase: str) -> None:
+        """Open, then retreat straight up to the travel height."""
+        self.act(arm, phase, "release")
+        p = self.pose[arm]
+        assert p is not None
+        if p.z_m < self.z_travel:
+            self.add(
+                arm, phase, "move", p.x_m, p.y_m, self.z_travel, p.yaw_rad,
+                self.params.approach_speed_m_s,
+            )  # fmt: skip
+
+    def plan(self, route: Route, planner: str, diff: Difficulty) -> Plan:
+        """The plan, with ``completes_item`` set on the last step of every item."""
+        last: dict[int, int] = {}
+        for s in self.steps:
+            last[s.item] = s.index
+        steps = self.steps
+        for index in last.values():
+            steps[index] = dataclasses.replace(steps[index], completes_item=True)
+        return Plan(
+            route=str(route),
+            planner=planner,
+            steps=tuple(steps),
+            difficulty=diff,
+            notes=tuple(self.notes),
+        )

@@ -1,0 +1,116 @@
+"""The baseline planner: a MOTORCYCLE-1.0-like single-gripper slide, for comparisons.
+
+What it is: one leader takes the cable where CRAFT's G_L would (d(F0,F1) + d(F1,F2)/2 along
+the traced cable) and drags it through the route at one constant low height, half the lowest
+routed fixture's height, so the cable catches on each fixture. It circles each peg and
+C-clip on the route's side at the routing radius μr (entering on the side n = s·(ẑ × ê) of
+the incoming direction, sweeping the wrap angle θ_r in the wrap direction, waypoints ≤ 45°
+apart), runs along the slot axis of each U/Y-clip (length/2 + γ either side of the centre)
+and ends over a final connector. There is no lift (ωh), no overshoot (αβ), no rotation
+factor m and no hand swap; the follower only grips the slack near F0, at d(F0,F1)/2, while
+F1 is passed, then lets go. Without the lift and the vertical insertion, it is expected to
+fail where CRAFT's primitives matter: U/Y-clips and large wraps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy.typing as npt
+
+from craft_ui.board import Z0_M, Board, FixtureType, Route
+from craft_ui.planner._steps import (
+    Reach,
+    StepWriter,
+    Stop,
+    along,
+    as_polyline,
+    heading,
+    initial_grasps,
+    lead_arm_for,
+    route_stops,
+    unit_from,
+)
+from craft_ui.planner.difficulty import difficulty
+from craft_ui.planner.params import PlannerParams
+from craft_ui.planner.plan import Plan
+
+ARC_STEP_RAD = math.pi / 4.0
+
+
+def build_baseline_plan(
+    board: Board,
+    route: Route,
+    initial_cable: npt.ArrayLike,
+    params: PlannerParams = PlannerParams(),  # noqa: B008 (frozen, validated once)
+) -> Plan:
+    """The baseline plan (see the module docstring). Pure and deterministic.
+
+    Uses μ (the routing radius μr), γ (slot overshoot) and the speeds from ``params``.
+
+    Raises:
+        PlanError: a route of F0 alone, a cable too short for the grasps, or a waypoint
+            outside the reach envelope (the message names the fixture).
+    """
+    diff = difficulty(board, route)
+    stops = route_stops(board, route, diff)
+    cable = as_polyline(initial_cable)
+    grasp_f, grasp_l = initial_grasps(stops, cable)
+    w = StepWriter(board, params, lead_arm_for(Reach(board), stops[1].xy))
+    z_b = Z0_M + 0.5 * min(s.geometry.height_m for s in stops[1:])
+    v = params.speed_m_s
+    f1 = stops[1]
+    w.working_on(f1, "initial")
+    gf = w.follow
+    w.grasp(gf, "GF", grasp_f.xy, Z0_M, grasp_f.cable_yaw, "grip")
+    w.grasp(w.lead, "G0", grasp_l.xy, Z0_M, grasp_l.cable_yaw, "cage")
+    for k in range(1, len(stops)):
+        stop = stops[k]
+        w.working_on(stop, "baseline")
+        for phase, x, y, yaw in _waypoints(stops, k, params):
+            w.add(w.lead, phase, "slide", x, y, z_b, yaw, v)
+        if k == 1:
+            w.working_on(f1, "initial")
+            w.release(gf, "GF")
+    w.working_on(stops[-1], "baseline")
+    w.release(w.lead, "release")
+    return w.plan(route, "baseline", diff)
+
+
+def _waypoints(
+    stops: list[Stop], k: int, params: PlannerParams
+) -> list[tuple[str, float, float, float]]:
+    """The leader's (phase, x, y, yaw) around or through route item ``k``."""
+    stop, prev = stops[k], stops[k - 1]
+    nxt = stops[k + 1] if k + 1 < len(stops) else None
+    P = stop.xy
+    e_in = unit_from(prev.xy, P)
+    if stop.sign:
+        s = stop.sign
+        rho = params.mu * stop.geometry.radius_m
+        start = heading((-s * e_in[1], s * e_in[0]))  # the n side of the incoming direction
+        sweep = -s * math.radians(stop.turn_deg) if nxt is not None else 0.0
+        n = math.ceil(abs(sweep) / ARC_STEP_RAD - 1e-9)
+        out = []
+        for q in range(n + 1):
+            ang = start + sweep * q / n if n else start
+            # The gripper circles clockwise for '+': its travel direction is ang − s·90°.
+            out.append(
+                (
+                    "wrap",
+                    P[0] + rho * math.cos(ang),
+                    P[1] + rho * math.sin(ang),
+                    ang - s * math.pi / 2,
+                )
+            )
+        return out
+    if stop.fixture.type.bimanual:
+        phi = stop.fixture.yaw_rad
+        e = (math.cos(phi), math.sin(phi))
+        if e[0] * e_in[0] + e[1] * e_in[1] < 0.0:
+            e = (-e[0], -e[1])
+        half = stop.geometry.length_m / 2.0 + params.gamma_m
+        a, b = along(P, e, -half), along(P, e, half)
+        return [("slot", a[0], a[1], phi), ("slot", b[0], b[1], phi)]
+    assert stop.fixture.type is FixtureType.CONNECTOR
+    return [("place", P[0], P[1], heading(e_in))]

@@ -1,0 +1,366 @@
+"""The CRAFT planner (the paper's §IV-B): :func:`build_plan`.
+
+A plan is built item by item along the route:
+
+* **Initial stage (IV-B.1).** G_F grips the traced cable at arc length d(F0,F1)/2, G_L cages
+  it at d(F0,F1) + d(F1,F2)/2, both across the cable; G_F carries its point to the midpoint
+  M of F0–F1 while G_L routes F1 with F1's primitive; then G_F releases.
+* **Unimanual primitive (2.1, eqs. 1–5)** for pegs and C-clips, with the four fixes of
+  notes/primitive.md, each marked ``DEVIATION`` where it is made.
+* **Step (f)**: the next item's primitive starts where this one ended, G0 := G5 (and
+  P_i := P_{i+1}); that *is* the repetition "starting with a move to the new position G′1".
+* **Bimanual primitive (2.2, eqs. 6–7)** for U- and Y-clips: the follower's grasp comes from
+  a :data:`~craft_ui.planner.grasp.GraspSelector`.
+* **Hand swap (2.3)** at the boundaries :func:`~craft_ui.planner.swap.hand_swaps` finds.
+
+Readings the paper leaves open, decided here:
+
+* P_i of F1's primitive is M, not F0: G_F pins the cable there, so the cable from M on
+  behaves as if anchored at M; with P_i = F0, eq. 1 (λ = 0.5) would put G1 on top of G_F.
+  M is held at the connector's height h(F0).
+* h in eqs. 1 and 6 is the current fixture's height (``board.geometry_of``), r its radius.
+* A last item has no P_{i+2}: the cable continues straight (ψ = 0, as eq. 8's θ_r = 0 there).
+* A connector as the last item (unimanual, unsigned) is placed: eq. 1, over it at ωh, down.
+* U/Y-clip yaw φ is a slot axis, defined modulo 180°: of φ and φ + 180° we use the one for
+  which eq. 6 puts the leader on the far side of the clip from P_i (otherwise the cable would
+  double back through the slot). The grippers' yaw in the primitive is the fixture's φ.
+* The two grippers' final ω·h descent into a U/Y-clip is written as two consecutive steps
+  (leader, then follower): a Step is one arm's command.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.board import Z0_M, Board, FixtureType, Route
+from craft_ui.errors import PlanError
+from craft_ui.planner._steps import (
+    XY,
+    CableGrasp,
+    Reach,
+    StepWriter,
+    Stop,
+    along,
+    as_polyline,
+    dist,
+    gripper_sign,
+    heading,
+    heading_from,
+    initial_grasps,
+    lead_arm_for,
+    route_stops,
+    unit_from,
+)
+from craft_ui.planner.difficulty import difficulty
+from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
+from craft_ui.planner.params import PlannerParams
+from craft_ui.planner.plan import Action, Arm, Plan
+from craft_ui.planner.swap import hand_swaps
+
+ARC_STEP_RAD = math.pi / 4.0
+"""Largest angle between consecutive G4→G5 arc waypoints (fix 4 asks ≤ 90°; we use 45°)."""
+
+SHORTEN_STEPS = 8
+"""Overshoot shortening tries R4 at 8/8, 7/8, … 0/8 of the way from its floor to nominal."""
+
+
+def build_plan(
+    board: Board,
+    route: Route,
+    initial_cable: npt.ArrayLike,
+    params: PlannerParams = PlannerParams(),  # noqa: B008 (frozen, validated once)
+    grasp_selector: GraspSelector | None = None,
+) -> Plan:
+    """The CRAFT plan for ``route`` on ``board``. Pure and deterministic.
+
+    Args:
+        board: the board (fixtures, placement, reach envelope, fixture sizes).
+        route: the route C, parsed against ``board``.
+        initial_cable: the traced cable, an (N, 2) board-frame polyline starting at F0.
+        params: Table I and motion settings.
+        grasp_selector: the follower's grasp for the bimanual step (c) and the hand swap,
+            from P̃_l; None predicts it on the straight segment (:func:`segment_grasp`).
+
+    Raises:
+        PlanError: a route of F0 alone, a cable too short for the initial grasps, or a
+            waypoint outside the reach envelope that shortening cannot fix (the message
+            names the fixture).
+    """
+    diff = difficulty(board, route)
+    stops = route_stops(board, route, diff)
+    cable = as_polyline(initial_cable)
+    grasp_f, grasp_l = initial_grasps(stops, cable)
+    w = StepWriter(board, params, lead_arm_for_route(board, stops))
+    _Craft(board, params, w, stops, grasp_selector).run(grasp_f, grasp_l)
+    return w.plan(route, "craft", diff)
+
+
+def lead_arm_for_route(board: Board, stops: list[Stop]) -> Arm:
+    """The initial leader: the arm on F1's side of the robot (right arm for robot y ≤ 0)."""
+    return lead_arm_for(Reach(board), stops[1].xy)
+
+
+class _Craft:
+    """One planning run: the route's stops and the writer, the leader's cable state."""
+
+    def __init__(
+        self,
+        board: Board,
+        params: PlannerParams,
+        writer: StepWriter,
+        stops: list[Stop],
+        grasp_selector: GraspSelector | None,
+    ) -> None:
+        self.board = board
+        self.p = params
+        self.w = writer
+        self.stops = stops
+        self.selector = grasp_selector
+        self.cable_r = board.cable.radius_m
+        self.w.notes.append(
+            f"{writer.lead} arm leads: F1 is on its side of the robot "
+            f"(the right arm works the robot's -y half)"
+        )
+
+    # -- the route -------------------------------------------------------------------
+
+    def run(self, grasp_f: CableGrasp, grasp_l: CableGrasp) -> None:
+        w, stops = self.w, self.stops
+        swaps = {t.after_item: t.reason for t in hand_swaps(stops, self.p.swap_turn_deg)}
+        f1 = stops[1]
+        # Initial stage (IV-B.1): both grippers take the cable, G_F pins it at M.
+        w.working_on(f1, "initial")
+        gf = w.follow
+        w.grasp(gf, "GF", grasp_f.xy, Z0_M, grasp_f.cable_yaw, "grip")
+        w.grasp(w.lead, "G0", grasp_l.xy, Z0_M, grasp_l.cable_yaw, "cage")
+        m_xy = ((stops[0].xy[0] + f1.xy[0]) / 2.0, (stops[0].xy[1] + f1.xy[1]) / 2.0)
+        m_z = Z0_M + stops[0].geometry.height_m
+        w.add(gf, "GF", "move", *m_xy, m_z, heading_from(stops[0].xy, f1.xy), self.p.speed_m_s)
+        # P_i of F1 is M (see the module docstring), held at h(F0).
+        p_i, z_i = m_xy, m_z
+        for k in range(1, len(stops)):
+            stop = stops[k]
+            nxt = stops[k + 1] if k + 1 < len(stops) else None
+            if stop.fixture.type.bimanual:
+                self.bimanual(p_i, z_i, stop)
+            elif stop.fixture.type is FixtureType.CONNECTOR:
+                self.place(p_i, stop)
+            else:
+                self.unimanual(p_i, stop, nxt)
+            if k == 1 and w.holding[gf]:
+                w.working_on(f1, "initial")
+                w.release(gf, "GF")  # "Then, G_F releases the cable"
+            if nxt is None:
+                w.release(w.lead, "release")  # the end of the route
+            elif k in swaps:
+                w.notes.append(swaps[k])
+                self.hand_swap(stop, nxt)
+            p_i, z_i = stop.xy, Z0_M
+
+    def _leader_xy(self) -> XY:
+        pose = self.w.pose[self.w.lead]
+        assert pose is not None
+        return (pose.x_m, pose.y_m)
+
+    # -- eq. 1 ---------------------------------------------------------------------------
+
+    def g1(self, p_i: XY, stop: Stop) -> tuple[XY, float]:
+        """(a) G1 = P_i + λ d(P_i, P_{i+1}) unit(G0 − P_i), at z0 + ωh (eq. 1)."""
+        d = dist(p_i, stop.xy)
+        g0 = self._leader_xy()
+        G1 = along(p_i, unit_from(p_i, g0, fallback=unit_from(p_i, stop.xy)), self.p.lam * d)
+        return G1, Z0_M + self.p.omega * stop.geometry.height_m
+
+    # -- 2.1 unimanual -----------------------------------------------------------------
+
+    def unimanual(self, P_i: XY, stop: Stop, nxt: Stop | None) -> None:
+        """Eqs. 1–5 around a peg or C-clip ``stop`` = P_{i+1}, towards ``nxt`` = P_{i+2}."""
+        w, p = self.w, self.p
+        w.working_on(stop, "unimanual")
+        lead = w.lead
+        P_i1 = stop.xy
+        s = stop.sign
+        r = stop.geometry.radius_m
+        d = dist(P_i, P_i1)
+        e = unit_from(P_i, P_i1)  # ê = unit(P_{i+1} − P_i)
+        # (a) eq. 1: slide towards P_i, lifting the cable over the fixtures.
+        G1, z1 = self.g1(P_i, stop)
+        w.add(lead, "G1", "slide", *G1, z1, heading_from(P_i, G1), p.speed_m_s)
+        # (b) eq. 2. DEVIATION (fix 1): the paper leaves the side of n_{r+1} open. The cable
+        # must pass on the side opposite the peg: n_{r+1} = s·(ẑ × ê), the left normal of
+        # P_i→P_{i+1} for '+' (clockwise, peg on the traveller's right), the right for '-'.
+        n_r1 = (-s * e[1], s * e[0])
+        P_r1 = along(P_i1, n_r1, p.mu * r)
+        a = unit_from(P_i, P_r1)
+        G2 = along(P_i, a, p.sigma * dist(P_i, G1))
+        w.add(lead, "G2", "move", *G2, z1, heading(a), p.speed_m_s)
+        # (e) eq. 5. DEVIATIONS (fixes 2 and 3): the printed θ = atan2(u×v, u·v) is the angle
+        # from u to v, which turns the gripper away from P_{i+2}; we rotate by the angle from
+        # v to u instead, unwrapped in the wrap direction (atan2 takes the short way, wrong
+        # for turns ≥ 180°): omega_rot = −s·ψ with ψ = θ_r, the required wrap, from the route.
+        # v = G4 − P_{i+1} ∥ ê, so ψ is simply the planned turn at P_{i+1}; a last item has no
+        # P_{i+2} and continues straight (ψ = 0).
+        psi = math.radians(stop.turn_deg) if nxt is not None else 0.0
+        omega_rot = -s * psi / p.m
+        # (c), (d) and the arc: eqs. 3–5, shortened if the overshoot leaves the reach envelope.
+        wp = self._overshoot_waypoints(P_i, P_i1, d, e, a, s, r, z1, omega_rot)
+        for phase, action, x, y, z, yaw in wp:
+            w.add(lead, phase, action, x, y, z, yaw, p.speed_m_s)
+
+    def _overshoot_waypoints(
+        self,
+        P_i: XY,
+        P_i1: XY,
+        d: float,
+        e: XY,
+        a: XY,
+        s: int,
+        r: float,
+        z3: float,
+        omega_rot: float,
+    ) -> list[tuple[str, Action, float, float, float, float]]:
+        """G3, G4 and the G4→G5 arc, with the overshoot αβ shortened where it must be.
+
+        DEVIATION (reach): where G3, G4 or the arc would leave the reach envelope, the orbit
+        radius R4 = (αβ − 1)d is shortened towards min(R4, μr) (never closer to the peg than
+        the routing point P_{r+1}) in ``SHORTEN_STEPS`` steps, scaling the G3 overshoot
+        (α − 1)d by the same ratio (the notes: only αβ shapes the result). If even the
+        shortest misses, PlanError names the fixture.
+        """
+        p, w = self.p, self.w
+        R4_nom = (p.alpha * p.beta - 1.0) * d
+        R4_min = min(R4_nom, p.mu * r)
+        wrap_r = r + self.cable_r
+        for j in range(SHORTEN_STEPS, -1, -1):
+            R4 = R4_min + (R4_nom - R4_min) * j / SHORTEN_STEPS
+            ratio = R4 / R4_nom if R4_nom > 0.0 else 1.0
+            alpha = 1.0 + ratio * (p.alpha - 1.0)
+            alpha_beta = 1.0 + ratio * (p.alpha * p.beta - 1.0)
+            beta = alpha_beta / alpha
+            # (c) eq. 3: slide along the cable, overshooting the peg at the lifted height.
+            G3 = along(P_i, a, alpha * d)
+            # (d) eq. 4: down to the board on the line P_i→P_{i+1}, β‖G3 − P_i‖ from P_i.
+            G4 = along(P_i, e, beta * dist(P_i, G3))
+            out: list[tuple[str, Action, float, float, float, float]] = [
+                ("G3", "slide", G3[0], G3[1], z3, heading(a)),
+                ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r)),
+            ]
+            # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
+            # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
+            # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.
+            n_arc = max(1, math.ceil(abs(omega_rot) / ARC_STEP_RAD - 1e-9))
+            base = heading(e)
+            for q in range(1, n_arc + 1):
+                ang = base + omega_rot * q / n_arc
+                G = (P_i1[0] + R4 * math.cos(ang), P_i1[1] + R4 * math.sin(ang))
+                out.append(("G5", "move", G[0], G[1], Z0_M, self._tangent_yaw(ang, R4, s, wrap_r)))
+            if all(w.in_reach(x, y, z) for _, _, x, y, z, _ in out):
+                if j < SHORTEN_STEPS:
+                    w.notes.append(
+                        f"{w.stop.where}: overshoot αβ shortened from {p.alpha * p.beta:.3f} "
+                        f"to {alpha_beta:.3f} (R4 {R4_nom:.3f} → {R4:.3f} m) to stay in reach"
+                    )
+                return out
+        raise PlanError(
+            f"{w.stop.where}: even the shortest overshoot (R4 = {R4_min:.3f} m) leaves the "
+            f"robot's reach; move the fixture away from the edge of the reach envelope"
+        )
+
+    @staticmethod
+    def _tangent_yaw(ang: float, R: float, s: int, wrap_r: float) -> float:
+        """Cable direction at a gripper R from the peg at polar angle ``ang``: the cable leaves
+        the peg (wrapped at ``wrap_r``) tangentially, with the peg on its right for '+'."""
+        return ang - s * math.asin(min(1.0, wrap_r / R)) if R > 0.0 else ang
+
+    def place(self, P_i: XY, stop: Stop) -> None:
+        """A connector as the last item: eq. 1, over it at ωh, down to the board."""
+        w, p = self.w, self.p
+        w.working_on(stop, "unimanual")
+        G1, z1 = self.g1(P_i, stop)
+        w.add(w.lead, "G1", "slide", *G1, z1, heading_from(P_i, G1), p.speed_m_s)
+        yaw = heading_from(P_i, stop.xy)
+        w.add(w.lead, "G2", "move", *stop.xy, z1, yaw, p.speed_m_s)
+        w.add(w.lead, "insert", "move", *stop.xy, Z0_M, yaw, p.insert_speed_m_s)
+
+    # -- 2.2 bimanual ----------------------------------------------------------------
+
+    def bimanual(self, P_i: XY, z_i: float, stop: Stop) -> None:
+        """Eqs. 6–7 for a U- or Y-clip ``stop`` = P_{i+1} with orientation φ."""
+        w, p = self.w, self.p
+        w.working_on(stop, "bimanual")
+        lead, follow = w.lead, w.follow
+        P_i1 = stop.xy
+        h = stop.geometry.height_m
+        phi = stop.fixture.yaw_rad
+        # (a) as in the unimanual primitive.
+        G1, z1 = self.g1(P_i, stop)
+        w.add(lead, "G1", "slide", *G1, z1, heading_from(P_i, G1), p.speed_m_s)
+        # (b) eq. 6: G2 = P_{i+1} + sign(gripper)·γ·(cos φ, sin φ), at z0 + ωh.
+        sign_g = gripper_sign(lead)
+        e_phi = (math.cos(phi), math.sin(phi))
+        # DEVIATION: φ is a slot axis (mod 180°); take the representative that puts the
+        # leader on the far side of the clip from P_i.
+        if sign_g * (e_phi[0] * (P_i1[0] - P_i[0]) + e_phi[1] * (P_i1[1] - P_i[1])) < 0.0:
+            e_phi = (-e_phi[0], -e_phi[1])
+        G2 = along(P_i1, e_phi, sign_g * p.gamma_m)
+        z2 = Z0_M + p.omega * h
+        w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s)
+        # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), then the follower's grasp G̃3 near it.
+        if w.holding[follow]:  # G_F still pins the cable at M (F1 is a clip)
+            w.release(follow, "Gt3")
+        self._follower_grasp(P_i, z_i, G2, z2, "Gt3")
+        # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
+        Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
+        w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s)
+        w.add(lead, "insert", "move", *G2, z2 - p.omega * h, phi, p.insert_speed_m_s)
+        w.add(follow, "insert", "move", *Gt4, z2 - p.omega * h, phi, p.insert_speed_m_s)
+        w.release(follow, "Gt4")
+
+    def _follower_grasp(
+        self, a: XY, z_a: float, b: XY, z_b: float, phase: str, action: Action = "grip"
+    ) -> GraspPoint:
+        """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
+        straight from a (height z_a) to b (z_b); its height is read off that segment."""
+        w, p = self.w, self.p
+        P_l = (a[0] + p.tau * (b[0] - a[0]), a[1] + p.tau * (b[1] - a[1]))
+        if self.selector is None:
+            grasp = segment_grasp(P_l, a, b)
+        else:
+            grasp = self.selector(np.array(P_l, dtype=np.float64))
+        gx, gy = float(grasp.xy_m[0]), float(grasp.xy_m[1])
+        if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.yaw_rad)):
+            raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
+        L2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
+        t = ((gx - a[0]) * (b[0] - a[0]) + (gy - a[1]) * (b[1] - a[1])) / L2 if L2 > 0 else 0.0
+        t = min(max(t, 0.0), 1.0)
+        w.grasp(w.follow, phase, (gx, gy), z_a + t * (z_b - z_a), pose_yaw_of(grasp), action)
+        return grasp
+
+    # -- 2.3 hand swap ---------------------------------------------------------------
+
+    def hand_swap(self, done: Stop, nxt: Stop) -> None:
+        """The leader pulls the cable out by ``swap_pull_m`` away from the fixture it just
+        routed, the follower takes it as in step (c), the leader lets go; roles swap.
+
+        DEVIATION (reach): a pull that would leave the envelope is shortened (to 3/4, 1/2,
+        1/4 of it, or none at all).
+        """
+        w, p = self.w, self.p
+        w.working_on(nxt, "hand_swap")
+        lead = w.lead
+        pose = w.pose[lead]
+        assert pose is not None
+        C = done.xy
+        L = (pose.x_m, pose.y_m)
+        out = unit_from(C, L)
+        for frac in (1.0, 0.75, 0.5, 0.25, 0.0):
+            L2 = along(L, out, frac * p.swap_pull_m)
+            if w.in_reach(L2[0], L2[1], pose.z_m):
+                break
+        w.add(lead, "pull", "move", *L2, pose.z_m, heading(out), p.speed_m_s)
+        self._follower_grasp(C, Z0_M, L2, pose.z_m, "Gt3", action="cage")
+        w.release(lead, "release")
+        w.lead = w.follow

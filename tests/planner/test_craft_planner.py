@@ -1,0 +1,426 @@
+"""The CRAFT planner on hand-built boards: exact geometry of eqs. 1–7 (recomputed here
+independently with NumPy), wrap sides, reach, hand swaps, determinism, errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from craft_ui.board import Board, Workspace, parse_route
+from craft_ui.errors import ParamError, PlanError
+from craft_ui.geometry import rot2, winding_angle, wrap_pi
+from craft_ui.planner import (
+    GraspPoint,
+    GraspSelector,
+    Plan,
+    PlannerParams,
+    Step,
+    build_plan,
+    build_plan_for_board,
+    default_cable_lay,
+)
+from tests.boards import make_board
+
+P = PlannerParams()
+PITCH = 0.0125
+
+
+def xy(hole: tuple[int, int]) -> np.ndarray:
+    return np.array([(hole[0] - 1) * PITCH, (hole[1] - 1) * PITCH])
+
+
+def plan_of(
+    board: Board,
+    route: str,
+    params: PlannerParams = P,
+    grasp_selector: GraspSelector | None = None,
+) -> Plan:
+    return build_plan(
+        board, parse_route(route, board.fixtures), default_cable_lay(board), params, grasp_selector
+    )
+
+
+def item_steps(plan: Plan, item: int, primitive: str | None = None) -> list[Step]:
+    return [
+        s for s in plan.steps if s.item == item and (primitive is None or s.primitive == primitive)
+    ]
+
+
+def pos(s: Step) -> np.ndarray:
+    return np.array([s.pose.x_m, s.pose.y_m])
+
+
+def expected_g(
+    P_i: np.ndarray, P1: np.ndarray, G0: np.ndarray, s: int, psi: float, h: float, r: float
+) -> dict[str, Any]:
+    """Eqs. 1–5 with the four fixes of notes/primitive.md, written independently."""
+    d = np.linalg.norm(P1 - P_i)
+    e = (P1 - P_i) / d
+    G1 = P_i + P.lam * d * (G0 - P_i) / np.linalg.norm(G0 - P_i)
+    n = s * np.array([-e[1], e[0]])  # fix 1: s·(ẑ × ê)
+    Pr = P1 + P.mu * r * n
+    a = (Pr - P_i) / np.linalg.norm(Pr - P_i)
+    G2 = P_i + P.sigma * np.linalg.norm(G1 - P_i) * a
+    G3 = P_i + P.alpha * d * a
+    G4 = P_i + P.beta * np.linalg.norm(G3 - P_i) * e
+    G5 = P1 + rot2(-s * psi / P.m) @ (G4 - P1)  # fixes 2, 3: from v to u, unwrapped
+    return {"G1": G1, "G2": G2, "G3": G3, "G4": G4, "G5": G5, "n": n, "z_lift": P.omega * h}
+
+
+# A straight run F0 → F1 → F2, then F3 placed so that the cable turns by ψ at F2.
+TURNS = {45: (8, -8), 90: (0, -10), 135: (-8, -8), 180: (-10, 0), 270: (0, 10)}
+"""ψ → hole offset of F3 from F2 for a '+' (clockwise) turn; mirrored in y for '-'."""
+
+
+def turn_board(psi_deg: int, s: int) -> Board:
+    dx, dy = TURNS[psi_deg]
+    return make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "peg", (22, 20), None),
+            (3, "peg", (22 + dx, 20 + s * dy), None),
+        ]
+    )
+
+
+@pytest.mark.parametrize("s", [1, -1])
+@pytest.mark.parametrize("psi_deg", sorted(TURNS))
+def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
+    board = turn_board(psi_deg, s)
+    sg = "+" if s > 0 else "-"
+    plan = plan_of(board, f"0, {sg}1, {sg}2, {sg}3")
+    steps = item_steps(plan, 2, "unimanual")
+    # G0 of item 2 is where the leader ended item 1 (step (f)).
+    first = plan.steps.index(steps[0])
+    G0 = pos([t for t in plan.steps[:first] if t.arm == steps[0].arm][-1])
+    P_i, P1 = xy((10, 20)), xy((22, 20))
+    exp = expected_g(P_i, P1, G0, s, math.radians(psi_deg), 0.035, 0.010)
+    by_phase: dict[str, list[Step]] = {}
+    for t in steps:
+        by_phase.setdefault(t.phase, []).append(t)
+    assert [t.phase for t in steps[:4]] == ["G1", "G2", "G3", "G4"]
+    assert {t.phase for t in steps} == {"G1", "G2", "G3", "G4", "G5"}
+    for g in ("G1", "G2", "G3", "G4"):
+        assert pos(by_phase[g][0]) == pytest.approx(exp[g], abs=1e-12)
+    assert pos(by_phase["G5"][-1]) == pytest.approx(exp["G5"], abs=1e-12)
+    assert [t.action for t in steps[:4]] == ["slide", "move", "slide", "move"]
+    # Heights: G1–G3 at z0 + ωh, G4 and G5 on the board.
+    for t in by_phase["G1"] + by_phase["G2"] + by_phase["G3"]:
+        assert t.pose.z_m == pytest.approx(exp["z_lift"])
+    for t in by_phase["G4"] + by_phase["G5"]:
+        assert t.pose.z_m == 0.0
+    # G2 lies on the side n_{r+1} = s·(ẑ × ê): left of P_i→P_{i+1} for '+', right for '-'.
+    assert float(np.dot(pos(by_phase["G2"][0]) - P_i, exp["n"])) > 0.0
+    e = (P1 - P_i) / np.linalg.norm(P1 - P_i)
+    rel = pos(by_phase["G2"][0]) - P_i
+    assert np.sign(e[0] * rel[1] - e[1] * rel[0]) == s
+    # Fix 4: the arc about the peg, radius R4 = (αβ − 1)d, waypoints ≤ 45° apart.
+    R4 = (P.alpha * P.beta - 1.0) * 0.15
+    arc = [pos(by_phase["G4"][0])] + [pos(t) for t in by_phase["G5"]]
+    for q in arc:
+        assert np.linalg.norm(q - P1) == pytest.approx(R4, abs=1e-12)
+    for q0, q1 in itertools.pairwise(arc):
+        a0, a1 = math.atan2(*(q0 - P1)[::-1]), math.atan2(*(q1 - P1)[::-1])
+        assert abs(wrap_pi(a1 - a0)) <= math.pi / 4 + 1e-12
+    # The routed side: the G-waypoints wind about the peg clockwise (negative) for '+',
+    # counter-clockwise for '-', by exactly π (past the peg) + ψ/m (eq. 5).
+    chain = [P_i, *(pos(t) for t in steps if t.phase in ("G2", "G3", "G4", "G5"))]
+    w = winding_angle(np.array(chain), P1)
+    assert np.sign(w) == -s
+    assert w == pytest.approx(-s * (math.pi + math.radians(psi_deg) / P.m), abs=1e-9)
+
+
+def test_first_item_is_anchored_at_the_follower() -> None:
+    """F1's primitive uses P_i = M, the midpoint of F0–F1 where G_F pins the cable."""
+    board = turn_board(90, 1)
+    plan = plan_of(board, "0, +1, +2, +3")
+    init = item_steps(plan, 1, "initial")
+    gf = init[0].arm
+    M = (xy((2, 20)) + xy((10, 20))) / 2
+    carry = [t for t in init if t.arm == gf and t.action == "move" and t.speed_m_s == P.speed_m_s]
+    assert len(carry) == 1 and pos(carry[0]) == pytest.approx(M)
+    assert carry[0].pose.z_m == pytest.approx(0.025)  # the connector's height h(F0)
+    steps = item_steps(plan, 1, "unimanual")
+    G0 = pos(next(t for t in init if t.arm != gf and t.action == "cage"))
+    exp = expected_g(M, xy((10, 20)), G0, 1, 0.0, 0.035, 0.010)
+    for t in steps[:4]:
+        assert pos(t) == pytest.approx(exp[t.phase], abs=1e-12)
+    # The cable's grasps: G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2 along the cable.
+    exit_x = xy((2, 20))[0] + 0.015
+    assert init[0].pose.x_m == pytest.approx(exit_x + 0.05)
+    assert G0 == pytest.approx([exit_x + 0.1 + 0.075, xy((2, 20))[1]])
+    # G_F holds until F1 is routed, then lets go; F1's check comes after that.
+    release = [t for t in init if t.action == "release"]
+    assert len(release) == 1 and release[0].arm == gf
+    assert plan.steps.index(release[0]) > plan.steps.index(steps[-1])
+    assert item_steps(plan, 1)[-1].completes_item
+
+
+def test_lead_arm_by_side() -> None:
+    # Board y maps to robot y − 0.24: F1 at board y 0.2375 is on the robot's −y side → right.
+    plan = plan_of(turn_board(90, 1), "0, +1, +2, +3")
+    assert item_steps(plan, 1, "unimanual")[0].arm == "right"
+    left = make_board(
+        [(0, "connector", (2, 36), 0.0), (1, "peg", (10, 36), None), (2, "peg", (20, 36), None)]
+    )
+    plan = plan_of(left, "0, -1, +2")
+    assert item_steps(plan, 1, "unimanual")[0].arm == "left"
+    assert all(t.role == "lead" for t in plan.steps if t.primitive == "unimanual")
+
+
+def test_bimanual_uses_clip_yaw_and_selector() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "u_clip", (20, 20), 210.0),  # slot axis 30° (mod 180°), given the other way
+            (3, "peg", (28, 28), None),
+        ]
+    )
+    seen: list[np.ndarray] = []
+
+    def selector(p: np.ndarray) -> GraspPoint:
+        seen.append(p.copy())
+        return GraspPoint((float(p[0]) + 0.003, float(p[1]) - 0.002), math.radians(100.0))
+
+    plan = plan_of(board, "0, +1, 2, -3", grasp_selector=selector)
+    steps = item_steps(plan, 2, "bimanual")
+    lead = steps[0].arm
+    Pc, P_i = xy((20, 20)), xy((10, 20))
+    phi = math.radians(210.0)
+    g2 = next(t for t in steps if t.phase == "G2")
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    inserts = [t for t in steps if t.phase == "insert"]
+    # Eq. 6: G2 = P + sign(gripper)·γ·(cos φ, sin φ), on the far side from P_i; G̃4 opposite.
+    assert np.linalg.norm(pos(g2) - Pc) == pytest.approx(P.gamma_m)
+    u = (pos(g2) - Pc) / P.gamma_m
+    assert abs(u[0] * math.sin(phi) - u[1] * math.cos(phi)) < 1e-12  # along the slot axis
+    assert float(np.dot(pos(g2) - Pc, Pc - P_i)) > 0.0
+    assert pos(gt4) == pytest.approx(2 * Pc - pos(g2))
+    assert g2.pose.z_m == pytest.approx(P.omega * 0.022) == gt4.pose.z_m
+    # Both descend ω·h into the clip.
+    assert sorted(t.arm for t in inserts) == sorted([lead, gt4.arm]) and lead != gt4.arm
+    for t in inserts:
+        assert t.pose.z_m == pytest.approx(0.0)
+        assert t.speed_m_s == P.insert_speed_m_s
+    # The clip's yaw φ on every step at the clip (G2, G̃4, the insertion), modulo 180°.
+    for t in [g2, gt4, *inserts]:
+        assert math.isclose(math.cos(t.pose.yaw_rad - phi) ** 2, 1.0, abs_tol=1e-12)
+    # Eq. 7: the selector gets P̃_l = P_i + τ(G2 − P_i); the follower takes its grasp, with
+    # the plan's yaw along the cable (the grasp's closing axis − 90°).
+    assert len(seen) == 1
+    assert seen[0] == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    assert take.arm == gt4.arm
+    assert pos(take) == pytest.approx(seen[0] + [0.003, -0.002])
+    assert take.pose.yaw_deg == pytest.approx(10.0)
+    # Its height is the cable's on the segment P_i (z0) → G2 (ωh).
+    assert 0.0 < take.pose.z_m < g2.pose.z_m
+
+
+def test_default_selector_predicts_on_segment() -> None:
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "peg", (10, 20), None), (2, "y_clip", (20, 26), 90.0)]
+    )
+    plan = plan_of(board, "0, +1, 2")
+    steps = item_steps(plan, 2, "bimanual")
+    g2 = next(t for t in steps if t.phase == "G2")
+    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    P_i = xy((10, 20))
+    assert pos(take) == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    seg = pos(g2) - P_i
+    assert take.pose.yaw_rad == pytest.approx(math.atan2(seg[1], seg[0]))
+    assert take.pose.z_m == pytest.approx(P.tau * g2.pose.z_m)
+    # A Y-clip ends the route: the leader lets go last.
+    assert plan.steps[-1].arm == g2.arm and plan.steps[-2].action == "release"
+
+
+# --------------------------------------------------------------------------------------
+# Hand swaps
+
+
+def swaps_of(plan: Plan) -> list[int]:
+    """The items whose primitive a hand swap precedes."""
+    return sorted({t.item for t in plan.steps if t.primitive == "hand_swap"})
+
+
+def leader_of(plan: Plan, item: int) -> str:
+    return next(t for t in plan.steps if t.item == item and t.phase == "G1").arm
+
+
+def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
+    # Four clockwise 90° corners around a square: a 360° loop, no turn above 90°.
+    board = make_board(
+        [
+            (0, "connector", (2, 30), 0.0),
+            (1, "peg", (14, 30), None),
+            (2, "peg", (14, 18), None),
+            (3, "peg", (4, 18), None),
+            (4, "peg", (4, 26), None),
+            (5, "peg", (10, 26), None),
+        ]
+    )
+    plan = plan_of(board, "0, +1, +2, +3, +4, +5")
+    assert swaps_of(plan) == [3]  # after item 2, where the loop is 180° through
+    assert sum(t.primitive == "hand_swap" and t.action == "release" for t in plan.steps) == 1
+    assert leader_of(plan, 2) != leader_of(plan, 3) == leader_of(plan, 4)
+    assert any("half of the 360° loop" in n for n in plan.notes)
+    # The new leader takes the cable as in step (c), on the segment fixture → pulled point.
+    sw = [t for t in plan.steps if t.primitive == "hand_swap"]
+    pull = next(t for t in sw if t.phase == "pull")
+    take = next(t for t in sw if t.action == "cage")
+    C = xy((14, 18))
+    assert pos(take) == pytest.approx(C + P.tau * (pos(pull) - C))
+    before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
+    assert np.linalg.norm(pos(pull) - pos(before)) == pytest.approx(P.swap_pull_m)
+    assert np.linalg.norm(pos(pull) - C) > np.linalg.norm(pos(before) - C)
+
+
+def test_two_loops_two_swaps_and_gentle_routes_none() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 30), 0.0),
+            (1, "peg", (14, 30), None),
+            (2, "peg", (14, 18), None),
+            (3, "peg", (4, 18), None),
+            (4, "peg", (4, 26), None),
+        ]
+    )
+    # Around the square twice (revisits): 720° of clockwise turning, two loops.
+    plan = plan_of(board, "0, +1, +2, +3, +4, +1, +2, +3, +4, +1")
+    assert len(swaps_of(plan)) == 2
+    # The same pegs without a loop and no sharp turn: no swap.
+    plan = plan_of(board, "0, +1, +2")
+    assert swaps_of(plan) == []
+
+
+def test_sharp_turn_after_f1_triggers_a_swap() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "peg", (22, 20), None),
+            (3, "peg", (14, 12), None),  # a 135° clockwise turn at F2
+            (4, "peg", (6, 12), None),
+        ]
+    )
+    plan = plan_of(board, "0, +1, +2, +3, +4")
+    assert swaps_of(plan) == [3]
+    assert leader_of(plan, 2) != leader_of(plan, 3)
+    # The same turn at F1 (the two-gripper stage) does not trigger.
+    plan = plan_of(board, "0, +2, +3, +4")
+    assert swaps_of(plan) == []
+    # The threshold is a parameter.
+    plan = plan_of(board, "0, +1, +2, +3, +4", PlannerParams(swap_turn_deg=150.0))
+    assert swaps_of(plan) == []
+
+
+# --------------------------------------------------------------------------------------
+# Reach
+
+
+def edge_board(x_max: float | None = None) -> Board:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "peg", (30, 20), None),  # at the board's +x edge: G4 = 0.124 m beyond
+            (3, "peg", (22, 10), None),
+        ]
+    )
+    if x_max is not None:
+        board = dataclasses.replace(board, workspace=Workspace(x_m=(0.08, x_max)))
+    return board
+
+
+def test_overshoot_is_shortened_to_stay_in_reach() -> None:
+    board = edge_board()
+    plan = plan_of(board, "0, +1, +2, +3")
+    for t in plan.steps:
+        assert board.in_reach(t.pose.xyz), t
+    notes = [n for n in plan.notes if "overshoot" in n]
+    assert len(notes) == 1 and "fixture 2" in notes[0]
+    g4 = next(t for t in item_steps(plan, 2) if t.phase == "G4")
+    R4 = np.linalg.norm(pos(g4) - xy((30, 20)))
+    assert 0.02 <= R4 < (P.alpha * P.beta - 1) * 0.25
+    # Unshortened, G4 would have left the envelope (board x < 0.47 m at this placement).
+    assert xy((30, 20))[0] + (P.alpha * P.beta - 1) * 0.25 > 0.47
+
+
+def test_unreachable_overshoot_names_the_fixture() -> None:
+    board = edge_board(x_max=0.15 + 0.3625 + 0.01)  # 1 cm of room past F2
+    with pytest.raises(PlanError, match=r"^fixture 2 \(peg, route item 2\):") as err:
+        plan_of(board, "0, +1, +2, +3")
+    assert "\n" not in str(err.value)
+
+
+# --------------------------------------------------------------------------------------
+# Errors, parameters, determinism
+
+
+def test_nothing_to_route_after_f0() -> None:
+    board = turn_board(90, 1)
+    with pytest.raises(PlanError, match="nothing to route after F0"):
+        plan_of(board, "0")
+
+
+def test_cable_too_short() -> None:
+    board = turn_board(90, 1)
+    with pytest.raises(PlanError, match="G_L grasps the cable"):
+        build_plan(
+            board, parse_route("0, +1, +2", board.fixtures), np.array([[0.0, 0.0], [0.1, 0.0]])
+        )
+    with pytest.raises(PlanError, match="initial_cable"):
+        build_plan(board, parse_route("0, +1", board.fixtures), np.zeros((1, 2)))
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"lam": 1.2},
+        {"lam": 0.0},
+        {"omega": 1.0},
+        {"mu": 0.5},
+        {"sigma": 1.0},
+        {"alpha": 1.0},
+        {"beta": 0.9},
+        {"m": 0.9},
+        {"tau": 1.0},
+        {"swap_pull_m": -0.01},
+        {"omega": math.nan},
+    ],
+)
+def test_out_of_range_parameters_are_refused(changes: dict[str, float]) -> None:
+    with pytest.raises(ParamError, match=next(iter(changes))):
+        PlannerParams(**changes)
+
+
+def test_deterministic() -> None:
+    board = edge_board()
+    a = plan_of(board, "0, +1, +2, +3, -1")
+    b = plan_of(board, "0, +1, +2, +3, -1")
+    assert a == b and a.to_json() == b.to_json()
+
+
+def test_parameters_reach_the_plan() -> None:
+    board = turn_board(90, 1)
+    params = PlannerParams(omega=2.0, speed_m_s=0.2)
+    plan = plan_of(board, "0, +1, +2, +3", params)
+    g1 = [t for t in plan.steps if t.phase == "G1"]
+    assert all(t.pose.z_m == pytest.approx(2.0 * 0.035) and t.speed_m_s == 0.2 for t in g1)
+
+
+def test_build_plan_for_board() -> None:
+    board = turn_board(90, 1)
+    route = parse_route("0, +1, +2, +3", board.fixtures)
+    plan = build_plan_for_board(board, route)
+    assert plan == build_plan(board, route, default_cable_lay(board))
+    assert build_plan_for_board(board, route, planner="baseline").planner == "baseline"
+    with pytest.raises(PlanError, match="unknown planner 'fast'; valid options: craft, baseline"):
+        build_plan_for_board(board, route, planner="fast")
