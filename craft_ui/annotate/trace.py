@@ -1,0 +1,504 @@
+"""Trace the cable in an overhead image, from the connector F0 to the free end, and pick
+the initial grasp points (the paper's IV-B.1).
+
+Pipeline: segment the cable (:mod:`craft_ui.annotate.segment`; fixtures and everything off
+the plate masked out from the board file and the camera), thin the mask to a skeleton,
+build its pixel graph, prune spurs shorter than a cable width, merge junction pairs that
+are one crossing, then walk from the skeleton end next to F0's cable exit. At a junction
+the walk takes the continuation that bends least (the mBEST idea); a gap (occlusion, a
+thresholding dropout) is bridged when a loose end lies ahead within ``gap_m``. The path is
+smoothed, mapped to the board frame through the camera homography and resampled by arc
+length.
+
+Status: ``complete`` when the traced length reaches the cable's length (within the
+tolerance), ``lost`` when the walk ended early (``lost_at_m`` says where), ``ambiguous``
+when a junction had two nearly equally straight continuations, or the path ran longer
+than the cable.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+from scipy.signal import savgol_coeffs
+
+from craft_ui.annotate.calibration import check_camera_sees_board, pixel_scale_px_per_m
+from craft_ui.annotate.errors import CalibrationError, TraceError
+from craft_ui.annotate.render import read_truth_camera
+from craft_ui.annotate.segment import Mask, cable_mask, check_image
+from craft_ui.annotate.shapes import board_masks, connector_exit_m
+from craft_ui.annotate.skeleton import CleanGraph, build_graph, clean_graph, thin
+from craft_ui.board import Board, Camera, Route
+from craft_ui.geometry import arc_lengths, perpendicular_yaw, point_at_arc, resample, unit, wrap_pi
+
+Array = npt.NDArray[np.float64]
+TraceStatus = Literal["complete", "lost", "ambiguous"]
+
+_SAVGOL = savgol_coeffs(21, 3)
+"""Savitzky–Golay smoothing weights: a cubic over 21 samples (21 mm at 1 mm spacing)."""
+
+
+class CableGrasp(NamedTuple):
+    """A grasp on the traced cable: board-frame point (metres), gripper yaw (radians,
+    perpendicular to the cable) and arc length from F0 along the traced cable (metres)."""
+
+    xy_m: tuple[float, float]
+    yaw_rad: float
+    arc_m: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "xy_m": [round(self.xy_m[0], 6), round(self.xy_m[1], 6)],
+            "yaw_deg": round(math.degrees(self.yaw_rad), 3),
+            "arc_m": round(self.arc_m, 6),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class TraceOptions:
+    """Tuning of the tracer (defaults suit a 1280×720 view of a whole board).
+
+    Attributes:
+        spacing_m: arc-length spacing of the output points.
+        search_radius_m: how far from F0's cable exit the cable's start may be.
+        fixture_margin_m: fixtures are masked out grown by this much.
+        gap_m: the longest gap (occlusion, dropout) the walk bridges.
+        length_tolerance_m: a trace this much shorter than the cable still counts as complete
+            (the skeleton stops short of the cable's rounded end).
+        ambiguity_deg: two continuations whose bending differs by less than this make a
+            junction ambiguous.
+        tangent_half_window_m: half-length of the cable piece the grasp direction is taken from.
+    """
+
+    spacing_m: float = 0.002
+    search_radius_m: float = 0.015
+    fixture_margin_m: float = 0.0025
+    gap_m: float = 0.04
+    length_tolerance_m: float = 0.04
+    ambiguity_deg: float = 15.0
+    tangent_half_window_m: float = 0.006
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TraceResult:
+    """A traced cable.
+
+    Attributes:
+        status: "complete", "lost" or "ambiguous" (see the module docstring).
+        points_px: (N, 2) centreline in pixels, F0's exit first.
+        points_board_m: (N, 2) the same centreline in the board frame, metres.
+        length_m: traced length along the cable, metres.
+        expected_length_m: the cable's length from the board file.
+        lost_at_m: arc length where the trace was lost, or None.
+        ambiguous_at_m: arc lengths of ambiguous junctions.
+        grasp_follow: G_F at d(F0, F1)/2, or None if the trace does not reach it.
+        grasp_lead: G_L at d(F0, F1) + d(F1, F2)/2, or None if the trace does not reach it.
+        mask: the cable mask the trace was made on (for display).
+    """
+
+    status: TraceStatus
+    points_px: Array
+    points_board_m: Array
+    length_m: float
+    expected_length_m: float
+    lost_at_m: float | None
+    ambiguous_at_m: tuple[float, ...]
+    grasp_follow: CableGrasp | None
+    grasp_lead: CableGrasp | None
+    mask: Mask = dataclasses.field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``craft-ui trace --json`` object (DESIGN.md)."""
+        return {
+            "status": self.status,
+            "length_m": round(self.length_m, 6),
+            "points_px": np.round(self.points_px, 2).tolist(),
+            "points_board_m": np.round(self.points_board_m, 6).tolist(),
+            "grasp_follow": self.grasp_follow.to_json() if self.grasp_follow else None,
+            "grasp_lead": self.grasp_lead.to_json() if self.grasp_lead else None,
+        }
+
+
+# --------------------------------------------------------------------------------------
+# Camera and masks
+
+
+def camera_for_image(board: Board, image_path: str | Path | None) -> Camera:
+    """The camera to read an image with: the board's calibration, else the truth file
+    written beside a rendered image.
+
+    Raises:
+        CalibrationError: neither exists.
+    """
+    if board.camera is not None:
+        return board.camera
+    if image_path is not None:
+        cam = read_truth_camera(image_path)
+        if cam is not None:
+            return cam
+    raise CalibrationError(
+        f"board '{board.name}' has no camera calibration and the image has no truth file; "
+        f"calibrate it (click ≥ 4 holes in the app) or render the image with craft-ui render"
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Graph clean-up
+
+
+# --------------------------------------------------------------------------------------
+# Walk
+
+
+def _point_back(poly: list[Array], dist: float) -> Array:
+    """The point ``dist`` back along the path from its end (path points are ≥ 1 px apart
+    except at gap bridges, so the last ``dist`` + 2 points suffice)."""
+    tail = np.asarray(poly[-(int(dist) + 3) :])[::-1]
+    seg = np.linalg.norm(np.diff(tail, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if cum[-1] <= dist:
+        return tail[-1]
+    k = int(np.searchsorted(cum, dist, side="right") - 1)
+    t = (dist - cum[k]) / seg[k] if seg[k] > 0 else 0.0
+    return tail[k] + t * (tail[k + 1] - tail[k])
+
+
+def _point_along(chain: Array, dist: float) -> Array:
+    seg = np.linalg.norm(np.diff(chain, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if cum[-1] <= dist:
+        return chain[-1]
+    k = int(np.searchsorted(cum, dist, side="right") - 1)
+    t = (dist - cum[k]) / seg[k] if seg[k] > 0 else 0.0
+    return chain[k] + t * (chain[k + 1] - chain[k])
+
+
+def _angle(u: Array, v: Array) -> float:
+    nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+    if nu == 0.0 or nv == 0.0:
+        return math.pi
+    return math.acos(max(-1.0, min(1.0, float(np.dot(u, v)) / (nu * nv))))
+
+
+@dataclasses.dataclass
+class _Walk:
+    path: list[Array]
+    ambiguous_px: list[float]
+    bridged: int
+
+
+def _oriented(g: CleanGraph, k: int, from_node: int) -> Array:
+    a, _, c = g.edges[k]
+    return c if a == from_node else c[::-1]
+
+
+def _walk(
+    g: CleanGraph,
+    start_edge: int,
+    start_index: int,
+    forward: bool,
+    exit_px: Array,
+    width_px: float,
+    gap_px: float,
+    max_len_px: float,
+    ambiguity_rad: float,
+) -> _Walk:
+    inc = g.incident()
+    deg = g.degree()
+    used: set[int] = {start_edge}
+    a, b, chain = g.edges[start_edge]
+    piece = chain[start_index:] if forward else chain[: start_index + 1][::-1]
+    node = b if forward else a
+    path: list[Array] = [exit_px.astype(float)] + [p for p in piece]
+    total = float(np.sum(np.linalg.norm(np.diff(np.asarray(path), axis=0), axis=1)))
+    near, far = 0.5 * width_px, 2.5 * width_px
+    amb: list[float] = []
+    bridged = 0
+    while total < max_len_px:
+        d_in = _point_back(path, near) - _point_back(path, far)
+        cands = [k for k in inc.get(node, []) if k not in used]
+        if deg[node] >= 2 and cands:
+            scored = []
+            centre = g.node_xy[node]
+            for k in cands:
+                c = _oriented(g, k, node)
+                d_out = _point_along(c, far) - (centre if deg[node] >= 3 else c[0])
+                scored.append((_angle(d_in, d_out), k))
+            scored.sort()
+            if len(scored) >= 2 and scored[1][0] - scored[0][0] < ambiguity_rad:
+                amb.append(total)
+            if scored[0][0] > math.radians(100.0):
+                break  # a hairpin at a junction is a wrong turn, not the cable
+            k = scored[0][1]
+            c = _oriented(g, k, node)
+        else:
+            # A dead end: bridge a gap if a loose end lies ahead.
+            end = path[-1]
+            best: tuple[float, int, int] | None = None
+            for k, (ea, eb, ec) in g.edges.items():
+                if k in used:
+                    continue
+                for nd, pts in ((ea, ec), (eb, ec[::-1])):
+                    if deg[nd] != 1:
+                        continue
+                    gap = pts[0] - end
+                    dist = float(np.linalg.norm(gap))
+                    if dist > gap_px or dist < 1e-9:
+                        continue
+                    if _angle(d_in, gap) > math.radians(40.0):
+                        continue
+                    d_out = _point_along(pts, far) - pts[0]
+                    if _angle(d_in, d_out) > math.radians(60.0):
+                        continue
+                    score = dist + 0.5 * width_px * _angle(d_in, d_out)
+                    if best is None or score < best[0]:
+                        best = (score, k, nd)
+            if best is None:
+                break
+            _, k, nd = best
+            c = _oriented(g, k, nd)
+            node = nd
+            bridged += 1
+        used.add(k)
+        ea, eb, _ = g.edges[k]
+        nxt = eb if ea == node else ea
+        if ea == eb:
+            nxt = node
+        seg = c if np.linalg.norm(c[0] - path[-1]) > 0 else c[1:]
+        if len(seg):
+            total += float(
+                np.sum(np.linalg.norm(np.diff(np.vstack([path[-1], seg]), axis=0), axis=1))
+            )
+            path.extend(seg)
+        node = nxt
+    return _Walk(path=path, ambiguous_px=amb, bridged=bridged)
+
+
+def _find_start(
+    g: CleanGraph, exit_px: Array, exit_dir_px: Array, radius_px: float
+) -> tuple[int, int, bool]:
+    """(edge, index, forward) of the skeleton point where the cable leaves F0: close to the
+    exit, in front of it rather than beside it (another stretch of cable may pass by F0),
+    heading along the exit direction, preferably a skeleton end."""
+    deg = g.degree()
+    ahead = unit(exit_dir_px)
+    best: tuple[float, int, int, bool] | None = None
+    for k, (a, b, c) in g.edges.items():
+        d = np.linalg.norm(c - exit_px, axis=1)
+        i = int(np.argmin(d))
+        if d[i] > radius_px:
+            continue
+        rel = c[i] - exit_px
+        lateral = abs(float(rel[0] * ahead[1] - rel[1] * ahead[0]))
+        along = float(rel @ ahead)
+        for forward in (True, False):
+            rest = c[i:] if forward else c[: i + 1][::-1]
+            if len(rest) < 2:
+                continue
+            direction = _point_along(rest, 3.0 * radius_px / 4.0) - rest[0]
+            misalign = _angle(exit_dir_px, direction)
+            if misalign > math.radians(75.0):
+                continue
+            start_node = a if forward else b
+            at_end = i in (0, len(c) - 1) and deg[start_node] == 1
+            score = (
+                (lateral + 0.3 * abs(along)) / radius_px
+                + 0.6 * misalign / math.pi
+                - (0.3 if at_end else 0.0)
+            )
+            if best is None or score < best[0]:
+                best = (score, k, i, forward)
+    if best is None:
+        raise TraceError("no cable found")
+    return best[1], best[2], best[3]
+
+
+def _smooth(poly: Array, window: float, step: float) -> Array:
+    """Moving average over ``window`` of arc length, after resampling every ``step`` (the
+    ends stay put: the path is extended by point reflection)."""
+    p = resample(poly, step)
+    n = int(window / step) | 1
+    if len(p) < 3 * n:
+        return p
+    half = n // 2
+    head = 2.0 * p[0] - p[half:0:-1]
+    tail = 2.0 * p[-1] - p[-2 : -half - 2 : -1]
+    ext = np.concatenate([head, p, tail])
+    kernel = np.ones(n) / n
+    out = np.stack([np.convolve(ext[:, d], kernel, mode="valid") for d in range(2)], axis=1)
+    return out
+
+
+# --------------------------------------------------------------------------------------
+
+
+def grasp_arcs_m(board: Board, route: Route | None = None) -> tuple[float, float]:
+    """Arc lengths from F0 of the initial grasps (IV-B.1): G_F at d(F0, F1)/2 and G_L at
+    d(F0, F1) + d(F1, F2)/2, with F1, F2 the route's second and third items (the board's
+    default route if none is given). A route with no F2 puts G_L at 1.5 · d(F0, F1).
+
+    Raises:
+        RouteError: no route given and the board has no default route.
+    """
+    r = route if route is not None else board.route(None)
+    ids = r.fixture_ids
+    if len(ids) < 2:
+        from craft_ui.errors import RouteError
+
+        raise RouteError("the route visits no fixture after F0; give at least '0, <id>'")
+    p0, p1 = board.xy_of(ids[0]), board.xy_of(ids[1])
+    d01 = float(np.linalg.norm(p1 - p0))
+    d12 = float(np.linalg.norm(board.xy_of(ids[2]) - p1)) if len(ids) >= 3 else d01
+    return d01 / 2.0, d01 + d12 / 2.0
+
+
+def grasp_at(points_board_m: Array, arc_m: float, half_window_m: float) -> CableGrasp | None:
+    """A grasp perpendicular to the cable at ``arc_m`` along a board-frame polyline, or None
+    past its end."""
+    total = float(arc_lengths(points_board_m)[-1]) if len(points_board_m) >= 2 else 0.0
+    if arc_m > total or arc_m < 0.0:
+        return None
+    p, _ = point_at_arc(points_board_m, arc_m)
+    a, _ = point_at_arc(points_board_m, max(0.0, arc_m - half_window_m))
+    b, _ = point_at_arc(points_board_m, min(total, arc_m + half_window_m))
+    yaw = wrap_pi(perpendicular_yaw(unit(b - a)))
+    return CableGrasp(xy_m=(float(p[0]), float(p[1])), yaw_rad=yaw, arc_m=float(arc_m))
+
+
+def trace_cable(
+    image: npt.NDArray[np.uint8],
+    board: Board,
+    camera: Camera | None = None,
+    *,
+    route: Route | None = None,
+    options: TraceOptions | None = None,
+) -> TraceResult:
+    """Trace the cable from F0 in an overhead image.
+
+    Args:
+        image: H×W×3 RGB (or gray) uint8 overhead image.
+        board: the board (fixtures, cable length and radius; its camera unless ``camera``).
+        camera: the image's calibration; default ``board.camera``.
+        route: the route whose F1, F2 place the initial grasps; default the board's default
+            route (no grasps if the board has none).
+        options: tracer tuning.
+
+    Raises:
+        CalibrationError: no camera, or one that does not frame the board.
+        ImageError: not an 8-bit image, or a size other than the calibration's.
+        TraceError: no cable next to F0's cable exit.
+    """
+    opt = options or TraceOptions()
+    cam = camera if camera is not None else board.camera
+    if cam is None:
+        raise CalibrationError(
+            f"board '{board.name}' has no camera calibration; calibrate it (click ≥ 4 holes) first"
+        )
+    check_image(image, cam.image_size_px)
+    h, w = image.shape[:2]
+    check_camera_sees_board(board, cam, (w, h))
+
+    exit_m, exit_u = connector_exit_m(board)
+    scale = pixel_scale_px_per_m(cam, exit_m)
+    centre_scale = pixel_scale_px_per_m(cam, np.array(board.grid.size_m) / 2.0)
+    width_px = 2.0 * board.cable.radius_m * centre_scale
+    roi, suppress = board_masks(board, cam, (w, h), opt.fixture_margin_m)
+    mask = cable_mask(image, width_px, roi=roi, suppress=suppress)
+
+    exit_px = cam.pixel_from_board(exit_m)
+    exit_dir_px = cam.pixel_from_board(exit_m + 0.01 * exit_u) - exit_px
+    radius_px = opt.search_radius_m * scale
+    # Only the mask's connected pieces near F0 and whatever the walk may bridge to matter,
+    # but the cable is one piece unless occluded: thin the whole mask.
+    skel = thin(mask)
+    if not np.any(skel):
+        raise TraceError(_not_found(exit_px, opt))
+    sg = build_graph(skel)
+    g = clean_graph(sg, spur_px=1.6 * width_px, merge_px=1.5 * width_px)
+    try:
+        start_edge, start_index, forward = _find_start(g, exit_px, exit_dir_px, radius_px)
+    except TraceError:
+        raise TraceError(_not_found(exit_px, opt)) from None
+
+    expected = board.cable.length_m
+    walk = _walk(
+        g,
+        start_edge,
+        start_index,
+        forward,
+        exit_px,
+        width_px,
+        gap_px=opt.gap_m * centre_scale,
+        max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
+        ambiguity_rad=math.radians(opt.ambiguity_deg),
+    )
+    path_px = np.asarray(walk.path, dtype=float)
+    # Staircase out in pixels, then hole bumps out on the board with a local cubic fit
+    # (Savitzky–Golay), which unlike a moving average does not cut the cable's bends short.
+    smooth_px = _smooth(path_px, 1.0 * width_px, 1.0)
+    board_pts = resample(cam.board_from_pixel(smooth_px), 0.001)
+    if len(board_pts) > 3 * len(_SAVGOL):
+        half = len(_SAVGOL) // 2
+        ext = np.concatenate(
+            [
+                2.0 * board_pts[0] - board_pts[half:0:-1],
+                board_pts,
+                2.0 * board_pts[-1] - board_pts[-2 : -half - 2 : -1],
+            ]
+        )
+        board_pts = np.stack(
+            [np.convolve(ext[:, d], _SAVGOL, mode="valid") for d in range(2)], axis=1
+        )
+    board_pts = resample(board_pts, opt.spacing_m)
+    length = float(arc_lengths(board_pts)[-1])
+    amb_m = tuple(
+        float(length * a / max(float(arc_lengths(path_px)[-1]), 1e-9)) for a in walk.ambiguous_px
+    )
+
+    status: TraceStatus
+    lost_at: float | None = None
+    if length > expected + opt.length_tolerance_m:
+        # Longer than the cable: the walk took a wrong turn somewhere; keep the cable's length.
+        s = arc_lengths(board_pts)
+        board_pts = board_pts[s <= expected + 1e-9]
+        length = float(arc_lengths(board_pts)[-1])
+        status = "ambiguous"
+    elif length < expected - opt.length_tolerance_m:
+        status = "lost"
+        lost_at = length
+    elif amb_m:
+        status = "ambiguous"
+    else:
+        status = "complete"
+
+    grasp_f: CableGrasp | None = None
+    grasp_l: CableGrasp | None = None
+    if route is not None or "default" in board.routes:
+        s_f, s_l = grasp_arcs_m(board, route)
+        grasp_f = grasp_at(board_pts, s_f, opt.tangent_half_window_m)
+        grasp_l = grasp_at(board_pts, s_l, opt.tangent_half_window_m)
+    return TraceResult(
+        status=status,
+        points_px=cam.pixel_from_board(board_pts),
+        points_board_m=board_pts,
+        length_m=length,
+        expected_length_m=expected,
+        lost_at_m=lost_at,
+        ambiguous_at_m=amb_m,
+        grasp_follow=grasp_f,
+        grasp_lead=grasp_l,
+        mask=mask,
+    )
+
+
+def _not_found(exit_px: Array, opt: TraceOptions) -> str:
+    return (
+        f"no cable found within {1000 * opt.search_radius_m:.0f} mm of the connector F0's cable exit "
+        f"(pixel {exit_px[0]:.0f}, {exit_px[1]:.0f}); check that the cable is plugged into F0, "
+        f"that F0's hole and yaw in the board file match the image, and the calibration"
+    )

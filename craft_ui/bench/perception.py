@@ -1,0 +1,294 @@
+"""Perception accuracy and speed: ``python -m craft_ui.bench.perception``.
+
+Renders synthetic overhead images of the ready-made boards with varied cable lays (seeds)
+and conditions (camera tilt, lighting gradient, noise, blur, a distractor), traces each one
+and compares against the renderer's ground truth:
+
+- coverage: the fraction of the true cable length that the trace follows (a true point
+  counts when the trace passes within ``--tol-mm`` of it);
+- initial grasp error: distance between each traced grasp (G_F, G_L at their arc lengths
+  along the trace) and the true grasp at the same arc length along the true cable, mm;
+- follower grasp (BFS + RANSAC) error: distance from the chosen grasp to the true
+  centreline, and its yaw error, for P̃_l points placed a few mm beside the cable;
+- time: median wall time of one trace (and of one follower-grasp selection) per image.
+
+Figures are printed as medians/means over all images; render time is not counted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.annotate import (
+    RenderError,
+    RenderOptions,
+    image_grasp_selector,
+    render_overhead,
+    trace_cable,
+    write_rendering,
+)
+from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
+from craft_ui.board import Board, load_board, static_board_names
+from craft_ui.geometry import arc_lengths, point_at_arc, resample, unit
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class ImageScore:
+    """The scores of one rendered image."""
+
+    board: str
+    options: RenderOptions
+    status: str
+    coverage: float
+    grasp_errors_mm: tuple[float, ...]
+    follower_errors_mm: tuple[float, ...]
+    follower_yaw_errors_deg: tuple[float, ...]
+    trace_s: float
+    select_s: float
+
+
+def conditions(index: int) -> dict[str, float | bool]:
+    """The imaging conditions of image ``index``: a deterministic mix in which every value
+    of each factor meets every other factor's values across 48 images."""
+    return {
+        "tilt_deg": (0.0, 10.0, 20.0, 30.0)[index % 4],
+        "lighting": (0.0, 0.35, 0.7)[index % 3],
+        "noise": (0.0, 4.0, 8.0)[(index // 4) % 3],
+        "blur_px": (0.0, 0.8, 1.5)[(index // 12) % 3],
+        "distractor": (index // 2) % 2 == 1,
+    }
+
+
+def _distance_to_polyline(pts: Array, poly: Array) -> Array:
+    """Distance from each point to a dense polyline (its vertices, 1 mm apart)."""
+    dense = resample(poly, 0.001)
+    out = np.empty(len(pts))
+    for i in range(0, len(pts), 256):
+        chunk = pts[i : i + 256]
+        out[i : i + 256] = np.min(
+            np.linalg.norm(chunk[:, None, :] - dense[None, :, :], axis=2), axis=1
+        )
+    return out
+
+
+def _yaw_error_deg(a: float, b: float) -> float:
+    d = (a - b) % math.pi
+    return math.degrees(min(d, math.pi - d))
+
+
+def score_image(
+    board: Board, options: RenderOptions, tol_m: float, save_dir: Path | None
+) -> ImageScore:
+    rendering = render_overhead(board, options)
+    truth = rendering.truth
+    cam = truth.camera
+    t0 = time.perf_counter()
+    result = trace_cable(rendering.image_rgb, board, cam)
+    trace_s = time.perf_counter() - t0
+
+    true_line = truth.centreline_board_m
+    samples = resample(true_line, 0.002)
+    covered = _distance_to_polyline(samples, result.points_board_m) <= tol_m
+    coverage = float(np.mean(covered))
+
+    errors = []
+    s_f, s_l = grasp_arcs_m(board)
+    for s, got in ((s_f, result.grasp_follow), (s_l, result.grasp_lead)):
+        want = grasp_at(true_line, s, 0.006)
+        if want is None:
+            continue
+        if got is None:
+            errors.append(math.inf)
+            continue
+        errors.append(
+            1000.0 * float(np.hypot(got.xy_m[0] - want.xy_m[0], got.xy_m[1] - want.xy_m[1]))
+        )
+
+    select = image_grasp_selector(rendering.image_rgb, cam, board=board)
+    rng = np.random.default_rng(options.seed)
+    total = float(arc_lengths(true_line)[-1])
+    f_err, f_yaw, sel_times = [], [], []
+    for _ in range(3):
+        s = float(rng.uniform(0.1, total - 0.1))
+        p, t = point_at_arc(true_line, s)
+        n = np.array([-t[1], t[0]]) * float(rng.choice([-1.0, 1.0]))
+        p_l = p + n * float(rng.uniform(0.004, 0.012))
+        t1 = time.perf_counter()
+        g = select(p_l)
+        sel_times.append(time.perf_counter() - t1)
+        xy = np.array(g.xy_m)
+        f_err.append(1000.0 * float(_distance_to_polyline(xy[None, :], true_line)[0]))
+        # The true tangent where the grasp landed.
+        d = np.linalg.norm(resample(true_line, 0.001) - xy, axis=1)
+        dense = resample(true_line, 0.001)
+        k = int(np.argmin(d))
+        tan = unit(dense[min(k + 3, len(dense) - 1)] - dense[max(k - 3, 0)])
+        f_yaw.append(_yaw_error_deg(g.yaw_rad, math.atan2(tan[1], tan[0]) + math.pi / 2.0))
+
+    if save_dir is not None and (coverage < 0.98 or result.status != "complete"):
+        save_dir.mkdir(parents=True, exist_ok=True)
+        write_rendering(rendering, save_dir / f"{board.name}_seed{options.seed}.png")
+    return ImageScore(
+        board=board.name,
+        options=options,
+        status=result.status,
+        coverage=coverage,
+        grasp_errors_mm=tuple(errors),
+        follower_errors_mm=tuple(f_err),
+        follower_yaw_errors_deg=tuple(f_yaw),
+        trace_s=trace_s,
+        select_s=statistics.median(sel_times),
+    )
+
+
+def run(
+    n_images: int,
+    boards: Sequence[Board],
+    width: int,
+    height: int,
+    tol_m: float,
+    save_dir: Path | None,
+) -> list[ImageScore]:
+    scores = []
+    usable = list(boards)
+    i = 0
+    while len(scores) < n_images and usable:
+        board = usable[i % len(usable)]
+        opt = RenderOptions(seed=i, width_px=width, height_px=height, **conditions(i))  # type: ignore[arg-type]
+        try:
+            scores.append(score_image(board.with_(camera=None), opt, tol_m, save_dir))
+        except RenderError as err:
+            # The board is too crowded for a random lay of its cable with this seed.
+            sys.stderr.write(f"skipping {board.name} seed {i}: {err}\n")
+        i += 1
+    return scores
+
+
+@dataclasses.dataclass(frozen=True)
+class Summary:
+    """The benchmark's figures (fractions 0–1, millimetres, degrees, milliseconds)."""
+
+    images: int
+    coverage_mean: float
+    coverage_min: float
+    grasp_error_mean_mm: float
+    grasp_error_max_mm: float
+    follower_error_mean_mm: float
+    follower_error_max_mm: float
+    follower_yaw_error_mean_deg: float
+    follower_yaw_error_max_deg: float
+    trace_ms_median: float
+    select_ms_median: float
+    status: dict[str, int]
+
+    def to_json(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+
+def summary(scores: Sequence[ImageScore]) -> Summary:
+    """Aggregate the per-image scores."""
+    grasp = [e for s in scores for e in s.grasp_errors_mm]
+    follow = [e for s in scores for e in s.follower_errors_mm]
+    yaw = [e for s in scores for e in s.follower_yaw_errors_deg]
+    statuses: dict[str, int] = {}
+    for s in scores:
+        statuses[s.status] = statuses.get(s.status, 0) + 1
+    return Summary(
+        images=len(scores),
+        coverage_mean=statistics.fmean(s.coverage for s in scores),
+        coverage_min=min(s.coverage for s in scores),
+        grasp_error_mean_mm=statistics.fmean(grasp) if grasp else math.nan,
+        grasp_error_max_mm=max(grasp) if grasp else math.nan,
+        follower_error_mean_mm=statistics.fmean(follow),
+        follower_error_max_mm=max(follow),
+        follower_yaw_error_mean_deg=statistics.fmean(yaw),
+        follower_yaw_error_max_deg=max(yaw),
+        trace_ms_median=1000.0 * statistics.median(s.trace_s for s in scores),
+        select_ms_median=1000.0 * statistics.median(s.select_s for s in scores),
+        status=statuses,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m craft_ui.bench.perception", description=(__doc__ or "").split("\n\n")[0]
+    )
+    p.add_argument(
+        "--images", type=int, default=60, help="number of rendered images (≥ 50 for the report)"
+    )
+    p.add_argument(
+        "--board",
+        action="append",
+        default=[],
+        help="board name or path (repeatable; default: all static boards)",
+    )
+    p.add_argument("--width", type=int, default=1280)
+    p.add_argument("--height", type=int, default=720)
+    p.add_argument("--tol-mm", type=float, default=3.0, help="coverage tolerance, mm")
+    p.add_argument(
+        "--save-failures",
+        default=None,
+        metavar="DIR",
+        help="write images traced below 98 %% coverage here",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--verbose", action="store_true", help="one line per image on stderr")
+    args = p.parse_args(argv)
+    names = args.board or static_board_names()
+    boards = [load_board(n) for n in names]
+    scores = run(
+        args.images,
+        boards,
+        args.width,
+        args.height,
+        args.tol_mm / 1000.0,
+        Path(args.save_failures) if args.save_failures else None,
+    )
+    if args.verbose:
+        for s in scores:
+            o = s.options
+            sys.stderr.write(
+                f"{s.board:>14s} seed {o.seed:3d} tilt {o.tilt_deg:4.0f} light {o.lighting:.2f} noise {o.noise:4.1f} "
+                f"blur {o.blur_px:.1f} distr {int(o.distractor)}: {s.status:9s} cov {100 * s.coverage:6.2f}% "
+                f"grasp {' '.join(f'{e:.2f}' for e in s.grasp_errors_mm)} mm  follow "
+                f"{' '.join(f'{e:.2f}' for e in s.follower_errors_mm)} mm  {1000 * s.trace_s:.0f} ms\n"
+            )
+    summ = summary(scores)
+    if args.json:
+        print(json.dumps(summ.to_json()))
+        return 0
+    print(
+        f"perception benchmark: {summ.images} images {args.width}×{args.height}, boards: {', '.join(names)}"
+    )
+    print(
+        f"  coverage of the cable length   mean {100 * summ.coverage_mean:.2f} %   worst {100 * summ.coverage_min:.2f} %   (target ≥ 98 %)"
+    )
+    print(
+        f"  initial grasp error (G_F, G_L) mean {summ.grasp_error_mean_mm:.2f} mm   worst {summ.grasp_error_max_mm:.2f} mm   (targets ≤ 2 / ≤ 5 mm)"
+    )
+    print(
+        f"  follower grasp (BFS + RANSAC)  mean {summ.follower_error_mean_mm:.2f} mm   worst {summ.follower_error_max_mm:.2f} mm;  "
+        f"yaw mean {summ.follower_yaw_error_mean_deg:.1f}°  worst {summ.follower_yaw_error_max_deg:.1f}°"
+    )
+    print(
+        f"  time per image: trace median {summ.trace_ms_median:.1f} ms (target ≤ 50 ms), follower grasp {summ.select_ms_median:.2f} ms"
+    )
+    print(f"  status: {summ.status}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
