@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board, FixtureType, Route
+from craft_ui.errors import CraftError
 
 from .errors import CalibrationError
 
@@ -178,13 +179,33 @@ def raw_photo_geometry(
 # Calibration
 
 
-def fit_homography(
-    xy_board_m: npt.ArrayLike, uv_px: npt.ArrayLike
-) -> tuple[npt.NDArray[np.float64], float]:
-    """Fit ``H_pixel_from_board`` to ≥ 4 point pairs; returns (H, RMS reprojection error, px).
+@dataclasses.dataclass(frozen=True)
+class HomographyFit:
+    """A fitted ``H_pixel_from_board`` and how well it explains the clicks.
+
+    Attributes:
+        H: 3×3, normalised so that H[2, 2] = 1.
+        rms_px: RMS reprojection error over the points, pixels.
+        residuals_px: reprojection error of each point, pixels (a typo in one (i, j)
+            shows as one large residual).
+        mirrored: the fit reflects the board; a camera above it never does, so the
+            columns and rows were probably swapped.
+    """
+
+    H: npt.NDArray[np.float64]
+    rms_px: float
+    residuals_px: tuple[float, ...]
+    mirrored: bool
+
+
+def fit_homography(xy_board_m: npt.ArrayLike, uv_px: npt.ArrayLike) -> HomographyFit:
+    """Fit ``H_pixel_from_board`` to ≥ 4 (board point, clicked pixel) pairs.
+
+    Uses the perception layer's fit (``craft_ui.annotate.fit_homography``: normalised DLT
+    with its degeneracy checks) where it is installed, else OpenCV's least-squares fit.
 
     Raises:
-        CalibrationError: fewer than 4 pairs, three of four collinear, or no fit.
+        CalibrationError: fewer than 4 pairs, a hole used twice, collinear points, or no fit.
     """
     xy = np.asarray(xy_board_m, dtype=float).reshape(-1, 2)
     uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
@@ -204,16 +225,48 @@ def fit_homography(
         raise CalibrationError(
             "calibration: the reference holes lie on one line; add holes off that line"
         )
-    H, _mask = cv2.findHomography(xy, uv, 0)
-    if H is None or not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-15:
-        raise CalibrationError(
-            "calibration: no homography fits these points; check the (i, j) entries"
-        )
+    H = _fit_with_perception(xy, uv)
+    if H is None:
+        H_cv, _mask = cv2.findHomography(xy, uv, 0)
+        if H_cv is None or not np.all(np.isfinite(H_cv)) or abs(np.linalg.det(H_cv)) < 1e-15:
+            raise CalibrationError(
+                "calibration: no homography fits these points; check the (i, j) entries"
+            )
+        H = np.asarray(H_cv, dtype=float)
     H = H / H[2, 2]
     proj = np.concatenate([xy, np.ones((len(xy), 1))], axis=1) @ H.T
     proj = proj[:, :2] / proj[:, 2:3]
-    rms = float(np.sqrt(np.mean(np.sum((proj - uv) ** 2, axis=1))))
-    return H, rms
+    res = np.hypot(*(proj - uv).T)
+    # Seen from above (the camera looking down -z, image v pointing down), board → pixel
+    # reverses orientation, so det J < 0; a positive determinant is a mirror image.
+    mirrored = bool(np.linalg.det(_jacobian(H, xy.mean(axis=0))) > 0)
+    return HomographyFit(H, float(np.sqrt(np.mean(res**2))), tuple(float(r) for r in res), mirrored)
+
+
+def _jacobian(H: npt.NDArray[np.float64], xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    x, y = xy
+    w = H[2, 0] * x + H[2, 1] * y + H[2, 2]
+    u = (H[0, 0] * x + H[0, 1] * y + H[0, 2]) / w
+    v = (H[1, 0] * x + H[1, 1] * y + H[1, 2]) / w
+    return np.array(
+        [
+            [(H[0, 0] - u * H[2, 0]) / w, (H[0, 1] - u * H[2, 1]) / w],
+            [(H[1, 0] - v * H[2, 0]) / w, (H[1, 1] - v * H[2, 1]) / w],
+        ]
+    )
+
+
+def _fit_with_perception(
+    xy: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64] | None:
+    try:
+        from craft_ui.annotate import fit_homography as perception_fit
+    except ImportError:
+        return None
+    try:
+        return np.asarray(perception_fit(uv, xy).H, dtype=float)
+    except CraftError as err:
+        raise CalibrationError(f"calibration: {err}") from None
 
 
 # --------------------------------------------------------------------------------------

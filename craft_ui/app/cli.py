@@ -135,14 +135,23 @@ def build_app(
     )
 
 
+def host_warning(host: str) -> str | None:
+    """The warning for a host other than loopback: the GUI then drives the robot for anyone
+    on the network."""
+    if host not in _OPEN_HOSTS and host.startswith(("127.", "localhost", "::1")):
+        return None
+    return (
+        f"WARNING: serving on {host or 'every interface'}: anyone who can reach this machine "
+        "on the network can drive the robot from their browser. Use the default --host "
+        "127.0.0.1 unless the network is trusted."
+    )
+
+
 def run_serve(args: argparse.Namespace) -> int:
     """Serve the operator GUI until interrupted."""
-    if args.host in _OPEN_HOSTS or not args.host.startswith(("127.", "localhost", "::1")):
-        sys.stderr.write(
-            f"WARNING: serving on {args.host or 'every interface'}: anyone who can reach this "
-            "machine on the network can drive the robot from their browser. Use the default "
-            "--host 127.0.0.1 unless the network is trusted.\n"
-        )
+    warning = host_warning(args.host)
+    if warning:
+        sys.stderr.write(warning + "\n")
     if not 0 <= args.port <= 65535:
         raise AppError(f"--port {args.port}: give a port number from 0 to 65535")
     ext = _execution_extension(args)

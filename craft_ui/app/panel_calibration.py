@@ -28,6 +28,10 @@ def calibration_md(s: st.AppState) -> str:
         lines.append(
             f"\n**RMS reprojection error: {s.calib_fit.rms_px:.2f} px** ({s.calib_fit.n_points} points)"
         )
+        if s.calib_fit.mirrored:
+            lines.append("⚠ the fit mirrors the board: are i (column) and j (row) swapped?")
+    elif s.calib_problem is not None:
+        lines.append(f"\n✘ {s.calib_problem}")
     elif len(s.calib_points) < 4:
         lines.append(f"\n{len(s.calib_points)} of at least 4 points.")
     if s.board.camera is not None and s.board.camera.reprojection_error_px is not None:

@@ -99,11 +99,14 @@ class CalibPoint:
 
 @dataclasses.dataclass(frozen=True)
 class CalibFit:
-    """A homography fitted to the reference points and its RMS reprojection error (px)."""
+    """A homography fitted to the reference points: RMS and per-point reprojection errors
+    (px), and whether it mirrors the board (i and j swapped)."""
 
     H_pixel_from_board: tuple[tuple[float, ...], ...]
     rms_px: float
     n_points: int
+    residuals_px: tuple[float, ...] = ()
+    mirrored: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -151,7 +154,8 @@ class AppState:
         selected: id of the selected fixture.
         mode: ``annotate`` (clicks edit fixtures) or ``calibrate`` (clicks mark
             reference holes in the raw photo).
-        calib_points / calib_pending_uv / calib_fit: the calibration in progress.
+        calib_points / calib_pending_uv / calib_fit: the calibration in progress;
+            calib_problem: why the points give no fit.
         plan / plan_problem: the last plan for (board, route), dropped on any edit.
         step_index / playing: the timeline.
         trace: the cable traced in the photo, when perception is available.
@@ -178,6 +182,7 @@ class AppState:
     calib_points: tuple[CalibPoint, ...] = ()
     calib_pending_uv: tuple[float, float] | None = None
     calib_fit: CalibFit | None = None
+    calib_problem: str | None = None
     plan: Plan | None = None
     plan_problem: str | None = None
     step_index: int = 0
@@ -660,6 +665,13 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
                 return Outcome(dataclasses.replace(s, calib_pending_uv=None))
             return Outcome(_with_calib_points(s, s.calib_points[:-1]))
         case ApplyCalibration():
+            if s.calib_fit is not None and s.calib_fit.mirrored:
+                raise CalibrationError(
+                    "calibration: the fit mirrors the board, so some (i, j) have i and j "
+                    "swapped; check the entries (i is the column, j the row)"
+                )
+            if s.calib_problem is not None:
+                raise CalibrationError(s.calib_problem)
             if s.calib_fit is None or s.photo is None:
                 n = len(s.calib_points)
                 raise CalibrationError(
@@ -896,15 +908,22 @@ def _with_trace(s: AppState, services: Services) -> AppState:
 
 def _with_calib_points(s: AppState, pts: tuple[CalibPoint, ...]) -> AppState:
     fit: CalibFit | None = None
+    problem: str | None = None
     if len(pts) >= 4:
         xy = np.array([s.board.grid.xy_of_hole(p.hole) for p in pts])
         uv = np.array([p.uv_px for p in pts])
         try:
-            H, rms = fit_homography(xy, uv)
-            fit = CalibFit(tuple(tuple(float(v) for v in row) for row in H), rms, len(pts))
-        except CalibrationError:
-            fit = None
-    return dataclasses.replace(s, calib_points=pts, calib_fit=fit)
+            f = fit_homography(xy, uv)
+            fit = CalibFit(
+                tuple(tuple(float(v) for v in row) for row in f.H),
+                f.rms_px,
+                len(pts),
+                f.residuals_px,
+                f.mirrored,
+            )
+        except CalibrationError as err:
+            problem = str(err)
+    return dataclasses.replace(s, calib_points=pts, calib_fit=fit, calib_problem=problem)
 
 
 def _set_step(s: AppState, k: int) -> AppState:

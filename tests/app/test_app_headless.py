@@ -16,7 +16,7 @@ import viser
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
 from craft_ui.app.autosave import AutosaveStore
-from craft_ui.app.cli import build_app, run_preview, run_serve
+from craft_ui.app.cli import build_app, host_warning, run_preview, run_serve
 from craft_ui.app.errors import AppError
 from craft_ui.board import Board, FixtureType, board_to_json, load_board
 
@@ -254,12 +254,14 @@ def test_preview_command_writes_png(photo_board: Board, tmp_path: Path) -> None:
         run_preview(args)
 
 
-def test_serve_refuses_backend_without_execution_panel(capsys: pytest.CaptureFixture[str]) -> None:
-    import importlib.util
+def test_serve_warns_when_not_on_loopback() -> None:
+    assert host_warning("127.0.0.1") is None and host_warning("localhost") is None
+    for host in ("0.0.0.0", "192.168.1.20", "::"):
+        w = host_warning(host)
+        assert w is not None and "anyone who can reach this machine" in w
 
-    if importlib.util.find_spec("craft_ui.app.execution") is not None:
-        pytest.skip("the execution panel is installed")
-    args = argparse.Namespace(board=None, backend="sim", host="0.0.0.0", port=8080)
-    with pytest.raises(AppError, match="--backend sim"):
+
+def test_serve_rejects_bad_port() -> None:
+    args = argparse.Namespace(board=None, backend="none", host="127.0.0.1", port=70000)
+    with pytest.raises(AppError, match="--port 70000"):
         run_serve(args)
-    assert "anyone who can reach this machine" in capsys.readouterr().err

@@ -123,8 +123,16 @@ def test_fit_homography_recovers_h_and_reports_error() -> None:
     xy = np.array([[0, 0], [0.3, 0], [0.3, 0.4], [0, 0.4], [0.15, 0.2]])
     uv = np.concatenate([xy, np.ones((5, 1))], axis=1) @ H_TEST.T
     uv = uv[:, :2] / uv[:, 2:3]
-    H, rms = fit_homography(xy, uv)
-    assert rms < 1e-3 and np.allclose(H / H[2, 2], H_TEST, rtol=1e-4, atol=1e-2)
+    fit = fit_homography(xy, uv)
+    assert fit.rms_px < 1e-3 and np.allclose(fit.H, H_TEST, rtol=1e-4, atol=1e-2)
+    assert not fit.mirrored and len(fit.residuals_px) == 5
+    # A typo in one hole shows as that point's large residual.
+    bad = xy.copy()
+    bad[4] = (0.15 + 0.0125, 0.2)
+    fit = fit_homography(bad, uv)
+    assert int(np.argmax(fit.residuals_px)) == 4 and fit.residuals_px[4] > 5.0
+    # Swapped columns and rows mirror the board.
+    assert fit_homography(xy[:, ::-1], uv).mirrored
     with pytest.raises(CalibrationError, match="at least 4"):
         fit_homography(xy[:3], uv[:3])
     with pytest.raises(CalibrationError, match="one line"):

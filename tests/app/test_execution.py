@@ -1,0 +1,193 @@
+"""The execution panel on a real viser server, driven without a browser: connect the real
+backend to the fake controller (and the simulator), run, STOP, and what the panel shows."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import pytest
+import viser
+
+from craft_ui.app import state as st
+from craft_ui.app.app import OperatorApp
+from craft_ui.app.execution import ExecutionPanel, install_execution
+from craft_ui.app.services import load_photo
+from craft_ui.board import Board, Route
+from craft_ui.planner import Plan, Pose, Step, difficulty
+from craft_ui.robot import yumi_kinematics as yk
+from craft_ui.robot.real import FakeYuMiController
+from craft_ui.robot.supervisor import SupervisorState
+
+
+def short_plan(board: Board, route: Route, trace: object) -> Plan:
+    """Three small moves of the right arm, one route item each, over the board's middle."""
+    steps = tuple(
+        Step(
+            index=k,
+            arm="right",
+            role="lead",
+            primitive="unimanual",
+            fixture=item.fixture_id,
+            item=k + 1,
+            phase="G1",
+            action="move",
+            pose=Pose(0.2 + 0.01 * k, 0.06 + 0.01 * k, 0.10, 0.0),
+            speed_m_s=0.1,
+            completes_item=True,
+        )
+        for k, item in enumerate(route.items[1:4])
+    )
+    return Plan(str(route), "craft", steps, difficulty(board, route))
+
+
+@pytest.fixture
+def fake() -> Iterator[FakeYuMiController]:
+    with FakeYuMiController(initial_q_rad=yk.READY_RAD) as f:
+        yield f
+
+
+@pytest.fixture
+def panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+    services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s, eff = st.initial_state(board, services, source_path=None)
+    app = OperatorApp(server, s, services, initial_effects=eff)
+    # The fake's backend ignores the address: it wires itself to the fake's ports.
+    p = install_execution(
+        app, backend_kind="real", factories={"real": lambda b, _addr: fake.backend(b)}
+    )
+    app.enqueue(st.RequestPlan())
+    app.wait_idle()
+    yield p
+    p.close()
+    app.close()
+    server.stop()
+
+
+def _redrawn(panel: ExecutionPanel) -> None:
+    panel.draw(panel.session.view())
+
+
+def test_connect_run_and_watch_progress(panel: ExecutionPanel, fake: FakeYuMiController) -> None:
+    app = panel.app
+    assert app.state.plan is not None and len(app.state.plan.steps) == 3
+    panel.connect_button.value = True  # a click
+    panel.session.wait_idle()
+    assert panel.session.view().connection == "connected", panel.session.view().problem
+    assert fake.rapid_running
+    time.sleep(0.1)
+    _redrawn(panel)
+    assert "connected" in panel.status.content
+    assert not panel.run_button.disabled and not panel.stop_button.disabled
+    # The live robot is drawn at the measured joints, the home robot hidden.
+    assert app.server.scene.get_handle_by_name("/execution/robot/g0") is not None or (
+        app.server.scene.get_handle_by_name("/execution/robot/sticks") is not None
+    )
+    home = app.server.scene.get_handle_by_name("/robot")
+    assert home is None or not home.visible
+
+    panel.run_button.value = True
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None
+    assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), timeout_s=30) is (
+        SupervisorState.DONE
+    ), sup.snapshot().reason
+    time.sleep(2 * panel.refresh_s)
+    _redrawn(panel)
+    assert panel.progress.value == 100.0
+    assert "State **done**" in panel.status.content
+    assert "robot time in steps" in panel.status.content
+    # The real robot cannot see the cable: every item is done but unchecked.
+    assert panel.fixtures.content.count("done, not checked") == 3
+    assert "all 3 steps sent" in panel.log.content
+    tcp = panel.session.view().robot
+    assert tcp is not None
+    assert math.dist(tcp.arms["right"].tcp.xyz, (0.22, 0.08, 0.10)) < 2e-3
+    assert app.server.scene.get_handle_by_name("/execution/status/item1") is not None
+
+
+def test_stop_halts_the_run_and_refuses_until_reconnected(panel: ExecutionPanel, fake: FakeYuMiController) -> None:
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    panel.run_button.value = True
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None
+    deadline = time.monotonic() + 10
+    while sup.snapshot().state is not SupervisorState.RUNNING and time.monotonic() < deadline:
+        time.sleep(0.005)
+    time.sleep(0.2)
+    panel.stop_button.value = True  # STOP does not queue: it acts on the clicking thread
+    t_stop = time.monotonic()
+    assert sup.state is SupervisorState.STOPPED
+    backend = panel.session.backend
+    assert backend is not None
+    sent = backend.commands_sent  # type: ignore[attr-defined]
+    time.sleep(0.2)
+    assert backend.commands_sent == sent  # type: ignore[attr-defined]
+    assert all(c.time_s < t_stop + 0.01 for c in fake.commands("right"))
+    _redrawn(panel)
+    assert "STOPPED" in panel.status.content
+    assert panel.run_button.disabled and panel.step_button.disabled
+    assert "STOP" in panel.log.content
+    panel.run_button.value = True  # refused, with a reason in the log
+    panel.session.wait_idle()
+    assert "press Connect to re-arm" in panel.session.view().log[-1].text
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    panel.step_button.value = True
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None
+    assert sup.wait(timeout_s=20) is SupervisorState.PAUSED
+    assert sup.snapshot().next_step == 1
+
+
+def test_a_controller_that_is_not_there_is_reported(board: Board, panel: ExecutionPanel) -> None:
+    from craft_ui.robot.real import YuMiBackend, YuMiConfig
+
+    with FakeYuMiController() as gone:
+        port = gone.rws_port
+    panel.session.factories["real"] = lambda b, _a: YuMiBackend(
+        b, YuMiConfig(rws_port=port, egm_ports={"left": 0, "right": 0}, rws_timeout_s=0.3)
+    )
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    view = panel.session.view()
+    assert view.connection == "failed"
+    assert "cannot reach the controller" in (view.problem or "")
+    _redrawn(panel)
+    assert "not connected" in panel.status.content
+    panel.app.wait_idle()
+    assert any(n.color == "red" and "cannot reach" in n.body for n in panel.app.notices)
+
+
+def test_the_escape_hotkey_is_registered_for_stop(panel: ExecutionPanel) -> None:
+    assert panel.stop_command.hotkey == "escape"
+
+
+def test_with_the_simulator_the_routed_checks_and_the_cable_show(board: Board, panel: ExecutionPanel) -> None:
+    pytest.importorskip("mujoco")
+    from craft_ui.app.execution import DEFAULT_FACTORIES
+
+    panel.session.factories["sim"] = DEFAULT_FACTORIES["sim"]
+    panel.kind.value = "sim"
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    assert panel.session.view().connection == "connected", panel.session.view().problem
+    panel.run_button.value = True
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None
+    # Moving in the air routes nothing: the run stops at the first routed check.
+    assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), timeout_s=60) is (
+        SupervisorState.FAILED
+    )
+    time.sleep(2 * panel.refresh_s)
+    _redrawn(panel)
+    assert "❌ not routed" in panel.fixtures.content
+    assert "simulated time" in panel.status.content
+    assert panel.app.server.scene.get_handle_by_name("/execution/cable") is not None
