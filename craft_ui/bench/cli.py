@@ -46,6 +46,7 @@ class BenchRun:
     sim_time_s: float
     physics_steps: int
     failure: str | None
+    cpu_time_s: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -54,6 +55,11 @@ class BenchRun:
     @property
     def steps_per_s(self) -> float:
         return self.physics_steps / self.wall_time_s if self.wall_time_s > 0 else 0.0
+
+    @property
+    def cpu_real_time_factor(self) -> float:
+        """Simulated seconds per CPU second (the figure a dedicated core would give)."""
+        return self.sim_time_s / self.cpu_time_s if self.cpu_time_s > 0 else 0.0
 
 
 def _split(text: str, valid: Sequence[str], what: str) -> list[str]:
@@ -119,6 +125,7 @@ def _run_one(task: tuple[str, int, float, int, str, str]) -> BenchRun:
         run.sim_time_s,
         run.physics_steps,
         run.failure,
+        run.cpu_time_s,
     )
 
 
@@ -159,12 +166,15 @@ def tables_markdown(runs: Sequence[BenchRun], tiers: Sequence[int]) -> str:
     ok = [r for r in runs if r.wall_time_s > 0]
     if ok:
         rtf = statistics.median(r.real_time_factor for r in ok)
+        cpu_rtf = statistics.median(r.cpu_real_time_factor for r in ok)
         sps = statistics.median(r.steps_per_s for r in ok)
-        wall = max(r.wall_time_s for r in ok)
+        slow = max(ok, key=lambda r: r.wall_time_s)
         lines += [
             "",
-            f"Speed: median real-time factor {rtf:.2f}, median {sps:.0f} physics steps/s, "
-            f"slowest run {wall:.1f} s wall (per run, {len(ok)} runs).",
+            f"Speed (median over {len(ok)} runs): real-time factor {rtf:.2f} by wall clock, "
+            f"{cpu_rtf:.2f} per CPU second; {sps:.0f} physics steps/s by wall clock. "
+            f"Slowest run: {slow.board} {slow.planner}/{slow.gripper}, {slow.wall_time_s:.1f} s wall, "
+            f"{slow.cpu_time_s:.1f} s CPU.",
         ]
     fails = [r for r in runs if r.failure]
     if fails:
@@ -201,7 +211,11 @@ def run_bench(args: argparse.Namespace, print_json: Callable[[Any], None]) -> in
     out.mkdir(parents=True, exist_ok=True)
     rows = [
         dataclasses.asdict(r)
-        | {"real_time_factor": r.real_time_factor, "steps_per_s": r.steps_per_s}
+        | {
+            "real_time_factor": r.real_time_factor,
+            "cpu_real_time_factor": r.cpu_real_time_factor,
+            "steps_per_s": r.steps_per_s,
+        }
         for r in runs
     ]
     with (out / "runs.csv").open("w", newline="", encoding="utf-8") as fh:

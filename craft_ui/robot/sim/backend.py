@@ -14,10 +14,10 @@ How a step runs:
   U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b).
   Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π
   nearest the current one, sparing the wrist).
-* ``cage``/``grip`` at board level close around the cable: the cage is centred on the nearest
-  cable point within 3 cm of the pose (the local correction a camera-guided grasp makes),
-  aligned with it, lowered until its jaw is just under the board, and the jaw closes; ``grip``
-  then pins the nearest cable vertex to the cage. ``release`` opens (and unpins) where the
+* ``cage``/``grip`` with open jaws close around the cable: the cage is centred over the
+  nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
+  makes), aligned with it, lowered over it (on the board: until its jaw is just under the
+  board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the cage. ``release`` opens (and unpins) where the
   gripper is, then moves to the pose. ``move`` and ``slide`` only move.
 * A gripper that should hold the cable but has none inside its tunnel fails the step
   ("dropped the cable"); this is checked during and after every motion.
@@ -62,9 +62,6 @@ FOLLOW_BACK_M = 0.06
 
 SNAP_RADIUS_M = 0.03
 """A board-level grasp is centred on the nearest cable point within this distance."""
-
-BOARD_LEVEL_M = 0.02
-"""A grasp pose at or below this height is a grasp of a cable lying on the board."""
 
 JAW_TIME_S = 0.3
 """Time given to the jaw to close or open."""
@@ -344,35 +341,50 @@ class SimBackend:
             self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=False)
 
     def _approach_and_close(self, sc: SimScene, arm: Arm, step: Step) -> None:
-        target = np.array(step.pose.xyz)
-        yaw = step.pose.yaw_rad
+        """Close an open gripper around the cable near the step's pose.
+
+        The open cage is an inverted U (the jaw is out), so it captures the cable by coming
+        down over it: it is centred above the nearest cable point within
+        :data:`SNAP_RADIUS_M` of the pose, aligned with the cable there, lowered until the
+        tunnel is centred on the cable (on the board: until the jaw is just under the board
+        surface), and the jaw slides in under the cable."""
         self._set_jaw(sc, arm, open_=True)
-        if target[2] <= BOARD_LEVEL_M:
-            with sc.lock:
-                cable = sc.cable_xyz()
-            d = np.linalg.norm(cable[:, :2] - target[:2], axis=1)
-            k = int(np.argmin(d))
-            if d[k] <= SNAP_RADIUS_M and cable[k, 2] <= BOARD_LEVEL_M:
-                s = arc_lengths(cable)
-                pt, _ = point_at_arc(cable, float(s[k]))
-                a, _ = point_at_arc(cable, float(s[k]) - 0.02)
-                b, _ = point_at_arc(cable, float(s[k]) + 0.02)
-                # The projection of the pose onto the cable near vertex k.
-                tangent = b[:2] - a[:2]
-                yaw = math.atan2(tangent[1], tangent[0])
-                u = tangent / max(float(np.linalg.norm(tangent)), 1e-9)
-                along = float(np.dot(target[:2] - pt[:2], u))
-                along = min(max(along, -0.02), 0.02)
-                target[:2] = pt[:2] + along * u
-            capture = sc.cage.capture_height_m
-            above = np.array([target[0], target[1], capture + 0.03])
-            self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
-            below = np.array([target[0], target[1], capture])
-            self._move(sc, arm, below, yaw, min(step.speed_m_s, DESCENT_SPEED_M_S), follow=False)
-        else:
-            self._move(sc, arm, target, yaw, step.speed_m_s, follow=False)
+        target, yaw = self._grasp_point(sc, np.array(step.pose.xyz), step.pose.yaw_rad)
+        above = np.array([target[0], target[1], target[2] + 0.03])
+        self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
+        # The cable may have moved while the gripper came: look again before going down.
+        target, yaw = self._grasp_point(sc, target, yaw)
+        above = np.array([target[0], target[1], target[2] + 0.03])
+        self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False)
+        self._move(sc, arm, target, yaw, min(step.speed_m_s, DESCENT_SPEED_M_S), follow=False)
         self._set_jaw(sc, arm, open_=False)
         self._run_for(sc, JAW_TIME_S, arm)
+
+    def _grasp_point(self, sc: SimScene, target: Array, yaw: float) -> tuple[Array, float]:
+        """Where to centre an open cage to capture the cable near ``target``, and its yaw."""
+        capture = sc.cage.capture_height_m
+        target = target.copy()
+        with sc.lock:
+            cable = sc.cable_xyz()
+        # Nearest in 3-D, so a grasp on the board does not pick a stretch of cable in the air.
+        goal = np.array([target[0], target[1], max(target[2], self.board.cable.radius_m)])
+        d = np.linalg.norm(cable - goal, axis=1)
+        k = int(np.argmin(d))
+        if d[k] <= SNAP_RADIUS_M:
+            s = arc_lengths(cable)
+            a, _ = point_at_arc(cable, float(s[k]) - 0.02)
+            b, _ = point_at_arc(cable, float(s[k]) + 0.02)
+            tangent = b[:2] - a[:2]
+            yaw = math.atan2(tangent[1], tangent[0])
+            u = tangent / max(float(np.linalg.norm(tangent)), 1e-9)
+            # The point of the cable nearest the pose, no more than 2 cm from vertex k.
+            along = min(max(float(np.dot(target[:2] - cable[k, :2], u)), -0.02), 0.02)
+            pt, _ = point_at_arc(cable, float(s[k]) + along)
+            target = np.array([pt[0], pt[1], max(float(pt[2]), capture)])
+            if target[2] - capture < 0.003:
+                target[2] = capture  # on the board: the jaw goes in under the board surface
+        target[2] = max(target[2], capture)
+        return target, yaw
 
     def _set_jaw(self, sc: SimScene, arm: Arm, *, open_: bool) -> None:
         with sc.lock:

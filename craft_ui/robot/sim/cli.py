@@ -44,6 +44,8 @@ class SimRun:
         steps_executed: steps run (including a failed one).
         sim_time_s: simulated time stepped (for the real-time factor).
         physics_steps: MuJoCo steps taken during execution.
+        cpu_time_s: CPU time of this process during the execution (on a shared machine the
+            wall time also counts waiting for a core).
     """
 
     routed: tuple[bool, ...]
@@ -54,6 +56,7 @@ class SimRun:
     steps_executed: int = 0
     sim_time_s: float = 0.0
     physics_steps: int = 0
+    cpu_time_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -105,6 +108,7 @@ def simulate_route(
     sc = backend.scene
     t_start = float(sc.data.time)
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     executed = 0
     for step in plan.steps:
         res = backend.execute(step)
@@ -122,6 +126,7 @@ def simulate_route(
                 first_failed = step.item
                 break
     wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
     sim_t = float(sc.data.time) - t_start
     done = 0
     for k, ok in enumerate(routed):
@@ -140,6 +145,7 @@ def simulate_route(
         steps_executed=executed,
         sim_time_s=sim_t,
         physics_steps=round(sim_t / backend.config.timestep_s),
+        cpu_time_s=cpu,
     )
     if backend_out is None:
         backend.close()
@@ -225,7 +231,8 @@ def run_sim(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
     print(f"routed: {marks}")
     print(
         f"completion ratio {run.completion_ratio:.2f}   execution {run.execution_time_s:.1f} s (sim)   "
-        f"wall {run.wall_time_s:.1f} s   real-time factor {run.sim_time_s / max(run.wall_time_s, 1e-9):.2f}"
+        f"wall {run.wall_time_s:.1f} s (CPU {run.cpu_time_s:.1f} s)   "
+        f"real-time factor {run.sim_time_s / max(run.wall_time_s, 1e-9):.2f}"
     )
     if run.failure:
         print(f"failure: {run.failure}")

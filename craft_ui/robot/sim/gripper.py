@@ -110,8 +110,9 @@ def cage_mjcf(
   <geom name="cage_left_{sfx}" type="box" size="{hl} {t} {a + 2 * t}" pos="0 {a + t} 0" {contact}/>
   <geom name="cage_right_{sfx}" type="box" size="{hl} {t} {a + 2 * t}" pos="0 {-(a + t)} 0" {contact}/>
   <body name="jaw_{sfx}" gravcomp="1">
-    <joint name="{jaw_joint_name(arm)}" type="slide" axis="0 1 0" range="0 {spec.jaw_travel_m}" damping="2"/>
-    <inertial pos="0 0 {a + t}" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
+    <joint name="{jaw_joint_name(arm)}" type="slide" axis="0 1 0" range="0 {spec.jaw_travel_m}" damping="5"
+           limited="true" solreflimit="{ref}" solimplimit="0.95 0.99 0.001" armature="0.01"/>
+    <inertial pos="0 0 {a + t}" mass="0.03" diaginertia="1e-6 1e-6 1e-6"/>
     <geom name="cage_bottom_{sfx}" type="box" size="{hl} {a + 2 * t} {t}" pos="0 0 {a + t}" {contact}/>
   </body>
 </body>"""
@@ -122,7 +123,7 @@ def cage_mjcf(
         f'solref="{ref}" active="false"/>'
     )
     actuator = (
-        f'<position name="act_jaw_{sfx}" joint="{jaw_joint_name(arm)}" kp="300" '
+        f'<position name="act_jaw_{sfx}" joint="{jaw_joint_name(arm)}" kp="1000" '
         f'ctrlrange="0 {spec.jaw_travel_m}" ctrllimited="true"/>'
     )
     contact_ex = f'<exclude body1="{cage_body_name(arm)}" body2="jaw_{sfx}"/>'
