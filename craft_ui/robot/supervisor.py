@@ -503,7 +503,10 @@ class Supervisor:
                 raise SupervisorError(
                     "the grasp refiner changed the steps' indices, arms or actions"
                 )
-        except CraftError as err:
+        except Exception as err:
+            # Perception failing (or a bug in it) must not stop the run: keep the plan's grasp.
+            if not isinstance(err, CraftError):
+                log.exception("the grasp refiner failed on item %d", step.item)
             with self._cond:
                 self._event(
                     EventKind.GRASP_REFINED,
@@ -546,6 +549,10 @@ class Supervisor:
             result = self.backend.execute(step)
         except BackendError as err:
             result = StepResult(index, ok=False, failure=str(err))
+        except Exception as err:
+            # A bug in a backend must fail the run, not kill the worker and leave it "running".
+            log.exception("backend %s raised on step %d", getattr(self.backend, "name", "?"), index)
+            result = StepResult(index, ok=False, failure=f"internal error in the backend: {err!r}")
         with self._cond:
             if self._state is S.STOPPED:
                 # STOP came while the step ran: it is over; report what the backend said.

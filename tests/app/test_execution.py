@@ -36,6 +36,7 @@ def short_plan(board: Board, route: Route, trace: object) -> Plan:
             pose=Pose(0.2 + 0.01 * k, 0.06 + 0.01 * k, 0.10, 0.0),
             speed_m_s=0.1,
             completes_item=True,
+            sign=item.sign,
         )
         for k, item in enumerate(route.items[1:4])
     )
@@ -109,7 +110,9 @@ def test_connect_run_and_watch_progress(panel: ExecutionPanel, fake: FakeYuMiCon
     assert app.server.scene.get_handle_by_name("/execution/status/item1") is not None
 
 
-def test_stop_halts_the_run_and_refuses_until_reconnected(panel: ExecutionPanel, fake: FakeYuMiController) -> None:
+def test_stop_halts_the_run_and_refuses_until_reconnected(
+    panel: ExecutionPanel, fake: FakeYuMiController
+) -> None:
     panel.connect_button.value = True
     panel.session.wait_idle()
     panel.run_button.value = True
@@ -169,7 +172,9 @@ def test_the_escape_hotkey_is_registered_for_stop(panel: ExecutionPanel) -> None
     assert panel.stop_command.hotkey == "escape"
 
 
-def test_with_the_simulator_the_routed_checks_and_the_cable_show(board: Board, panel: ExecutionPanel) -> None:
+def test_with_the_simulator_the_routed_checks_and_the_cable_show(
+    board: Board, panel: ExecutionPanel
+) -> None:
     pytest.importorskip("mujoco")
     from craft_ui.app.execution import DEFAULT_FACTORIES
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -273,3 +274,49 @@ def test_a_wrong_rws_password_is_a_clear_error(board: Board) -> None:
         good.connect()
         assert f.rapid_running
         good.close()
+
+
+def test_feedback_lag_still_reaches_the_target(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    fake.lag_s = 0.02
+    r = robot.execute(_move(0, 0.25, 0.12, 0.08))
+    assert r.ok, r.failure
+    np.testing.assert_allclose(robot.state().arms["right"].tcp.xyz, (0.25, 0.12, 0.08), atol=1e-3)
+
+
+def test_the_supervisor_runs_the_first_steps_of_a_planned_route(
+    fake: FakeYuMiController, robot: YuMiBackend, board: Board
+) -> None:
+    from craft_ui.planner import build_plan_for_board
+    from craft_ui.robot.supervisor import Supervisor, SupervisorState
+
+    plan = build_plan_for_board(board, board.route(None))
+    first = dataclasses.replace(plan, steps=plan.steps[:3])  # the follower's approach and grip
+    sup = Supervisor(robot, board)
+    sup.load_plan(first)
+    sup.run()
+    assert sup.wait(timeout_s=30) is SupervisorState.DONE, sup.snapshot().reason
+    tcp = robot.state().arms[plan.steps[2].arm].tcp
+    np.testing.assert_allclose(tcp.xyz, plan.steps[2].pose.xyz, atol=1e-3)
+    assert robot.state().arms[plan.steps[2].arm].gripper is GripperState.GRIP
+    sup.close()
+
+
+@pytest.mark.parametrize(
+    ("address", "host", "port"),
+    [
+        ("192.168.125.1", "192.168.125.1", 80),
+        ("127.0.0.1:8081", "127.0.0.1", 8081),
+        (" yumi:80 ", "yumi", 80),
+    ],
+)
+def test_controller_address_parses_host_and_port(address: str, host: str, port: int) -> None:
+    cfg = YuMiConfig.from_address(address)
+    assert (cfg.host, cfg.rws_port) == (host, port)
+
+
+@pytest.mark.parametrize("address", ["", ":80", "host:http", "host:0", "a b"])
+def test_a_bad_controller_address_says_what_to_give(address: str) -> None:
+    with pytest.raises(ControllerError, match="controller address"):
+        YuMiConfig.from_address(address)

@@ -380,3 +380,21 @@ def test_the_supervisor_itself_sends_nothing_after_stop_even_if_the_backend_woul
     assert len(backend.accepted) == 2
     _assert_valid_chain(events)
     sup.close()
+
+
+class _BuggyBackend(RecordingBackend):
+    def execute(self, step: Step) -> StepResult:
+        raise ValueError("a bug")
+
+
+def test_a_backend_bug_fails_the_run_instead_of_killing_the_worker(board: Board) -> None:
+    backend = _BuggyBackend()
+    backend.connect()
+    sup, events = _supervisor(backend, board)
+    sup.load_plan(make_plan(board))
+    sup.run()
+    assert sup.wait(timeout_s=5) is S.FAILED
+    assert "internal error in the backend" in sup.snapshot().reason
+    sup.load_plan(make_plan(board))  # the worker is still alive
+    _assert_valid_chain(events)
+    sup.close()

@@ -90,6 +90,31 @@ class YuMiConfig:
                 f"joint_speed_fraction must be in (0, 1], got {self.joint_speed_fraction}"
             )
 
+    @staticmethod
+    def from_address(address: str, **fields: object) -> YuMiConfig:
+        """A config for a controller at ``host`` or ``host:port`` (the RWS port, 80 if absent).
+
+        Raises:
+            ControllerError: the address is empty or its port is not a number in 1–65535.
+        """
+        text = address.strip()
+        host, sep, port_text = text.rpartition(":")
+        if not sep:
+            host, port_text = text, "80"
+        if not host or any(c.isspace() for c in host):
+            raise ControllerError(
+                f"controller address {address!r}: give host or host:port, e.g. 192.168.125.1"
+            )
+        try:
+            port = int(port_text)
+        except ValueError:
+            port = -1
+        if not 1 <= port <= 65535:
+            raise ControllerError(
+                f"controller address {address!r}: the port must be a number from 1 to 65535"
+            )
+        return YuMiConfig(host=host, rws_port=port, **fields)  # type: ignore[arg-type]
+
     @property
     def rws_url(self) -> str:
         return f"http://{self.host}:{self.rws_port}"
