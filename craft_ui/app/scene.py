@@ -62,6 +62,11 @@ class SceneView:
     ) -> None:
         self.server = server
         self.scene = server.scene
+        # Operators' laptops often render WebGL in software: an HDRI environment map
+        # stalls the page for seconds when first filtered, and shadow passes more than
+        # double the frame time (and so the latency of every edit). Plain lights suffice.
+        self.scene.configure_environment_map(None)
+        self.scene.configure_default_lights(True, cast_shadow=False)
         self._last: AppState | None = None
         self._fixtures_drawn: dict[int, Fixture] = {}
         self._robot_meshes = robot_meshes

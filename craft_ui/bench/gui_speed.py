@@ -12,12 +12,14 @@ drives it from Debian's headless Chromium (Playwright), timing what an operator 
 
 Each figure is the median of several runs; the same steps are also timed in-process
 (intent queued → state applied and scene sent), which excludes the browser. Software
-WebGL (no GPU) makes the browser figures pessimistic.
+WebGL (no GPU) makes the browser figures pessimistic; a bare viser page timed the same
+way gives the floor that no GUI logic can beat on the machine at hand.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -149,6 +151,44 @@ def _browser(app: Any, runs: int, page_loads: int) -> dict[str, list[float]]:
     return out
 
 
+def _viser_floor(runs: int) -> dict[str, list[float]]:
+    """The same click timed on a bare viser page that adds one sphere per click: what the
+    browser, the machine and viser cost before the GUI does anything."""
+    import viser
+
+    from craft_ui.app import testing as bt
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server.scene.configure_environment_map(None)
+    server.scene.configure_default_lights(True, cast_shadow=False)
+    server.scene.add_box("/board/plate", dimensions=(0.4, 0.5, 0.001), color=(200, 200, 200))
+    count = [0]
+
+    def on_click(_event: Any) -> None:
+        count[0] += 1
+        server.scene.add_icosphere(
+            f"/probe{count[0]}", radius=0.01, position=(0.0, 0.0, 0.01 * count[0])
+        )
+
+    server.scene.on_click()(on_click)
+    out: list[float] = []
+    try:
+        with bt.browser() as browser:
+            pg = bt.OfflinePage(browser, server.get_port())
+            pg.open()
+            time.sleep(1.0)
+            for k in range(runs):
+                t0 = time.perf_counter()
+                pg.page.mouse.click(400, 400)
+                bt.wait_node(pg.page, f"/probe{k + 1}")
+                out.append(time.perf_counter() - t0)
+                time.sleep(0.2)
+            pg.close()
+    finally:
+        server.stop()
+    return {"click to fixture drawn": out}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m craft_ui.bench.gui_speed", description=(__doc__ or "").split("\n\n")[0]
@@ -171,8 +211,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CraftError as err:
         sys.stderr.write(f"gui_speed: error: {err}\n")
         return 2
-    # The default HDRI environment map takes seconds to filter in software WebGL.
-    app.server.scene.configure_environment_map(None)
     try:
         n_fix = len(app.state.board.fixtures)
         print(f"board {app.state.board.name}: {n_fix} fixtures, route {app.state.route_text}")
@@ -192,6 +230,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                         lambda: _browser(app, args.runs, args.page_loads),
                     )
                 )
+                rows.append(
+                    (
+                        "reference: bare viser page, click -> one sphere drawn (no GUI logic)",
+                        lambda: _viser_floor(args.runs),
+                    )
+                )
+        print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
         for title, fn in rows:
             figures = fn()
             print(title)
@@ -200,7 +245,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     continue
                 target = TARGETS_S[name]
                 verdict = "ok" if statistics.median(xs) < target else "OVER TARGET"
-                print(f"  {name:24s} {_median_ms(xs)}   target < {target * 1000:.0f} ms: {verdict}")
+                label = "click to node drawn" if title.startswith("reference") else name
+                print(
+                    f"  {label:24s} {_median_ms(xs)}   target < {target * 1000:.0f} ms: {verdict}"
+                )
     finally:
         app.close()
         app.server.stop()

@@ -265,3 +265,35 @@ def test_serve_rejects_bad_port() -> None:
     args = argparse.Namespace(board=None, backend="none", host="127.0.0.1", port=70000)
     with pytest.raises(AppError, match="--port 70000"):
         run_serve(args)
+
+
+def test_traced_cable_and_grasps_drawn_from_rendered_photo(tmp_path: Path) -> None:
+    """End to end with the perception layer: a rendered overhead photo is traced from F0
+    and the trace and the initial grasp points appear in the scene."""
+    annotate = pytest.importorskip("craft_ui.annotate")
+    if not hasattr(annotate, "render_overhead"):
+        pytest.skip("the overhead renderer is not installed")
+    from craft_ui.board import save_board
+
+    board = load_board("demo_tier2")
+    cam = annotate.default_camera(board, 960, 540)
+    r = annotate.render_overhead(
+        board, annotate.RenderOptions(seed=1, width_px=960, height_px=540), camera=cam
+    )
+    cv2.imwrite(str(tmp_path / "overhead.png"), cv2.cvtColor(r.image_rgb, cv2.COLOR_RGB2BGR))
+    path = save_board(board.with_(image="overhead.png", camera=cam), tmp_path / "board.json")
+    app = build_app(str(path), port=0, autosave_root=tmp_path / "state")
+    try:
+        app.wait_idle()
+        tr = app.state.trace
+        assert tr is not None and tr.status == "complete", app.state.trace_problem
+        assert tr.grasp_follow is not None and tr.grasp_lead is not None
+        assert node(app, "/board/trace/cable") is not None
+        assert node(app, "/board/trace/grasp_follow") is not None
+        # The trace starts at F0's cable exit.
+        f0 = board.xy_of(0)
+        assert np.hypot(*(np.asarray(tr.points_xy_m[0]) - f0)) < 0.03
+        assert "Cable traced from the photo: complete" in app.plan.current.content
+    finally:
+        app.close()
+        app.server.stop()

@@ -41,8 +41,6 @@ def app(photo_board: Board, tmp_path: Path) -> Iterator[OperatorApp]:
     a = build_app(
         str(photo_board.source_dir / "board.json"), port=0, autosave_root=tmp_path / "state"
     )
-    # The default HDRI map stalls software WebGL for seconds; lights alone suffice here.
-    a.server.scene.configure_environment_map(None)
     yield a
     a.close()
     a.server.stop()
