@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import tempfile
 import threading
 from typing import Any
 
@@ -325,10 +326,36 @@ class SimScene:
         mujoco.mj_forward(self.model, self.data)
 
 
+def board_texture(board: Board, px_per_m: float = 2000.0) -> npt.NDArray[np.uint8]:
+    """The board's top as an image (rows from +y down to -y, as MuJoCo maps a plane's
+    texture): light surface with a dark disc at every hole."""
+    nx, ny = board.grid.size_m
+    hx, hy = nx / 2.0 + BOARD_MARGIN_M, ny / 2.0 + BOARD_MARGIN_M
+    w, h = round(2 * hx * px_per_m), round(2 * hy * px_per_m)
+    img = np.empty((h, w, 3), dtype=np.uint8)
+    img[:] = (237, 237, 230)
+    r_px = 0.0022 * px_per_m
+    yy, xx = np.mgrid[-4:5, -4:5]
+    disc = (xx**2 + yy**2) <= r_px**2
+    for x, y in board.grid.holes_xy():
+        u = round((x - (nx / 2.0 - hx)) * px_per_m)
+        v = round(((ny / 2.0 + hy) - y) * px_per_m)
+        patch = img[v - 4 : v + 5, u - 4 : u + 5]
+        if patch.shape[:2] == disc.shape:
+            patch[disc] = (90, 90, 90)
+    return img
+
+
 def scene_xml(
-    board: Board, gripper: str = "craft", config: SimConfig = SimConfig()
+    board: Board,
+    gripper: str = "craft",
+    config: SimConfig | None = None,
+    *,
+    texture_path: str,
 ) -> tuple[str, int]:
-    """The MJCF text of a board's scene, and the number of cable vertices."""
+    """The MJCF text of a board's scene, and the number of cable vertices; ``texture_path``
+    is a PNG of :func:`board_texture`."""
+    config = config or SimConfig()
     spec = grip.cage_spec(gripper)
     ts = config.timestep_s
     solref = f"{2.0 * ts:.6g} 1"
@@ -342,6 +369,8 @@ def scene_xml(
         f'<option timestep="{ts}" integrator="discrete" solver="Newton" cone="pyramidal" iterations="50"/>'
         '<visual><global offwidth="1920" offheight="1440"/><quality shadowsize="2048"/>'
         '<headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35"/></visual>'
+        f'<asset><texture name="board_holes" type="2d" file="{texture_path}"/>'
+        '<material name="board_holes" texture="board_holes" texrepeat="1 1" texuniform="false"/></asset>'
         "<worldbody>"
     )
     parts.append(
@@ -363,12 +392,12 @@ def scene_xml(
         f'contype="1" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001" solref="{solref}" '
         f'solimp="0.95 0.99 0.001" rgba="0.55 0.55 0.58 1"/>'
     )
-    holes = board.grid.holes_xy()
-    for x, y in holes:
-        parts.append(
-            f'<geom type="cylinder" size="0.0022 0.0002" pos="{x:.5f} {y:.5f} 0.0001" contype="0" '
-            f'conaffinity="0" group="2" rgba="0.35 0.35 0.35 1"/>'
-        )
+    # The hole grid is a texture on a visual plane just above the board: 1200 small geoms
+    # would cost ten times more to render than the rest of the scene.
+    parts.append(
+        f'<geom name="board_top" type="plane" size="{half[0]} {half[1]} 0.01" pos="{cx} {cy} 0.0002" '
+        f'contype="0" conaffinity="0" group="2" material="board_holes"/>'
+    )
     for f in board.fixtures:
         parts.append(
             _fixture_xml(
@@ -445,11 +474,16 @@ def build_scene(
     """
     config = config or SimConfig()
     spec = grip.cage_spec(gripper)
-    xml, n_vertices = scene_xml(board, gripper, config)
-    try:
-        model = mujoco.MjModel.from_xml_string(xml)
-    except ValueError as err:
-        raise SimError(f"the scene of board '{board.name}' does not compile: {err}") from None
+    from PIL import Image
+
+    with tempfile.TemporaryDirectory(prefix="craft_ui_scene_") as tmp:
+        tex = os.path.join(tmp, "board.png")
+        Image.fromarray(board_texture(board)).save(tex)
+        xml, n_vertices = scene_xml(board, gripper, config, texture_path=tex)
+        try:
+            model = mujoco.MjModel.from_xml_string(xml)
+        except ValueError as err:
+            raise SimError(f"the scene of board '{board.name}' does not compile: {err}") from None
     data = mujoco.MjData(model)
     T = board.placement.T_robot_board
     base_pos = -T[:3, :3].T @ T[:3, 3]
