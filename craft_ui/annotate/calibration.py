@@ -102,7 +102,8 @@ def _check_spread(pts: Array, what: str) -> None:
     if len(pts) == MIN_POINTS:
         for k in range(4):
             tri = np.delete(pts, k, axis=0)
-            area = abs(np.cross(tri[1] - tri[0], tri[2] - tri[0])) / 2.0
+            e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
+            area = abs(float(e1[0] * e2[1] - e1[1] * e2[0])) / 2.0
             if area < _COLLINEAR_TOL * sv[0] ** 2:
                 raise CalibrationError(
                     f"three of the four {what} are collinear; with only 4 points no three may "

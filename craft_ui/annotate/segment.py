@@ -1,8 +1,8 @@
 """Cable segmentation: the paper's grayscale threshold, made robust.
 
-1. Grayscale, divided by a background estimate (a median filter at low resolution, wide
-   enough to ignore the cable), so a lighting gradient or vignette does not move the
-   threshold.
+1. Grayscale, divided by a background estimate (the local upper envelope at low
+   resolution, wider than the cable), so a lighting gradient or vignette does not move
+   the threshold.
 2. Otsu's threshold on the normalised image inside the region of interest, kept within a
    sane band (the cable is much darker than the plate).
 3. Clean-up: a small opening and closing (noise, highlight gaps), then suppression by
@@ -82,14 +82,19 @@ def to_gray(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
 
 
 def normalised_gray(gray: npt.NDArray[np.uint8], cable_width_px: float) -> npt.NDArray[np.float32]:
-    """Gray divided by its local background (1 ≈ plate, small = dark)."""
+    """Gray divided by its local background (≈ 1 on the plate, small = dark).
+
+    The background is the local upper envelope (a grey dilation wider than the cable, at
+    low resolution, smoothed): the plate is the brightest thing around, and unlike a median
+    the envelope stays the plate's level where cable and holes crowd (a small loop, a
+    crossing)."""
     h, w = gray.shape
     down = max(1, int(cable_width_px // 2))
     small = cv2.resize(gray, (max(1, w // down), max(1, h // down)), interpolation=cv2.INTER_AREA)
-    k = int(6.0 * cable_width_px / down) | 1
-    k = min(max(k, 5), 255)
-    bg_small = cv2.medianBlur(small, k)
-    bg = cv2.resize(bg_small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
+    k = min(max(int(3.0 * cable_width_px / down) | 1, 3), 99)
+    env = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    env = cv2.GaussianBlur(env, (0, 0), k / 2.0)
+    bg = cv2.resize(env, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
     return (gray.astype(np.float32) / np.maximum(bg, np.float32(8.0))).astype(np.float32)
 
 
@@ -103,12 +108,37 @@ def threshold_value(norm: npt.NDArray[np.float32], roi: Mask | None) -> float:
     return float(np.clip(t / 160.0, *_THRESHOLD_BAND))
 
 
+def _separate_holes(
+    norm: npt.NDArray[np.float32], mask: Mask, holes: Mask, cable_width_px: float
+) -> None:
+    """Drop hole pixels that are not part of the cable (in place), if the cable is clearly
+    darker than an open hole."""
+    in_hole = holes > 0
+    hole_level = (
+        float(np.median(norm[in_hole & (mask > 0)])) if np.any(in_hole & (mask > 0)) else 1.0
+    )
+    away = (mask > 0) & ~cv2.dilate(holes, np.ones((5, 5), np.uint8)).astype(bool)
+    if np.count_nonzero(away) < 20 * cable_width_px:
+        return
+    # The cable's core: the darker part of the dark pixels away from any hole.
+    cable_level = float(np.percentile(norm[away], 20))
+    if cable_level > 0.75 * hole_level:
+        return  # holes as dark as the cable: leave the bumps to the shape rules
+    # Hole pixels stay only within half a cable width of cable-dark pixels: that keeps the
+    # cable where it crosses a hole and drops the part of the hole beside it.
+    core = ((norm < 0.5 * (cable_level + hole_level)) & (mask > 0)).astype(np.uint8)
+    d = max(3, round(1.6 * cable_width_px) | 1)
+    near_core = cv2.dilate(core, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d))) > 0
+    mask[in_hole & ~near_core] = 0
+
+
 def cable_mask(
     image: npt.NDArray[np.uint8],
     cable_width_px: float,
     *,
     roi: Mask | None = None,
     suppress: Mask | None = None,
+    holes: Mask | None = None,
 ) -> Mask:
     """Binary mask of cable pixels.
 
@@ -117,6 +147,9 @@ def cable_mask(
         cable_width_px: expected cable width in pixels (2·radius × image scale).
         roi: only pixels where this is set may be cable (e.g. the board plate).
         suppress: pixels known not to be cable (e.g. fixture footprints).
+        holes: where the board's holes are (from the board file and the calibration). Where
+            the cable is clearly darker than an open hole, hole pixels count as cable only
+            if they are cable-dark, so a hole the cable runs past adds no bump to it.
     """
     gray = to_gray(image)
     norm = normalised_gray(gray, cable_width_px)
@@ -124,6 +157,8 @@ def cable_mask(
     mask = (norm < t).astype(np.uint8) * 255
     if roi is not None:
         mask &= roi
+    if holes is not None:
+        _separate_holes(norm, mask, holes, cable_width_px)
     if suppress is not None:
         mask[suppress > 0] = 0
     k3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
@@ -131,13 +166,20 @@ def cable_mask(
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, k3)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, k3)
 
-    # Suppression by shape, part 1: anything a disk 2.4 cable widths across fits into is
+    # Suppression by shape, part 1: anything a disk 3 cable widths across fits into is
     # not cable (where the cable runs past a hole the blob is wider, but never that wide
-    # both ways); remove it together with a rim of half a cable width.
-    d_fat = round(2.4 * cable_width_px) | 1
+    # both ways); remove it together with a rim of half a cable width each side.
+    d_fat = round(3.0 * cable_width_px) | 1
     fat = cv2.morphologyEx(
         mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d_fat, d_fat))
     )
+    if np.any(fat):
+        # Where the cable crosses itself a disk fits too, but only just: keep fat specks
+        # smaller than a few disks.
+        nf, flab, fstats, _ = cv2.connectedComponentsWithStats(fat, connectivity=8)
+        big = np.zeros(nf, dtype=bool)
+        big[1:] = fstats[1:, cv2.CC_STAT_AREA] >= 2.5 * d_fat**2
+        fat = np.where(big[np.asarray(flab, dtype=np.intp)], 255, 0).astype(np.uint8)
     if np.any(fat):
         grow = round(1.0 * cable_width_px) | 1
         fat = cv2.dilate(fat, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (grow, grow)))

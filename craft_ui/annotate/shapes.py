@@ -148,3 +148,16 @@ def board_masks(
             ].astype(float)
         cv2.fillPoly(suppress, [_poly_px(camera, poly)], (255,), cv2.LINE_8, shift=4)
     return roi, suppress
+
+
+def holes_mask(board: Board, camera: Camera, size_px: tuple[int, int]) -> npt.NDArray[np.uint8]:
+    """The board's holes (with their chamfer) as seen by the camera, 255 inside."""
+    w, h = size_px
+    out = np.zeros((h, w), np.uint8)
+    xy = board.grid.holes_xy()
+    uv = camera.pixel_from_board(xy)
+    ring = circle_m((0.0, 0.0), HOLE_RADIUS_M * 1.3, 12)
+    keep = np.all((uv > -10) & (uv < np.array([w + 10, h + 10])), axis=1)
+    polys = [np.round(camera.pixel_from_board(ring + c) * 16.0).astype(np.int32) for c in xy[keep]]
+    cv2.fillPoly(out, polys, (255,), cv2.LINE_8, shift=4)
+    return out

@@ -354,6 +354,12 @@ def clean_graph(sg: SkeletonGraph, spur_px: float, merge_px: float) -> CleanGrap
                 xy[r] = g.node_xy[members].mean(axis=0)
         g.node_xy = xy
         g.edges = {k: (find(a), find(b), c) for k, (a, b, c) in g.edges.items()}
+        # Parallel short edges inside a merged crossing turn into small loops: drop them.
+        g.edges = {
+            k: (a, b, c)
+            for k, (a, b, c) in g.edges.items()
+            if a != b or _chain_length(c) > 3.0 * merge_px
+        }
     return g
 
 

@@ -31,7 +31,7 @@ from craft_ui.annotate.calibration import check_camera_sees_board, pixel_scale_p
 from craft_ui.annotate.errors import CalibrationError, TraceError
 from craft_ui.annotate.render import read_truth_camera
 from craft_ui.annotate.segment import Mask, cable_mask, check_image
-from craft_ui.annotate.shapes import board_masks, connector_exit_m
+from craft_ui.annotate.shapes import board_masks, connector_exit_m, holes_mask, top_offset_m
 from craft_ui.annotate.skeleton import CleanGraph, build_graph, clean_graph, thin
 from craft_ui.board import Board, Camera, Route
 from craft_ui.geometry import arc_lengths, perpendicular_yaw, point_at_arc, resample, unit, wrap_pi
@@ -408,18 +408,22 @@ def trace_cable(
     centre_scale = pixel_scale_px_per_m(cam, np.array(board.grid.size_m) / 2.0)
     width_px = 2.0 * board.cable.radius_m * centre_scale
     roi, suppress = board_masks(board, cam, (w, h), opt.fixture_margin_m)
-    mask = cable_mask(image, width_px, roi=roi, suppress=suppress)
+    holes = holes_mask(board, cam, (w, h))
+    mask = cable_mask(image, width_px, roi=roi, suppress=suppress, holes=holes)
 
     exit_px = cam.pixel_from_board(exit_m)
     exit_dir_px = cam.pixel_from_board(exit_m + 0.01 * exit_u) - exit_px
-    radius_px = opt.search_radius_m * scale
+    # F0's housing (and, seen at an angle, its leaning top) hides the first millimetres of
+    # cable, so the search reaches past what the suppression mask covers.
+    lean_m = float(np.linalg.norm(top_offset_m(cam, board.xy_of(0), board.geometry_of(0).height_m)))
+    radius_px = (opt.search_radius_m + lean_m + opt.fixture_margin_m) * scale
     # Only the mask's connected pieces near F0 and whatever the walk may bridge to matter,
     # but the cable is one piece unless occluded: thin the whole mask.
     skel = thin(mask)
     if not np.any(skel):
         raise TraceError(_not_found(exit_px, opt))
     sg = build_graph(skel)
-    g = clean_graph(sg, spur_px=1.6 * width_px, merge_px=1.5 * width_px)
+    g = clean_graph(sg, spur_px=1.6 * width_px, merge_px=2.5 * width_px)
     try:
         start_edge, start_index, forward = _find_start(g, exit_px, exit_dir_px, radius_px)
     except TraceError:

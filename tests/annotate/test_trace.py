@@ -1,0 +1,139 @@
+"""Cable tracing from F0: round trip against the renderer's truth, crossings, losses, errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from craft_ui.annotate import (
+    CalibrationError,
+    ImageError,
+    Rendering,
+    RenderOptions,
+    TraceError,
+    render_overhead,
+    trace_cable,
+)
+from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
+from craft_ui.board import Board
+from craft_ui.geometry import arc_lengths, point_at_arc, resample
+
+from .conftest import H, W, crossing_case, distance_to
+
+
+def _coverage(result_pts: np.ndarray, truth: np.ndarray, tol_m: float = 0.003) -> float:
+    return float(np.mean(distance_to(resample(truth, 0.004), result_pts) <= tol_m))
+
+
+@pytest.mark.parametrize("case", ["clean", "hard"])
+def test_round_trip_recovers_the_centreline(
+    board: Board, case: str, request: pytest.FixtureRequest
+) -> None:
+    r: Rendering = request.getfixturevalue(case)
+    res = trace_cable(r.image_rgb, board, r.truth.camera)
+    truth = r.truth.centreline_board_m
+    assert res.status == "complete"
+    assert res.length_m == pytest.approx(arc_lengths(truth)[-1], abs=0.02)
+    assert _coverage(res.points_board_m, truth) > 0.99
+    lateral = distance_to(res.points_board_m, truth)
+    assert np.median(lateral) < 0.001 and np.percentile(lateral, 95) < 0.002
+    assert np.allclose(res.points_board_m[0], truth[0], atol=1e-9)  # starts at F0's exit
+    spacing = np.diff(arc_lengths(res.points_board_m))
+    assert np.allclose(spacing, spacing.mean(), rtol=0.05) and spacing.mean() == pytest.approx(
+        0.002, rel=0.05
+    )
+    assert np.allclose(res.points_px, r.truth.camera.pixel_from_board(res.points_board_m))
+
+
+@pytest.mark.parametrize("case", ["clean", "hard"])
+def test_initial_grasps_match_the_truth(
+    board: Board, case: str, request: pytest.FixtureRequest
+) -> None:
+    r: Rendering = request.getfixturevalue(case)
+    res = trace_cable(r.image_rgb, board, r.truth.camera)
+    s_f, s_l = grasp_arcs_m(board)
+    d01 = float(np.linalg.norm(board.xy_of(1) - board.xy_of(0)))
+    assert s_f == pytest.approx(d01 / 2.0)
+    assert s_l == pytest.approx(d01 + float(np.linalg.norm(board.xy_of(2) - board.xy_of(1))) / 2.0)
+    for got, s in ((res.grasp_follow, s_f), (res.grasp_lead, s_l)):
+        want = grasp_at(r.truth.centreline_board_m, s, 0.006)
+        assert got is not None and want is not None
+        assert got.arc_m == pytest.approx(s)
+        assert math.dist(got.xy_m, want.xy_m) < 0.003
+        d_yaw = (got.yaw_rad - want.yaw_rad) % math.pi
+        assert min(d_yaw, math.pi - d_yaw) < math.radians(8.0)
+        # Perpendicular to the traced cable there.
+        _, tangent = point_at_arc(res.points_board_m, s)
+        assert abs(math.cos(got.yaw_rad) * tangent[0] + math.sin(got.yaw_rad) * tangent[1]) < 0.15
+
+
+def test_goes_straight_through_a_crossing() -> None:
+    b, line = crossing_case()
+    r = render_overhead(b, RenderOptions(seed=0, width_px=W, height_px=H), centreline_board_m=line)
+    res = trace_cable(r.image_rgb, b, r.truth.camera)
+    assert res.status == "complete"
+    assert _coverage(res.points_board_m, line) > 0.99
+    # Order matters at a crossing: compare point by point along the arc.
+    for s in np.arange(0.05, arc_lengths(line)[-1] - 0.02, 0.05):
+        p, _ = point_at_arc(res.points_board_m, float(s))
+        q, _ = point_at_arc(line, float(s))
+        assert np.linalg.norm(p - q) < 0.006, f"off the cable's order at s = {s:.2f} m"
+
+
+def test_a_cut_cable_is_lost_where_it_is_cut(board: Board, clean: Rendering) -> None:
+    img = clean.image_rgb.copy()
+    cam = clean.truth.camera
+    p, _ = point_at_arc(clean.truth.centreline_board_m, 0.60)
+    u, v = np.round(cam.pixel_from_board(p)).astype(int)
+    img[v - 30 : v + 31, u - 30 : u + 31] = np.median(img.reshape(-1, 3), axis=0).astype(np.uint8)
+    res = trace_cable(img, board, cam)
+    assert res.status == "lost"
+    assert res.lost_at_m is not None and 0.50 < res.lost_at_m < 0.62
+    assert res.grasp_follow is not None  # the first grasps lie before the cut
+
+
+def test_json_shape(board: Board, clean: Rendering) -> None:
+    d = trace_cable(clean.image_rgb, board, clean.truth.camera).to_json()
+    assert set(d) == {
+        "status",
+        "length_m",
+        "points_px",
+        "points_board_m",
+        "grasp_follow",
+        "grasp_lead",
+    }
+    assert len(d["points_px"]) == len(d["points_board_m"]) > 100
+    assert all(len(p) == 2 for p in d["points_px"][:5])
+    assert set(d["grasp_follow"]) == set(d["grasp_lead"]) == {"xy_m", "yaw_deg", "arc_m"}
+
+
+def test_wrong_size_image(board: Board, clean: Rendering) -> None:
+    with pytest.raises(ImageError, match="calibration is for 960×540"):
+        trace_cable(clean.image_rgb[:400, :700].copy(), board, clean.truth.camera)
+    with pytest.raises(ImageError, match="8-bit"):
+        trace_cable(clean.image_rgb.astype(np.float32), board, clean.truth.camera)  # type: ignore[arg-type]
+
+
+def test_board_without_calibration(board: Board, clean: Rendering) -> None:
+    with pytest.raises(CalibrationError, match="no camera calibration"):
+        trace_cable(clean.image_rgb, board)
+
+
+def test_placeholder_calibration(board: Board, clean: Rendering) -> None:
+    from craft_ui.board import Camera
+
+    ident = Camera(H_pixel_from_board=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
+    with pytest.raises(CalibrationError, match="does not frame the board"):
+        trace_cable(clean.image_rgb, board, ident)
+
+
+def test_no_cable_near_f0(board: Board, clean: Rendering) -> None:
+    # The cable drawn away from F0: nothing leaves the connector.
+    line = clean.truth.centreline_board_m[200:]
+    r = render_overhead(
+        board, RenderOptions(seed=1, width_px=W, height_px=H), centreline_board_m=line
+    )
+    with pytest.raises(TraceError, match="no cable found within"):
+        trace_cable(r.image_rgb, board, r.truth.camera)
