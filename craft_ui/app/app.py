@@ -430,9 +430,11 @@ class OperatorApp:
         cx, cy = ext.centre_xy_m
         centre = board.placement.robot_from_board((cx, cy, 0.0))
         cam = self.server.initial_camera
-        # Look down at the board from above and in front of it, robot behind.
-        cam.position = tuple(centre + np.array([0.42, 0.0, 0.5]))
-        cam.look_at = tuple(centre)
+        # Look down at the board from above and in front of it, robot behind; aim a little
+        # to the robot's left (+y) so the board is not hidden under the control panel.
+        aim = centre + np.array([0.0, 0.09, 0.0])
+        cam.position = tuple(aim + np.array([0.45, 0.0, 0.55]))
+        cam.look_at = tuple(aim)
         cam.up = (0.0, 0.0, 1.0)
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from craft_ui.board import static_board_names
+from craft_ui.board import static_board_names, static_boards_dir
 
 from . import state as st
 
@@ -14,6 +14,18 @@ if TYPE_CHECKING:
     from .app import OperatorApp
 
 _PHOTO_TYPES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+
+
+def default_save_path(s: st.AppState) -> Path:
+    """Where Save writes unless told otherwise: back to the board's own file, except for
+    the ready-made boards (shipped with the package), which are copied to the state folder."""
+    from .autosave import state_dir
+
+    src = s.source_path
+    shipped = static_boards_dir().resolve()
+    if src is not None and not src.resolve().is_relative_to(shipped):
+        return src
+    return state_dir() / "boards" / s.board.name / "board.json"
 
 
 class FilesPanel:
@@ -70,6 +82,6 @@ class FilesPanel:
             f"**{s.board.name}** · {len(s.board.fixtures)} fixtures · {photo}\n\n"
             f"from `{src}` · edits autosaved"
         )
-        if not self.save_path.value and s.source_path is not None:
-            self.app.set_widget(self.save_path, str(s.source_path))
+        if not self.save_path.value:
+            self.app.set_widget(self.save_path, str(default_save_path(s)))
         self.revert.disabled = s.source_path is None

@@ -4,6 +4,7 @@ autosave and restore, uploads, save, the preview command."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -297,3 +298,16 @@ def test_traced_cable_and_grasps_drawn_from_rendered_photo(tmp_path: Path) -> No
     finally:
         app.close()
         app.server.stop()
+
+
+def test_save_defaults_keep_shipped_boards_untouched(
+    app: OperatorApp, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from craft_ui.app.panel_files import default_save_path
+    from craft_ui.board import resolve_board_path
+
+    monkeypatch.setenv("CRAFT_UI_STATE_DIR", str(tmp_path / "st"))
+    shipped = dataclasses.replace(app.state, source_path=resolve_board_path("demo_tier2"))
+    assert default_save_path(shipped) == tmp_path / "st" / "boards" / "demo_tier2" / "board.json"
+    own = dataclasses.replace(app.state, source_path=tmp_path / "mine" / "board.json")
+    assert default_save_path(own) == tmp_path / "mine" / "board.json"
