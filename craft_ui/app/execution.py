@@ -30,14 +30,15 @@ import queue
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
-from craft_ui.board import Board
+from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
-from craft_ui.planner.plan import ARMS, Plan
+from craft_ui.planner.plan import ARMS, Plan, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import Backend, BackendError, RobotState
 from craft_ui.robot.supervisor import (
@@ -75,6 +76,56 @@ def _make_real(board: Board, address: str) -> Backend:
 
 DEFAULT_FACTORIES: Mapping[str, BackendFactory] = {"sim": _make_sim, "real": _make_real}
 """The backends the panel offers; each imports its package only when chosen."""
+
+RefinerFactory = Callable[[str, Backend, Board], "GraspRefiner | None"]
+"""The grasp refiner for a connected backend (kind, backend, board), or None."""
+
+ImageCapture = Callable[[], tuple[npt.NDArray[np.uint8], Camera]]
+"""A fresh overhead image of the board and the camera that took it."""
+
+
+def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
+    """The paper's run-time follower grasp: perception on a fresh overhead image.
+
+    The follower's grasp steps arrive at the plan's predicted grasp P̃_l; the image's cable
+    nearest to it (threshold, BFS, RANSAC line; :func:`craft_ui.annotate.image_grasp_selector`)
+    gives the grasp point and yaw, which every grasp step takes (heights unchanged).
+
+    Raises (from the refiner): perception errors (no cable near P̃_l, bad image), which the
+    supervisor reports before keeping the planned grasp.
+    """
+
+    def refine(steps: Sequence[Step]) -> Sequence[Step]:
+        from craft_ui.annotate import image_grasp_selector
+        from craft_ui.planner.grasp import GraspPoint, pose_yaw_of
+
+        image, camera = capture()
+        select = image_grasp_selector(image, camera, board=board)
+        first = steps[0].pose
+        g = select(np.array([first.x_m, first.y_m]))
+        yaw = pose_yaw_of(GraspPoint(g.xy_m, g.yaw_rad))
+        return [
+            dataclasses.replace(s, pose=Pose(g.xy_m[0], g.xy_m[1], s.pose.z_m, yaw)) for s in steps
+        ]
+
+    return refine
+
+
+def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
+    """The simulator refines grasps from its own overhead render; the real robot has no
+    camera interface in this project, so its follower grasps stay as planned."""
+    if kind != "sim":
+        return None
+
+    def capture() -> tuple[npt.NDArray[np.uint8], Camera]:
+        from craft_ui.robot.sim import render_overhead
+
+        w, h = 1280, 720
+        rgb, H = render_overhead(backend, w, h)
+        rows = tuple(tuple(float(v) for v in row) for row in H)
+        return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
+
+    return overhead_grasp_refiner(board, capture)
 
 
 class ExecutionError(CraftError):
@@ -147,7 +198,7 @@ class ExecutionSession:
 
     Args:
         factories: backend builders by kind.
-        refine_grasp: optional grasp refiner handed to the supervisor.
+        refiners: picks the supervisor's grasp refiner for each connected backend.
         poll_hz: how often the robot state is read while connected.
         log_lines: how many log lines are kept.
     """
@@ -156,12 +207,12 @@ class ExecutionSession:
         self,
         factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
         *,
-        refine_grasp: GraspRefiner | None = None,
+        refiners: RefinerFactory = default_refiner,
         poll_hz: float = 20.0,
         log_lines: int = 200,
     ) -> None:
         self.factories = dict(factories)
-        self.refine_grasp = refine_grasp
+        self.refiners = refiners
         self.poll_s = 1.0 / poll_hz
         self._t0 = time.monotonic()
         self._lock = threading.Lock()
@@ -329,7 +380,7 @@ class ExecutionSession:
             with self._lock:
                 self._connection, self._problem = "failed", str(err)
             raise ExecutionError(f"{kind} backend not connected: {err}") from None
-        sup = Supervisor(backend, board, refine_grasp=self.refine_grasp)
+        sup = Supervisor(backend, board, refine_grasp=self.refiners(kind, backend, board))
         sup.subscribe(self._on_event)
         with self._lock:
             self._backend, self._board, self._supervisor = backend, board, sup
@@ -630,7 +681,7 @@ class ExecutionPanel:
         controller: the controller address preselected (real backend).
         factories: backend builders by kind.
         refresh_hz: redraw rate of the panel and the live robot.
-        refine_grasp: optional grasp refiner for bimanual items.
+        refiners: picks the grasp refiner for bimanual items per backend.
     """
 
     def __init__(
@@ -641,10 +692,10 @@ class ExecutionPanel:
         controller: str = "127.0.0.1",
         factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
         refresh_hz: float = 15.0,
-        refine_grasp: GraspRefiner | None = None,
+        refiners: RefinerFactory = default_refiner,
     ) -> None:
         self.app = app
-        self.session = ExecutionSession(factories, refine_grasp=refine_grasp)
+        self.session = ExecutionSession(factories, refiners=refiners)
         self.refresh_s = 1.0 / max(refresh_hz, 10.0)
         gui = app.server.gui
         kinds = [k for k in BACKEND_KINDS if k == "none" or k in factories]
@@ -867,7 +918,7 @@ def install_execution(
     backend_kind: str = "sim",
     controller: str = "127.0.0.1",
     factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
-    refine_grasp: GraspRefiner | None = None,
+    refiners: RefinerFactory = default_refiner,
 ) -> ExecutionPanel:
     """Add the execution panel to a running app (and close it with the app's server)."""
     panel = ExecutionPanel(
@@ -875,7 +926,7 @@ def install_execution(
         backend_kind=backend_kind,
         controller=controller,
         factories=factories,
-        refine_grasp=refine_grasp,
+        refiners=refiners,
     )
     # The GUI has no shutdown hook for extensions; a real robot must not be left streaming.
     atexit.register(panel.close)

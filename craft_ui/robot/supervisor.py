@@ -140,10 +140,11 @@ class SupervisorLimits:
 GraspRefiner = Callable[[Sequence[Step]], Sequence[Step]]
 """Refines a bimanual item's follower grasp from a fresh overhead image.
 
-Called on the worker thread before the item's first step, with all of the item's steps
-(both arms); returns them with the follower's grasp poses moved to the grasp found in the
-image (same length, indices, arms and actions). Raising :class:`CraftError` keeps the
-planned grasp (the supervisor reports it).
+Called on the worker thread once per bimanual item, right before the follower's first step
+(after the leader has laid the cable), with the steps of that first follower phase: the
+grasp's approach, descent and close, all at the predicted grasp. Returns them with their
+poses moved to the grasp found in the image (same length, indices, arms and actions).
+Raising keeps the planned grasp (the supervisor reports it and the run goes on).
 """
 
 
@@ -488,12 +489,20 @@ class Supervisor:
             if (
                 self.refine_grasp is None
                 or step.primitive != "bimanual"
+                or step.role != "follow"
                 or step.item in self._refined_items
                 or self._state not in ACTIVE_STATES
             ):
                 return
+            # The follower's first phase of the item is its grasp (approach, descent, close):
+            # refined once, right before it starts, when the leader has laid the cable.
             self._refined_items.add(step.item)
-            positions = [k for k, s in enumerate(self._steps) if s.item == step.item and k >= index]
+            positions = [index]
+            for k in range(index + 1, len(self._steps)):
+                s = self._steps[k]
+                if s.item != step.item or s.arm != step.arm or s.phase != step.phase:
+                    break
+                positions.append(k)
             item_steps = [self._steps[k] for k in positions]
         try:
             refined = list(self.refine_grasp(item_steps))

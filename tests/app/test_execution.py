@@ -196,3 +196,33 @@ def test_with_the_simulator_the_routed_checks_and_the_cable_show(
     assert "❌ not routed" in panel.fixtures.content
     assert "simulated time" in panel.status.content
     assert panel.app.server.scene.get_handle_by_name("/execution/cable") is not None
+
+
+def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: Board) -> None:
+    import numpy as np
+
+    from craft_ui.annotate import render_overhead
+    from craft_ui.app.execution import overhead_grasp_refiner
+
+    r = render_overhead(board)
+    line = r.truth.centreline_board_m
+    k = len(line) // 2
+    on_cable = line[k]
+    tangent = line[k + 1] - line[k - 1]
+    normal = np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
+    predicted = on_cable + 0.012 * normal  # the plan's guess, 12 mm beside the cable
+    steps = [
+        Step(k2, "right", "follow", "bimanual", 3, 3, "Gt3", act, Pose(*predicted, z, 0.0), 0.1)
+        for k2, (act, z) in enumerate([("move", 0.05), ("move", 0.02), ("grip", 0.02)])
+    ]
+    refine = overhead_grasp_refiner(board, lambda: (r.image_rgb, r.truth.camera))
+    out = list(refine(steps))
+    assert [(s.index, s.action, s.pose.z_m) for s in out] == [
+        (s.index, s.action, s.pose.z_m) for s in steps
+    ]
+    xy = np.array([out[0].pose.x_m, out[0].pose.y_m])
+    assert np.min(np.linalg.norm(line - xy, axis=1)) < 0.003
+    # The pose yaw is the cable direction (modulo π: the jaws are symmetric).
+    cable_yaw = math.atan2(tangent[1], tangent[0])
+    assert abs(math.remainder(out[0].pose.yaw_rad - cable_yaw, math.pi)) < math.radians(10)
+    assert len({(s.pose.x_m, s.pose.y_m, s.pose.yaw_rad) for s in out}) == 1

@@ -213,14 +213,20 @@ def test_grasp_refiner_runs_once_before_a_bimanual_item_and_its_steps_are_sent(
             for s in steps
         ]
 
-    plan = make_plan(board, bimanual_items=frozenset({3}))
+    plan = make_plan(board, n_items=3, steps_per_item=4, bimanual_items=frozenset({3}))
+    steps = list(plan.steps)
+    # Item 3: the leader's two moves, then the follower's grasp (two steps of phase Gt3).
+    for k in (10, 11):
+        steps[k] = dataclasses.replace(steps[k], arm="left", role="follow", phase="Gt3")
+    plan = dataclasses.replace(plan, steps=tuple(steps))
     sup, events = _supervisor(backend, board, refine_grasp=refine)
     sup.load_plan(plan)
     sup.run()
     assert sup.wait(timeout_s=5) is S.DONE
-    assert calls == [[6, 7, 8]]
-    assert sup.steps[8].pose.x_m == pytest.approx(plan.steps[8].pose.x_m + 0.01)
-    assert sup.steps[7] == plan.steps[7]
+    assert calls == [[10, 11]]
+    assert sup.steps[10].pose.x_m == pytest.approx(plan.steps[10].pose.x_m + 0.01)
+    assert sup.steps[11].pose.x_m == pytest.approx(plan.steps[11].pose.x_m + 0.01)
+    assert sup.steps[9] == plan.steps[9]
     refined = [e for e in events if e.kind is EventKind.GRASP_REFINED]
     assert len(refined) == 1 and "10.0 mm" in refined[0].reason
     sup.close()
