@@ -16,6 +16,7 @@ from craft_ui.app.execution import ExecutionPanel, install_execution
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
 from craft_ui.planner import Plan, Pose, Step, difficulty
+from craft_ui.planner.plan import Action
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
@@ -211,9 +212,11 @@ def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: 
     tangent = line[k + 1] - line[k - 1]
     normal = np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
     predicted = on_cable + 0.012 * normal  # the plan's guess, 12 mm beside the cable
+    x, y = float(predicted[0]), float(predicted[1])
+    phases: list[tuple[Action, float]] = [("move", 0.05), ("move", 0.02), ("grip", 0.02)]
     steps = [
-        Step(k2, "right", "follow", "bimanual", 3, 3, "Gt3", act, Pose(*predicted, z, 0.0), 0.1)
-        for k2, (act, z) in enumerate([("move", 0.05), ("move", 0.02), ("grip", 0.02)])
+        Step(k2, "right", "follow", "bimanual", 3, 3, "Gt3", act, Pose(x, y, z, 0.0), 0.1)
+        for k2, (act, z) in enumerate(phases)
     ]
     refine = overhead_grasp_refiner(board, lambda: (r.image_rgb, r.truth.camera))
     out = list(refine(steps))
