@@ -24,3 +24,4 @@ from craft_ui.planner.plan import Pose as Pose
 from craft_ui.planner.plan import Step as Step
 from craft_ui.planner.swap import SwapTrigger as SwapTrigger
 from craft_ui.planner.swap import hand_swaps as hand_swaps
+from craft_ui.planner.swap import side_arm as side_arm

@@ -226,11 +226,12 @@ class StepWriter:
     raises :class:`PlanError` naming the current route item's fixture.
     """
 
-    def __init__(self, board: Board, params: PlannerParams, lead: Arm) -> None:
+    def __init__(self, board: Board, params: PlannerParams, stops: list[Stop]) -> None:
         self.params = params
         self.reach = Reach(board)
         self.z_travel = travel_height(board, params)
-        self.lead: Arm = lead
+        self.lead: Arm = lead_arm_for(self.reach, stops[1].xy)
+        # The leader; initially the arm on F1's side of the robot.
         self.steps: list[Step] = []
         self.pose: dict[Arm, Pose | None] = {"left": None, "right": None}
         self.holding: dict[Arm, bool] = {"left": False, "right": False}

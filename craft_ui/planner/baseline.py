@@ -20,14 +20,12 @@ import numpy.typing as npt
 
 from craft_ui.board import Z0_M, Board, FixtureType, Route
 from craft_ui.planner._steps import (
-    Reach,
     StepWriter,
     Stop,
     along,
     as_polyline,
     heading,
     initial_grasps,
-    lead_arm_for,
     route_stops,
     unit_from,
 )
@@ -56,7 +54,7 @@ def build_baseline_plan(
     stops = route_stops(board, route, diff)
     cable = as_polyline(initial_cable)
     grasp_f, grasp_l = initial_grasps(stops, cable)
-    w = StepWriter(board, params, lead_arm_for(Reach(board), stops[1].xy))
+    w = StepWriter(board, params, stops)
     z_b = Z0_M + 0.5 * min(s.geometry.height_m for s in stops[1:])
     v = params.speed_m_s
     f1 = stops[1]

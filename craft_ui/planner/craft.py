@@ -11,7 +11,8 @@ A plan is built item by item along the route:
   P_i := P_{i+1}); that *is* the repetition "starting with a move to the new position G′1".
 * **Bimanual primitive (2.2, eqs. 6–7)** for U- and Y-clips: the follower's grasp comes from
   a :data:`~craft_ui.planner.grasp.GraspSelector`.
-* **Hand swap (2.3)** at the boundaries :func:`~craft_ui.planner.swap.hand_swaps` finds.
+* **Hand swap (2.3)** at the boundaries :func:`~craft_ui.planner.swap.hand_swaps` finds, and
+  where the next fixture lies on the other arm's side (:func:`~craft_ui.planner.swap.side_arm`).
 
 Readings the paper leaves open, decided here:
 
@@ -40,7 +41,6 @@ from craft_ui.errors import PlanError
 from craft_ui.planner._steps import (
     XY,
     CableGrasp,
-    Reach,
     StepWriter,
     Stop,
     along,
@@ -50,15 +50,14 @@ from craft_ui.planner._steps import (
     heading,
     heading_from,
     initial_grasps,
-    lead_arm_for,
     route_stops,
     unit_from,
 )
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Action, Arm, Plan
-from craft_ui.planner.swap import hand_swaps
+from craft_ui.planner.plan import Action, Plan
+from craft_ui.planner.swap import hand_swaps, side_arm
 
 ARC_STEP_RAD = math.pi / 4.0
 """Largest angle between consecutive G4→G5 arc waypoints (fix 4 asks ≤ 90°; we use 45°)."""
@@ -93,14 +92,9 @@ def build_plan(
     stops = route_stops(board, route, diff)
     cable = as_polyline(initial_cable)
     grasp_f, grasp_l = initial_grasps(stops, cable)
-    w = StepWriter(board, params, lead_arm_for_route(board, stops))
+    w = StepWriter(board, params, stops)
     _Craft(board, params, w, stops, grasp_selector).run(grasp_f, grasp_l)
     return w.plan(route, "craft", diff)
-
-
-def lead_arm_for_route(board: Board, stops: list[Stop]) -> Arm:
-    """The initial leader: the arm on F1's side of the robot (right arm for robot y ≤ 0)."""
-    return lead_arm_for(Reach(board), stops[1].xy)
 
 
 class _Craft:
@@ -155,10 +149,28 @@ class _Craft:
                 w.release(gf, "GF")  # "Then, G_F releases the cable"
             if nxt is None:
                 w.release(w.lead, "release")  # the end of the route
-            elif k in swaps:
-                w.notes.append(swaps[k])
-                self.hand_swap(stop, nxt)
+            else:
+                self.maybe_swap(stop, nxt, swaps.get(k))
             p_i, z_i = stop.xy, Z0_M
+
+    def maybe_swap(self, done: Stop, nxt: Stop, reason: str | None) -> None:
+        """A hand swap before ``nxt`` where a trigger of the paper asks for one, unless it
+        would give the cable to the arm on the wrong side of ``nxt``; and one where the
+        leader is on the wrong side (see :mod:`craft_ui.planner.swap`)."""
+        w = self.w
+        want = side_arm(w.reach, nxt, self.p.side_band_m)
+        if reason is not None and want == w.lead:
+            w.notes.append(
+                f"{reason}: skipped, fixture {nxt.fixture.id} (item {nxt.k}) lies beyond the "
+                f"mid-plane band on the {w.lead} arm's side"
+            )
+        elif reason is not None or (want is not None and want != w.lead):
+            w.notes.append(
+                reason
+                or f"hand swap after item {done.k} (fixture {done.fixture.id}): fixture "
+                f"{nxt.fixture.id} (item {nxt.k}) lies on the {want} arm's side of the robot"
+            )
+            self.hand_swap(done, nxt)
 
     def _leader_xy(self) -> XY:
         pose = self.w.pose[self.w.lead]
@@ -356,10 +368,15 @@ class _Craft:
         C = done.xy
         L = (pose.x_m, pose.y_m)
         out = unit_from(C, L)
-        for frac in (1.0, 0.75, 0.5, 0.25, 0.0):
+        for frac in (1.0, 0.75, 0.5, 0.25, 0.0):  # at 0 it is L, already in reach
             L2 = along(L, out, frac * p.swap_pull_m)
             if w.in_reach(L2[0], L2[1], pose.z_m):
                 break
+        if frac < 1.0:
+            w.notes.append(
+                f"{done.where}: hand-swap pull shortened from {p.swap_pull_m:.3f} to "
+                f"{frac * p.swap_pull_m:.3f} m to stay in reach"
+            )
         w.add(lead, "pull", "move", *L2, pose.z_m, heading(out), p.speed_m_s)
         self._follower_grasp(C, Z0_M, L2, pose.z_m, "Gt3", action="cage")
         w.release(lead, "release")

@@ -59,6 +59,10 @@ class PlannerParams:
         approach_speed_m_s: speed of free moves (no cable load, e.g. to a grasp).
         insert_speed_m_s: speed of the final ω·h descent into a U/Y-clip.
         swap_turn_deg: the path turning after F1 above which a hand swap is triggered.
+        side_band_m: how far across the robot's mid-plane (robot y = 0) a fixture may lie
+            and still be worked by the other side's arm; beyond it the arm of that side leads
+            (a hand swap is added before it, and a turn or loop swap that would hand the cable
+            to the far arm is skipped). Each arm reaches only ~0.12–0.24 m past the mid-plane.
     """
 
     lam: float = 0.5
@@ -75,6 +79,7 @@ class PlannerParams:
     approach_speed_m_s: float = 0.15
     insert_speed_m_s: float = 0.03
     swap_turn_deg: float = 90.0
+    side_band_m: float = 0.05
 
     def __post_init__(self) -> None:
         for name, rng in PARAM_RANGES.items():
@@ -113,6 +118,7 @@ PARAM_RANGES: dict[str, ParamRange] = {
     "approach_speed_m_s": ParamRange(0.0, 0.5, open_high=False),
     "insert_speed_m_s": ParamRange(0.0, 0.5, open_high=False),
     "swap_turn_deg": ParamRange(0.0, 360.0, open_high=False),
+    "side_band_m": ParamRange(0.0, 1.0, open_low=False, open_high=False),
 }
 """Valid range of every parameter (the paper's open bounds, practical upper bounds)."""
 

@@ -21,6 +21,13 @@ The paper names two triggers:
 
 Both triggers give item boundaries; a boundary that both name gets one swap. The swap runs
 after the item's primitive and before the next one, so there is always a next item.
+
+A third rule is ours, not the paper's: each YuMi arm reaches only some 0.12–0.24 m past the
+robot's mid-plane with the tool pointing down (the simulator's IK refuses the rest), so the
+planner keeps the cable with the arm on the next fixture's side once that fixture lies more
+than ``side_band_m`` across the mid-plane (:func:`side_arm`): it adds a swap where the
+leader is on the wrong side, and skips a turn or loop swap that would hand the cable to the
+arm on the wrong side (joint limits are a risk, an unreachable fixture a certain failure).
 """
 
 from __future__ import annotations
@@ -28,7 +35,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from craft_ui.planner._steps import Stop
+from craft_ui.planner._steps import Reach, Stop
+from craft_ui.planner.plan import Arm
 
 _EPS_DEG = 1e-9
 """Turning angles come from atan2 in degrees; a square corner may read 90.00000000000001."""
@@ -90,3 +98,15 @@ def hand_swaps(stops: list[Stop], swap_turn_deg: float) -> list[SwapTrigger]:
             half_at = None
             loop_start = k + 1
     return [SwapTrigger(k, found[k]) for k in sorted(found)]
+
+
+def side_arm(reach: Reach, stop: Stop, band_m: float) -> Arm | None:
+    """The arm that must lead at ``stop``: the right arm when its fixture lies more than
+    ``band_m`` on the robot's −y side, the left arm beyond ``band_m`` on the +y side, None
+    (either) in the band around the mid-plane."""
+    y = reach.robot_y(*stop.xy)
+    if y < -band_m:
+        return "right"
+    if y > band_m:
+        return "left"
+    return None

@@ -180,7 +180,7 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
             (0, "connector", (2, 20), 0.0),
             (1, "peg", (10, 20), None),
             (2, "u_clip", (20, 20), 210.0),  # slot axis 30° (mod 180°), given the other way
-            (3, "peg", (28, 28), None),
+            (3, "peg", (28, 23), None),
         ]
     )
     seen: list[np.ndarray] = []
@@ -254,18 +254,21 @@ def leader_of(plan: Plan, item: int) -> str:
     return next(t for t in plan.steps if t.item == item and t.phase == "G1").arm
 
 
+LOOP = [
+    (0, "connector", (2, 24), 0.0),
+    (1, "peg", (14, 24), None),
+    (2, "peg", (14, 17), None),
+    (3, "peg", (4, 17), None),
+    (4, "peg", (4, 22), None),
+    (5, "peg", (10, 22), None),
+]
+"""Four clockwise 90° corners around a rectangle, all within ±0.05 m of the robot's
+mid-plane (so no side swap)."""
+
+
 def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
-    # Four clockwise 90° corners around a square: a 360° loop, no turn above 90°.
-    board = make_board(
-        [
-            (0, "connector", (2, 30), 0.0),
-            (1, "peg", (14, 30), None),
-            (2, "peg", (14, 18), None),
-            (3, "peg", (4, 18), None),
-            (4, "peg", (4, 26), None),
-            (5, "peg", (10, 26), None),
-        ]
-    )
+    # A 360° loop with no turn above 90°.
+    board = make_board(LOOP)
     plan = plan_of(board, "0, +1, +2, +3, +4, +5")
     assert swaps_of(plan) == [3]  # after item 2, where the loop is 180° through
     assert sum(t.primitive == "hand_swap" and t.action == "release" for t in plan.steps) == 1
@@ -275,7 +278,7 @@ def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
     sw = [t for t in plan.steps if t.primitive == "hand_swap"]
     pull = next(t for t in sw if t.phase == "pull")
     take = next(t for t in sw if t.action == "cage")
-    C = xy((14, 18))
+    C = xy((14, 17))
     assert pos(take) == pytest.approx(C + P.tau * (pos(pull) - C))
     before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
     assert np.linalg.norm(pos(pull) - pos(before)) == pytest.approx(P.swap_pull_m)
@@ -283,15 +286,7 @@ def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
 
 
 def test_two_loops_two_swaps_and_gentle_routes_none() -> None:
-    board = make_board(
-        [
-            (0, "connector", (2, 30), 0.0),
-            (1, "peg", (14, 30), None),
-            (2, "peg", (14, 18), None),
-            (3, "peg", (4, 18), None),
-            (4, "peg", (4, 26), None),
-        ]
-    )
+    board = make_board(LOOP[:5])
     # Around the square twice (revisits): 720° of clockwise turning, two loops.
     plan = plan_of(board, "0, +1, +2, +3, +4, +1, +2, +3, +4, +1")
     assert len(swaps_of(plan)) == 2
@@ -306,8 +301,8 @@ def test_sharp_turn_after_f1_triggers_a_swap() -> None:
             (0, "connector", (2, 20), 0.0),
             (1, "peg", (10, 20), None),
             (2, "peg", (22, 20), None),
-            (3, "peg", (14, 12), None),  # a 135° clockwise turn at F2
-            (4, "peg", (6, 12), None),
+            (3, "peg", (14, 17), None),  # a 159° clockwise turn at F2
+            (4, "peg", (6, 17), None),
         ]
     )
     plan = plan_of(board, "0, +1, +2, +3, +4")
@@ -317,8 +312,42 @@ def test_sharp_turn_after_f1_triggers_a_swap() -> None:
     plan = plan_of(board, "0, +2, +3, +4")
     assert swaps_of(plan) == []
     # The threshold is a parameter.
-    plan = plan_of(board, "0, +1, +2, +3, +4", PlannerParams(swap_turn_deg=150.0))
+    plan = plan_of(board, "0, +1, +2, +3, +4", PlannerParams(swap_turn_deg=170.0))
     assert swaps_of(plan) == []
+
+
+def test_leader_follows_the_side_of_the_robot() -> None:
+    # Robot y = board y − 0.24: j = 8 is at −0.15 m (the right arm's side), j = 32 at +0.15 m.
+    board = make_board(
+        [
+            (0, "connector", (2, 8), 0.0),
+            (1, "peg", (10, 8), None),
+            (2, "peg", (20, 8), None),
+            (3, "peg", (20, 32), None),  # a 90° turn: no turn swap, but the left arm's side
+            (4, "peg", (10, 32), None),
+            (5, "peg", (4, 20), None),  # back within the band: either arm
+        ]
+    )
+    plan = plan_of(board, "0, -1, -2, -3, -4, -5")
+    assert [leader_of(plan, k) for k in range(1, 6)] == ["right"] * 2 + ["left"] * 3
+    assert swaps_of(plan) == [3]
+    assert any("lies on the left arm's side" in n for n in plan.notes)
+
+
+def test_swap_to_the_wrong_side_is_skipped() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 8), 0.0),
+            (1, "peg", (10, 8), None),
+            (2, "peg", (22, 8), None),
+            (3, "peg", (14, 2), None),  # a sharp turn, but F3 is deep on the right arm's side
+        ]
+    )
+    plan = plan_of(board, "0, +1, +2, +3")
+    assert swaps_of(plan) == []
+    assert any("more than 90°: skipped" in n for n in plan.notes)
+    # Without the side rule the paper's trigger stands.
+    assert swaps_of(plan_of(board, "0, +1, +2, +3", PlannerParams(side_band_m=1.0))) == [3]
 
 
 # --------------------------------------------------------------------------------------
@@ -351,6 +380,25 @@ def test_overshoot_is_shortened_to_stay_in_reach() -> None:
     assert 0.02 <= R4 < (P.alpha * P.beta - 1) * 0.25
     # Unshortened, G4 would have left the envelope (board x < 0.47 m at this placement).
     assert xy((30, 20))[0] + (P.alpha * P.beta - 1) * 0.25 > 0.47
+
+
+def test_hand_swap_pull_is_shortened_to_stay_in_reach() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "peg", (28, 35), None),  # near the +x, +y corner; the cable then doubles back
+            (3, "peg", (29, 38), None),
+        ]
+    )
+    ws = Workspace(x_m=(0.08, 0.15 + 0.3625 + 0.02), y_m=(-0.26, -0.24 + 0.4875 + 0.02))
+    board = dataclasses.replace(board, workspace=ws)
+    plan = plan_of(board, "0, +1, +2, +3", PlannerParams(side_band_m=1.0))
+    assert any("fixture 2" in n and "pull shortened" in n for n in plan.notes)
+    pull = next(t for t in plan.steps if t.phase == "pull")
+    before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
+    assert 0.0 < np.linalg.norm(pos(pull) - pos(before)) < P.swap_pull_m
+    assert all(board.in_reach(t.pose.xyz) for t in plan.steps)
 
 
 def test_unreachable_overshoot_names_the_fixture() -> None:

@@ -95,6 +95,11 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
     for k in range(1, len(route.items)):
         f = board.fixtures.by_id(route.items[k].fixture_id)
         steps = [s for s in plan.steps if s.item == k]
+        # Beyond the mid-plane band, the arm of that side leads (each arm's reach).
+        y_robot = board.placement.robot_from_board([*board.xy_of(f.id), 0.0])[1]
+        if abs(y_robot) > params.side_band_m + 1e-9:
+            g1 = next(s for s in steps if s.phase == "G1")
+            assert g1.arm == ("right" if y_robot < 0 else "left")
         if f.type.signed:
             # The routed side: winding about the fixture −s·(π + ψ/m) (clockwise for '+').
             s_ = route.items[k].sign
@@ -145,6 +150,7 @@ params_st = st.builds(
     tau=st.floats(0.1, 0.9),
     gamma_m=st.floats(0.01, 0.08),
     swap_turn_deg=st.floats(30.0, 180.0),
+    side_band_m=st.floats(0.0, 0.3),
 )
 
 
