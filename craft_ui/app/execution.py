@@ -622,13 +622,13 @@ def fixture_status_md(view: ExecutionView) -> str:
     rows = ["| item | fixture | status |", "|---|---|---|"]
     for k, routed in enumerate(sup.item_routed, start=1):
         if routed is True:
-            status = "✅ routed"
+            status = "✓ routed"
         elif routed is False:
-            status = "❌ not routed"
+            status = "✗ NOT routed"
         elif k in done_items:
-            status = "❔ done, not checked (the backend cannot see the cable)"
+            status = "done, not checked (the backend cannot see the cable)"
         elif k == current_item and sup.state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
-            status = "⏳ working"
+            status = "▶ working"
         else:
             status = "· pending"
         rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
@@ -665,8 +665,9 @@ def status_md(view: ExecutionView) -> str:
 
 
 def log_md(view: ExecutionView, lines: int = 12) -> str:
-    marks = {"info": "", "warn": "⚠ ", "error": "⛔ "}
-    shown = view.log[-lines:]
+    """The newest log lines, newest first."""
+    marks = {"info": "", "warn": "**warning** ", "error": "**error** "}
+    shown = view.log[-lines:][::-1]  # newest first: the latest line is the one wanted
     if not shown:
         return "Log is empty."
     return "\n".join(f"`{ln.time_s:7.1f} s` {marks[ln.level]}{ln.text}  " for ln in shown)

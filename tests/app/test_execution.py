@@ -194,7 +194,7 @@ def test_with_the_simulator_the_routed_checks_and_the_cable_show(
     )
     time.sleep(2 * panel.refresh_s)
     _redrawn(panel)
-    assert "❌ not routed" in panel.fixtures.content
+    assert "✗ NOT routed" in panel.fixtures.content
     assert "simulated time" in panel.status.content
     assert panel.app.server.scene.get_handle_by_name("/execution/cable") is not None
 

@@ -1,0 +1,84 @@
+"""The execution panel in a real headless Chromium: connect to the fake controller, run,
+and STOP with the Escape key. Screenshots go to test-artifacts/."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import viser
+
+from craft_ui.app import state as st
+from craft_ui.app import testing as bt
+from craft_ui.app.app import OperatorApp
+from craft_ui.app.execution import ExecutionPanel, install_execution
+from craft_ui.app.services import load_photo
+from craft_ui.board import Board
+from craft_ui.robot import yumi_kinematics as yk
+from craft_ui.robot.real import FakeYuMiController
+from craft_ui.robot.supervisor import SupervisorState
+from tests.app.test_execution import short_plan
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        bt.chromium_path() is None, reason="Debian's chromium is not installed (/usr/bin/chromium)"
+    ),
+]
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+
+
+@pytest.fixture
+def panel(board: Board) -> Iterator[ExecutionPanel]:
+    with FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake:
+        services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        s, eff = st.initial_state(board, services, source_path=None)
+        app = OperatorApp(server, s, services, initial_effects=eff)
+        p = install_execution(
+            app, backend_kind="real", factories={"real": lambda b, _a: fake.backend(b)}
+        )
+        app.enqueue(st.RequestPlan())
+        app.wait_idle()
+        yield p
+        p.close()
+        app.close()
+        server.stop()
+
+
+def test_escape_stops_a_run_from_the_browser(panel: ExecutionPanel) -> None:
+    with bt.browser() as b:
+        page = bt.OfflinePage(b, panel.app.server.get_port())
+        page.open()
+        try:
+            p = page.page
+            p.get_by_text("Execution", exact=True).click()
+            p.get_by_role("button", name="Connect", exact=True).click()
+            deadline = time.monotonic() + 15
+            while panel.session.view().connection != "connected" and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert panel.session.view().connection == "connected", panel.session.view().problem
+            p.get_by_role("button", name="Run", exact=True).click()
+            sup = None
+            while time.monotonic() < deadline:
+                sup = panel.session.supervisor
+                if sup is not None and sup.state is SupervisorState.RUNNING:
+                    break
+                time.sleep(0.02)
+            assert sup is not None and sup.state is SupervisorState.RUNNING
+            time.sleep(0.3)
+            p.mouse.click(300, 400)  # focus the page (the 3D view), not a text field
+            p.keyboard.press("Escape")
+            while sup.state is not SupervisorState.STOPPED and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert sup.state is SupervisorState.STOPPED
+            assert "Escape" in sup.snapshot().reason
+            p.wait_for_function("() => document.body.innerText.includes('STOPPED')", timeout=10_000)
+            ARTIFACTS.mkdir(exist_ok=True)
+            p.screenshot(path=str(ARTIFACTS / "execution_stopped.png"))
+        finally:
+            page.close()
