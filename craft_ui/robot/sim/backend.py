@@ -60,6 +60,9 @@ YAW_RATE_RAD_S = 3.0
 FOLLOW_BACK_M = 0.06
 """How far back toward F0 along the cable the held tunnel's yaw is aimed from."""
 
+LOW_APPROACH_M = 0.01
+"""An open gripper sent this low is approaching the cable to take it."""
+
 SNAP_RADIUS_M = 0.03
 """A board-level grasp is centred on the nearest cable point within this distance."""
 
@@ -315,7 +318,12 @@ class SimBackend:
         target[2] = max(target[2], sc.cage.capture_height_m)
         held = self._grip[arm] is not GripperState.OPEN
         if step.action in ("move", "slide"):
-            self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=held)
+            if not held and target[2] <= LOW_APPROACH_M:
+                # An open gripper only goes down to the board to take the cable: it comes down
+                # over the cable as for a grasp, not onto it beside the pose.
+                self._approach(sc, arm, step)
+            else:
+                self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=held)
         elif step.action in ("cage", "grip"):
             if held:
                 # Already holding: carry the cable to the pose, then tighten or loosen.
@@ -348,8 +356,17 @@ class SimBackend:
         :data:`SNAP_RADIUS_M` of the pose, aligned with the cable there, lowered until the
         tunnel is centred on the cable (on the board: until the jaw is just under the board
         surface), and the jaw slides in under the cable."""
+        self._approach(sc, arm, step)
+        self._set_jaw(sc, arm, open_=False)
+        self._run_for(sc, JAW_TIME_S, arm)
+
+    def _approach(self, sc: SimScene, arm: Arm, step: Step) -> None:
+        """Bring an open cage down over the cable near the step's pose (see
+        :meth:`_approach_and_close`)."""
         self._set_jaw(sc, arm, open_=True)
         target, yaw = self._grasp_point(sc, np.array(step.pose.xyz), step.pose.yaw_rad)
+        if float(np.linalg.norm(self._cmd_pos[arm] - target)) < 0.004:
+            return  # already down over the cable (the previous step came down to it)
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
         # The cable may have moved while the gripper came: look again before going down.
@@ -357,8 +374,6 @@ class SimBackend:
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False)
         self._move(sc, arm, target, yaw, min(step.speed_m_s, DESCENT_SPEED_M_S), follow=False)
-        self._set_jaw(sc, arm, open_=False)
-        self._run_for(sc, JAW_TIME_S, arm)
 
     def _grasp_point(self, sc: SimScene, target: Array, yaw: float) -> tuple[Array, float]:
         """Where to centre an open cage to capture the cable near ``target``, and its yaw."""

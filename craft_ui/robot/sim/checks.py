@@ -28,8 +28,11 @@ from craft_ui.robot.sim.shapes import c_clip_post_radius, c_clip_ring_underside
 
 Array = npt.NDArray[np.float64]
 
-CONTACT_TOLERANCE_M = 0.004
-"""A cable counts as touching a peg or post when its axis is within r + r_cable + this."""
+CONTACT_TOLERANCE_M = 0.01
+"""A cable counts as touching a peg or post when its axis is within r + r_cable + this of the
+fixture axis (notes/mujoco.md §1.4): the elastic cable relaxes a few millimetres off the peg
+once released, and a loop that close tightens on the first pull; a loose loop or a cable that
+only passes by is further out."""
 
 WINDOW_M = 0.05
 """The winding is measured over the cable within this distance of the fixture surface."""

@@ -52,9 +52,10 @@ class CageSpec:
 
     @property
     def capture_height_m(self) -> float:
-        """Height of the cage centre that puts the jaw's top face 0.5 mm below the board, so
-        that closing it scoops up a cable lying on the board."""
-        return self.inner_m / 2.0 - 0.0005
+        """Height of the cage centre that puts the jaw's top face 1.5 mm below the board, so
+        that closing it scoops up a cable lying on the board. (Closer than the cage's 1 mm
+        contact margin, a rough jaw would drag the cable sideways as it slides in.)"""
+        return self.inner_m / 2.0 - 0.0015
 
 
 def cage_spec(kind: str) -> CageSpec:

@@ -208,3 +208,37 @@ def test_render_overhead_maps_fixtures_to_their_pixels() -> None:
     px = rgb[round(v / w), round(u / w)].astype(int)
     assert px[2] > px[0] + 40, px
     assert math.isfinite(float(np.sum(H)))
+
+
+def test_realtime_paces_to_the_wall_clock() -> None:
+    b = SimBackend(_board(), seed=1, realtime=True)
+    with b:
+        x, y, z = b.state().arms["right"].tcp.xyz
+        t0 = time.perf_counter()
+        r = b.execute(
+            Step(0, "right", "lead", "unimanual", 1, 1, "G1", "move", Pose(x, y, z + 0.04), 0.1)
+        )
+        wall = time.perf_counter() - t0
+        assert r.ok, r.failure
+        assert wall >= 0.9 * r.duration_s
+
+
+@pytest.mark.slow
+def test_a_dropped_cable_is_reported() -> None:
+    b = SimBackend(_board(), seed=1)
+    with b:
+        cable = b.cable_xyz()
+        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+        p = cable[k]
+        r = b.execute(
+            Step(0, "right", "lead", "initial", 1, 1, "G0", "cage", Pose(p[0], p[1], 0.0), 0.15)
+        )
+        assert r.ok, r.failure
+        # The jaw fails open (as if its actuator lost power) while the arm lifts.
+        sc = b.scene
+        sc.data.ctrl[sc.jaw_act["right"]] = sc.cage.jaw_travel_m
+        lift = b.execute(
+            Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.08), 0.1)
+        )
+        assert not lift.ok
+        assert lift.failure is not None and "dropped the cable" in lift.failure
