@@ -11,8 +11,8 @@ a long move, call ``stop()`` 50–150 ms into it, and measure
   RWS, after the stream is already cut).
 * **execute return**: from the call until the interrupted ``execute`` returned.
 
-It also reports the commanded versus achieved command rate while streaming a move
-(median, 1st percentile of the instantaneous rate, and the 99th-percentile gap).
+It also reports the commanded versus achieved command rate over one unstopped move (mean,
+median and 1st percentile of the instantaneous rate, and the 99th-percentile gap).
 """
 
 from __future__ import annotations
@@ -52,6 +52,7 @@ class LatencyFigures:
     execute_return_median_s: float
     execute_return_worst_s: float
     commanded_rate_hz: float
+    achieved_rate_mean_hz: float
     achieved_rate_median_hz: float
     achieved_rate_p1_hz: float
     gap_p99_s: float
@@ -121,13 +122,15 @@ def _trial(
     )
 
 
-def _rates(times: Sequence[float]) -> tuple[float, float, float]:
-    """(median rate, 1st-percentile rate, 99th-percentile gap) of a series of stamps."""
-    gaps = np.diff(np.asarray(times))
+def _rates(times: Sequence[float]) -> tuple[float, float, float, float]:
+    """(mean rate, median rate, 1st-percentile rate, 99th-percentile gap) of a series of stamps."""
+    t = np.asarray(times)
+    gaps = np.diff(t)
     gaps = gaps[gaps > 0]
     if len(gaps) < 2:
-        return 0.0, 0.0, float("nan")
+        return 0.0, 0.0, 0.0, float("nan")
     return (
+        float((len(t) - 1) / (t[-1] - t[0])),
         float(1.0 / np.median(gaps)),
         float(1.0 / np.percentile(gaps, 99)),
         float(np.percentile(gaps, 99)),
@@ -137,23 +140,29 @@ def _rates(times: Sequence[float]) -> tuple[float, float, float]:
 def _measure(
     name: str,
     backend: Backend,
-    clock: _CommandClock,
+    stamps: Callable[[float, float], list[float]],
     last: Callable[[], float | None],
     commanded_hz: float,
     trials: int,
 ) -> LatencyFigures:
+    """STOP trials, then one unstopped move whose command stamps give the stream rate."""
     rng = random.Random(0)
-    lat, ret, exe, stamps = [], [], [], []
+    lat, ret, exe = [], [], []
     for k in range(trials):
         backend.connect()
-        latency, stop_s, exec_s, (t0, t1) = _trial(backend, last, k, rng)
+        latency, stop_s, exec_s, _window = _trial(backend, last, k, rng)
         lat.append(latency)
         ret.append(stop_s)
         exe.append(exec_s)
-        window = clock.window(t0, t1)
-        if len(window) > len(stamps):
-            stamps = window
-    median_hz, p1_hz, gap_p99 = _rates(stamps)
+    backend.connect()
+    t0 = time.monotonic()
+    result = backend.execute(_move(trials, _TARGETS_M[trials % 2], 0.1))
+    t1 = time.monotonic()
+    if not result.ok:
+        raise CraftError(f"{name}: the stream-rate move failed: {result.failure}")
+    # Only the moving part: a step may plan (IK) before its first command.
+    window = stamps(t0, t1)
+    mean_hz, median_hz, p1_hz, gap_p99 = _rates(_longest_run(window, gap_s=0.05))
     return LatencyFigures(
         backend=name,
         trials=trials,
@@ -164,6 +173,7 @@ def _measure(
         execute_return_median_s=statistics.median(exe),
         execute_return_worst_s=max(exe),
         commanded_rate_hz=commanded_hz,
+        achieved_rate_mean_hz=mean_hz,
         achieved_rate_median_hz=median_hz,
         achieved_rate_p1_hz=p1_hz,
         gap_p99_s=gap_p99,
@@ -178,24 +188,21 @@ def bench_real(board: Board, trials: int) -> LatencyFigures:
     with FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake:
         backend = fake.backend(board, rws_timeout_s=0.5)
         backend.connect()
+
+        def stamps(t0: float, t1: float) -> list[float]:
+            return [t for t in backend.command_times("right") if t0 <= t <= t1]
+
         try:
-            figures = _measure(
+            return _measure(
                 "real",
                 backend,
-                _CommandClock(),
+                stamps,
                 lambda: backend.last_command_monotonic_s,
                 1.0 / backend.config.egm_period_s,
                 trials,
             )
         finally:
             backend.close()
-        sent = backend.command_times("right")
-    # The stream rate from the backend's own send stamps, over the longest unbroken stretch.
-    longest = _longest_run(sent, gap_s=0.05)
-    median_hz, p1_hz, gap_p99 = _rates(longest)
-    return dataclasses.replace(
-        figures, achieved_rate_median_hz=median_hz, achieved_rate_p1_hz=p1_hz, gap_p99_s=gap_p99
-    )
 
 
 def _longest_run(times: Sequence[float], gap_s: float) -> list[float]:
@@ -230,7 +237,7 @@ def bench_sim(board: Board, trials: int) -> LatencyFigures:
     backend.add_observer(observe, 0.0)
     try:
         return _measure(
-            "sim", backend, clock, clock.last, 1.0 / backend.config.control_period_s, trials
+            "sim", backend, clock.window, clock.last, 1.0 / backend.config.control_period_s, trials
         )
     finally:
         backend.close()
@@ -252,8 +259,8 @@ def _print(fig: LatencyFigures) -> None:
         f"worst {fig.execute_return_worst_s * ms:.2f} ms"
     )
     print(
-        f"  stream: commanded {fig.commanded_rate_hz:.0f} Hz, achieved median "
-        f"{fig.achieved_rate_median_hz:.0f} Hz (1st percentile {fig.achieved_rate_p1_hz:.0f} Hz, "
+        f"  stream: commanded {fig.commanded_rate_hz:.0f} Hz, achieved mean "
+        f"{fig.achieved_rate_mean_hz:.0f} Hz, median {fig.achieved_rate_median_hz:.0f} Hz (1st percentile {fig.achieved_rate_p1_hz:.0f} Hz, "
         f"99th-percentile gap {fig.gap_p99_s * ms:.1f} ms)"
     )
 
