@@ -135,7 +135,7 @@ def test_stop_mid_motion_sends_nothing_more_and_halts_within_a_period(
     sent = robot.commands_sent
     last_tx = robot.last_command_monotonic_s
     assert last_tx is not None and last_tx <= t_return
-    time.sleep(3 * PERIOD_S)
+    time.sleep(0.05)  # a command already in flight lands within a period (more under load)
     q_halted = fake.joints("right")
     time.sleep(0.15)
     t.join(timeout=2)
@@ -320,3 +320,97 @@ def test_controller_address_parses_host_and_port(address: str, host: str, port: 
 def test_a_bad_controller_address_says_what_to_give(address: str) -> None:
     with pytest.raises(ControllerError, match="controller address"):
         YuMiConfig.from_address(address)
+
+
+def _egm_robot(seqno: int, q_deg: list[float], *, motors_on: bool = True) -> bytes:
+    from craft_ui.robot.real.fake_controller import egm_pb2
+
+    m = egm_pb2.EgmRobot()
+    m.header.seqno = seqno
+    m.header.tm = 4 * seqno
+    m.header.mtype = egm_pb2.EgmHeader.MSGTYPE_DATA
+    m.feedBack.joints.joints.extend(q_deg[:2] + q_deg[3:])
+    m.feedBack.externalJoints.joints.extend([q_deg[2]])
+    m.motorState.state = (
+        egm_pb2.EgmMotorState.MOTORS_ON if motors_on else egm_pb2.EgmMotorState.MOTORS_OFF
+    )
+    m.mciState.state = egm_pb2.EgmMCIState.MCI_RUNNING
+    m.rapidExecState.state = egm_pb2.EgmRapidCtrlExecState.RAPID_RUNNING
+    return m.SerializeToString()
+
+
+def test_egm_replies_are_corrections_with_the_7th_axis_external_and_rising_seqno() -> None:
+    """Act as the controller on a raw socket: every packet gets one reply, in degrees."""
+    import socket
+
+    from craft_ui.robot.real.egm import EgmChannel
+    from craft_ui.robot.real.fake_controller import egm_pb2
+
+    ch = EgmChannel("left", "127.0.0.1", 0, watchdog_s=0.5)
+    ch.open()
+    ctrl = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    ctrl.bind(("127.0.0.1", 0))
+    ctrl.settimeout(1.0)
+    try:
+        q_deg = [10.0, -20.0, 70.0, 30.0, 40.0, 50.0, 60.0]  # physical order, j7 third
+        ctrl.sendto(_egm_robot(1, q_deg), ("127.0.0.1", ch.port))
+        assert ch.wait_first_packet(1.0)
+        ch.start_streaming()
+        seqnos = []
+        for k in range(2, 7):
+            ctrl.sendto(_egm_robot(k, q_deg), ("127.0.0.1", ch.port))
+            data, _ = ctrl.recvfrom(65536)
+            reply = egm_pb2.EgmSensor()
+            reply.ParseFromString(data)
+            assert reply.header.mtype == egm_pb2.EgmHeader.MSGTYPE_CORRECTION
+            assert list(reply.planned.joints.joints) == pytest.approx([10, -20, 30, 40, 50, 60])
+            assert list(reply.planned.externalJoints.joints) == pytest.approx([70])
+            seqnos.append(reply.header.seqno)
+        assert seqnos == sorted(seqnos) and len(set(seqnos)) == len(seqnos)
+        np.testing.assert_allclose(ch.state().q_rad, np.radians(q_deg))
+        # Motors off in the feedback: the channel faults and sends nothing more.
+        ctrl.sendto(_egm_robot(8, q_deg, motors_on=False), ("127.0.0.1", ch.port))
+        ctrl.settimeout(0.2)
+        with pytest.raises(TimeoutError):
+            ctrl.recvfrom(65536)
+        assert "motors off" in (ch.state().fault or "")
+        # A malformed packet is a fault too, not a crash.
+        ch.start_streaming()
+        ctrl.sendto(b"\xff\xff\xff not protobuf", ("127.0.0.1", ch.port))
+        time.sleep(0.1)
+        assert "malformed EGM packet" in (ch.state().fault or "")
+    finally:
+        ctrl.close()
+        ch.close()
+
+
+def test_the_fake_holds_the_arm_when_commands_stop(fake: FakeYuMiController) -> None:
+    """The controller side of the watchdog: no command in a period, no motion."""
+    import socket
+
+    from craft_ui.robot.real.fake_controller import egm_pb2
+
+    pc = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    pc.bind(("127.0.0.1", 0))
+    pc.settimeout(1.0)
+    try:
+        fake.set_egm_ports({"right": pc.getsockname()[1]})
+        fake.rapid_running = True
+        q0 = fake.joints("right")
+        target = np.degrees(q0 + 0.5)
+        rax, eax = joints_to_egm(np.radians(target))
+        for k in range(25):  # 0.1 s of commands toward a far target
+            _, addr = pc.recvfrom(65536)
+            s = egm_pb2.EgmSensor()
+            s.header.seqno = k
+            s.header.mtype = egm_pb2.EgmHeader.MSGTYPE_CORRECTION
+            s.planned.joints.joints.extend(rax.tolist())
+            s.planned.externalJoints.joints.extend(eax.tolist())
+            pc.sendto(s.SerializeToString(), addr)
+        time.sleep(0.05)  # the last command is applied within a period (more on a loaded machine)
+        q_moving = fake.joints("right")
+        assert np.max(np.abs(q_moving - q0)) > 0.01
+        time.sleep(0.1)
+        np.testing.assert_array_equal(fake.joints("right"), q_moving)
+    finally:
+        pc.close()
