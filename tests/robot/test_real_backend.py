@@ -367,7 +367,9 @@ def test_egm_replies_are_corrections_with_the_7th_axis_external_and_rising_seqno
             assert list(reply.planned.externalJoints.joints) == pytest.approx([70])
             seqnos.append(reply.header.seqno)
         assert seqnos == sorted(seqnos) and len(set(seqnos)) == len(seqnos)
-        np.testing.assert_allclose(ch.state().q_rad, np.radians(q_deg))
+        q_measured = ch.state().q_rad
+        assert q_measured is not None
+        np.testing.assert_allclose(q_measured, np.radians(q_deg))
         # Motors off in the feedback: the channel faults and sends nothing more.
         ctrl.sendto(_egm_robot(8, q_deg, motors_on=False), ("127.0.0.1", ch.port))
         ctrl.settimeout(0.2)
