@@ -68,3 +68,26 @@ def test_ik_reports_an_unreachable_target() -> None:
 def test_fk_rejects_a_wrong_joint_count() -> None:
     with pytest.raises(ValueError, match="7 joint angles"):
         yk.fk("right", [0.0] * 6)
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_fk_matches_the_simulators_model(arm: yk.ArmName) -> None:
+    """The real backend and the simulator must agree on every TCP pose (position and axes)."""
+    mujoco = pytest.importorskip("mujoco")
+    from craft_ui.robot.sim import yumi
+
+    frag = yumi.yumi_mjcf()
+    xml = f'<mujoco><compiler angle="radian"/><worldbody>{frag.worldbody}</worldbody></mujoco>'
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, yumi.tcp_site_name(arm))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(yk.JOINT_LOWER_RAD, yk.JOINT_UPPER_RAD) * 0.8
+        for k in range(7):
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, yumi.joint_name(arm, k))
+            data.qpos[model.jnt_qposadr[jid]] = q[k]
+        mujoco.mj_kinematics(model, data)
+        T = yk.fk(arm, q)
+        np.testing.assert_allclose(data.site_xpos[site], T[:3, 3], atol=1e-6)
+        np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), T[:3, :3], atol=1e-6)
