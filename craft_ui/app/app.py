@@ -419,11 +419,19 @@ class OperatorApp:
                     log.exception("state subscriber failed")
 
     def _open_path(self, path: Path, client_id: int | None, *, restore: bool = True) -> None:
-        board, route_text, notices = open_board_with_autosave(path, self.autosave, restore=restore)
-        for n in notices:
+        opened = open_board_with_autosave(path, self.autosave, restore=restore)
+        for n in opened.notices:
             self._deliver(dataclasses.replace(n, client_id=client_id))
-        self._apply(st.LoadBoard(board, path, route_text, client_id=client_id))
-        self._set_initial_camera(board)
+        self._apply(
+            st.LoadBoard(
+                opened.board,
+                opened.path,
+                opened.route_text,
+                opened.restored_at,
+                client_id=client_id,
+            )
+        )
+        self._set_initial_camera(opened.board)
 
     def _set_initial_camera(self, board: Board) -> None:
         ext = plate_extent(board)
@@ -474,30 +482,41 @@ def pick_fixture(board: Board, ray_origin: Any, ray_direction: Any) -> int | Non
     return None if best is None else best[1]
 
 
+@dataclasses.dataclass(frozen=True)
+class Opened:
+    """A board read for the GUI: from its file, or from the autosave of its unsaved edits."""
+
+    board: Board
+    path: Path
+    route_text: str | None = None
+    restored_at: str | None = None
+    notices: tuple[st.Notice, ...] = ()
+
+
 def open_board_with_autosave(
     path: Path, autosave: AutosaveStore | None, *, restore: bool = True
-) -> tuple[Board, str | None, list[st.Notice]]:
+) -> Opened:
     """Read a board file, or its autosave when one exists (the edits of a crashed or
-    closed session). Returns (board, route text or None, notices for the operator)."""
+    closed session)."""
     board = load_board(path)
     path = resolve_board_path(path).resolve()
     if autosave is None or not restore:
-        return board, None, []
+        return Opened(board, path)
     restored = autosave.load(path, board.name)
     if restored is None:
-        return board, None, []
+        return Opened(board, path)
     rb = restored.board
     if rb.image_path() is not None and rb.image_path() == board.image_path():
         rb = rb.with_(image=board.image)  # the autosave holds the same photo by absolute path
     if rb == board and restored.route_text == board.routes.get("default", restored.route_text):
-        return board, None, []
+        return Opened(board, path)
     note = st.Notice(
         None,
         "Restored unsaved edits",
         f"from {restored.saved_at}; 'Revert to file' discards them",
         "yellow",
     )
-    return rb, restored.route_text, [note]
+    return Opened(rb, path, restored.route_text, restored.saved_at, (note,))
 
 
 def write_board_with_photo(board: Board, path: Path) -> Path:

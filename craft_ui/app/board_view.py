@@ -157,21 +157,29 @@ def ray_hit_plane(
     return p[:2].copy()
 
 
+RAW_PHOTO_WXYZ = (0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0)
+"""Orientation of the raw photo's image node: columns along board +y, rows along +x
+(a half turn about the diagonal x = y), so from the default viewpoint in front of the
+robot, which looks along −x, the photo reads upright and unmirrored."""
+
+
 def raw_photo_geometry(
     extent: PlateExtent, photo_size_px: tuple[int, int]
 ) -> tuple[float, float, Array]:
-    """How an uncalibrated photo is shown for calibration: fitted inside the plate, centred,
-    columns along board +x and rows along +y.
+    """How an uncalibrated photo is shown for calibration: fitted inside the plate and
+    centred, columns (u) along board +y and rows (v) along board +x (see
+    :data:`RAW_PHOTO_WXYZ`).
 
     Returns:
-        (render_width_m, render_height_m, T_board_from_photo) where the 3×3 matrix maps
-        photo pixels (u, v, 1) to the board (x, y, 1) of the displayed image.
+        (render_width_m, render_height_m, T_board_from_photo): the image node's size
+        (along its columns and its rows) and the 3×3 map from photo pixels (u, v, 1) to
+        the board (x, y, 1) of the displayed image.
     """
     w_px, h_px = photo_size_px
-    scale = min(extent.width_m / w_px, extent.height_m / h_px)
+    scale = min(extent.height_m / w_px, extent.width_m / h_px)
     rw, rh = w_px * scale, h_px * scale
     cx, cy = extent.centre_xy_m
-    T = np.array([[scale, 0.0, cx - rw / 2.0], [0.0, scale, cy - rh / 2.0], [0.0, 0.0, 1.0]])
+    T = np.array([[0.0, scale, cx - rh / 2.0], [scale, 0.0, cy - rw / 2.0], [0.0, 0.0, 1.0]])
     return rw, rh, T
 
 

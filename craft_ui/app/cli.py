@@ -117,9 +117,15 @@ def build_app(
 
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
-    board, route_text, notices = open_board_with_autosave(path, store)
+    opened = open_board_with_autosave(path, store)
     services = default_services()
-    state, effects = st.initial_state(board, services, source_path=path, route_text=route_text)
+    state, effects = st.initial_state(
+        opened.board,
+        services,
+        source_path=opened.path,
+        route_text=opened.route_text,
+        restored_at=opened.restored_at,
+    )
     server = viser.ViserServer(host=host, port=port, label="craft_ui", verbose=verbose)
     server.gui.configure_theme(
         control_width="large", show_share_button=False, brand_color=(40, 110, 235)
@@ -131,7 +137,7 @@ def build_app(
         autosave=store,
         robot_meshes=yumi_home_meshes(),
         extensions=extensions,
-        initial_effects=(*notices, *effects),
+        initial_effects=(*opened.notices, *effects),
     )
 
 

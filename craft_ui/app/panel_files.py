@@ -78,10 +78,19 @@ class FilesPanel:
         )
         if s.photo is not None and s.board.camera is None:
             photo += " (not calibrated)"
-        self.status.content = (
-            f"**{s.board.name}** · {len(s.board.fixtures)} fixtures · {photo}\n\n"
-            f"from `{src}` · edits autosaved"
-        )
+        lines = [
+            f"**{s.board.name}** · {len(s.board.fixtures)} fixtures · {photo}",
+            f"from `{src}` · edits autosaved",
+        ]
+        if s.restored_at:
+            lines.append(
+                f"⟲ unsaved edits restored (autosave of {s.restored_at}); **Revert to file** discards them"
+            )
+        if s.mode == "calibrate":
+            lines.append(
+                "**Calibrating:** click holes in the photo (see *Photo calibration* below)"
+            )
+        self.status.content = "\n\n".join(lines)
         if not self.save_path.value:
             self.app.set_widget(self.save_path, str(default_save_path(s)))
         self.revert.disabled = s.source_path is None

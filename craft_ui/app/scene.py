@@ -30,6 +30,7 @@ from craft_ui.board import Board, Fixture
 from craft_ui.planner import Plan
 
 from .board_view import (
+    RAW_PHOTO_WXYZ,
     PlateExtent,
     drawn_plate_texture,
     plate_extent,
@@ -90,17 +91,26 @@ class SceneView:
                 )
             if last is None or _plate_key(last) != _plate_key(s):
                 self._draw_plate(s)
-            if last is None or last.board != s.board or last.selected != s.selected:
-                self._draw_fixtures(s.board)
-                self._draw_selection(s)
-            if last is None or last.route != s.route or last.board != s.board:
-                self._draw_route(s)
-            if last is None or last.trace != s.trace:
-                self._draw_trace(s)
-            if last is None or last.plan is not s.plan:
-                self._draw_plan(s.plan)
-            if last is None or last.plan is not s.plan or last.step_index != s.step_index:
-                self._draw_current_step(s)
+            # While calibrating, the board's overlays would sit on an unaligned photo:
+            # they are taken away, and all drawn afresh once the photo is calibrated.
+            overlays = s.mode != "calibrate"
+            fresh = last is None or last.mode != s.mode
+            if not overlays:
+                if fresh:
+                    self._clear_overlays()
+            else:
+                prev = None if fresh else last
+                if prev is None or prev.board != s.board or prev.selected != s.selected:
+                    self._draw_fixtures(s.board)
+                    self._draw_selection(s)
+                if prev is None or prev.route != s.route or prev.board != s.board:
+                    self._draw_route(s)
+                if prev is None or prev.trace != s.trace:
+                    self._draw_trace(s)
+                if prev is None or prev.plan is not s.plan:
+                    self._draw_plan(s.plan)
+                if prev is None or prev.plan is not s.plan or prev.step_index != s.step_index:
+                    self._draw_current_step(s)
             if last is None or (last.calib_points, last.calib_pending_uv, last.mode) != (
                 s.calib_points,
                 s.calib_pending_uv,
@@ -110,6 +120,18 @@ class SceneView:
         self._last = s
 
     # -- parts ------------------------------------------------------------------------
+
+    def _clear_overlays(self) -> None:
+        for name in (
+            "/board/fixtures",
+            "/board/selection",
+            "/board/route",
+            "/board/trace",
+            "/board/plan",
+            "/board/plan_current",
+        ):
+            self.scene.remove_by_name(name)
+        self._fixtures_drawn.clear()
 
     def _draw_robot(self) -> None:
         self.scene.add_frame("/robot", show_axes=False)
@@ -140,6 +162,7 @@ class SceneView:
                 format="jpeg",
                 jpeg_quality=90,
                 position=(cx, cy, 0.0),
+                wxyz=RAW_PHOTO_WXYZ,
                 receive_shadow=False,
                 cast_shadow=False,
             )

@@ -143,6 +143,8 @@ class AppState:
         board: the board being edited; its ``routes`` hold the named routes that still
             parse against its fixtures.
         source_path: the board.json it was loaded from (None for an upload).
+        restored_at: when the autosave was written, if the board's unsaved edits were
+            restored from one.
         photo: the overhead photo, if the board has one and it could be read.
         route_text: the route as typed (kept even when it does not parse).
         route: the parsed route, or None while ``route_problem`` is set.
@@ -169,6 +171,7 @@ class AppState:
 
     board: Board
     source_path: Path | None = None
+    restored_at: str | None = None
     photo: Photo | None = None
     route_text: str = ""
     route: Route | None = None
@@ -315,9 +318,12 @@ class Tick(Intent):
 
 @dataclasses.dataclass(frozen=True)
 class LoadBoard(Intent):
+    """Open a board. ``restored_at`` marks edits restored from an autosave (when)."""
+
     board: Board
     source_path: Path | None = None
     route_text: str | None = None
+    restored_at: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -451,10 +457,12 @@ def initial_state(
     *,
     source_path: Path | None = None,
     route_text: str | None = None,
+    restored_at: str | None = None,
 ) -> tuple[AppState, tuple[Effect, ...]]:
-    """The state for a freshly opened board (photo read, route parsed, trace run)."""
+    """The state for a freshly opened board (photo read, route parsed, trace run);
+    ``restored_at`` says the board comes from an autosave written then."""
     out = _load(AppState(board=board), board, source_path, route_text, services, None)
-    return out.state, out.effects
+    return dataclasses.replace(out.state, restored_at=restored_at), out.effects
 
 
 def _load(
@@ -613,8 +621,9 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
             last = len(s.plan.steps) - 1
             k = min(s.step_index + 1, last)
             return Outcome(dataclasses.replace(s, step_index=k, playing=k < last))
-        case LoadBoard(board=b, source_path=p, route_text=rt):
-            return _load(s, b, p, rt, services, cid)
+        case LoadBoard(board=b, source_path=p, route_text=rt, restored_at=when):
+            out = _load(s, b, p, rt, services, cid)
+            return Outcome(dataclasses.replace(out.state, restored_at=when), out.effects)
         case SetPhoto(path=p):
             photo = services.load_photo(p)
             cam = s.board.camera

@@ -139,12 +139,27 @@ def test_fit_homography_recovers_h_and_reports_error() -> None:
         fit_homography([[0, 0], [0.1, 0], [0.2, 0], [0.3, 0]], uv[:4])
 
 
-def test_raw_photo_fits_inside_plate(board: Board) -> None:
+def test_raw_photo_fits_inside_plate_and_matches_its_image_node(board: Board) -> None:
+    import viser.transforms as vtf
+
+    from craft_ui.app.board_view import RAW_PHOTO_WXYZ
+
     ext = plate_extent(board)
-    rw, rh, T = raw_photo_geometry(ext, (900, 700))
-    assert rw <= ext.width_m + 1e-12 and rh <= ext.height_m + 1e-12
-    corner = T @ (900, 700, 1.0)
-    assert ext.contains(corner[:2]) and ext.contains((T @ (0, 0, 1.0))[:2])
+    W, H = 900, 700
+    rw, rh, T = raw_photo_geometry(ext, (W, H))
+    for uv in ((0, 0), (W, 0), (0, H), (W, H)):
+        q = T @ (*uv, 1.0)
+        assert ext.x_min_m - 1e-12 <= q[0] <= ext.x_max_m + 1e-12
+        assert ext.y_min_m - 1e-12 <= q[1] <= ext.y_max_m + 1e-12
+    # viser draws pixel (u, v) at local ((u/W - 0.5)·rw, (v/H - 0.5)·rh, 0) of the node.
+    R = vtf.SO3(np.asarray(RAW_PHOTO_WXYZ)).as_matrix()
+    for u, v in ((0, 0), (123, 456), (W, H)):
+        local = np.array([(u / W - 0.5) * rw, (v / H - 0.5) * rh, 0.0])
+        xyz = R @ local + (*ext.centre_xy_m, 0.0)
+        q = T @ (u, v, 1.0)
+        assert np.allclose(xyz[:2], q[:2]) and abs(xyz[2]) < 1e-12
+    # Not a mirror image: orientation is kept (screen u right, v down ↔ board y, x).
+    assert np.linalg.det(T[:2, :2]) < 0
 
 
 def test_pick_fixture_prefers_the_fixture_the_ray_hits_first(board: Board) -> None:

@@ -158,3 +158,42 @@ def test_second_browser_watches_and_is_refused(
         shot(second_page.page, "gui_second_browser_refused.png")
     finally:
         second_page.close()
+
+
+def test_photo_upload_switches_to_calibration_and_click_marks_pixel(
+    browser: Any, photo_board: Board, tmp_path: Path
+) -> None:
+    img = photo_board.image_path()
+    assert img is not None
+    app = build_app("demo_tier2", port=0, autosave_root=tmp_path / "state2")  # no photo yet
+    page = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        page.open()
+        p = page.page
+        # The upload button's hidden file input; viser's on_upload gets the bytes.
+        p.locator("input[type='file'][accept='image/*']").set_input_files(str(img))
+        bt.wait_node(p, "/board/raw_photo")
+        assert app.state.mode == "calibrate" and app.state.board.camera is None
+        p.get_by_text("Calibrating:", exact=False).wait_for(timeout=10_000)
+        client = only_client(app)
+        top_view(app, client)
+        T = app.scene.T_board_from_raw_photo
+        assert T is not None
+        q = T @ (450.0, 350.0, 1.0)
+        b = app.state.board
+        box = p.locator("canvas").first.bounding_box()
+        u, v = bt.project_to_screen(
+            client.camera,
+            b.placement.robot_from_board((q[0] / q[2], q[1] / q[2], 0.0)),
+            {"width": int(box["width"]), "height": int(box["height"])},
+        )
+        p.mouse.click(box["x"] + u, box["y"] + v)
+        bt.wait_node(p, "/board/calib/p0")
+        uv = app.state.calib_pending_uv
+        # A click lands within a couple of photo pixels of where it was aimed.
+        assert uv is not None and abs(uv[0] - 450.0) < 3.0 and abs(uv[1] - 350.0) < 3.0
+        shot(p, "gui_calibration_click.png")
+    finally:
+        page.close()
+        app.close()
+        app.server.stop()
