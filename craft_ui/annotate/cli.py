@@ -9,24 +9,65 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from craft_ui.annotate.errors import ImageError, RenderError
-from craft_ui.annotate.render import RenderOptions, render_overhead, write_rendering
+from craft_ui.annotate.render import (
+    Rendering,
+    RenderOptions,
+    RenderTruth,
+    apply_imaging,
+    render_overhead,
+    write_rendering,
+)
 from craft_ui.annotate.segment import check_image, load_image
 from craft_ui.annotate.trace import camera_for_image, trace_cable
-from craft_ui.board import load_board
+from craft_ui.board import Board, Camera, load_board
 
 log = logging.getLogger("craft_ui.annotate")
 
 PrintJson = Callable[[Any], None]
 
 
+def render_with_simulator(board: Board, options: RenderOptions) -> Rendering:
+    """The simulator's own overhead render of the board with the cable settled from the
+    seeded lay, with the same imaging imperfections as the OpenCV engine.
+
+    The simulator is imported here, at the command line's edge, and only for this engine:
+    the perception library itself depends on the board alone.
+    """
+    if options.tilt_deg != 0.0 or options.distractor:
+        raise RenderError(
+            "the mujoco engine renders the simulator's straight-down camera without a distractor; "
+            "drop --tilt-deg/--distractor or use --engine opencv"
+        )
+    from craft_ui.robot.sim import build_scene
+    from craft_ui.robot.sim import render_overhead as sim_render_overhead
+
+    scene = build_scene(board, options.seed)
+    rgb, H = sim_render_overhead(scene, options.width_px, options.height_px)
+    cable = np.asarray(scene.cable_xyz(), dtype=float)[:, :2]
+    camera = Camera(
+        H_pixel_from_board=tuple(tuple(float(v) for v in row) for row in H),  # type: ignore[arg-type]
+        image_size_px=(options.width_px, options.height_px),
+    )
+    image = apply_imaging(rgb, options, np.random.default_rng([options.seed, 7919]))
+    truth = RenderTruth(
+        seed=options.seed,
+        image_size_px=(options.width_px, options.height_px),
+        camera=camera,
+        cable_radius_m=board.cable.radius_m,
+        centreline_board_m=cable,
+        centreline_px=camera.pixel_from_board(cable),
+        distractor_board_m=None,
+        options=options,
+    )
+    return Rendering(image_rgb=image, truth=truth)
+
+
 def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
     """Render a synthetic overhead image of BOARD to ``args.output`` (+ its truth JSON)."""
     board = load_board(args.board)
-    if args.engine == "mujoco":
-        raise RenderError(
-            "the MuJoCo render engine is not available in this build; use --engine opencv (or auto)"
-        )
     options = RenderOptions(
         seed=args.seed,
         width_px=args.width,
@@ -37,7 +78,12 @@ def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
         blur_px=args.blur,
         distractor=args.distractor,
     )
-    rendering = render_overhead(board, options)
+    engine = "mujoco" if args.engine == "mujoco" else "opencv"
+    rendering = (
+        render_with_simulator(board, options)
+        if engine == "mujoco"
+        else render_overhead(board, options)
+    )
     image_path, truth_path = write_rendering(rendering, Path(args.output))
     truth = rendering.truth
     if args.distractor and truth.distractor_board_m is None:
@@ -47,11 +93,13 @@ def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
     out = {
         "image": str(image_path),
         "truth": str(truth_path),
-        "engine": "opencv",
+        "engine": engine,
         "board": board.name,
         "seed": options.seed,
         "image_size_px": list(truth.image_size_px),
-        "camera": "board" if board.camera is not None else "default",
+        "camera": "simulator"
+        if engine == "mujoco"
+        else ("board" if board.camera is not None else "default"),
         "H_pixel_from_board": [list(r) for r in truth.camera.H_pixel_from_board],
         "distractor": truth.distractor_board_m is not None,
     }

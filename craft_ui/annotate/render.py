@@ -433,6 +433,30 @@ def _place_distractor(
     return None
 
 
+def apply_imaging(
+    image_rgb: npt.NDArray[np.uint8], options: RenderOptions, rng: np.random.Generator
+) -> npt.NDArray[np.uint8]:
+    """The camera's imperfections on a clean image: lighting gradient and vignette, blur,
+    pixel noise (in that order, as light, lens and sensor)."""
+    h, w = image_rgb.shape[:2]
+    out = image_rgb.astype(np.float32)
+    if options.lighting > 0.0:
+        a = float(rng.uniform(0.0, 2.0 * math.pi))
+        uu, vv = np.meshgrid(
+            np.linspace(-1.0, 1.0, w, dtype=np.float32),
+            np.linspace(-1.0, 1.0, h, dtype=np.float32),
+        )
+        ramp = 0.5 * (1.0 + (math.cos(a) * uu + math.sin(a) * vv) / math.sqrt(2.0))
+        vignette = (uu**2 + vv**2) / 2.0
+        gain = 1.0 - options.lighting * (0.5 * ramp + 0.25 * vignette) + 0.15 * options.lighting
+        out *= gain[:, :, None]
+    if options.blur_px > 0.0:
+        out = cv2.GaussianBlur(out, (0, 0), options.blur_px)
+    if options.noise > 0.0:
+        out += rng.normal(0.0, options.noise, out.shape).astype(np.float32)
+    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
 def smooth_lay(lay_m: npt.ArrayLike, spacing_m: float = 0.002) -> Array:
     """A lay polyline as the smooth curve a real cable takes through its vertices: a cubic
     spline in arc length, sampled every ``spacing_m`` (both ends kept)."""
@@ -619,23 +643,7 @@ def render_overhead(
         borderValue=_c(_TABLE * 255.0),
     )
     img = cv2.resize(big, (W, Hh), interpolation=cv2.INTER_AREA) if ss > 1 else big
-    out = img.astype(np.float32)
-
-    if opt.lighting > 0.0:
-        a = float(rng.uniform(0.0, 2.0 * math.pi))
-        uu, vv = np.meshgrid(
-            np.linspace(-1.0, 1.0, W, dtype=np.float32),
-            np.linspace(-1.0, 1.0, Hh, dtype=np.float32),
-        )
-        ramp = 0.5 * (1.0 + (math.cos(a) * uu + math.sin(a) * vv) / math.sqrt(2.0))
-        vignette = (uu**2 + vv**2) / 2.0
-        gain = 1.0 - opt.lighting * (0.5 * ramp + 0.25 * vignette) + 0.15 * opt.lighting
-        out *= gain[:, :, None]
-    if opt.blur_px > 0.0:
-        out = cv2.GaussianBlur(out, (0, 0), opt.blur_px)
-    if opt.noise > 0.0:
-        out += rng.normal(0.0, opt.noise, out.shape).astype(np.float32)
-    image = np.clip(out + 0.5, 0, 255).astype(np.uint8)
+    image = apply_imaging(np.asarray(img, dtype=np.uint8), opt, rng)
 
     truth = RenderTruth(
         seed=opt.seed,

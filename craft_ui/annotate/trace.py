@@ -129,18 +129,18 @@ class TraceResult:
 
 
 def camera_for_image(board: Board, image_path: str | Path | None) -> Camera:
-    """The camera to read an image with: the board's calibration, else the truth file
-    written beside a rendered image.
+    """The camera to read an image with: the truth file written beside a rendered image (it
+    describes exactly that image), else the board's calibration.
 
     Raises:
         CalibrationError: neither exists.
     """
-    if board.camera is not None:
-        return board.camera
     if image_path is not None:
         cam = read_truth_camera(image_path)
         if cam is not None:
             return cam
+    if board.camera is not None:
+        return board.camera
     raise CalibrationError(
         f"board '{board.name}' has no camera calibration and the image has no truth file; "
         f"calibrate it (click ≥ 4 holes in the app) or render the image with craft-ui render"
@@ -207,6 +207,7 @@ def _walk(
     gap_px: float,
     max_len_px: float,
     ambiguity_rad: float,
+    occluders: Mask | None = None,
 ) -> _Walk:
     inc = g.incident()
     deg = g.degree()
@@ -237,8 +238,19 @@ def _walk(
             k = scored[0][1]
             c = _oriented(g, k, node)
         else:
-            # A dead end: bridge a gap if a loose end lies ahead.
+            # A dead end: bridge a gap if a loose end lies ahead. Ending at a fixture, the
+            # cable went under it (or behind it, seen at an angle) and comes out on its far
+            # side: look further and wider there.
             end = path[-1]
+            occluded = False
+            if occluders is not None:
+                r = int(1.5 * width_px) + 1
+                eu, ev = round(float(end[0])), round(float(end[1]))
+                patch = occluders[max(0, ev - r) : ev + r + 1, max(0, eu - r) : eu + r + 1]
+                occluded = bool(np.any(patch))
+            reach = gap_px * (2.5 if occluded else 1.0)
+            cone_gap = math.radians(75.0 if occluded else 40.0)
+            cone_out = math.radians(100.0 if occluded else 60.0)
             best: tuple[float, int, int] | None = None
             for k, (ea, eb, ec) in g.edges.items():
                 if k in used:
@@ -248,12 +260,12 @@ def _walk(
                         continue
                     gap = pts[0] - end
                     dist = float(np.linalg.norm(gap))
-                    if dist > gap_px or dist < 1e-9:
+                    if dist > reach or dist < 1e-9:
                         continue
-                    if _angle(d_in, gap) > math.radians(40.0):
+                    if _angle(d_in, gap) > cone_gap:
                         continue
                     d_out = _point_along(pts, far) - pts[0]
-                    if _angle(d_in, d_out) > math.radians(60.0):
+                    if _angle(d_in, d_out) > cone_out:
                         continue
                     score = dist + 0.5 * width_px * _angle(d_in, d_out)
                     if best is None or score < best[0]:
@@ -440,6 +452,7 @@ def trace_cable(
         gap_px=opt.gap_m * centre_scale,
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
+        occluders=suppress,
     )
     path_px = np.asarray(walk.path, dtype=float)
     # Staircase out in pixels, then hole bumps out on the board with a local cubic fit

@@ -27,19 +27,22 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.annotate import (
-    RenderError,
     RenderOptions,
     image_grasp_selector,
     render_overhead,
     trace_cable,
     write_rendering,
 )
+from craft_ui.annotate.cli import render_with_simulator
+from craft_ui.annotate.shapes import grown_footprint_m
 from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
 from craft_ui.board import Board, load_board, static_board_names
+from craft_ui.errors import CraftError
 from craft_ui.geometry import arc_lengths, point_at_arc, resample, unit
 
 Array = npt.NDArray[np.float64]
@@ -58,6 +61,7 @@ class ImageScore:
     follower_yaw_errors_deg: tuple[float, ...]
     trace_s: float
     select_s: float
+    lay_through_f0: bool
 
 
 def conditions(index: int) -> dict[str, float | bool]:
@@ -89,10 +93,29 @@ def _yaw_error_deg(a: float, b: float) -> float:
     return math.degrees(min(d, math.pi - d))
 
 
+def lay_through_f0(board: Board, line: Array) -> bool:
+    """Whether the cable, past its first 4 cm, runs through F0's housing: the lay generator
+    keeps the cable off every fixture but F0, so a lay can loop back under the connector,
+    which no real cable does (and which hides that stretch from the camera)."""
+    s = arc_lengths(line)
+    poly = grown_footprint_m(board, 0, board.cable.radius_m).astype(np.float32).reshape(-1, 1, 2)
+    return any(
+        cv2.pointPolygonTest(poly, (float(p[0]), float(p[1])), False) >= 0 for p in line[s > 0.04]
+    )
+
+
 def score_image(
-    board: Board, options: RenderOptions, tol_m: float, save_dir: Path | None
+    board: Board,
+    options: RenderOptions,
+    tol_m: float,
+    save_dir: Path | None,
+    engine: str = "opencv",
 ) -> ImageScore:
-    rendering = render_overhead(board, options)
+    rendering = (
+        render_with_simulator(board, options)
+        if engine == "mujoco"
+        else render_overhead(board, options)
+    )
     truth = rendering.truth
     cam = truth.camera
     t0 = time.perf_counter()
@@ -151,6 +174,7 @@ def score_image(
         follower_yaw_errors_deg=tuple(f_yaw),
         trace_s=trace_s,
         select_s=statistics.median(sel_times),
+        lay_through_f0=lay_through_f0(board, true_line),
     )
 
 
@@ -161,17 +185,23 @@ def run(
     height: int,
     tol_m: float,
     save_dir: Path | None,
+    engine: str = "opencv",
 ) -> list[ImageScore]:
     scores = []
     usable = list(boards)
     i = 0
     while len(scores) < n_images and usable:
         board = usable[i % len(usable)]
-        opt = RenderOptions(seed=i, width_px=width, height_px=height, **conditions(i))  # type: ignore[arg-type]
+        cond = conditions(i)
+        if engine == "mujoco":
+            cond.update(
+                tilt_deg=0.0, distractor=False
+            )  # the simulator's camera looks straight down
+        opt = RenderOptions(seed=i, width_px=width, height_px=height, **cond)  # type: ignore[arg-type]
         try:
-            scores.append(score_image(board.with_(camera=None), opt, tol_m, save_dir))
-        except RenderError as err:
-            # The board is too crowded for a random lay of its cable with this seed.
+            scores.append(score_image(board.with_(camera=None), opt, tol_m, save_dir, engine))
+        except CraftError as err:
+            # Typically the board is too crowded for a random lay of its cable with this seed.
             sys.stderr.write(f"skipping {board.name} seed {i}: {err}\n")
         i += 1
     return scores
@@ -193,6 +223,9 @@ class Summary:
     trace_ms_median: float
     select_ms_median: float
     status: dict[str, int]
+    lays_through_f0: int
+    coverage_mean_valid_lays: float
+    coverage_min_valid_lays: float
 
     def to_json(self) -> dict[str, object]:
         return dataclasses.asdict(self)
@@ -206,6 +239,7 @@ def summary(scores: Sequence[ImageScore]) -> Summary:
     statuses: dict[str, int] = {}
     for s in scores:
         statuses[s.status] = statuses.get(s.status, 0) + 1
+    valid = [s.coverage for s in scores if not s.lay_through_f0]
     return Summary(
         images=len(scores),
         coverage_mean=statistics.fmean(s.coverage for s in scores),
@@ -219,6 +253,9 @@ def summary(scores: Sequence[ImageScore]) -> Summary:
         trace_ms_median=1000.0 * statistics.median(s.trace_s for s in scores),
         select_ms_median=1000.0 * statistics.median(s.select_s for s in scores),
         status=statuses,
+        lays_through_f0=sum(s.lay_through_f0 for s in scores),
+        coverage_mean_valid_lays=statistics.fmean(valid) if valid else math.nan,
+        coverage_min_valid_lays=min(valid) if valid else math.nan,
     )
 
 
@@ -244,6 +281,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="DIR",
         help="write images traced below 98 %% coverage here",
     )
+    p.add_argument(
+        "--engine",
+        choices=("opencv", "mujoco"),
+        default="opencv",
+        help="renderer of the test images (mujoco: the simulator's scene, straight down)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--verbose", action="store_true", help="one line per image on stderr")
     args = p.parse_args(argv)
@@ -256,6 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.height,
         args.tol_mm / 1000.0,
         Path(args.save_failures) if args.save_failures else None,
+        args.engine,
     )
     if args.verbose:
         for s in scores:
@@ -263,6 +307,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stderr.write(
                 f"{s.board:>14s} seed {o.seed:3d} tilt {o.tilt_deg:4.0f} light {o.lighting:.2f} noise {o.noise:4.1f} "
                 f"blur {o.blur_px:.1f} distr {int(o.distractor)}: {s.status:9s} cov {100 * s.coverage:6.2f}% "
+                f"{'(lay through F0) ' if s.lay_through_f0 else ''}"
                 f"grasp {' '.join(f'{e:.2f}' for e in s.grasp_errors_mm)} mm  follow "
                 f"{' '.join(f'{e:.2f}' for e in s.follower_errors_mm)} mm  {1000 * s.trace_s:.0f} ms\n"
             )
@@ -287,6 +332,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"  time per image: trace median {summ.trace_ms_median:.1f} ms (target ≤ 50 ms), follower grasp {summ.select_ms_median:.2f} ms"
     )
     print(f"  status: {summ.status}")
+    print(
+        f"  lays that run back through F0's housing (a lay-generator defect; that stretch is hidden): "
+        f"{summ.lays_through_f0}; coverage without them mean {100 * summ.coverage_mean_valid_lays:.2f} %, "
+        f"worst {100 * summ.coverage_min_valid_lays:.2f} %"
+    )
     return 0
 
 

@@ -1,0 +1,134 @@
+"""`craft-ui render` and `craft-ui trace`: files, JSON, and bad input (exit 2, one line)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from craft_ui.cli import main
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    png = tmp_path_factory.mktemp("render") / "overhead.png"
+    assert (
+        main(
+            [
+                "render",
+                "demo_tier2",
+                "-o",
+                str(png),
+                "--seed",
+                "4",
+                "--width",
+                "960",
+                "--height",
+                "540",
+                "--tilt-deg",
+                "10",
+                "--noise",
+                "3",
+                "--lighting",
+                "0.3",
+                "--blur",
+                "0.6",
+                "--distractor",
+            ]
+        )
+        == 0
+    )
+    return png
+
+
+def test_render_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    png = tmp_path / "o.png"
+    rc, out, _ = _run(
+        ["render", "demo_tier2", "-o", str(png), "--width", "640", "--height", "360", "--json"],
+        capsys,
+    )
+    assert rc == 0
+    d = json.loads(out)
+    assert d["image"] == str(png) and Path(d["truth"]).is_file() and png.is_file()
+    assert d["image_size_px"] == [640, 360] and d["engine"] == "opencv" and d["camera"] == "default"
+    assert np.asarray(d["H_pixel_from_board"]).shape == (3, 3)
+    assert cv2.imread(str(png)).shape == (360, 640, 3)
+
+
+def test_trace_json(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = _run(["trace", "demo_tier2", "--image", str(rendered), "--json"], capsys)
+    assert rc == 0
+    d = json.loads(out)
+    assert set(d) == {
+        "status",
+        "length_m",
+        "points_px",
+        "points_board_m",
+        "grasp_follow",
+        "grasp_lead",
+    }
+    assert d["status"] == "complete" and abs(d["length_m"] - 1.5) < 0.03
+    assert set(d["grasp_follow"]) == {"xy_m", "yaw_deg", "arc_m"}
+
+
+def test_trace_text(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = _run(["trace", "demo_tier2", "--image", str(rendered)], capsys)
+    assert rc == 0 and "status complete" in out and "G_F (follow)" in out
+
+
+def _bad(argv: list[str], capsys: pytest.CaptureFixture[str], match: str) -> None:
+    rc, out, err = _run(argv, capsys)
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err and match in err, err
+
+
+def test_trace_bad_inputs(
+    rendered: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    junk = tmp_path / "junk.png"
+    junk.write_text("not an image")
+    _bad(["trace", "demo_tier2", "--image", str(junk)], capsys, "not a readable image")
+    _bad(
+        ["trace", "demo_tier2", "--image", str(tmp_path / "missing.png")], capsys, "does not exist"
+    )
+    _bad(["trace", "demo_tier2"], capsys, "has no overhead image")
+    bare = tmp_path / "bare.png"
+    shutil.copy(rendered, bare)  # no truth file beside it, and the board has no camera
+    _bad(["trace", "demo_tier2", "--image", str(bare)], capsys, "no camera calibration")
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), cv2.resize(cv2.imread(str(rendered)), (640, 360)))
+    shutil.copy(rendered.with_name("overhead.truth.json"), tmp_path / "small.truth.json")
+    _bad(["trace", "demo_tier2", "--image", str(small)], capsys, "calibration is for 960×540")
+
+
+def test_render_bad_inputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _bad(
+        ["render", "demo_tier2", "-o", str(tmp_path / "x.png"), "--lighting", "2"],
+        capsys,
+        "lighting",
+    )
+    _bad(["render", "demo_tier2", "-o", str(tmp_path / "no" / "x.png")], capsys, "does not exist")
+    _bad(
+        [
+            "render",
+            "demo_tier2",
+            "-o",
+            str(tmp_path / "x.png"),
+            "--engine",
+            "mujoco",
+            "--tilt-deg",
+            "5",
+        ],
+        capsys,
+        "straight-down",
+    )
