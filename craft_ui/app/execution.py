@@ -404,6 +404,13 @@ class ExecutionSession:
         if plan is not None and (fresh or sup.plan is not plan):
             if state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
                 raise ExecutionError("a run is in progress: pause or STOP it first")
+            if state is SupervisorState.PAUSED:
+                # The robot is mid-route: starting another plan from its first step would
+                # move from wherever the cable now is. Make that a deliberate choice.
+                raise ExecutionError(
+                    "the plan changed during the paused run: press Resume to finish the old "
+                    "plan, or STOP and Connect to start the new one"
+                )
             sup.load_plan(plan)
         if mode == "run":
             if sup.state is SupervisorState.PAUSED:
@@ -718,13 +725,21 @@ class ExecutionPanel:
                 self.address = gui.add_text(
                     "Controller", initial_value=controller, visible=backend_kind == "real"
                 )
-                self.connect_button = gui.add_button("Connect", color="green")
-                self.disconnect_button = gui.add_button("Disconnect")
+                self.connect_button = gui.add_button(
+                    "Connect", color="green", hint="Connect (or, after STOP, re-arm) the backend"
+                )
+                self.disconnect_button = gui.add_button(
+                    "Disconnect", hint="Stop any run and release the robot"
+                )
             with gui.add_folder("Run"):
-                self.step_button = gui.add_button("Step")
-                self.run_button = gui.add_button("Run", color="blue")
-                self.pause_button = gui.add_button("Pause")
-                self.resume_button = gui.add_button("Resume")
+                self.step_button = gui.add_button("Step", hint="Send the next step, then pause")
+                self.run_button = gui.add_button(
+                    "Run", color="blue", hint="Send the plan's steps one after another"
+                )
+                self.pause_button = gui.add_button(
+                    "Pause", hint="Pause after the current step (the arms hold still)"
+                )
+                self.resume_button = gui.add_button("Resume", hint="Go on with the paused run")
             with gui.add_folder("Fixtures"):
                 self.fixtures = gui.add_markdown("No run yet.")
             with gui.add_folder("Log"):

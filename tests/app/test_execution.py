@@ -229,3 +229,23 @@ def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: 
     cable_yaw = math.atan2(tangent[1], tangent[0])
     assert abs(math.remainder(out[0].pose.yaw_rad - cable_yaw, math.pi)) < math.radians(10)
     assert len({(s.pose.x_m, s.pose.y_m, s.pose.yaw_rad) for s in out}) == 1
+
+
+def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board: Board) -> None:
+    import dataclasses
+
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    panel.step_button.value = True
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None and sup.wait(timeout_s=20) is SupervisorState.PAUSED
+    plan = panel.app.state.plan
+    assert plan is not None
+    panel.session.run(dataclasses.replace(plan), board)  # an edited, re-planned route
+    panel.session.wait_idle()
+    assert "plan changed during the paused run" in panel.session.view().log[-1].text
+    assert sup.state is SupervisorState.PAUSED
+    panel.resume_button.value = True
+    panel.session.wait_idle()
+    assert sup.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE

@@ -285,6 +285,7 @@ def test_feedback_lag_still_reaches_the_target(
     np.testing.assert_allclose(robot.state().arms["right"].tcp.xyz, (0.25, 0.12, 0.08), atol=1e-3)
 
 
+@pytest.mark.slow  # streams about 5 s of real-time motion from the ready pose
 def test_the_supervisor_runs_the_first_steps_of_a_planned_route(
     fake: FakeYuMiController, robot: YuMiBackend, board: Board
 ) -> None:
