@@ -92,6 +92,11 @@ class FixturesPanel:
         on(self.delete, self._delete)
         on(self.undo, lambda e: st.Undo(client_id=e))
         on(self.redo, lambda e: st.Redo(client_id=e))
+        # Keyboard: Ctrl/Cmd+Z undoes, Ctrl/Cmd+Shift+Z redoes (viser command hotkeys).
+        undo_key = gui.add_command("Undo board edit", hotkey="Z", modifier="cmd/ctrl")
+        redo_key = gui.add_command("Redo board edit", hotkey="Z", modifier="cmd/ctrl+shift")
+        undo_key.on_trigger(lambda e: app.enqueue(st.Undo(client_id=e.client_id)))
+        redo_key.on_trigger(lambda e: app.enqueue(st.Redo(client_id=e.client_id)))
 
     def _retype(self, cid: int | None) -> st.Intent | None:
         fid = self.app.state.selected

@@ -108,6 +108,11 @@ def test_page_offline_click_on_photo_places_fixture_on_hole(
     bt.set_top_view(client, app.state.board.placement.robot_from_board((xy[0], xy[1], 0.0)), 0.15)
     time.sleep(0.8)
     shot(page.page, "gui_photo_alignment_F1.png")
+    # Ctrl+Z takes the new fixture away again.
+    page.page.mouse.move(200, 700)
+    page.page.keyboard.press("Control+z")
+    bt.wait_node(page.page, "/board/fixtures/f4", present=False)
+    assert 4 not in app.state.board.fixtures
     assert page.external_requests == []
 
 
