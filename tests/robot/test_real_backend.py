@@ -417,3 +417,47 @@ def test_the_fake_holds_the_arm_when_commands_stop(fake: FakeYuMiController) -> 
         np.testing.assert_array_equal(fake.joints("right"), q_moving)
     finally:
         pc.close()
+
+
+def test_the_channel_clamps_each_command_to_the_joint_speed_and_limits() -> None:
+    """A trajectory that jumps is slowed to the per-period limit, never passed through."""
+    import socket
+
+    from craft_ui.robot.real.egm import EgmChannel
+    from craft_ui.robot.real.fake_controller import egm_pb2
+
+    step = np.full(7, math.radians(1.0))
+    upper = np.full(7, math.radians(5.0))
+    ch = EgmChannel(
+        "right",
+        "127.0.0.1",
+        0,
+        watchdog_s=0.5,
+        max_step_rad=step,
+        lower_rad=-upper,
+        upper_rad=upper,
+    )
+    ch.open()
+    ctrl = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    ctrl.bind(("127.0.0.1", 0))
+    ctrl.settimeout(1.0)
+    try:
+        zero = [0.0] * 7
+        ctrl.sendto(_egm_robot(1, zero), ("127.0.0.1", ch.port))
+        assert ch.wait_first_packet(1.0)
+        ch.start_streaming()
+        done = ch.play(
+            np.array([np.radians([3.0] * 7), np.radians([20.0] * 7)])
+        )  # 3°, then past the limit
+        sent = []
+        for k in range(2, 12):
+            ctrl.sendto(_egm_robot(k, zero), ("127.0.0.1", ch.port))
+            data, _ = ctrl.recvfrom(65536)
+            reply = egm_pb2.EgmSensor()
+            reply.ParseFromString(data)
+            sent.append(reply.planned.joints.joints[0])
+        assert sent == pytest.approx([1, 2, 3, 4, 5, 5, 5, 5, 5, 5])
+        assert not done.is_set()  # the unreachable sample is held, not skipped
+    finally:
+        ctrl.close()
+        ch.close()

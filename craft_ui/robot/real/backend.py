@@ -64,6 +64,9 @@ class YuMiBackend:
                 self.config.egm_bind_host,
                 self.config.egm_ports[arm],
                 watchdog_s=self.config.watchdog_s,
+                max_step_rad=yk.JOINT_VMAX_RAD_S * self.config.egm_period_s,
+                lower_rad=yk.JOINT_LOWER_RAD,
+                upper_rad=yk.JOINT_UPPER_RAD,
             )
             for arm in ARMS
         }

@@ -98,8 +98,24 @@ class EgmChannel:
     channel's lock, so once it returns no further command leaves this channel.
     """
 
-    def __init__(self, arm: Arm, host: str, port: int, *, watchdog_s: float) -> None:
+    def __init__(
+        self,
+        arm: Arm,
+        host: str,
+        port: int,
+        *,
+        watchdog_s: float,
+        max_step_rad: npt.ArrayLike | None = None,
+        lower_rad: npt.ArrayLike | None = None,
+        upper_rad: npt.ArrayLike | None = None,
+    ) -> None:
         self.arm: Arm = arm
+        # Last line of defence, whatever the trajectory says: no command moves a joint more
+        # than max_step_rad from the previous one, or past a joint limit. A sample the clamp
+        # cannot reach is held until it is, so the trajectory slows down instead of jumping.
+        self._max_step = None if max_step_rad is None else np.asarray(max_step_rad, dtype=float)
+        self._lower = None if lower_rad is None else np.asarray(lower_rad, dtype=float)
+        self._upper = None if upper_rad is None else np.asarray(upper_rad, dtype=float)
         self._host = host
         self._requested_port = port
         self._watchdog_s = watchdog_s
@@ -171,6 +187,7 @@ class EgmChannel:
         """Begin answering packets, holding the measured position; clears a previous fault."""
         with self._lock:
             self._hold = None if self._q is None else self._q.copy()
+            self._q_cmd = None
             self._traj = None
             self._traj_done.set()
             self._fault = None
@@ -303,15 +320,19 @@ class EgmChannel:
                 return
             if self._hold is None:
                 self._hold = q.copy()
-            if self._traj is not None:
-                q_cmd = self._traj[self._traj_i]
+            target = self._traj[self._traj_i] if self._traj is not None else self._hold
+            previous = self._q_cmd if self._q_cmd is not None else self._hold
+            q_cmd = target
+            if self._max_step is not None:
+                q_cmd = previous + np.clip(target - previous, -self._max_step, self._max_step)
+            if self._lower is not None and self._upper is not None:
+                q_cmd = np.clip(q_cmd, self._lower, self._upper)
+            if self._traj is not None and np.array_equal(q_cmd, target):
                 self._traj_i += 1
-                self._hold = q_cmd
                 if self._traj_i >= len(self._traj):
                     self._traj = None
                     self._traj_done.set()
-            else:
-                q_cmd = self._hold
+            self._hold = q_cmd
             rax_deg, eax_deg = joints_to_egm(q_cmd)
             # Sent under the lock: halt() returning means no send is in flight.
             if egm.send_to_robot(rax_deg, external_joints=eax_deg):
