@@ -321,8 +321,10 @@ class _Craft:
         z2 = Z0_M + p.omega * h
         w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s)
         # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), then the follower's grasp G̃3 near it.
-        if w.holding[follow]:  # G_F still pins the cable at M (F1 is a clip)
-            w.release(follow, "Gt3")
+        if w.holding[follow]:  # G_F still pins the cable at M (F1 is a clip): the initial
+            w.working_on(stop, "initial")  # stage's release, before its grasp G̃3 (which a
+            w.release(follow, "GF")  # run-time refiner finds as the follower's first phase)
+            w.working_on(stop, "bimanual")
         self._follower_grasp(P_i, z_i, G2, z2, "Gt3")
         # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
@@ -353,6 +355,18 @@ class _Craft:
 
     # -- 2.3 hand swap ---------------------------------------------------------------
 
+    def _departure(self, stop: Stop, to: XY) -> XY:
+        """Where the cable towards ``to`` leaves ``stop``: for a wrapped peg or C-clip the
+        tangent point of the wrap circle (r + cable radius) from ``to``, with the fixture on
+        the cable's right for '+' (left for '-'); the fixture itself otherwise."""
+        C = stop.xy
+        rho = stop.geometry.radius_m + self.cable_r
+        D = dist(C, to)
+        if not stop.sign or D <= rho:
+            return C
+        b = heading_from(C, to) + stop.sign * math.acos(rho / D)
+        return (C[0] + rho * math.cos(b), C[1] + rho * math.sin(b))
+
     def hand_swap(self, done: Stop, nxt: Stop) -> None:
         """The leader pulls the cable out by ``swap_pull_m`` away from the fixture it just
         routed, the follower takes it as in step (c), the leader lets go; roles swap.
@@ -378,6 +392,10 @@ class _Craft:
                 f"{frac * p.swap_pull_m:.3f} m to stay in reach"
             )
         w.add(lead, "pull", "move", *L2, pose.z_m, heading(out), p.speed_m_s)
-        self._follower_grasp(C, Z0_M, L2, pose.z_m, "Gt3", action="cage")
+        # Eq. 7 on the cable's straight run: from where it leaves the fixture (the tangent
+        # point of a wrapped peg, on the side its sign gives) to the leader. From the peg's
+        # centre, the predicted grasp would miss the cable by up to (1 − τ)(r + cable radius).
+        A = self._departure(done, L2)
+        self._follower_grasp(A, Z0_M, L2, pose.z_m, "Gt3", action="cage")
         w.release(lead, "release")
         w.lead = w.follow

@@ -241,6 +241,26 @@ def test_default_selector_predicts_on_segment() -> None:
     assert plan.steps[-1].arm == g2.arm and plan.steps[-2].action == "release"
 
 
+def test_clip_as_f1_releases_the_pin_before_the_follower_grasp() -> None:
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "u_clip", (12, 20), 90.0), (2, "peg", (22, 22), None)]
+    )
+    plan = plan_of(board, "0, 1, -2")
+    steps = item_steps(plan, 1)
+    follower = steps[0].arm
+    mine = [t for t in steps if t.arm == follower]
+    assert [t.action for t in mine if t.action != "move"] == ["grip", "release", "grip", "release"]
+    # The follower's first bimanual phase is its grasp G̃3 (what a run-time refiner moves):
+    # approach at the predicted grasp, descend, grip. The pin's release is the initial stage's.
+    first = [t for t in mine if t.primitive == "bimanual"]
+    g3 = [t for t in first if t.phase == first[0].phase]
+    assert first[0].phase == "Gt3" and [t.action for t in g3] == ["move", "move", "grip"]
+    assert len({(t.pose.x_m, t.pose.y_m) for t in g3}) == 1
+    release = next(t for t in mine if t.action == "release")
+    assert release.primitive == "initial" and release.phase == "GF"
+    assert steps.index(release) < steps.index(g3[0])
+
+
 # --------------------------------------------------------------------------------------
 # Hand swaps
 
@@ -279,7 +299,14 @@ def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
     pull = next(t for t in sw if t.phase == "pull")
     take = next(t for t in sw if t.action == "cage")
     C = xy((14, 17))
-    assert pos(take) == pytest.approx(C + P.tau * (pos(pull) - C))
+    # On the cable's straight run: from its tangent point on the peg (clockwise: the peg on
+    # its right) to the pulled point.
+    rho = 0.010 + 0.0025
+    A = pos(take) - P.tau * (pos(pull) - pos(take)) / (1 - P.tau)
+    assert np.linalg.norm(A - C) == pytest.approx(rho)
+    d, to_c = pos(pull) - A, C - A
+    assert float(np.dot(d, to_c)) == pytest.approx(0.0, abs=1e-12)  # tangent
+    assert d[0] * to_c[1] - d[1] * to_c[0] < 0  # the peg on the cable's right ('+')
     before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
     assert np.linalg.norm(pos(pull) - pos(before)) == pytest.approx(P.swap_pull_m)
     assert np.linalg.norm(pos(pull) - C) > np.linalg.norm(pos(before) - C)
