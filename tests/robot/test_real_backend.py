@@ -461,3 +461,12 @@ def test_the_channel_clamps_each_command_to_the_joint_speed_and_limits() -> None
     finally:
         ctrl.close()
         ch.close()
+
+
+def test_the_fake_controller_command_refuses_a_bad_drop_rate(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from craft_ui.robot.real.fake_cli import main
+
+    assert main(["--drop", "1.5"]) == 2
+    assert "--drop 1.5 must be in [0, 1)" in capsys.readouterr().err
