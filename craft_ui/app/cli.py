@@ -41,8 +41,9 @@ def run_preview(args: argparse.Namespace) -> int:
     route = board.route(args.route)
     photo = None
     trace = None
-    if board.image_path() is not None:
-        photo = load_photo(board.image_path())  # type: ignore[arg-type]
+    image_path = board.image_path()
+    if image_path is not None:
+        photo = load_photo(image_path)
         if board.camera is not None:
             try:
                 trace = trace_with_perception(board, photo, route)

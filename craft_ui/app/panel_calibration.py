@@ -60,8 +60,8 @@ class CalibrationPanel:
         app.on_gui(self.apply, lambda e: st.ApplyCalibration(client_id=e))
 
     def _toggle(self, cid: int | None) -> st.Intent:
-        mode = "annotate" if self.app.state.mode == "calibrate" else "calibrate"
-        return st.SetMode(mode, client_id=cid)  # type: ignore[arg-type]
+        mode: st.Mode = "annotate" if self.app.state.mode == "calibrate" else "calibrate"
+        return st.SetMode(mode, client_id=cid)
 
     def sync(self, s: st.AppState) -> None:
         self.mode.label = "Back to fixtures" if s.mode == "calibrate" else "Calibrate photo"

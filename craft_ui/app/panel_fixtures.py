@@ -73,7 +73,7 @@ class FixturesPanel:
         on(
             self.click_action,
             lambda e: st.SetClickAction(CLICK_ACTIONS[self.click_action.value], client_id=e),
-        )  # type: ignore[arg-type]
+        )
         on(
             self.new_type,
             lambda e: st.SetNewFixture(

@@ -27,10 +27,8 @@ class RobotMesh:
     rgb: tuple[int, int, int]
 
 
-def _geom_mesh(
-    kind: int, size: npt.NDArray[np.float64], mujoco_mod: object
-) -> trimesh.Trimesh | None:
-    gt = mujoco_mod.mjtGeom  # type: ignore[attr-defined]
+def _geom_mesh(kind: int, size: npt.NDArray[np.float64], mujoco_mod: Any) -> trimesh.Trimesh | None:
+    gt = mujoco_mod.mjtGeom
     if kind == gt.mjGEOM_BOX:
         return trimesh.creation.box(extents=2.0 * size[:3])
     if kind == gt.mjGEOM_CAPSULE:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import viser
 
@@ -49,6 +50,19 @@ ROUTE_RGB = (250, 200, 0)
 TRACE_RGB = (20, 200, 220)
 ROUTE_LIFT_M = 0.0008
 """The flat route is drawn just above the plate, so it is never hidden inside it."""
+
+
+RAW_PHOTO_MAX_PX = 2048
+"""The raw photo is sent to the browser at most this large (viser maps pixels by their
+fraction of the image, so the pixel ↔ board map does not change)."""
+
+
+def _display_size(rgb: np.ndarray) -> np.ndarray:
+    h, w = rgb.shape[:2]
+    k = RAW_PHOTO_MAX_PX / max(h, w)
+    if k >= 1.0:
+        return rgb
+    return cv2.resize(rgb, (round(w * k), round(h * k)), interpolation=cv2.INTER_AREA)
 
 
 def _plate_key(s: AppState) -> tuple[object, ...]:
@@ -156,7 +170,7 @@ class SceneView:
             cx, cy = ext.centre_xy_m
             self.scene.add_image(
                 "/board/raw_photo",
-                s.photo.rgb,
+                _display_size(s.photo.rgb),
                 rw,
                 rh,
                 format="jpeg",

@@ -314,3 +314,25 @@ def test_save_defaults_keep_shipped_boards_untouched(
     assert default_save_path(shipped) == tmp_path / "st" / "boards" / "demo_tier2" / "board.json"
     own = dataclasses.replace(app.state, source_path=tmp_path / "mine" / "board.json")
     assert default_save_path(own) == tmp_path / "mine" / "board.json"
+
+
+def test_large_raw_photo_is_sent_smaller_but_clicks_map_to_full_pixels(
+    app: OperatorApp, tmp_path: Path
+) -> None:
+    big = np.zeros((2400, 3600, 3), np.uint8)
+    big[:, :, 1] = np.linspace(0, 255, 3600, dtype=np.uint8)[None, :]
+    path = tmp_path / "big.png"
+    cv2.imwrite(str(path), big)
+    app.enqueue(st.SetPhoto(path))
+    app.wait_idle()
+    assert app.state.mode == "calibrate"
+    handle = app.server.scene.get_handle_by_name("/board/raw_photo")
+    assert handle is not None and max(handle.image.shape[:2]) == 2048  # type: ignore[attr-defined]
+    T = app.scene.T_board_from_raw_photo
+    assert T is not None
+    q = T @ (3000.0, 2000.0, 1.0)
+    target = app.state.board.placement.robot_from_board((q[0] / q[2], q[1] / q[2], 0.0))
+    app.enqueue(app.click_intent(target + np.array([0.0, 0.0, 0.4]), (0.0, 0.0, -1.0)))
+    app.wait_idle()
+    assert app.state.calib_pending_uv is not None
+    assert np.allclose(app.state.calib_pending_uv, (3000.0, 2000.0), atol=1e-6)
