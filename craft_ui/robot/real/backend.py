@@ -36,12 +36,15 @@ _GRIPPER_ACTIONS = {
 class YuMiBackend:
     """:class:`~craft_ui.robot.backend.Backend` for an ABB YuMi IRB 14000 (IRC5, RobotWare 6).
 
-    Motion: each step's Cartesian target (board frame) becomes a straight TCP line, solved
-    into joints by :mod:`craft_ui.robot.yumi_kinematics` *before* anything moves (an
-    unreachable waypoint fails the step with nothing sent), time-scaled with a minimum-jerk
-    profile under the step's speed and the joint speed limits, and streamed over EGM one
-    sample per controller packet. Between steps the stream holds the last setpoint, so the
-    arm stands still however long the supervisor waits.
+    Motion: each step's Cartesian target (board frame) is solved by
+    :mod:`craft_ui.robot.yumi_kinematics` *before* anything moves (an unreachable target fails
+    the step with nothing sent), then reached along a straight TCP line whose waypoints are
+    pulled toward the goal's solution; an empty gripper may take a joint-space move instead
+    when a joint limit blocks the line and the TCP stays in the workspace. The path is
+    time-scaled with a minimum-jerk profile under the step's speed and the joint speed
+    limits and streamed over EGM one sample per controller packet; every command is also
+    clamped to the joint speed and limits. Between steps the stream holds the last setpoint,
+    so the arm stands still however long the supervisor waits.
 
     Grippers: the SmartGripper commands over RWS IO (see
     :class:`~craft_ui.robot.real.config.SmartGripperIO`); ``cage`` opens to the cable
@@ -76,7 +79,6 @@ class YuMiBackend:
         self._moving = False
         self._gripper: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
         self._t0_s: float | None = None
-        self._stop_time_monotonic_s: float | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
 
@@ -143,7 +145,6 @@ class YuMiBackend:
                 ch.start_streaming()
             self._t0_s = min(ch.state().robot_time_s for ch in self._channels.values())
             self._stop.clear()
-            self._stop_time_monotonic_s = None
             self._connected = True
             log.info("connected to YuMi at %s (EGM ports %s)", cfg.host, self.egm_ports)
 
@@ -184,7 +185,6 @@ class YuMiBackend:
         self._stop.set()
         for ch in self._channels.values():
             ch.halt()
-        self._stop_time_monotonic_s = time.monotonic()
         if self._connected:
             try:
                 self._rws.stop_rapid()
