@@ -481,6 +481,12 @@ def _load(
             photo = services.load_photo(path)
         except CraftError as err:
             effects.append(Notice(client_id, "Photo not shown", str(err), "orange"))
+    if photo is not None and board.camera is not None:
+        cam, note = camera_for_photo(board.camera, photo.size_px)
+        if cam != board.camera:
+            board = board.with_(camera=cam)
+        if note:
+            effects.append(Notice(client_id, "Photo size", note, "orange"))
     if route_text is None:
         route_text = board.routes.get("default", "0")
     s = dataclasses.replace(
@@ -626,16 +632,20 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
             return Outcome(dataclasses.replace(out.state, restored_at=when), out.effects)
         case SetPhoto(path=p):
             photo = services.load_photo(p)
-            cam = s.board.camera
-            if cam is not None and cam.image_size_px not in (None, photo.size_px):
-                cam = None
+            cam, note = (
+                (None, None)
+                if s.board.camera is None
+                else camera_for_photo(s.board.camera, photo.size_px)
+            )
             board = s.board.with_(image=str(p), camera=cam)
             t = _push_undo(s)
             t = dataclasses.replace(
                 t, photo=photo, calib_points=(), calib_pending_uv=None, calib_fit=None
             )
             t = _after_board_change(t, board, services)
-            effects: tuple[Effect, ...] = ()
+            effects: tuple[Effect, ...] = (
+                () if note is None else (Notice(cid, "Photo size", note, "orange"),)
+            )
             if t.needs_calibration:
                 t = dataclasses.replace(t, mode="calibrate")
                 effects = (
@@ -742,6 +752,32 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
 
 # --------------------------------------------------------------------------------------
 # Helpers
+
+
+def camera_for_photo(camera: Camera, size_px: tuple[int, int]) -> tuple[Camera | None, str | None]:
+    """The calibration to use with a photo of ``size_px``: unchanged when the sizes agree
+    (or the calibration's size is unknown); rescaled when the photo is the same view at
+    another resolution (same aspect ratio); None when it cannot be the same view.
+    Returns (camera, a note for the operator or None)."""
+    known = camera.image_size_px
+    if known is None or tuple(known) == tuple(size_px):
+        return camera, None
+    (w0, h0), (w1, h1) = known, size_px
+    sx, sy = w1 / w0, h1 / h0
+    if abs(sx - sy) > 0.01 * max(sx, sy):
+        return None, (
+            f"the photo is {w1}×{h1} px but the calibration is for {w0}×{h0} px; "
+            "calibrate this photo (Photo calibration)"
+        )
+    H = np.diag([sx, sy, 1.0]) @ camera.H
+    scaled = Camera(
+        H_pixel_from_board=_mat3(tuple(tuple(float(v) for v in row) for row in H)),
+        image_size_px=(w1, h1),
+        reprojection_error_px=(
+            None if camera.reprojection_error_px is None else camera.reprojection_error_px * sx
+        ),
+    )
+    return scaled, f"the calibration for {w0}×{h0} px was scaled to this {w1}×{h1} px photo"
 
 
 def _norm_yaw(yaw_deg: float) -> float:

@@ -190,3 +190,20 @@ def test_missing_photo_is_reported_not_fatal(board: Board, services: Services) -
     b = dataclasses.replace(board, image="nowhere.png")
     s, eff = initial_state(b, services)
     assert s.photo is None and any("does not exist" in e.body for e in eff if isinstance(e, Notice))
+
+
+def test_photo_at_other_resolution_rescales_or_drops_calibration(
+    photo_board: Board, services: Services
+) -> None:
+    from craft_ui.app.state import camera_for_photo
+
+    cam = photo_board.camera
+    assert cam is not None and cam.image_size_px == (900, 700)
+    same, note = camera_for_photo(cam, (900, 700))
+    assert same is cam and note is None
+    half, note = camera_for_photo(cam, (450, 350))
+    assert half is not None and note and "scaled" in note
+    xy = photo_board.grid.xy_of_hole((7, 9))
+    assert np.allclose(half.pixel_from_board(xy), cam.pixel_from_board(xy) / 2.0)
+    other, note = camera_for_photo(cam, (640, 640))
+    assert other is None and note and "calibrate this photo" in note
