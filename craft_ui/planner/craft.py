@@ -108,7 +108,6 @@ class _Craft:
         stops: list[Stop],
         grasp_selector: GraspSelector | None,
     ) -> None:
-        self.board = board
         self.p = params
         self.w = writer
         self.stops = stops
