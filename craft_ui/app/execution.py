@@ -412,6 +412,7 @@ class ExecutionSession:
                     "plan, or STOP and Connect to start the new one"
                 )
             sup.load_plan(plan)
+        self._preflight(sup)
         if mode == "run":
             if sup.state is SupervisorState.PAUSED:
                 sup.resume()
@@ -419,6 +420,20 @@ class ExecutionSession:
                 sup.run()
         else:
             sup.step()
+
+    def _preflight(self, sup: Supervisor) -> None:
+        """Where the backend can plan every remaining step without moving (the real robot's
+        IK), do so before the first motion, so an unreachable step stops the run before it
+        starts rather than halfway through the route."""
+        check = getattr(self._backend, "preflight", None)
+        if check is None or sup.state is not SupervisorState.PLANNED:
+            return
+        remaining = sup.steps[sup.snapshot().next_step :]
+        self._add_log("info", f"preflight: planning the joint paths of {len(remaining)} steps…")
+        reason = check(remaining)
+        if reason is not None:
+            raise ExecutionError(f"preflight: {reason}; nothing was sent")
+        self._add_log("info", "preflight: every step is reachable")
 
     def _require_supervisor(self) -> Supervisor:
         if self._supervisor is None:

@@ -249,3 +249,23 @@ def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board:
     panel.resume_button.value = True
     panel.session.wait_idle()
     assert sup.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE
+
+
+def test_preflight_refuses_a_plan_with_an_unreachable_step(
+    panel: ExecutionPanel, board: Board
+) -> None:
+    import dataclasses
+
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    plan = panel.app.state.plan
+    assert plan is not None
+    far = dataclasses.replace(plan.steps[2], pose=Pose(0.9, -0.5, 0.05, 0.0))
+    bad = dataclasses.replace(plan, steps=(*plan.steps[:2], far))
+    panel.session.run(bad, board)
+    panel.session.wait_idle()
+    log = [ln.text for ln in panel.session.view().log]
+    assert any("preflight: step 2:" in t and "nothing was sent" in t for t in log), log
+    sup = panel.session.supervisor
+    assert sup is not None and sup.state is SupervisorState.PLANNED
+    assert sup.snapshot().next_step == 0

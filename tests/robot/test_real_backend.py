@@ -470,3 +470,18 @@ def test_the_fake_controller_command_refuses_a_bad_drop_rate(
 
     assert main(["--drop", "1.5"]) == 2
     assert "--drop 1.5 must be in [0, 1)" in capsys.readouterr().err
+
+
+def test_preflight_finds_the_first_infeasible_step_and_moves_nothing(
+    fake: FakeYuMiController, robot: YuMiBackend
+) -> None:
+    q0 = fake.joints("right")
+    ok = [_move(0, 0.25, 0.12, 0.08), _move(1, 0.27, 0.1, 0.06)]
+    assert robot.preflight(ok) is None
+    bad = [*ok, _move(2, 0.9, -0.5, 0.05), _move(3, 0.25, 0.12, 0.08)]
+    reason = robot.preflight(bad)
+    assert reason is not None and reason.startswith("step 2:") and "cannot reach" in reason
+    assert "step 3" not in reason
+    assert robot.preflight([_move(0, 0.25, 0.12, 0.08, speed=0.4)]) is not None
+    time.sleep(0.05)
+    np.testing.assert_array_equal(fake.joints("right"), q0)

@@ -7,6 +7,7 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from types import TracebackType
 
 import numpy as np
@@ -226,6 +227,34 @@ class YuMiBackend:
             )
         return RobotState(time_s=self._robot_time(), arms=arms, moving=self._moving)
 
+    def preflight(self, steps: Sequence[Step]) -> str | None:
+        """Plan every step's joint path from the arms' present joints, moving nothing.
+
+        Returns:
+            Why the first infeasible step cannot run (unreachable target, no safe path,
+            too fast), or None when every step can be streamed.
+        """
+        q: dict[Arm, npt.NDArray[np.float64]] = {}
+        for arm, ch in self._channels.items():
+            st = ch.state()
+            q_arm = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
+            q[arm] = yk.HOME_RAD[arm] if q_arm is None else q_arm
+        gripper = dict(self._gripper)
+        for step in steps:
+            if step.speed_m_s > self.config.max_tcp_speed_m_s:
+                return (
+                    f"step {step.index}: speed {step.speed_m_s:.3f} m/s exceeds the real robot's "
+                    f"limit of {self.config.max_tcp_speed_m_s:.3f} m/s"
+                )
+            traj = self._trajectory(step, q[step.arm], gripper[step.arm])
+            if isinstance(traj, str):
+                return traj
+            if len(traj):
+                q[step.arm] = traj[-1]
+            if step.action in _GRIPPER_ACTIONS:
+                gripper[step.arm] = _GRIPPER_ACTIONS[step.action]
+        return None
+
     # -- internals ----------------------------------------------------------------------
 
     @property
@@ -285,7 +314,7 @@ class YuMiBackend:
             q_now = ch.state().q_rad
         if q_now is None:
             return f"no joint feedback yet from the {step.arm} arm"
-        traj = self._trajectory(step, q_now)
+        traj = self._trajectory(step, q_now, self._gripper[step.arm])
         if isinstance(traj, str):
             return traj
         if len(traj):
@@ -297,7 +326,7 @@ class YuMiBackend:
         return None
 
     def _trajectory(
-        self, step: Step, q_start: npt.NDArray[np.float64]
+        self, step: Step, q_start: npt.NDArray[np.float64], gripper: GripperState
     ) -> npt.NDArray[np.float64] | str:
         """Joint samples, one per EGM period, to the step's pose (or a one-line reason why not).
 
@@ -342,7 +371,7 @@ class YuMiBackend:
             ),
         )
         waypoints = self._straight_path(arm, q_start, T0, p1, yaw0, d_yaw, tilt, n, goal.q_rad)
-        if waypoints is None and self._gripper[arm] is GripperState.OPEN:
+        if waypoints is None and gripper is GripperState.OPEN:
             # Only an empty gripper may leave the straight line: a held cable would be dragged.
             waypoints = self._joint_path(arm, q_start, goal.q_rad, p0, p1)
         if waypoints is None:
