@@ -53,7 +53,7 @@ from .panel_files import FilesPanel
 from .panel_fixtures import FixturesPanel
 from .panel_plan import PlanPanel
 from .panel_route import RoutePanel
-from .robot_model import RobotMesh
+from .robot_model import YumiModel
 from .scene import SceneView
 
 log = logging.getLogger(__name__)
@@ -89,7 +89,7 @@ class OperatorApp:
         state: the first snapshot (see :func:`craft_ui.app.state.initial_state`).
         services: planner, photo reader, tracer.
         autosave: where edits are autosaved; None disables autosave.
-        robot_meshes: the YuMi to draw (``robot_model.yumi_home_meshes()``).
+        robot: the YuMi to draw (``robot_model.load_yumi()``), posed along the plan.
         extensions: functions called with the app once the GUI is built.
     """
 
@@ -100,7 +100,7 @@ class OperatorApp:
         services: st.Services,
         *,
         autosave: AutosaveStore | None = None,
-        robot_meshes: tuple[RobotMesh, ...] = (),
+        robot: YumiModel | None = None,
         extensions: tuple[Extension, ...] = (),
         initial_effects: tuple[st.Effect, ...] = (),
     ) -> None:
@@ -122,7 +122,7 @@ class OperatorApp:
         self._next_tick = 0.0
 
         server.scene.set_up_direction("+z")
-        self.scene = SceneView(server, robot_meshes=robot_meshes)
+        self.scene = SceneView(server, robot=robot)
         self._set_initial_camera(state.board)
         tabs = server.gui.add_tab_group()
         self._tabs = tabs
@@ -411,12 +411,30 @@ class OperatorApp:
                 self._autosaved_edits = s.edits
             except (OSError, CraftError) as err:
                 log.warning("autosave failed: %s", err)
+        if (
+            self.services.arms is not None
+            and s.plan is not None
+            and (before is None or before.plan is not s.plan)
+        ):
+            self._solve_arms_in_background(s.board, s.plan)
         if before is not None and before is not s:
             for fn in self._subscribers:
                 try:
                     fn(before, s)
                 except Exception:
                     log.exception("state subscriber failed")
+
+    def _solve_arms_in_background(self, board: Board, plan: Any) -> None:
+        arms = self.services.arms
+        assert arms is not None
+
+        def work() -> None:
+            try:
+                self.enqueue(st.SetArmTrajectory(arms(board, plan)))
+            except Exception:
+                log.exception("arm IK along the plan failed")
+
+        threading.Thread(target=work, name="craft-ui-arm-ik", daemon=True).start()
 
     def _open_path(self, path: Path, client_id: int | None, *, restore: bool = True) -> None:
         opened = open_board_with_autosave(path, self.autosave, restore=restore)

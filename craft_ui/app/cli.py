@@ -114,7 +114,7 @@ def build_app(
     from . import state as st
     from .app import OperatorApp, open_board_with_autosave
     from .autosave import AutosaveStore
-    from .robot_model import yumi_home_meshes
+    from .robot_model import load_yumi
 
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
@@ -136,7 +136,7 @@ def build_app(
         state,
         services,
         autosave=store,
-        robot_meshes=yumi_home_meshes(),
+        robot=load_yumi(),
         extensions=extensions,
         initial_effects=(*opened.notices, *effects),
     )

@@ -28,12 +28,23 @@ def step_md(s: st.AppState) -> str:
     if stp is None:
         return "The plan has no steps."
     p = stp.pose
+    reach = ""
+    arm = s.arm_pose
+    if arm is not None:
+        reach = (
+            "\n\narms: target reached"
+            if arm.reached
+            else f"\n\n**⚠ out of reach**: the {stp.arm} arm's IK misses this target by "
+            f"{arm.position_error_m * 1000:.0f} mm"
+        )
+    elif s.plan is not None:
+        reach = "\n\narms: solving the IK along the plan…"
     return (
         f"**Step {stp.index + 1} / {len(s.plan.steps)}** · {stp.phase} · {stp.primitive}\n\n"
         f"**{stp.arm}** arm ({stp.role}) at **F{stp.fixture}** (route item {stp.item}) "
         f"{_ACTION_WORDS.get(stp.action, stp.action)}\n\n"
         f"target x = {p.x_m * 1000:.0f} mm, y = {p.y_m * 1000:.0f} mm, z = {p.z_m * 1000:.0f} mm, "
-        f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s"
+        f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s{reach}"
     )
 
 
@@ -83,6 +94,16 @@ class PlanPanel:
         else:
             arms = {a: sum(1 for x in s.plan.steps if x.arm == a) for a in ("left", "right")}
             notes = "".join(f"\n\n_{note}_" for note in s.plan.notes)
+            tr = s.arm_trajectory
+            if tr is not None and tr.plan is s.plan:
+                bad = tr.unreached
+                notes += (
+                    "\n\nEvery target is within the arms' reach."
+                    if not bad
+                    else f"\n\n**⚠ {len(bad)} step(s) out of reach**: "
+                    + ", ".join(str(k + 1) for k in bad[:12])
+                    + ("…" if len(bad) > 12 else "")
+                )
             self.summary.content = (
                 f"{n} steps ({s.plan.planner}): left {arms['left']} "
                 f"(<span style='color:#286ee8'>blue</span>), right {arms['right']} "

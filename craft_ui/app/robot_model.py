@@ -1,14 +1,17 @@
-"""The YuMi as drawn in the GUI: the simulator's own MJCF, posed at home by MuJoCo's forward
-kinematics and turned into one triangle mesh per colour.
+"""The YuMi as drawn in the GUI: the simulator's own MJCF, posed by MuJoCo's forward
+kinematics.
 
 The geometry comes from :func:`craft_ui.robot.sim.yumi.yumi_mjcf`, the model the
-simulation runs, so the GUI never shows a robot the simulator does not have.
+simulation runs, so the GUI never shows a robot the simulator does not have. Each body's
+geoms are merged (per colour) into meshes in the body's frame, sent once; posing the
+robot then only moves the body frames.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -20,11 +23,20 @@ log = logging.getLogger(__name__)
 
 @dataclasses.dataclass(frozen=True)
 class RobotMesh:
-    """Triangles in the robot frame (metres) and their colour (RGB 0–255)."""
+    """Triangles (metres) in the frame of body ``body`` and their colour (RGB 0–255)."""
 
     vertices: npt.NDArray[np.float32]
     faces: npt.NDArray[np.int32]
     rgb: tuple[int, int, int]
+    body: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class BodyPose:
+    """A body frame in the robot frame: position (m) and orientation (w, x, y, z)."""
+
+    position: tuple[float, float, float]
+    wxyz: tuple[float, float, float, float]
 
 
 def _geom_mesh(kind: int, size: npt.NDArray[np.float64], mujoco_mod: Any) -> trimesh.Trimesh | None:
@@ -40,46 +52,96 @@ def _geom_mesh(kind: int, size: npt.NDArray[np.float64], mujoco_mod: Any) -> tri
     return None
 
 
-def yumi_home_meshes() -> tuple[RobotMesh, ...]:
-    """The YuMi at ABB's home pose in the robot frame, merged per colour.
+class YumiModel:
+    """The simulator's YuMi: its meshes per body and their poses for given joint angles.
 
-    Returns an empty tuple where the simulator's model is not available (the GUI then
-    draws only the robot's base frame).
+    Raises ImportError (or whatever compiling the model raises) where MuJoCo or the
+    simulator's model is not available; :func:`load_yumi` turns that into None.
     """
-    try:
+
+    def __init__(self) -> None:
         import mujoco as _mujoco
 
         from craft_ui.robot.sim import yumi
+
+        self._mj: Any = _mujoco  # the bindings' attributes are not visible to the type checker
+        mj = self._mj
+        frag = yumi.yumi_mjcf()
+        xml = (
+            '<mujoco model="yumi_view"><compiler angle="radian"/>'
+            f"<worldbody>{frag.worldbody}</worldbody></mujoco>"
+        )
+        self.model = mj.MjModel.from_xml_string(xml)
+        self.data = mj.MjData(self.model)
+        self.arms = frag.arms
+        self._qadr: dict[str, list[int]] = {}
+        for arm in frag.arms:
+            adr = []
+            for k in range(7):
+                jid = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_JOINT, yumi.joint_name(arm, k))
+                adr.append(int(self.model.jnt_qposadr[jid]))
+            self._qadr[arm] = adr
+        self.home_rad: dict[str, tuple[float, ...]] = {
+            arm: tuple(yumi.abb_home_rad(arm)) for arm in frag.arms
+        }
+        self.meshes = self._body_meshes()
+        self.bodies = tuple(sorted({m.body for m in self.meshes}))
+
+    def _body_name(self, b: int) -> str:
+        mj = self._mj
+        return mj.mj_id2name(self.model, mj.mjtObj.mjOBJ_BODY, b) or f"body{b}"
+
+    def _body_meshes(self) -> tuple[RobotMesh, ...]:
+        mj, model = self._mj, self.model
+        parts: dict[tuple[str, tuple[int, int, int]], list[trimesh.Trimesh]] = {}
+        for g in range(model.ngeom):
+            mesh = _geom_mesh(int(model.geom_type[g]), model.geom_size[g], mj)
+            if mesh is None:
+                continue
+            T = np.eye(4)
+            w, x, y, z = model.geom_quat[g]
+            T[:3, :3] = trimesh.transformations.quaternion_matrix([w, x, y, z])[:3, :3]
+            T[:3, 3] = model.geom_pos[g]
+            mesh.apply_transform(T)
+            rgba = model.geom_rgba[g]
+            rgb = (int(rgba[0] * 255), int(rgba[1] * 255), int(rgba[2] * 255))
+            parts.setdefault((self._body_name(int(model.geom_bodyid[g])), rgb), []).append(mesh)
+        out = []
+        for (body, rgb), ms in parts.items():
+            m = cast(trimesh.Trimesh, trimesh.util.concatenate(ms))
+            out.append(
+                RobotMesh(
+                    np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int32), rgb, body
+                )
+            )
+        return tuple(out)
+
+    def pose(self, q_by_arm: Mapping[str, Sequence[float]] | None = None) -> dict[str, BodyPose]:
+        """The frames of the drawn bodies for the arms' joint angles (physical order,
+        radians); an arm not given stands at ABB's home pose."""
+        mj, model, data = self._mj, self.model, self.data
+        for arm in self.arms:
+            q = (q_by_arm or {}).get(arm, self.home_rad[arm])
+            for adr, v in zip(self._qadr[arm], q, strict=True):
+                data.qpos[adr] = float(v)
+        mj.mj_kinematics(model, data)
+        out: dict[str, BodyPose] = {}
+        for b in range(model.nbody):
+            name = self._body_name(b)
+            if name in self.bodies:
+                p, qt = data.xpos[b], data.xquat[b]
+                out[name] = BodyPose(
+                    (float(p[0]), float(p[1]), float(p[2])),
+                    (float(qt[0]), float(qt[1]), float(qt[2]), float(qt[3])),
+                )
+        return out
+
+
+def load_yumi() -> YumiModel | None:
+    """The simulator's YuMi, or None where it is not available (the GUI then draws only
+    the robot's base frame)."""
+    try:
+        return YumiModel()
     except Exception as err:
         log.info("no YuMi model to draw: %s", err)
-        return ()
-    mujoco: Any = _mujoco  # the bindings' attributes are not visible to the type checker
-    frag = yumi.yumi_mjcf()
-    xml = f'<mujoco model="yumi_view"><compiler angle="radian"/><worldbody>{frag.worldbody}</worldbody></mujoco>'
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    for arm in frag.arms:
-        for k, q in enumerate(yumi.abb_home_rad(arm)):
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, yumi.joint_name(arm, k))
-            if jid >= 0:
-                data.qpos[model.jnt_qposadr[jid]] = q
-    mujoco.mj_forward(model, data)
-    by_rgb: dict[tuple[int, int, int], list[trimesh.Trimesh]] = {}
-    for g in range(model.ngeom):
-        mesh = _geom_mesh(int(model.geom_type[g]), model.geom_size[g], mujoco)
-        if mesh is None:
-            continue
-        T = np.eye(4)
-        T[:3, :3] = data.geom_xmat[g].reshape(3, 3)
-        T[:3, 3] = data.geom_xpos[g]
-        mesh.apply_transform(T)
-        rgba = model.geom_rgba[g]
-        rgb = (int(rgba[0] * 255), int(rgba[1] * 255), int(rgba[2] * 255))
-        by_rgb.setdefault(rgb, []).append(mesh)
-    out = []
-    for rgb, parts in by_rgb.items():
-        m = cast(trimesh.Trimesh, trimesh.util.concatenate(parts))
-        out.append(
-            RobotMesh(np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int32), rgb)
-        )
-    return tuple(out)
+        return None

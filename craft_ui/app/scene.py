@@ -22,6 +22,7 @@ Scene tree (world = robot frame, metres)::
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cv2
 import numpy as np
@@ -30,6 +31,7 @@ import viser
 from craft_ui.board import Board, Fixture
 from craft_ui.planner import Plan
 
+from .arm_preview import ArmPose
 from .board_view import (
     RAW_PHOTO_WXYZ,
     PlateExtent,
@@ -42,7 +44,7 @@ from .board_view import (
     yaw_to_wxyz,
 )
 from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
-from .robot_model import RobotMesh
+from .robot_model import YumiModel
 from .state import AppState
 
 ARM_RGB: dict[str, tuple[int, int, int]] = {"left": (40, 110, 235), "right": (235, 70, 50)}
@@ -72,9 +74,7 @@ def _plate_key(s: AppState) -> tuple[object, ...]:
 class SceneView:
     """Draws snapshots into a viser scene (the server's, so every browser sees the same)."""
 
-    def __init__(
-        self, server: viser.ViserServer, *, robot_meshes: tuple[RobotMesh, ...] = ()
-    ) -> None:
+    def __init__(self, server: viser.ViserServer, *, robot: YumiModel | None = None) -> None:
         self.server = server
         self.scene = server.scene
         # Operators' laptops often render WebGL in software: an HDRI environment map
@@ -84,7 +84,9 @@ class SceneView:
         self.scene.configure_default_lights(True, cast_shadow=False)
         self._last: AppState | None = None
         self._fixtures_drawn: dict[int, Fixture] = {}
-        self._robot_meshes = robot_meshes
+        self._robot = robot
+        self._robot_frames: dict[str, Any] = {}
+        self._robot_pose_key: object = None
         self.extent: PlateExtent | None = None
         self.T_board_from_raw_photo: np.ndarray | None = None
         """While calibrating: the 3×3 map from raw photo pixels to board (x, y, 1)."""
@@ -95,6 +97,11 @@ class SceneView:
         with self.server.atomic():
             if last is None:
                 self._draw_robot()
+            pose = s.arm_pose
+            key = None if pose is None else (pose.q_left_rad, pose.q_right_rad)
+            if last is None or key != self._robot_pose_key:
+                self._pose_robot(pose)
+                self._robot_pose_key = key
             if last is None or last.board.placement != s.board.placement:
                 T = s.board.placement.T_robot_board
                 self.scene.add_frame(
@@ -149,14 +156,25 @@ class SceneView:
 
     def _draw_robot(self) -> None:
         self.scene.add_frame("/robot", show_axes=False)
-        if not self._robot_meshes:
+        if self._robot is None:
             self.scene.add_frame("/robot/base", axes_length=0.1, axes_radius=0.004)
             self.scene.add_label("/robot/base/label", "YuMi base", position=(0.0, 0.0, 0.12))
             return
-        for k, m in enumerate(self._robot_meshes):
-            self.scene.add_mesh_simple(
-                f"/robot/geoms{k}", m.vertices, m.faces, color=m.rgb, flat_shading=False
-            )
+        for body in self._robot.bodies:
+            self._robot_frames[body] = self.scene.add_frame(f"/robot/{body}", show_axes=False)
+        for k, m in enumerate(self._robot.meshes):
+            self.scene.add_mesh_simple(f"/robot/{m.body}/m{k}", m.vertices, m.faces, color=m.rgb)
+
+    def _pose_robot(self, pose: ArmPose | None) -> None:
+        """The YuMi at the current step's joints, or at home without an arm preview."""
+        if self._robot is None:
+            return
+        q = None if pose is None else {"left": pose.q_left_rad, "right": pose.q_right_rad}
+        for body, bp in self._robot.pose(q).items():
+            h = self._robot_frames.get(body)
+            if h is not None:
+                h.position = bp.position
+                h.wxyz = bp.wxyz
 
     def _draw_plate(self, s: AppState) -> None:
         ext = plate_extent(s.board)

@@ -32,6 +32,7 @@ from craft_ui.board import (
 from craft_ui.errors import BoardError, CraftError, RouteError
 from craft_ui.planner import Difficulty, Plan, Step, difficulty
 
+from .arm_preview import ArmPose, ArmTrajectory
 from .board_view import fit_homography
 from .errors import CalibrationError
 
@@ -160,6 +161,8 @@ class AppState:
             calib_problem: why the points give no fit.
         plan / plan_problem: the last plan for (board, route), dropped on any edit.
         step_index / playing: the timeline.
+        arm_trajectory: both arms' joints along ``plan`` (computed after planning, in the
+            background); stale when it belongs to another plan.
         trace: the cable traced in the photo, when perception is available.
         trace_problem: why the cable could not be traced (the plan then assumes the
             default lay).
@@ -190,6 +193,7 @@ class AppState:
     plan_problem: str | None = None
     step_index: int = 0
     playing: bool = False
+    arm_trajectory: ArmTrajectory | None = None
     trace: CableTrace | None = None
     trace_problem: str | None = None
     undo: tuple[Board, ...] = ()
@@ -210,6 +214,14 @@ class AppState:
         if self.plan is None or not self.plan.steps:
             return None
         return self.plan.steps[min(max(self.step_index, 0), len(self.plan.steps) - 1)]
+
+    @property
+    def arm_pose(self) -> ArmPose | None:
+        """Both arms' joints at the current step, once computed for the current plan."""
+        tr = self.arm_trajectory
+        if tr is None or self.plan is None or tr.plan is not self.plan or not tr.poses:
+            return None
+        return tr.poses[min(max(self.step_index, 0), len(tr.poses) - 1)]
 
     @property
     def needs_calibration(self) -> bool:
@@ -312,6 +324,14 @@ class SetPlaying(Intent):
 
 
 @dataclasses.dataclass(frozen=True)
+class SetArmTrajectory(Intent):
+    """The arms' joints along a plan, computed in the background (ignored if the plan has
+    changed since)."""
+
+    trajectory: ArmTrajectory
+
+
+@dataclasses.dataclass(frozen=True)
 class Tick(Intent):
     """Playback advances one step (sent by the loop's timer)."""
 
@@ -385,7 +405,7 @@ class ClientLeft(Intent):
     pass
 
 
-_NO_CONTROL_NEEDED = (TakeControl, ReleaseControl, ClientJoined, ClientLeft, Tick)
+_NO_CONTROL_NEEDED = (TakeControl, ReleaseControl, ClientJoined, ClientLeft, Tick, SetArmTrajectory)
 
 
 # --------------------------------------------------------------------------------------
@@ -434,17 +454,20 @@ class Outcome:
 
 PlanFn = Callable[[Board, Route, CableTrace | None], Plan]
 PhotoFn = Callable[[Path], Photo]
+ArmFn = Callable[[Board, Plan], ArmTrajectory]
 TraceFn = Callable[[Board, Photo, Route | None], CableTrace | None]
 
 
 @dataclasses.dataclass(frozen=True)
 class Services:
     """plan: the planner; load_photo: read an image (raises CraftError); trace: the
-    perception tracer, or None where it is not available."""
+    perception tracer, or None where it is not available; arms: the arms' IK along a
+    plan (run by the app in the background), or None."""
 
     plan: PlanFn
     load_photo: PhotoFn
     trace: TraceFn | None = None
+    arms: ArmFn | None = None
 
 
 # --------------------------------------------------------------------------------------
@@ -621,6 +644,10 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
             if p and s.plan is not None and k >= len(s.plan.steps) - 1:
                 k = 0  # play from the start again once at the end
             return Outcome(dataclasses.replace(s, playing=p, step_index=k))
+        case SetArmTrajectory(trajectory=tr):
+            if tr.plan is not s.plan:
+                return Outcome(s)
+            return Outcome(dataclasses.replace(s, arm_trajectory=tr))
         case Tick():
             if not s.playing or s.plan is None:
                 return Outcome(s)

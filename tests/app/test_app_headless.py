@@ -336,3 +336,40 @@ def test_large_raw_photo_is_sent_smaller_but_clicks_map_to_full_pixels(
     app.wait_idle()
     assert app.state.calib_pending_uv is not None
     assert np.allclose(app.state.calib_pending_uv, (3000.0, 2000.0), atol=1e-6)
+
+
+def test_robot_follows_the_timeline_with_reach_checked(tmp_path: Path) -> None:
+    pytest.importorskip("craft_ui.robot.yumi_kinematics")
+    import time
+
+    from craft_ui.robot import yumi_kinematics as yk
+
+    app = build_app("demo_tier2", port=0, autosave_root=tmp_path / "state")
+    try:
+        if app.scene._robot is None:
+            pytest.skip("the simulator's YuMi model is not available")
+        app.enqueue(st.RequestPlan())
+        app.wait_idle()
+        deadline = time.monotonic() + 60
+        while app.state.arm_pose is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+            app.wait_idle()
+        tr = app.state.arm_trajectory
+        plan = app.state.plan
+        assert tr is not None and plan is not None and len(tr.poses) == len(plan.steps)
+        board = app.state.board
+        k = next(i for i, p in enumerate(tr.poses) if p.reached and plan.steps[i].arm == "right")
+        app.enqueue(st.SetStep(k))
+        app.wait_idle()
+        step = plan.steps[k]
+        tcp = yk.fk("right", tr.poses[k].q_right_rad)[:3, 3]
+        assert np.linalg.norm(tcp - board.placement.robot_from_board(step.pose.xyz)) < 0.003
+        # The drawn gripper body moved with the joints (it is not at home any more).
+        grip = app.server.scene.get_handle_by_name("/robot/yumi_gripper_r")
+        assert grip is not None
+        home = app.scene._robot.pose(None)["yumi_gripper_r"].position
+        assert np.linalg.norm(np.asarray(grip.position) - home) > 0.05
+        assert "arms: target reached" in app.plan.current.content
+    finally:
+        app.close()
+        app.server.stop()

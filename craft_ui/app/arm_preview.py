@@ -1,0 +1,70 @@
+"""Joint angles of both arms along a plan, for posing the YuMi on the preview's timeline.
+
+Each step moves its own arm to the step's target (tool pointing down, the step's yaw),
+solved by the shared YuMi IK seeded from that arm's previous solution; the other arm
+holds still. A step whose target the IK cannot reach is flagged, so the operator sees
+reach problems before running anything.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from craft_ui.board import Board
+from craft_ui.planner import Plan
+
+REACH_TOL_M = 0.002
+"""A target counts as reached when the IK's TCP is within this distance of it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmPose:
+    """Both arms' joints (physical order, radians) after one step, and how well the step's
+    arm reached its target."""
+
+    q_left_rad: tuple[float, ...]
+    q_right_rad: tuple[float, ...]
+    reached: bool
+    position_error_m: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ArmTrajectory:
+    """One :class:`ArmPose` per plan step, for the plan it was computed for."""
+
+    plan: Plan
+    poses: tuple[ArmPose, ...]
+
+    @property
+    def unreached(self) -> tuple[int, ...]:
+        """Indices of the steps whose target is out of reach."""
+        return tuple(k for k, p in enumerate(self.poses) if not p.reached)
+
+
+def arm_trajectory(board: Board, plan: Plan) -> ArmTrajectory:
+    """Solve the IK of every step in order (about 3 ms a step, longer where it retries)."""
+    from craft_ui.robot import yumi_kinematics as yk
+
+    q: dict[str, np.ndarray] = {
+        arm: np.asarray(yk.READY_RAD[arm], float) for arm in ("left", "right")
+    }
+    yaw0 = math.radians(board.placement.yaw_deg)
+    poses: list[ArmPose] = []
+    for s in plan.steps:
+        xyz = board.placement.robot_from_board(s.pose.xyz)
+        target = yk.tool_down_target(xyz, s.pose.yaw_rad + yaw0)
+        r = yk.solve_ik(s.arm, target, q[s.arm])
+        q[s.arm] = np.asarray(r.q_rad, float)
+        reached = bool(r.position_error_m <= REACH_TOL_M)
+        poses.append(
+            ArmPose(
+                tuple(float(v) for v in q["left"]),
+                tuple(float(v) for v in q["right"]),
+                reached,
+                float(r.position_error_m),
+            )
+        )
+    return ArmTrajectory(plan, tuple(poses))
