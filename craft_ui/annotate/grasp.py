@@ -30,7 +30,14 @@ from craft_ui.annotate.calibration import pixel_scale_px_per_m
 from craft_ui.annotate.errors import CalibrationError, GraspError
 from craft_ui.annotate.segment import Mask, cable_mask, check_image
 from craft_ui.annotate.shapes import board_masks, holes_mask
-from craft_ui.annotate.skeleton import build_graph, clean_graph, graph_pixels, thin
+from craft_ui.annotate.skeleton import (
+    MERGE_WIDTHS,
+    SPUR_WIDTHS,
+    build_graph,
+    clean_graph,
+    graph_pixels,
+    thin,
+)
 from craft_ui.board import Board, Camera
 from craft_ui.geometry import perpendicular_yaw, wrap_pi
 
@@ -229,7 +236,9 @@ def image_grasp_selector(
         roi, suppress = board_masks(board, camera, (w, h), 0.0025)
         holes = holes_mask(board, camera, (w, h))
     mask = cable_mask(image, width_px, roi=roi, suppress=suppress, holes=holes)
-    graph = clean_graph(build_graph(thin(mask)), spur_px=1.6 * width_px, merge_px=1.5 * width_px)
+    graph = clean_graph(
+        build_graph(thin(mask)), spur_px=SPUR_WIDTHS * width_px, merge_px=MERGE_WIDTHS * width_px
+    )
     centreline = graph_pixels(graph, mask.shape)
     max_px = max(4, round(max_search_m * scale))
 

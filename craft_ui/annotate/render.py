@@ -424,7 +424,11 @@ def _place_distractor(
         dense = np.concatenate([pts, axis])
         if np.any(pts < lo + 0.01) or np.any(pts > hi - 0.01):
             continue
-        d_cable = np.min(np.linalg.norm(cable_m[:, None, :] - dense[None, :, :], axis=2))
+        d_cable = (
+            np.min(np.linalg.norm(cable_m[:, None, :] - dense[None, :, :], axis=2))
+            if len(cable_m)
+            else np.inf
+        )
         if d_cable < 0.035:
             continue
         if any(np.min(np.linalg.norm(dense - c, axis=1)) < r + 0.02 for c, r in obstacles):
@@ -477,6 +481,7 @@ def render_overhead(
     *,
     camera: Camera | None = None,
     centreline_board_m: npt.ArrayLike | None = None,
+    draw_cable: bool = True,
 ) -> Rendering:
     """Render a synthetic overhead image of ``board``.
 
@@ -487,6 +492,8 @@ def render_overhead(
             camera if it has one).
         centreline_board_m: draw this cable centreline (metres, from F0's exit) instead of
             ``random_cable_lay(board, seed)``; e.g. a simulated cable state or a test case.
+        draw_cable: False draws the board without its cable (the truth centreline is then
+            empty), e.g. for a board too crowded for a random lay.
 
     Raises:
         RenderError: bad options, or no lay of the cable fits the board.
@@ -497,7 +504,9 @@ def render_overhead(
     W, Hh = opt.width_px, opt.height_px
     if camera is not None:
         check_camera_sees_board(board, cam, (W, Hh))
-    if centreline_board_m is None:
+    if not draw_cable:
+        cable = np.zeros((0, 2))
+    elif centreline_board_m is None:
         try:
             cable = smooth_lay(random_cable_lay(board, opt.seed))
         except ValueError as err:
@@ -577,18 +586,20 @@ def render_overhead(
         g = board.fixture_geometry[f.type]
         _mask_poly(tex, shadow, footprint_m(board, f) + 0.35 * g.height_m * _LIGHT_DIR)
     tex.shade(shadow, 0.30, 0.006)
-    shadow = tex.mask()
     r = board.cable.radius_m
-    cv2.polylines(
-        shadow,
-        [tex.px(cable + 0.5 * r * _LIGHT_DIR)],
-        False,
-        (255,),
-        max(1, round(2 * r * ppm)),
-        cv2.LINE_AA,
-        shift=4,
-    )
-    tex.shade(shadow, 0.22, 0.0025)
+    has_cable = len(cable) >= 2
+    if has_cable:
+        shadow = tex.mask()
+        cv2.polylines(
+            shadow,
+            [tex.px(cable + 0.5 * r * _LIGHT_DIR)],
+            False,
+            (255,),
+            max(1, round(2 * r * ppm)),
+            cv2.LINE_AA,
+            shift=4,
+        )
+        tex.shade(shadow, 0.22, 0.0025)
 
     # Distractor: a screwdriver lying clear of the cable and the fixtures.
     distractor = None
@@ -604,23 +615,17 @@ def render_overhead(
             distractor = handle
 
     # Cable: dark tube with a sheen and a highlight toward the light.
-    pc = tex.px(cable)
-    w_px = 2.0 * r * ppm
-    cv2.polylines(tex.img, [pc], False, _c(_CABLE), max(1, round(w_px)), cv2.LINE_AA, shift=4)
-    toward = tex.px(cable - 0.25 * r * _LIGHT_DIR / np.linalg.norm(_LIGHT_DIR))
-    cv2.polylines(
-        tex.img, [toward], False, _c(_CABLE_SHEEN), max(1, round(0.5 * w_px)), cv2.LINE_AA, shift=4
-    )
-    toward = tex.px(cable - 0.45 * r * _LIGHT_DIR / np.linalg.norm(_LIGHT_DIR))
-    cv2.polylines(
-        tex.img,
-        [toward],
-        False,
-        _c(_CABLE_HIGHLIGHT),
-        max(1, round(0.16 * w_px)),
-        cv2.LINE_AA,
-        shift=4,
-    )
+    pc = tex.px(cable if has_cable else np.zeros((1, 2)))
+    w_px = 2.0 * r * ppm if has_cable else 0.0
+    if has_cable:
+        cv2.polylines(tex.img, [pc], False, _c(_CABLE), max(1, round(w_px)), cv2.LINE_AA, shift=4)
+    for frac, colour, width in ((0.25, _CABLE_SHEEN, 0.5), (0.45, _CABLE_HIGHLIGHT, 0.16)):
+        if not has_cable:
+            break
+        toward = tex.px(cable - frac * r * _LIGHT_DIR / np.linalg.norm(_LIGHT_DIR))
+        cv2.polylines(
+            tex.img, [toward], False, _c(colour), max(1, round(width * w_px)), cv2.LINE_AA, shift=4
+        )
 
     # Fixtures last: their tops hide what is under them in perspective.
     for f in board.fixtures:

@@ -15,6 +15,13 @@ import numpy as np
 import numpy.typing as npt
 
 IntArray = npt.NDArray[np.intp]
+
+SPUR_WIDTHS = 2.0
+"""Dead-end branches shorter than this many cable widths are pruned: a hole the cable runs
+past (merged with it by blur) makes one up to about two widths long."""
+
+MERGE_WIDTHS = 2.5
+"""Junctions closer than this many cable widths are one crossing (an X thins to two Ys)."""
 Array = npt.NDArray[np.float64]
 
 # Neighbour order P2..P9 of Zhang–Suen: N, NE, E, SE, S, SW, W, NW as (dy, dx).

@@ -32,7 +32,14 @@ from craft_ui.annotate.errors import CalibrationError, TraceError
 from craft_ui.annotate.render import read_truth_camera
 from craft_ui.annotate.segment import Mask, cable_mask, check_image
 from craft_ui.annotate.shapes import board_masks, connector_exit_m, holes_mask, top_offset_m
-from craft_ui.annotate.skeleton import CleanGraph, build_graph, clean_graph, thin
+from craft_ui.annotate.skeleton import (
+    MERGE_WIDTHS,
+    SPUR_WIDTHS,
+    CleanGraph,
+    build_graph,
+    clean_graph,
+    thin,
+)
 from craft_ui.board import Board, Camera, Route
 from craft_ui.geometry import arc_lengths, perpendicular_yaw, point_at_arc, resample, unit, wrap_pi
 
@@ -185,6 +192,15 @@ def _angle(u: Array, v: Array) -> float:
     return math.acos(max(-1.0, min(1.0, float(np.dot(u, v)) / (nu * nv))))
 
 
+def _near(mask: Mask | None, p: Array, radius_px: float) -> bool:
+    """Whether ``mask`` has a set pixel within a square of half-side ``radius_px`` around p."""
+    if mask is None:
+        return False
+    r = int(radius_px) + 1
+    u, v = round(float(p[0])), round(float(p[1]))
+    return bool(np.any(mask[max(0, v - r) : v + r + 1, max(0, u - r) : u + r + 1]))
+
+
 @dataclasses.dataclass
 class _Walk:
     path: list[Array]
@@ -240,17 +256,12 @@ def _walk(
         else:
             # A dead end: bridge a gap if a loose end lies ahead. Ending at a fixture, the
             # cable went under it (or behind it, seen at an angle) and comes out on its far
-            # side: look further and wider there.
+            # side: there, look further and wider, but only for loose ends at a fixture too.
             end = path[-1]
-            occluded = False
-            if occluders is not None:
-                r = int(1.5 * width_px) + 1
-                eu, ev = round(float(end[0])), round(float(end[1]))
-                patch = occluders[max(0, ev - r) : ev + r + 1, max(0, eu - r) : eu + r + 1]
-                occluded = bool(np.any(patch))
+            occluded = _near(occluders, end, 3.0 * width_px)
             reach = gap_px * (2.5 if occluded else 1.0)
-            cone_gap = math.radians(75.0 if occluded else 40.0)
-            cone_out = math.radians(100.0 if occluded else 60.0)
+            cone_gap = math.radians(110.0 if occluded else 40.0)
+            cone_out = math.radians(150.0 if occluded else 60.0)
             best: tuple[float, int, int] | None = None
             for k, (ea, eb, ec) in g.edges.items():
                 if k in used:
@@ -266,6 +277,8 @@ def _walk(
                         continue
                     d_out = _point_along(pts, far) - pts[0]
                     if _angle(d_in, d_out) > cone_out:
+                        continue
+                    if dist > gap_px and not _near(occluders, pts[0], 3.0 * width_px):
                         continue
                     score = dist + 0.5 * width_px * _angle(d_in, d_out)
                     if best is None or score < best[0]:
@@ -435,7 +448,7 @@ def trace_cable(
     if not np.any(skel):
         raise TraceError(_not_found(exit_px, opt))
     sg = build_graph(skel)
-    g = clean_graph(sg, spur_px=1.6 * width_px, merge_px=2.5 * width_px)
+    g = clean_graph(sg, spur_px=SPUR_WIDTHS * width_px, merge_px=MERGE_WIDTHS * width_px)
     try:
         start_edge, start_index, forward = _find_start(g, exit_px, exit_dir_px, radius_px)
     except TraceError:

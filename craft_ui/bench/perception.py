@@ -189,6 +189,7 @@ def run(
 ) -> list[ImageScore]:
     scores = []
     usable = list(boards)
+    failures: dict[str, int] = {}
     i = 0
     while len(scores) < n_images and usable:
         board = usable[i % len(usable)]
@@ -201,8 +202,15 @@ def run(
         try:
             scores.append(score_image(board.with_(camera=None), opt, tol_m, save_dir, engine))
         except CraftError as err:
-            # Typically the board is too crowded for a random lay of its cable with this seed.
+            # Typically the board is too crowded for a random lay of its cable with this seed;
+            # a board that fails three seeds in a row is dropped.
             sys.stderr.write(f"skipping {board.name} seed {i}: {err}\n")
+            failures[board.name] = failures.get(board.name, 0) + 1
+            if failures[board.name] >= 3:
+                usable.remove(board)
+                sys.stderr.write(f"dropping board {board.name}: no lay fits it\n")
+        else:
+            failures[board.name] = 0
         i += 1
     return scores
 

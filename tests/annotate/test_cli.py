@@ -62,7 +62,8 @@ def test_render_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert d["image"] == str(png) and Path(d["truth"]).is_file() and png.is_file()
     assert d["image_size_px"] == [640, 360] and d["engine"] == "opencv" and d["camera"] == "default"
     assert np.asarray(d["H_pixel_from_board"]).shape == (3, 3)
-    assert cv2.imread(str(png)).shape == (360, 640, 3)
+    img = cv2.imread(str(png))
+    assert img is not None and img.shape == (360, 640, 3)
 
 
 def test_trace_json(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -106,7 +107,9 @@ def test_trace_bad_inputs(
     shutil.copy(rendered, bare)  # no truth file beside it, and the board has no camera
     _bad(["trace", "demo_tier2", "--image", str(bare)], capsys, "no camera calibration")
     small = tmp_path / "small.png"
-    cv2.imwrite(str(small), cv2.resize(cv2.imread(str(rendered)), (640, 360)))
+    full = cv2.imread(str(rendered))
+    assert full is not None
+    cv2.imwrite(str(small), cv2.resize(full, (640, 360)))
     shutil.copy(rendered.with_name("overhead.truth.json"), tmp_path / "small.truth.json")
     _bad(["trace", "demo_tier2", "--image", str(small)], capsys, "calibration is for 960×540")
 
