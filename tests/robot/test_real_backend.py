@@ -485,3 +485,14 @@ def test_preflight_finds_the_first_infeasible_step_and_moves_nothing(
     assert robot.preflight([_move(0, 0.25, 0.12, 0.08, speed=0.4)]) is not None
     time.sleep(0.05)
     np.testing.assert_array_equal(fake.joints("right"), q0)
+
+
+def test_preflight_names_the_joint_that_runs_out_when_a_caged_wrist_winds(
+    robot: YuMiBackend,
+) -> None:
+    steps = [_move(0, 0.25, 0.12, 0.05, action="cage")]
+    # Turning a caged gripper on the spot, 40° at a time, winds the wrist up to a limit.
+    steps += [_move(k, 0.25, 0.12, 0.05, yaw_deg=40.0 * k) for k in range(1, 30)]
+    reason = robot.preflight(steps)
+    assert reason is not None
+    assert "no safe path" in reason and "limit" in reason and "joint" in reason

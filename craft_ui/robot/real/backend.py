@@ -370,15 +370,17 @@ class YuMiBackend:
                 max(length_m / cfg.waypoint_spacing_m, abs(d_yaw) / math.radians(1.0), tilt * 50)
             ),
         )
-        waypoints = self._straight_path(arm, q_start, T0, p1, yaw0, d_yaw, tilt, n, goal.q_rad)
+        waypoints, q_failed = self._straight_path(
+            arm, q_start, T0, p1, yaw0, d_yaw, tilt, n, goal.q_rad
+        )
         if waypoints is None and gripper is GripperState.OPEN:
             # Only an empty gripper may leave the straight line: a held cable would be dragged.
             waypoints = self._joint_path(arm, q_start, goal.q_rad, p0, p1)
         if waypoints is None:
             return (
                 f"step {step.index}: the {arm} arm has no safe path to ({step.pose.x_m:.3f}, "
-                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: a joint limit blocks the straight "
-                "line; add a waypoint"
+                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: {_nearest_limit(q_failed)} "
+                "blocks the straight line (a hand swap or another grasp yaw would free it)"
             )
         n = len(waypoints) - 1
         Q = np.array(waypoints)
@@ -407,33 +409,52 @@ class YuMiBackend:
         tilt: float,
         n: int,
         q_goal: npt.NDArray[np.float64],
-    ) -> list[npt.NDArray[np.float64]] | None:
-        """Joint waypoints of the straight TCP line, or None where it cannot be followed."""
+    ) -> tuple[list[npt.NDArray[np.float64]] | None, npt.NDArray[np.float64]]:
+        """Joint waypoints of the straight TCP line (None where it cannot be followed), and
+        the configuration where following toward the goal broke down (for the message).
+
+        Two ways of spending the arm's redundancy are tried: pulled toward the goal's
+        solution (stays on the branch known to reach it), then, where that goal lies on
+        another branch, pulled only away from the joint limits (stays on the present
+        branch, turning the elbow away from a limit it would otherwise run into).
+        """
         p0 = T0[:3, 3]
-        waypoints = [q_start]
-        q = q_start
-        for k in range(1, n + 1):
-            s = k / n
-            T = yk.tool_down_target(p0 + s * (p1 - p0), yaw0 + s * d_yaw)
-            if k < n and tilt > 1e-3:
-                # Bring a tilted tool down gradually along the path.
-                T[:3, :3] = _slerp(T0[:3, :3], T[:3, :3], s)
-            last = k == n
-            r = yk.solve_ik_once(
-                arm,
-                T,
-                q,
-                max_iterations=200 if last else 60,
-                tol_m=1e-4 if last else 5e-4,
-                tol_rad=2e-3 if last else 1e-2,
-                posture_rad=q_goal,
-                posture_gain=0.1,
-            )
-            if not r.ok or angle_error_rad(r.q_rad, q) > 0.35:
-                return None
-            q = r.q_rad
-            waypoints.append(q)
-        return waypoints
+        margin = np.radians(20.0)
+        q_failed = q_start
+        for pull in ("goal", "limits"):
+            waypoints = [q_start]
+            q = q_start
+            for k in range(1, n + 1):
+                s = k / n
+                T = yk.tool_down_target(p0 + s * (p1 - p0), yaw0 + s * d_yaw)
+                if k < n and tilt > 1e-3:
+                    # Bring a tilted tool down gradually along the path.
+                    T[:3, :3] = _slerp(T0[:3, :3], T[:3, :3], s)
+                last = k == n
+                posture = (
+                    q_goal
+                    if pull == "goal"
+                    else np.clip(q, yk.JOINT_LOWER_RAD + margin, yk.JOINT_UPPER_RAD - margin)
+                )
+                r = yk.solve_ik_once(
+                    arm,
+                    T,
+                    q,
+                    max_iterations=200 if last else 60,
+                    tol_m=1e-4 if last else 5e-4,
+                    tol_rad=2e-3 if last else 1e-2,
+                    posture_rad=posture,
+                    posture_gain=0.1 if pull == "goal" else 0.5,
+                )
+                if not r.ok or angle_error_rad(r.q_rad, q) > 0.35:
+                    if pull == "goal":
+                        q_failed = r.q_rad
+                    break
+                q = r.q_rad
+                waypoints.append(q)
+            else:
+                return waypoints, q_failed
+        return None, q_failed
 
     def _joint_path(
         self,
@@ -522,6 +543,18 @@ class YuMiBackend:
                 return None
             time.sleep(0.03)
         return f"the {arm} gripper did not settle within {cfg.gripper_timeout_s:g} s"
+
+
+def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
+    """'joint 6 at -229° (limit -229°)': the joint closest to one of its limits."""
+    to_lower = q - yk.JOINT_LOWER_RAD
+    to_upper = yk.JOINT_UPPER_RAD - q
+    k = int(np.argmin(np.minimum(to_lower, to_upper)))
+    limit = yk.JOINT_LOWER_RAD[k] if to_lower[k] < to_upper[k] else yk.JOINT_UPPER_RAD[k]
+    return (
+        f"joint {yk.JOINT_NAMES[k][1:]} at {math.degrees(q[k]):.0f}° "
+        f"(limit {math.degrees(limit):.0f}°)"
+    )
 
 
 _SWITCH_INTERVAL_S = 0.0005
