@@ -419,9 +419,11 @@ class SimBackend:
                 raise StepFailed("no free cable vertex to pinch")
             eq = sc.pinch_eq[arm]
             m.eq_obj2id[eq] = body
-            R_v = d.xmat[body].reshape(3, 3)
+            # Both anchors at the origins: the pinch pulls the nearest vertex (at most half an
+            # element away) to the tunnel's centre, where the jaws squeeze it. Anchoring it
+            # where it happened to be would pin a point outside the short tunnel, about which
+            # a loaded cable could lever itself out.
             m.eq_data[eq, :] = 0.0
-            m.eq_data[eq, 3:6] = R_v.T @ (p_cage - d.xpos[body])
             d.eq_active[eq] = 1
 
     def _unpinch(self, sc: SimScene, arm: Arm) -> None:

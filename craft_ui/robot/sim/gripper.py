@@ -121,7 +121,7 @@ def cage_mjcf(
         f'<weld name="drive_{sfx}" body1="{cage_target_name(arm)}" body2="{cage_body_name(arm)}" '
         f'relpose="0 0 0 1 0 0 0" solref="{ref}"/>\n'
         f'<connect name="{pinch_name(arm)}" body1="{cage_body_name(arm)}" body2="cable_2" anchor="0 0 0" '
-        f'solref="{ref}" active="false"/>'
+        f'solref="{ref}" solimp="0.99 0.999 0.001" active="false"/>'
     )
     actuator = (
         f'<position name="act_jaw_{sfx}" joint="{jaw_joint_name(arm)}" kp="1000" '

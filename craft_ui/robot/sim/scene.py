@@ -646,11 +646,12 @@ def render_overhead(
     return rgb, H
 
 
-_RENDERERS: dict[tuple[int, int, int], Any] = {}
+_RENDERERS: dict[tuple[int, int, int, int], Any] = {}
 
 
 def _renderer(sc: SimScene, width: int, height: int) -> Any:
-    key = (id(sc.model), width, height)
+    # A GL context belongs to the thread that made it, so renderers are kept per thread.
+    key = (id(sc.model), width, height, threading.get_ident())
     r = _RENDERERS.get(key)
     if r is None:
         if len(_RENDERERS) > 4:
