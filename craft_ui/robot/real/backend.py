@@ -353,11 +353,17 @@ class YuMiBackend:
             return np.empty((0, 7))
         goal = None
         d_yaw = d_short
+        options = []
         for d in (d_short, d_long):
             r = yk.solve_ik(arm, yk.tool_down_target(p1, yaw0 + d), q_start)
             if r.ok:
-                goal, d_yaw = r, d
-                break
+                options.append((d, r))
+                if gripper is not GripperState.OPEN:
+                    break  # a held cable turns the short way
+        if options:
+            # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
+            # the most room, so a caged wrap that follows does not run it into its limit.
+            d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[6])))
         if goal is None:
             x, y, z = step.pose.xyz
             return (
@@ -379,8 +385,9 @@ class YuMiBackend:
         if waypoints is None:
             return (
                 f"step {step.index}: the {arm} arm has no safe path to ({step.pose.x_m:.3f}, "
-                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: {_nearest_limit(q_failed)} "
-                "blocks the straight line (a hand swap or another grasp yaw would free it)"
+                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: the straight line leaves its reach "
+                f"on the present elbow and wrist branch (nearest limit: {_nearest_limit(q_failed)}); "
+                "a hand swap or another grasp yaw would free it"
             )
         n = len(waypoints) - 1
         Q = np.array(waypoints)
@@ -546,7 +553,7 @@ class YuMiBackend:
 
 
 def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
-    """'joint 6 at -229° (limit -229°)': the joint closest to one of its limits."""
+    """'joint 6 at -220° (limit -229°)': the joint closest to one of its limits."""
     to_lower = q - yk.JOINT_LOWER_RAD
     to_upper = yk.JOINT_UPPER_RAD - q
     k = int(np.argmin(np.minimum(to_lower, to_upper)))
