@@ -45,6 +45,7 @@ from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Step
 from craft_ui.robot.backend import ArmState, BackendError, GripperState, RobotState, StepResult
 from craft_ui.robot.sim import gripper as grip
+from craft_ui.robot.sim import yumi
 from craft_ui.robot.sim.checks import RoutedCheck, check_item
 from craft_ui.robot.sim.ik import tool_down_rotation
 from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, build_scene
@@ -608,9 +609,22 @@ class SimBackend:
     def _check_tracking(self, sc: SimScene, arm: Arm) -> None:
         err = self._tracking_error(sc, arm)
         if err > TRACKING_LIMIT_M:
+            ik = sc.ik[arm]
+            q = self._q_cmd[arm]
+            at_limit = [
+                f"joint {yumi.JOINT_NAMES_PHYSICAL[k]}"
+                for k in range(7)
+                if min(q[k] - ik.lower[k], ik.upper[k] - q[k]) < math.radians(1.0)
+            ]
+            why = (
+                f"{' and '.join(at_limit)} at {'its limit' if len(at_limit) == 1 else 'their limits'}"
+                if at_limit
+                else "out of reach or at a singularity"
+            )
+            turned = math.degrees(self._cmd_yaw[arm])
             raise StepFailed(
-                f"the {arm} arm cannot follow the path (TCP {err * 1000:.0f} mm off its command; "
-                "a joint limit or singularity)"
+                f"the {arm} arm cannot follow the path ({why}; TCP {err * 1000:.0f} mm off its "
+                f"command, tool yaw {turned:+.0f}°)"
             )
 
     def _run_for(self, sc: SimScene, seconds: float, arm: Arm) -> None:
