@@ -25,10 +25,12 @@ any function on the loop thread (for work that must not race the state); subscri
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import dataclasses
 import hashlib
 import logging
+import multiprocessing
 import queue
 import shutil
 import threading
@@ -45,6 +47,7 @@ from craft_ui.board import Board, board_from_text, load_board, resolve_board_pat
 from craft_ui.errors import CraftError
 
 from . import state as st
+from .arm_preview import ArmTrajectory
 from .autosave import AutosaveStore
 from .board_view import plate_extent, ray_hit_plane
 from .panel_calibration import CalibrationPanel
@@ -120,6 +123,8 @@ class OperatorApp:
         self.last_autosave: Path | None = None
         self._autosaved_edits = state.edits
         self._next_tick = 0.0
+        self._arm_pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._arm_job: concurrent.futures.Future[Any] | None = None
 
         server.scene.set_up_direction("+z")
         self.scene = SceneView(server, robot=robot)
@@ -189,6 +194,8 @@ class OperatorApp:
         self._stop.set()
         self._queue.put(_Call(lambda: None))
         self._thread.join(timeout=5.0)
+        if self._arm_pool is not None:
+            self._arm_pool.shutdown(wait=False, cancel_futures=True)
 
     def notify(
         self, client_id: int | None, title: str, body: str = "", color: st.NoticeColor = "blue"
@@ -425,16 +432,28 @@ class OperatorApp:
                     log.exception("state subscriber failed")
 
     def _solve_arms_in_background(self, board: Board, plan: Any) -> None:
+        """The arms' IK along a new plan, in a worker process: it takes seconds of pure
+        Python, which in a thread would hold the GIL against the GUI loop and viser."""
         arms = self.services.arms
         assert arms is not None
+        if self._arm_job is not None:
+            self._arm_job.cancel()  # only if not started; a running one is ignored later
+        if self._arm_pool is None:
+            ctx = multiprocessing.get_context("spawn")  # never fork viser's threads
+            self._arm_pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+        job = self._arm_pool.submit(arms, board, plan)
+        self._arm_job = job
 
-        def work() -> None:
-            try:
-                self.enqueue(st.SetArmTrajectory(arms(board, plan)))
-            except Exception:
-                log.exception("arm IK along the plan failed")
+        def done(f: concurrent.futures.Future[Any]) -> None:
+            if f.cancelled():
+                return
+            err = f.exception()
+            if err is not None:
+                log.warning("arm IK along the plan failed: %s", err)
+                return
+            self.enqueue(st.SetArmTrajectory(ArmTrajectory(plan, f.result())))
 
-        threading.Thread(target=work, name="craft-ui-arm-ik", daemon=True).start()
+        job.add_done_callback(done)
 
     def _open_path(self, path: Path, client_id: int | None, *, restore: bool = True) -> None:
         opened = open_board_with_autosave(path, self.autosave, restore=restore)

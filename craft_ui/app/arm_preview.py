@@ -46,6 +46,12 @@ class ArmTrajectory:
 
 def arm_trajectory(board: Board, plan: Plan) -> ArmTrajectory:
     """Solve the IK of every step in order (about 3 ms a step, longer where it retries)."""
+    return ArmTrajectory(plan, arm_poses(board, plan))
+
+
+def arm_poses(board: Board, plan: Plan) -> tuple[ArmPose, ...]:
+    """The poses of :func:`arm_trajectory` (a plain, picklable result, so the work can run
+    in another process)."""
     from craft_ui.robot import yumi_kinematics as yk
 
     q: dict[str, np.ndarray] = {
@@ -67,4 +73,4 @@ def arm_trajectory(board: Board, plan: Plan) -> ArmTrajectory:
                 float(r.position_error_m),
             )
         )
-    return ArmTrajectory(plan, tuple(poses))
+    return tuple(poses)

@@ -6,7 +6,8 @@ fixture), inside ``server.atomic()`` so a change lands in the browser in one pie
 
 Scene tree (world = robot frame, metres)::
 
-    /robot                 the YuMi at home (the simulator's model)
+    /robot/<body>          the YuMi (the simulator's model), at home or at the current
+                           step's joints once the arms' IK along the plan is solved
     /board                 the board frame, at ``board.placement``
       /plate | /raw_photo  board texture (photo warped through H, or the drawn hole grid);
                            the raw photo while calibrating

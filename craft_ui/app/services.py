@@ -96,11 +96,11 @@ def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> Ca
 
 def default_services() -> Services:
     """Planner, photo reader, (where installed) the tracer, and the arms' IK."""
-    from .arm_preview import arm_trajectory
+    from .arm_preview import arm_poses
 
     return Services(
         plan=plan_with_planner,
         load_photo=load_photo,
         trace=trace_with_perception if perception_tracer() is not None else None,
-        arms=arm_trajectory,
+        arms=arm_poses,
     )

@@ -454,7 +454,7 @@ class Outcome:
 
 PlanFn = Callable[[Board, Route, CableTrace | None], Plan]
 PhotoFn = Callable[[Path], Photo]
-ArmFn = Callable[[Board, Plan], ArmTrajectory]
+ArmFn = Callable[[Board, Plan], tuple[ArmPose, ...]]
 TraceFn = Callable[[Board, Photo, Route | None], CableTrace | None]
 
 
@@ -462,7 +462,8 @@ TraceFn = Callable[[Board, Photo, Route | None], CableTrace | None]
 class Services:
     """plan: the planner; load_photo: read an image (raises CraftError); trace: the
     perception tracer, or None where it is not available; arms: the arms' IK along a
-    plan (run by the app in the background), or None."""
+    plan (a picklable module-level function: the app runs it in a worker process), or
+    None."""
 
     plan: PlanFn
     load_photo: PhotoFn
