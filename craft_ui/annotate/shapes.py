@@ -155,9 +155,9 @@ def holes_mask(board: Board, camera: Camera, size_px: tuple[int, int]) -> npt.ND
     w, h = size_px
     out = np.zeros((h, w), np.uint8)
     xy = board.grid.holes_xy()
-    uv = camera.pixel_from_board(xy)
     ring = circle_m((0.0, 0.0), HOLE_RADIUS_M * 1.3, 12)
-    keep = np.all((uv > -10) & (uv < np.array([w + 10, h + 10])), axis=1)
-    polys = [np.round(camera.pixel_from_board(ring + c) * 16.0).astype(np.int32) for c in xy[keep]]
-    cv2.fillPoly(out, polys, (255,), cv2.LINE_8, shift=4)
+    rings = camera.pixel_from_board(xy[:, None, :] + ring[None, :, :])  # (N, 12, 2)
+    keep = np.all((rings > -10.0) & (rings < np.array([w + 10.0, h + 10.0])), axis=(1, 2))
+    polys = np.round(rings[keep] * 16.0).astype(np.int32)
+    cv2.fillPoly(out, list(polys), (255,), cv2.LINE_8, shift=4)
     return out

@@ -296,6 +296,14 @@ class CleanGraph:
             d[b] += 1
         return d
 
+    def shifted(self, du: float, dv: float) -> CleanGraph:
+        """The same graph with every pixel coordinate moved by (du, dv)."""
+        d = np.array([du, dv])
+        return CleanGraph(
+            node_xy=self.node_xy + d,
+            edges={k: (a, b, c + d) for k, (a, b, c) in self.edges.items()},
+        )
+
     def incident(self) -> dict[int, list[int]]:
         inc: dict[int, list[int]] = {}
         for k, (a, b, _) in self.edges.items():

@@ -46,8 +46,8 @@ from craft_ui.geometry import arc_lengths, perpendicular_yaw, point_at_arc, resa
 Array = npt.NDArray[np.float64]
 TraceStatus = Literal["complete", "lost", "ambiguous"]
 
-_SAVGOL = savgol_coeffs(21, 3)
-"""Savitzky–Golay smoothing weights: a cubic over 21 samples (21 mm at 1 mm spacing)."""
+_SAVGOL = savgol_coeffs(25, 3)
+"""Savitzky–Golay smoothing weights: a cubic over 25 samples (25 mm at 1 mm spacing)."""
 
 
 class CableGrasp(NamedTuple):
@@ -190,6 +190,21 @@ def _angle(u: Array, v: Array) -> float:
     if nu == 0.0 or nv == 0.0:
         return math.pi
     return math.acos(max(-1.0, min(1.0, float(np.dot(u, v)) / (nu * nv))))
+
+
+def _bbox(mask: Mask, pad: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) of the set pixels, grown by ``pad`` and clipped to the image."""
+    h, w = mask.shape
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return 0, 0, w, h
+    return (
+        max(0, int(cols[0]) - pad),
+        max(0, int(rows[0]) - pad),
+        min(w, int(cols[-1]) + pad + 1),
+        min(h, int(rows[-1]) + pad + 1),
+    )
 
 
 def _near(mask: Mask | None, p: Array, radius_px: float) -> bool:
@@ -434,7 +449,14 @@ def trace_cable(
     width_px = 2.0 * board.cable.radius_m * centre_scale
     roi, suppress = board_masks(board, cam, (w, h), opt.fixture_margin_m)
     holes = holes_mask(board, cam, (w, h))
-    mask = cable_mask(image, width_px, roi=roi, suppress=suppress, holes=holes)
+    # Everything off the plate is masked out anyway: work on the plate's bounding box.
+    x0, y0, x1, y1 = _bbox(roi, pad=int(4 * width_px))
+    crop = (slice(y0, y1), slice(x0, x1))
+    mask_crop = cable_mask(
+        image[crop], width_px, roi=roi[crop], suppress=suppress[crop], holes=holes[crop]
+    )
+    mask = np.zeros((h, w), np.uint8)
+    mask[crop] = mask_crop
 
     exit_px = cam.pixel_from_board(exit_m)
     exit_dir_px = cam.pixel_from_board(exit_m + 0.01 * exit_u) - exit_px
@@ -442,13 +464,13 @@ def trace_cable(
     # cable, so the search reaches past what the suppression mask covers.
     lean_m = float(np.linalg.norm(top_offset_m(cam, board.xy_of(0), board.geometry_of(0).height_m)))
     radius_px = (opt.search_radius_m + lean_m + opt.fixture_margin_m) * scale
-    # Only the mask's connected pieces near F0 and whatever the walk may bridge to matter,
-    # but the cable is one piece unless occluded: thin the whole mask.
-    skel = thin(mask)
+    skel = thin(mask_crop)
     if not np.any(skel):
         raise TraceError(_not_found(exit_px, opt))
-    sg = build_graph(skel)
-    g = clean_graph(sg, spur_px=SPUR_WIDTHS * width_px, merge_px=MERGE_WIDTHS * width_px)
+    g = clean_graph(
+        build_graph(skel), spur_px=SPUR_WIDTHS * width_px, merge_px=MERGE_WIDTHS * width_px
+    )
+    g = g.shifted(float(x0), float(y0))
     try:
         start_edge, start_index, forward = _find_start(g, exit_px, exit_dir_px, radius_px)
     except TraceError:
