@@ -166,6 +166,7 @@ class ArmIk:
         """Damped least squares on the 6-D pose error with a null-space pull to the posture;
         joint speeds are scaled into the velocity limits."""
         pos, R_now = self._fk(q)
+        mujoco.mj_comPos(self.model, self.data)  # the Jacobian needs the com-based frames
         jacp = np.zeros((3, self.model.nv))
         jacr = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self._site)
@@ -190,25 +191,27 @@ class ArmIk:
         *,
         max_iters: int = 150,
         dt: float = 0.05,
+        solver: str = "mink",
     ) -> IkResult:
         """Converge to a target from a seed (used to check reachability before moving).
 
         The iteration uses the same limited steps as :meth:`step`, so a solution it finds is
-        one the arm can track; a target outside the arm's reach or joint limits ends with
+        one the arm can track (``solver="dls"`` uses only the damped-least-squares fallback); a target outside the arm's reach or joint limits ends with
         ``ok=False`` and the remaining error.
         """
         p = np.asarray(target_pos, dtype=float)
-        res = self._solve_from(p, target_R, np.asarray(q_seed, dtype=float), max_iters, dt)
+        use_dls = solver == "dls"
+        res = self._solve_from(p, target_R, np.asarray(q_seed, dtype=float), max_iters, dt, use_dls)
         if res.ok:
             return res
         # A far target may need another branch: retry from the posture the arm is pulled to.
-        alt = self._solve_from(p, target_R, self.posture_rad, max_iters, dt)
+        alt = self._solve_from(p, target_R, self.posture_rad, max_iters, dt, use_dls)
         if alt.ok or alt.position_error_m < res.position_error_m:
             return alt
         return res
 
     def _solve_from(
-        self, p: Array, target_R: Array, q_seed: Array, max_iters: int, dt: float
+        self, p: Array, target_R: Array, q_seed: Array, max_iters: int, dt: float, use_dls: bool
     ) -> IkResult:
         with self._lock:
             q = np.clip(q_seed, self.lower, self.upper)
@@ -217,7 +220,13 @@ class ArmIk:
             used = 0
             for k in range(1, max_iters + 1):
                 used = k
-                q, solver = self._step(q, p, target_R, dt)
+                if use_dls:
+                    q, solver = (
+                        np.clip(self._dls_step(q, p, target_R, dt), self.lower, self.upper),
+                        "dls",
+                    )
+                else:
+                    q, solver = self._step(q, p, target_R, dt)
                 pos, R_now = self._fk(q)
                 e_p = float(np.linalg.norm(pos - p))
                 e_r = rotation_error_rad(R_now, target_R)

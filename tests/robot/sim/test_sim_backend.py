@@ -48,6 +48,16 @@ def test_ik_reaches_a_board_target_within_limits() -> None:
     assert np.linalg.norm(p - target) < 2e-3
 
 
+def test_dls_fallback_reaches_the_same_target() -> None:
+    ik = ArmIk("right")
+    target = np.array([0.35, -0.15, 0.03])
+    R = tool_down_rotation(0.4)
+    res = ik.solve(target, R, yumi.abb_home_rad("right"), solver="dls", max_iters=400)
+    assert res.ok and res.solver == "dls", res
+    q = np.asarray(res.q_rad)
+    assert np.all(q >= ik.lower - 1e-9) and np.all(q <= ik.upper + 1e-9)
+
+
 def test_ik_reports_an_unreachable_target() -> None:
     ik = ArmIk("right")
     res = ik.solve((0.9, -0.2, 0.02), tool_down_rotation(0.0), yumi.abb_home_rad("right"))
