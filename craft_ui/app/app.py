@@ -164,6 +164,11 @@ class OperatorApp:
         """The latest snapshot (immutable; safe to read from any thread)."""
         return self._state
 
+    @property
+    def pending_notices(self) -> tuple[st.Notice, ...]:
+        """Notices from opening the board, held until the first browser connects."""
+        return tuple(self._pending_notices)
+
     def enqueue(self, intent: st.Intent) -> None:
         """Queue an intent for the loop thread (safe from any thread)."""
         self._queue.put(intent)
@@ -407,9 +412,12 @@ class OperatorApp:
                 p.sync(s)
         finally:
             self._syncing = False
-        for n in self._pending_notices:
-            self._deliver(n)
-        self._pending_notices.clear()
+        # Notices from opening the board (restored edits, a missing photo) wait for the
+        # first browser, which then learns why the board looks as it does.
+        if self._pending_notices and self.server.get_clients():
+            for n in self._pending_notices:
+                self._deliver(n)
+            self._pending_notices.clear()
         if self.autosave is not None and s.edits != self._autosaved_edits:
             try:
                 self.last_autosave = self.autosave.save(

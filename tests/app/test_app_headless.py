@@ -176,7 +176,8 @@ def test_every_edit_is_autosaved_and_restored(tmp_path: Path) -> None:
         app2.wait_idle()
         assert app2.state.board.fixtures.at_hole((8, 8)) is not None
         assert app2.state.route_text == "0, -1, +4"
-        assert any(n.title == "Restored unsaved edits" for n in app2.notices)
+        # Told to the first browser that connects (none has yet) ...
+        assert any(n.title == "Restored unsaved edits" for n in app2.pending_notices)
         # Said in the panel too, for a browser that connects later.
         assert app2.state.restored_at and "restored" in app2.files.status.content
         app2.request_revert(None)
