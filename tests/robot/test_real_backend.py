@@ -313,8 +313,12 @@ def test_the_supervisor_runs_the_first_steps_of_a_planned_route(
     ],
 )
 def test_controller_address_parses_host_and_port(address: str, host: str, port: int) -> None:
-    cfg = YuMiConfig.from_address(address)
+    cfg = YuMiConfig.from_address(address, egm_bind_host="127.0.0.1")
     assert (cfg.host, cfg.rws_port) == (host, port)
+
+
+def test_egm_binds_to_the_local_address_on_the_route_to_the_controller() -> None:
+    assert YuMiConfig.from_address("127.0.0.1:8081").egm_bind_host == "127.0.0.1"
 
 
 @pytest.mark.parametrize("address", ["", ":80", "host:http", "host:0", "a b"])

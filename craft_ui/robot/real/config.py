@@ -4,10 +4,29 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import socket
 from collections.abc import Mapping
 
 from craft_ui.planner.plan import Arm
 from craft_ui.robot.real.errors import ControllerError
+
+
+def local_address_towards(host: str) -> str:
+    """This machine's IPv4 address on the route to ``host`` (no packet is sent).
+
+    Raises:
+        ControllerError: the host name does not resolve or no route leads to it.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            # Connecting a UDP socket only picks the route and the local address.
+            s.connect((host, 9))
+        except OSError as err:
+            raise ControllerError(
+                f"controller address {host!r}: cannot find a route to it ({err.strerror or err}); "
+                "check the address and the network cable"
+            ) from None
+        return str(s.getsockname()[0])
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -94,6 +113,9 @@ class YuMiConfig:
     def from_address(address: str, **fields: object) -> YuMiConfig:
         """A config for a controller at ``host`` or ``host:port`` (the RWS port, 80 if absent).
 
+        Unless ``egm_bind_host`` is given, the EGM sockets bind to this machine's address on
+        the route to the controller: the address its UdpUc devices must be set to send to.
+
         Raises:
             ControllerError: the address is empty or its port is not a number in 1–65535.
         """
@@ -113,6 +135,8 @@ class YuMiConfig:
             raise ControllerError(
                 f"controller address {address!r}: the port must be a number from 1 to 65535"
             )
+        if "egm_bind_host" not in fields:
+            fields["egm_bind_host"] = local_address_towards(host)
         return YuMiConfig(host=host, rws_port=port, **fields)  # type: ignore[arg-type]
 
     @property
