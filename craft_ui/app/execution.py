@@ -385,7 +385,9 @@ class ExecutionSession:
         with self._lock:
             self._backend, self._board, self._supervisor = backend, board, sup
             self._connection, self._armed = "connected", True
-        self._add_log("info", f"connected: {backend.name} backend")
+        describe = getattr(backend, "describe", None)
+        detail = f" ({describe()})" if callable(describe) else ""
+        self._add_log("info", f"connected: {backend.name} backend{detail}")
 
     def _do_go(self, mode: str, plan: Plan | None, board: Board | None) -> None:
         sup = self._require_supervisor()

@@ -79,6 +79,7 @@ def test_connect_run_and_watch_progress(panel: ExecutionPanel, fake: FakeYuMiCon
     panel.session.wait_idle()
     assert panel.session.view().connection == "connected", panel.session.view().problem
     assert fake.rapid_running
+    assert "EGM on 127.0.0.1:" in panel.session.view().log[-1].text
     time.sleep(0.1)
     _redrawn(panel)
     assert "connected" in panel.status.content

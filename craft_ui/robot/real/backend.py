@@ -88,6 +88,14 @@ class YuMiBackend:
         """The local EGM port per arm (bound on the first :meth:`connect`)."""
         return {arm: ch.port for arm, ch in self._channels.items()}
 
+    def describe(self) -> str:
+        """One line for the operator: where RWS and the EGM ports are."""
+        ports = self.egm_ports
+        return (
+            f"YuMi at {self.config.rws_url}, EGM on {self.config.egm_bind_host}:"
+            f"{ports['left']} (left) and :{ports['right']} (right)"
+        )
+
     def open_ports(self) -> dict[Arm, int]:
         """Bind the EGM sockets now (``connect`` does it too) and return their ports."""
         for ch in self._channels.values():
