@@ -212,10 +212,12 @@ class Placement:
     """The board frame in the robot (YuMi base) frame: translation and yaw about z.
 
     The default puts a 30 × 40 board of 12.5 mm pitch in front of the robot, centred on its
-    mid-plane, inside the reach of both arms (x ≈ 0.15–0.51 m, y ≈ ±0.24 m).
+    mid-plane (x ≈ 0.10–0.46 m, y ≈ ±0.24 m). The tool-down IK of the YuMi model reaches the
+    board surface with any yaw up to x ≈ 0.42 m for |y| ≤ 0.2 m (right arm y ≤ 0.2 m, left
+    arm mirrored), so fixtures in columns up to ~24 leave room for overshoot waypoints.
     """
 
-    xyz_m: tuple[float, float, float] = (0.15, -0.24, 0.0)
+    xyz_m: tuple[float, float, float] = (0.10, -0.24, 0.0)
     yaw_deg: float = 0.0
 
     @property
@@ -244,14 +246,15 @@ class Placement:
 class Workspace:
     """Where the grippers may go, as a box in the robot frame (metres).
 
-    The defaults cover the reachable region of the YuMi's arms with the tool pointing down
-    near the mounting surface (notes: right arm x ≈ 0.15–0.50, y ≈ −0.45…+0.15, left arm
-    mirrored), widened a little so that overshoot waypoints just past the board stay valid.
+    The defaults are the region where the YuMi model's tool-down IK reaches the mounting
+    surface at every yaw for at least one arm (a sweep of ``yumi_kinematics.solve_ik`` at
+    z = 0 and 0.06 m: x 0.10–0.42 m over |y| ≤ 0.4 m, thinning out to x ≈ 0.46 m near
+    y = 0), so a waypoint inside the box is one an arm can actually take.
     z is measured in the robot frame; the board top is at the placement's z.
     """
 
-    x_m: tuple[float, float] = (0.08, 0.62)
-    y_m: tuple[float, float] = (-0.52, 0.52)
+    x_m: tuple[float, float] = (0.06, 0.46)
+    y_m: tuple[float, float] = (-0.46, 0.46)
     z_m: tuple[float, float] = (0.0, 0.30)
 
     def contains_robot(self, xyz_robot: npt.ArrayLike, tol_m: float = 1e-9) -> bool:
@@ -958,15 +961,17 @@ def board_to_dict(board: Board) -> dict[str, Any]:
 
 
 def board_to_json(board: Board) -> str:
-    """The board file text (indented JSON, one fixture per line, trailing newline)."""
+    """The board file text: one top-level field per line, one fixture per line, a trailing
+    newline (diff-friendly and still readable)."""
     d = board_to_dict(board)
-    fixtures = d.pop("fixtures")
-    routes = d.pop("routes")
-    text = json.dumps(d, indent=2)[:-2]
-    lines = ",\n".join("    " + json.dumps(f) for f in fixtures)
-    text += ',\n  "fixtures": [\n' + lines + "\n  ],\n"
-    text += '  "routes": ' + json.dumps(routes, indent=4).replace("\n}", "\n  }") + "\n}\n"
-    return text
+    lines = []
+    for key, value in d.items():
+        if key == "fixtures":
+            body = ",\n".join("    " + json.dumps(f) for f in value)
+            lines.append(f'  "fixtures": [\n{body}\n  ]')
+        else:
+            lines.append(f"  {json.dumps(key)}: {json.dumps(value)}")
+    return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def board_json_schema() -> dict[str, Any]:
