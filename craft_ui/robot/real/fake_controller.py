@@ -138,6 +138,7 @@ class FakeYuMiController:
             arm: collections.deque(maxlen=200_000) for arm in ARMS
         }
         self._grippers: dict[Arm, _Gripper] = {arm: _Gripper() for arm in ARMS}
+        self._last_motion: dict[Arm, float] = {}
         self.signals: dict[str, float] = {}
         self.rws_log: collections.deque[str] = collections.deque(maxlen=1000)
         """``METHOD path`` of each RWS request, newest last."""
@@ -263,6 +264,11 @@ class FakeYuMiController:
         with self._lock:
             return list(self._commands[arm])
 
+    def last_motion_time(self, arm: Arm) -> float | None:
+        """``time.monotonic()`` of the last period in which the arm's joints changed."""
+        with self._lock:
+            return self._last_motion.get(arm)
+
     def last_command_time(self) -> float | None:
         """``time.monotonic()`` of the last command received on either arm."""
         with self._lock:
@@ -301,6 +307,8 @@ class FakeYuMiController:
                     if motors_on and running and q_cmd is not None:
                         q = self._q[arm]
                         self._q[arm] = q + np.clip(q_cmd - q, -vmax, vmax)
+                        if not np.array_equal(self._q[arm], q):
+                            self._last_motion[arm] = time.monotonic()
                     # No command this period: hold still.
                     q_now = self._q[arm].copy()
                     ctrl_state = self.ctrl_state
