@@ -12,6 +12,7 @@ local +x and rows along local +y), so it lies on the board unrotated.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import cv2
@@ -363,3 +364,19 @@ def points_to_segments(points: npt.ArrayLike) -> npt.NDArray[np.float32]:
     """(N, 3) polyline points to (N−1, 2, 3) line segments (viser's line-segment format)."""
     p = np.asarray(points, dtype=np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def route_direction_marks(
+    path_xy: npt.ArrayLike, *, min_leg_m: float = 0.04, length_m: float = 0.018
+) -> npt.NDArray[np.float64]:
+    """Short arrows showing which way the route runs: one centred on every straight leg
+    of the path longer than ``min_leg_m``. Returns (N, 2, 2): start and tip, board (x, y)."""
+    p = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+    out = []
+    for a, b in itertools.pairwise(p):
+        d = b - a
+        n = float(np.hypot(*d))
+        if n >= min_leg_m:
+            mid, u = (a + b) / 2.0, d / n
+            out.append([mid - u * length_m / 2.0, mid + u * length_m / 2.0])
+    return np.asarray(out, dtype=float).reshape(-1, 2, 2)

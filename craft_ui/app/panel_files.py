@@ -32,6 +32,7 @@ class FilesPanel:
     def __init__(self, app: OperatorApp) -> None:
         gui = app.server.gui
         self.app = app
+        self._save_path_for: tuple[Path | None, str] | None = None
         names = static_board_names() or ["(none)"]
         with gui.add_folder("Board file"):
             self.status = gui.add_markdown("")
@@ -91,6 +92,14 @@ class FilesPanel:
                 "**Calibrating:** click holes in the photo (see *Photo calibration* below)"
             )
         self.status.content = "\n\n".join(lines)
-        if not self.save_path.value:
+        src_dir = None if s.source_path is None else s.source_path.resolve().parent
+        if src_dir is not None and src_dir.parent == static_boards_dir().resolve():
+            if src_dir.name in self.board.options:
+                self.app.set_widget(self.board, src_dir.name)
+        # A newly opened board gets its own default; a path the operator typed stays
+        # for as long as the same board is open.
+        opened = (s.source_path, s.board.name)
+        if opened != self._save_path_for:
+            self._save_path_for = opened
             self.app.set_widget(self.save_path, str(default_save_path(s)))
         self.revert.disabled = s.source_path is None

@@ -40,6 +40,7 @@ from .board_view import (
     plate_extent,
     points_to_segments,
     raw_photo_geometry,
+    route_direction_marks,
     route_path_xy,
     warp_photo_to_board,
     yaw_to_wxyz,
@@ -289,6 +290,17 @@ class SceneView:
         self.scene.add_line_segments(
             "/board/route/3d", points_to_segments(lifted), colors=(255, 150, 0), thickness=0.003
         )
+        marks = route_direction_marks(xy)
+        if len(marks):
+            arrows = np.concatenate([marks, np.full((*marks.shape[:2], 1), z_cable)], axis=2)
+            self.scene.add_arrows(
+                "/board/route/arrows",
+                arrows.astype(np.float32),
+                colors=(255, 150, 0),
+                shaft_radius=0.0015,
+                head_radius=0.004,
+                head_length=0.008,
+            )
 
     def _draw_trace(self, s: AppState) -> None:
         self.scene.remove_by_name("/board/trace")

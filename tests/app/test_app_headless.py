@@ -374,3 +374,17 @@ def test_robot_follows_the_timeline_with_reach_checked(tmp_path: Path) -> None:
     finally:
         app.close()
         app.server.stop()
+
+
+def test_files_panel_follows_the_opened_board(app: OperatorApp) -> None:
+    app.request_open_static("tier1_pegs", None)
+    app.wait_idle()
+    assert app.state.board.name == "tier1_pegs" and app.files.board.value == "tier1_pegs"
+    assert "tier1_pegs" in app.files.save_path.value
+    app.files.save_path.value = "/tmp/somewhere/board.json"
+    app.enqueue(st.SetRouteText(app.state.route_text + " "))
+    app.wait_idle()
+    assert app.files.save_path.value == "/tmp/somewhere/board.json"
+    app.request_open_static("demo_tier2", None)
+    app.wait_idle()
+    assert "demo_tier2" in app.files.save_path.value

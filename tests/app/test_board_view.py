@@ -186,3 +186,14 @@ def test_unsigned_items_pass_through_centres(board: Board) -> None:
     )
     path = route_path_xy(b, parse_route("0, -1, 4", b.fixtures))
     assert np.allclose(path[-1], b.xy_of(4)) and np.allclose(path[0], b.xy_of(0))
+
+
+def test_route_arrows_point_from_each_item_to_the_next(board: Board) -> None:
+    from craft_ui.app.board_view import route_direction_marks
+
+    route = parse_route("0, -1, +2, 3", board.fixtures)
+    marks = route_direction_marks(route_path_xy(board, route))
+    assert len(marks) == 3  # one per leg: F0→F1, F1→F2, F2→F3
+    for (a, b), (i, j) in zip(marks, [(0, 1), (1, 2), (2, 3)], strict=True):
+        leg = board.xy_of(route.items[j].fixture_id) - board.xy_of(route.items[i].fixture_id)
+        assert float(np.dot(b - a, leg)) > 0.95 * np.linalg.norm(b - a) * np.linalg.norm(leg)
