@@ -17,6 +17,7 @@ from craft_ui.annotate.render import (
     RenderOptions,
     RenderTruth,
     apply_imaging,
+    check_output_path,
     render_overhead,
     write_rendering,
 )
@@ -78,6 +79,7 @@ def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
         blur_px=args.blur,
         distractor=args.distractor,
     )
+    check_output_path(args.output)
     engine = "mujoco" if args.engine == "mujoco" else "opencv"
     rendering = (
         render_with_simulator(board, options)

@@ -673,17 +673,27 @@ def truth_path_for(image_path: str | Path) -> Path:
     return p.with_name(p.stem + ".truth.json")
 
 
-def write_rendering(rendering: Rendering, image_path: str | Path) -> tuple[Path, Path]:
-    """Write the image (PNG) and its truth JSON beside it; returns both paths.
+def check_output_path(image_path: str | Path) -> Path:
+    """The output path of a render, if it can be written: a .png in an existing folder.
 
     Raises:
-        RenderError: the image cannot be written there.
+        RenderError: another suffix, or a folder that does not exist.
     """
     p = Path(image_path)
     if p.suffix.lower() != ".png":
         raise RenderError(f"output {str(p)!r} must be a .png file")
     if not p.parent.is_dir():
         raise RenderError(f"output folder {str(p.parent)!r} does not exist; create it first")
+    return p
+
+
+def write_rendering(rendering: Rendering, image_path: str | Path) -> tuple[Path, Path]:
+    """Write the image (PNG) and its truth JSON beside it; returns both paths.
+
+    Raises:
+        RenderError: the image cannot be written there.
+    """
+    p = check_output_path(image_path)
     bgr = cv2.cvtColor(rendering.image_rgb, cv2.COLOR_RGB2BGR)
     ok, buf = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 9])
     if not ok:

@@ -178,8 +178,8 @@ def build_graph(skel: npt.NDArray[np.uint8]) -> SkeletonGraph:
     pad[1:-1, 1:-1] = skel > 0
     ys, xs = np.nonzero(pad)
     n = len(ys)
-    index = np.full(pad.shape, -1, dtype=np.intp)
-    index[ys, xs] = np.arange(n)
+    index = np.full(pad.shape, -1, dtype=np.int32)
+    index[ys, xs] = np.arange(n, dtype=np.int32)
     nbr = np.stack([index[ys + dy, xs + dx] for dy, dx in _OFFSETS], axis=1)
     degree = (nbr >= 0).sum(axis=1)
     is_junction = degree >= 3

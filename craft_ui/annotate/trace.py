@@ -176,6 +176,9 @@ def _point_back(poly: list[Array], dist: float) -> Array:
 
 
 def _point_along(chain: Array, dist: float) -> Array:
+    """The point ``dist`` along a pixel chain from its start (chain pixels are ≥ 1 px apart,
+    so the first ``dist`` + 2 suffice)."""
+    chain = chain[: int(dist) + 3]
     seg = np.linalg.norm(np.diff(chain, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     if cum[-1] <= dist:

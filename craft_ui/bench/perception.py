@@ -21,6 +21,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -60,6 +61,7 @@ class ImageScore:
     follower_errors_mm: tuple[float, ...]
     follower_yaw_errors_deg: tuple[float, ...]
     trace_s: float
+    trace_cpu_s: float
     select_s: float
     lay_through_f0: bool
 
@@ -118,9 +120,9 @@ def score_image(
     )
     truth = rendering.truth
     cam = truth.camera
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = trace_cable(rendering.image_rgb, board, cam)
-    trace_s = time.perf_counter() - t0
+    trace_s, trace_cpu_s = time.perf_counter() - t0, time.process_time() - c0
 
     true_line = truth.centreline_board_m
     samples = resample(true_line, 0.002)
@@ -173,6 +175,7 @@ def score_image(
         follower_errors_mm=tuple(f_err),
         follower_yaw_errors_deg=tuple(f_yaw),
         trace_s=trace_s,
+        trace_cpu_s=trace_cpu_s,
         select_s=statistics.median(sel_times),
         lay_through_f0=lay_through_f0(board, true_line),
     )
@@ -229,6 +232,7 @@ class Summary:
     follower_yaw_error_mean_deg: float
     follower_yaw_error_max_deg: float
     trace_ms_median: float
+    trace_cpu_ms_median: float
     select_ms_median: float
     status: dict[str, int]
     lays_through_f0: int
@@ -259,6 +263,7 @@ def summary(scores: Sequence[ImageScore]) -> Summary:
         follower_yaw_error_mean_deg=statistics.fmean(yaw),
         follower_yaw_error_max_deg=max(yaw),
         trace_ms_median=1000.0 * statistics.median(s.trace_s for s in scores),
+        trace_cpu_ms_median=1000.0 * statistics.median(s.trace_cpu_s for s in scores),
         select_ms_median=1000.0 * statistics.median(s.select_s for s in scores),
         status=statuses,
         lays_through_f0=sum(s.lay_through_f0 for s in scores),
@@ -337,7 +342,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"yaw mean {summ.follower_yaw_error_mean_deg:.1f}°  worst {summ.follower_yaw_error_max_deg:.1f}°"
     )
     print(
-        f"  time per image: trace median {summ.trace_ms_median:.1f} ms (target ≤ 50 ms), follower grasp {summ.select_ms_median:.2f} ms"
+        f"  time per image: trace median {summ.trace_ms_median:.1f} ms wall, {summ.trace_cpu_ms_median:.1f} ms CPU "
+        f"(target ≤ 50 ms); follower grasp {summ.select_ms_median:.2f} ms per query"
+    )
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    print(
+        f"  (load average during the run: {load:.1f} on {os.cpu_count()} cores; wall times grow with it)"
     )
     print(f"  status: {summ.status}")
     print(

@@ -10,7 +10,7 @@ import pytest
 
 from craft_ui.annotate import Rendering, RenderOptions, render_overhead
 from craft_ui.annotate.shapes import connector_exit_m
-from craft_ui.board import Board, CableSpec, load_board
+from craft_ui.board import Board, CableSpec
 from craft_ui.geometry import arc_lengths, resample
 from tests.boards import make_board
 
@@ -20,7 +20,16 @@ W, H = 960, 540
 
 @pytest.fixture(scope="session")
 def board() -> Board:
-    return load_board("demo_tier2").with_(camera=None)
+    """A fixed four-fixture board (not a static board, which may be edited)."""
+    return make_board(
+        [
+            (0, "connector", (1, 2), 90.0),
+            (1, "peg", (20, 15), None),
+            (2, "c_clip", (12, 29), 0.0),
+            (3, "u_clip", (24, 30), 45.0),
+        ],
+        routes={"default": "0, -1, +2, 3"},
+    )
 
 
 @pytest.fixture(scope="session")

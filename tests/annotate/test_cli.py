@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
+from craft_ui.board import Board, save_board
 from craft_ui.cli import main
 
 
@@ -20,13 +21,19 @@ def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str,
 
 
 @pytest.fixture(scope="module")
-def rendered(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def board_file(board: Board, tmp_path_factory: pytest.TempPathFactory) -> str:
+    """The test board as a file (the static boards may be edited)."""
+    return str(save_board(board, tmp_path_factory.mktemp("board") / "board.json"))
+
+
+@pytest.fixture(scope="module")
+def rendered(board_file: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
     png = tmp_path_factory.mktemp("render") / "overhead.png"
     assert (
         main(
             [
                 "render",
-                "demo_tier2",
+                board_file,
                 "-o",
                 str(png),
                 "--seed",
@@ -51,10 +58,10 @@ def rendered(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return png
 
 
-def test_render_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_render_json(board_file: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     png = tmp_path / "o.png"
     rc, out, _ = _run(
-        ["render", "demo_tier2", "-o", str(png), "--width", "640", "--height", "360", "--json"],
+        ["render", board_file, "-o", str(png), "--width", "640", "--height", "360", "--json"],
         capsys,
     )
     assert rc == 0
@@ -66,8 +73,8 @@ def test_render_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert img is not None and img.shape == (360, 640, 3)
 
 
-def test_trace_json(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    rc, out, _ = _run(["trace", "demo_tier2", "--image", str(rendered), "--json"], capsys)
+def test_trace_json(board_file: str, rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = _run(["trace", board_file, "--image", str(rendered), "--json"], capsys)
     assert rc == 0
     d = json.loads(out)
     assert set(d) == {
@@ -82,8 +89,8 @@ def test_trace_json(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert set(d["grasp_follow"]) == {"xy_m", "yaw_deg", "arc_m"}
 
 
-def test_trace_text(rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    rc, out, _ = _run(["trace", "demo_tier2", "--image", str(rendered)], capsys)
+def test_trace_text(board_file: str, rendered: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = _run(["trace", board_file, "--image", str(rendered)], capsys)
     assert rc == 0 and "status complete" in out and "G_F (follow)" in out
 
 
@@ -94,37 +101,37 @@ def _bad(argv: list[str], capsys: pytest.CaptureFixture[str], match: str) -> Non
 
 
 def test_trace_bad_inputs(
-    rendered: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    board_file: str, rendered: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     junk = tmp_path / "junk.png"
     junk.write_text("not an image")
-    _bad(["trace", "demo_tier2", "--image", str(junk)], capsys, "not a readable image")
-    _bad(
-        ["trace", "demo_tier2", "--image", str(tmp_path / "missing.png")], capsys, "does not exist"
-    )
-    _bad(["trace", "demo_tier2"], capsys, "has no overhead image")
+    _bad(["trace", board_file, "--image", str(junk)], capsys, "not a readable image")
+    _bad(["trace", board_file, "--image", str(tmp_path / "missing.png")], capsys, "does not exist")
+    _bad(["trace", board_file], capsys, "has no overhead image")
     bare = tmp_path / "bare.png"
     shutil.copy(rendered, bare)  # no truth file beside it, and the board has no camera
-    _bad(["trace", "demo_tier2", "--image", str(bare)], capsys, "no camera calibration")
+    _bad(["trace", board_file, "--image", str(bare)], capsys, "no camera calibration")
     small = tmp_path / "small.png"
     full = cv2.imread(str(rendered))
     assert full is not None
     cv2.imwrite(str(small), cv2.resize(full, (640, 360)))
     shutil.copy(rendered.with_name("overhead.truth.json"), tmp_path / "small.truth.json")
-    _bad(["trace", "demo_tier2", "--image", str(small)], capsys, "calibration is for 960×540")
+    _bad(["trace", board_file, "--image", str(small)], capsys, "calibration is for 960×540")
 
 
-def test_render_bad_inputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_render_bad_inputs(
+    board_file: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     _bad(
-        ["render", "demo_tier2", "-o", str(tmp_path / "x.png"), "--lighting", "2"],
+        ["render", board_file, "-o", str(tmp_path / "x.png"), "--lighting", "2"],
         capsys,
         "lighting",
     )
-    _bad(["render", "demo_tier2", "-o", str(tmp_path / "no" / "x.png")], capsys, "does not exist")
+    _bad(["render", board_file, "-o", str(tmp_path / "no" / "x.png")], capsys, "does not exist")
     _bad(
         [
             "render",
-            "demo_tier2",
+            board_file,
             "-o",
             str(tmp_path / "x.png"),
             "--engine",
