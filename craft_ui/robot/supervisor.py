@@ -290,7 +290,8 @@ class Supervisor:
             )
 
     def subscribe(self, callback: Callable[[SupervisorEvent], None]) -> Callable[[], None]:
-        """Deliver every later event to ``callback`` (in order, on the thread that caused it).
+        """Deliver every later event to ``callback``, in order (on the thread that caused it,
+        or on a thread in :meth:`wait` that got there first).
 
         Returns:
             A function that unsubscribes.
@@ -318,7 +319,10 @@ class Supervisor:
                 if left <= 0:
                     break
                 self._cond.wait(left)
-            return self._state
+            state = self._state
+        # Every event up to this state has reached the subscribers when wait() returns.
+        self._flush()
+        return state
 
     # -- intents ----------------------------------------------------------------------------
 
