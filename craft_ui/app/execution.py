@@ -677,11 +677,17 @@ def status_md(view: ExecutionView) -> str:
         return head
     robot_time = view.robot.time_s if view.robot is not None else 0.0
     clock = "simulated" if view.backend_kind == "sim" else "robot"
+    checked = any(r is not None for r in sup.item_routed)
+    completion = (
+        f"completion {100 * sup.completion_ratio:.0f} %"
+        if checked or view.backend_kind == "sim"
+        else "completion not checked (no view of the cable)"
+    )
     lines = [
         head,
         f"State **{sup.state.value}** · step {min(sup.next_step, sup.n_steps)} / {sup.n_steps} done",
         f"elapsed {sup.elapsed_s:.1f} s · {clock} time in steps {sup.robot_time_s:.1f} s "
-        f"({clock} clock {robot_time:.1f} s) · completion {100 * sup.completion_ratio:.0f} %",
+        f"({clock} clock {robot_time:.1f} s) · {completion}",
     ]
     if sup.reason and sup.state in (SupervisorState.FAILED, SupervisorState.STOPPED):
         lines.append(f"**{sup.state.value}**: {sup.reason}")

@@ -103,6 +103,7 @@ def test_connect_run_and_watch_progress(panel: ExecutionPanel, fake: FakeYuMiCon
     assert panel.progress.value == 100.0
     assert "State **done**" in panel.status.content
     assert "robot time in steps" in panel.status.content
+    assert "completion not checked" in panel.status.content
     # The real robot cannot see the cable: every item is done but unchecked.
     assert panel.fixtures.content.count("done, not checked") == 3
     assert "all 3 steps sent" in panel.log.content
