@@ -136,6 +136,8 @@ def run_trace(args: argparse.Namespace, print_json: PrintJson) -> int:
         print(f"  lost at {result.lost_at_m:.3f} m along the cable")
     for s in result.ambiguous_at_m:
         print(f"  ambiguous junction at {s:.3f} m")
+    if result.gaps_bridged:
+        print(f"  {result.gaps_bridged} gap(s) in the cable bridged (occlusion or dropout)")
     for name, g in (("G_F (follow)", result.grasp_follow), ("G_L (lead)", result.grasp_lead)):
         if g is None:
             print(f"  {name}: beyond the traced cable")

@@ -103,6 +103,7 @@ class TraceResult:
         expected_length_m: the cable's length from the board file.
         lost_at_m: arc length where the trace was lost, or None.
         ambiguous_at_m: arc lengths of ambiguous junctions.
+        gaps_bridged: how many gaps in the cable mask the walk jumped (occlusions, dropouts).
         grasp_follow: G_F at d(F0, F1)/2, or None if the trace does not reach it.
         grasp_lead: G_L at d(F0, F1) + d(F1, F2)/2, or None if the trace does not reach it.
         mask: the cable mask the trace was made on (for display).
@@ -115,6 +116,7 @@ class TraceResult:
     expected_length_m: float
     lost_at_m: float | None
     ambiguous_at_m: tuple[float, ...]
+    gaps_bridged: int
     grasp_follow: CableGrasp | None
     grasp_lead: CableGrasp | None
     mask: Mask = dataclasses.field(repr=False)
@@ -243,6 +245,9 @@ def _walk(
     ambiguity_rad: float,
     occluders: Mask | None = None,
 ) -> _Walk:
+    """Walk the graph from the start edge, taking the least-bending continuation at each
+    junction and bridging gaps at dead ends, until the path is ``max_len_px`` long or no
+    continuation is left."""
     inc = g.incident()
     deg = g.degree()
     used: set[int] = {start_edge}
@@ -545,6 +550,7 @@ def trace_cable(
         expected_length_m=expected,
         lost_at_m=lost_at,
         ambiguous_at_m=amb_m,
+        gaps_bridged=walk.bridged,
         grasp_follow=grasp_f,
         grasp_lead=grasp_l,
         mask=mask,
