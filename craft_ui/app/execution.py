@@ -226,6 +226,8 @@ class ExecutionSession:
         self._problem: str | None = None
         self._robot: RobotState | None = None
         self._armed = False
+        # STOPs so far: a connect that sees the count change while it ran stops at once.
+        self._stops = 0
         self._closing = threading.Event()
         self._listeners: list[Callable[[LogLine], None]] = []
         self._thread = threading.Thread(target=self._loop, name="execution", daemon=True)
@@ -261,6 +263,7 @@ class ExecutionSession:
         with self._lock:
             sup, backend = self._supervisor, self._backend
             self._armed = False
+            self._stops += 1
         if sup is not None:
             sup.stop(reason)
         elif backend is not None:
@@ -373,6 +376,8 @@ class ExecutionSession:
             self._connection, self._kind, self._problem = "connecting", kind, None
         where = f" at {address}" if kind == "real" else ""
         self._add_log("info", f"connecting the {kind} backend{where}…")
+        with self._lock:
+            stops_before = self._stops
         try:
             backend = factory(board, address)
             backend.connect()
@@ -384,7 +389,12 @@ class ExecutionSession:
         sup.subscribe(self._on_event)
         with self._lock:
             self._backend, self._board, self._supervisor = backend, board, sup
-            self._connection, self._armed = "connected", True
+            stopped_meanwhile = self._stops != stops_before
+            self._connection, self._armed = "connected", not stopped_meanwhile
+        if stopped_meanwhile:
+            # STOP was pressed while connecting: it still counts.
+            sup.stop("STOP pressed while connecting")
+            self._add_log("warn", "STOP came while connecting: the robot stays stopped")
         describe = getattr(backend, "describe", None)
         detail = f" ({describe()})" if callable(describe) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")

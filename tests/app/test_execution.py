@@ -18,6 +18,7 @@ from craft_ui.board import Board, Route
 from craft_ui.planner import Plan, Pose, Step, difficulty
 from craft_ui.planner.plan import Action
 from craft_ui.robot import yumi_kinematics as yk
+from craft_ui.robot.backend import Backend
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
 
@@ -271,3 +272,29 @@ def test_preflight_refuses_a_plan_with_an_unreachable_step(
     sup = panel.session.supervisor
     assert sup is not None and sup.state is SupervisorState.PLANNED
     assert sup.snapshot().next_step == 0
+
+
+def test_stop_while_connecting_leaves_the_robot_stopped(
+    panel: ExecutionPanel, fake: FakeYuMiController
+) -> None:
+    import threading
+
+    release = threading.Event()
+
+    def slow_factory(b: Board, _a: str) -> Backend:
+        release.wait(5.0)
+        return fake.backend(b)
+
+    panel.session.factories["real"] = slow_factory
+    panel.connect_button.value = True
+    time.sleep(0.1)
+    panel.stop_button.value = True  # while the connect is still under way
+    release.set()
+    panel.session.wait_idle()
+    view = panel.session.view()
+    assert view.connection == "connected" and not view.armed
+    sup = panel.session.supervisor
+    assert sup is not None and sup.state is SupervisorState.STOPPED
+    panel.run_button.value = True
+    panel.session.wait_idle()
+    assert "press Connect to re-arm" in panel.session.view().log[-1].text
