@@ -425,6 +425,7 @@ class ExecutionSession:
                 )
             sup.load_plan(plan)
         self._preflight(sup)
+        self._require_armed()  # a STOP may have come during the preflight
         if mode == "run":
             if sup.state is SupervisorState.PAUSED:
                 sup.resume()
