@@ -302,8 +302,10 @@ def check_camera_sees_board(board: Board, camera: Camera, image_size_px: tuple[i
     uv = hom[:, :2] / hom[:, 2:3]
     w, h = image_size_px
     span = float(np.max(np.linalg.norm(uv - uv.mean(axis=0), axis=1)))
-    inside = np.all((uv > -0.25 * w) & (uv < [1.25 * w, 1.25 * h]))
-    if span < 0.1 * min(w, h) or not inside:
+    # A zoomed camera may see only part of the board, but some of it must be in view.
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    overlaps = bool(hi[0] > 0 and hi[1] > 0 and lo[0] < w and lo[1] < h)
+    if span < 0.1 * min(w, h) or not overlaps:
         raise CalibrationError(
             f"board camera H_pixel_from_board does not frame the board in a {w}×{h} image "
             f"(placeholder or stale calibration?); re-calibrate by clicking ≥ 4 holes"
