@@ -127,7 +127,7 @@ class OperatorApp:
         self._arm_job: concurrent.futures.Future[Any] | None = None
 
         server.scene.set_up_direction("+z")
-        self.scene = SceneView(server, robot=robot)
+        self.scene = SceneView(server, robot=robot, on_fixture_drag=self._on_fixture_drag)
         self._set_initial_camera(state.board)
         tabs = server.gui.add_tab_group()
         self._tabs = tabs
@@ -293,6 +293,28 @@ class OperatorApp:
 
     def _on_scene_click(self, event: viser.SceneClickEvent) -> None:
         self.enqueue(self.click_intent(event.ray_origin, event.ray_direction, event.client_id))
+
+    def _on_fixture_drag(self, fixture_id: int, event: Any) -> None:
+        xy = None
+        cam = getattr(event.client, "camera", None)
+        if cam is not None:
+            xy = self.drag_point(cam.position, event.end_position)
+        self.enqueue(
+            st.DragFixture(fixture_id, xy, done=event.phase == "end", client_id=event.client_id)
+        )
+
+    def drag_point(self, camera_position: Any, pointer_world: Any) -> tuple[float, float] | None:
+        """Where the pointer of a drag is over the board: the ray from the camera through
+        the dragged point (viser reports it on a camera-facing plane) meets the board."""
+        o = np.asarray(camera_position, dtype=float)
+        d = np.asarray(pointer_world, dtype=float) - o
+        if not np.any(d):
+            return None
+        s = self._state
+        xy = ray_hit_plane(o, d / np.linalg.norm(d), s.board.placement.T_robot_board)
+        if xy is None or not plate_extent(s.board).contains(xy):
+            return None
+        return (float(xy[0]), float(xy[1]))
 
     def click_intent(
         self, ray_origin: Any, ray_direction: Any, client_id: int | None = None

@@ -23,6 +23,7 @@ Scene tree (world = robot frame, metres)::
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import cv2
@@ -76,7 +77,13 @@ def _plate_key(s: AppState) -> tuple[object, ...]:
 class SceneView:
     """Draws snapshots into a viser scene (the server's, so every browser sees the same)."""
 
-    def __init__(self, server: viser.ViserServer, *, robot: YumiModel | None = None) -> None:
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        *,
+        robot: YumiModel | None = None,
+        on_fixture_drag: Callable[[int, Any], None] | None = None,
+    ) -> None:
         self.server = server
         self.scene = server.scene
         # Operators' laptops often render WebGL in software: an HDRI environment map
@@ -87,6 +94,7 @@ class SceneView:
         self._last: AppState | None = None
         self._fixtures_drawn: dict[int, Fixture] = {}
         self._robot = robot
+        self._on_fixture_drag = on_fixture_drag
         self._robot_frames: dict[str, Any] = {}
         self._robot_pose_key: object = None
         self.extent: PlateExtent | None = None
@@ -126,6 +134,8 @@ class SceneView:
                 if prev is None or prev.board != s.board or prev.selected != s.selected:
                     self._draw_fixtures(s.board)
                     self._draw_selection(s)
+                if prev is None or prev.drag != s.drag:
+                    self._draw_drag_target(s)
                 if prev is None or prev.route != s.route or prev.board != s.board:
                     self._draw_route(s)
                 if prev is None or prev.trace != s.trace:
@@ -148,6 +158,7 @@ class SceneView:
         for name in (
             "/board/fixtures",
             "/board/selection",
+            "/board/drag_target",
             "/board/route",
             "/board/trace",
             "/board/plan",
@@ -243,12 +254,14 @@ class SceneView:
                 wxyz=yaw_to_wxyz(f.yaw_rad),
             )
             mesh = fixture_mesh(f.type, g)
-            self.scene.add_mesh_simple(
+            body = self.scene.add_mesh_simple(
                 f"{name}/body",
                 np.asarray(mesh.vertices, np.float32),
                 np.asarray(mesh.faces, np.int32),
                 color=FIXTURE_RGB[f.type],
             )
+            if self._on_fixture_drag is not None:
+                body.on_drag("left")(self._drag_handler(fid))
             self.scene.add_label(
                 f"{name}/label",
                 f"F{fid}",
@@ -273,6 +286,29 @@ class SceneView:
             np.asarray(ring.faces, np.int32),
             color=(255, 230, 0),
             position=(float(x), float(y), 0.0006),
+        )
+
+    def _drag_handler(self, fixture_id: int) -> Callable[[Any], None]:
+        callback = self._on_fixture_drag
+        assert callback is not None
+        return lambda event: callback(fixture_id, event)
+
+    def _draw_drag_target(self, s: AppState) -> None:
+        """The hole a dragged fixture would drop into (red when it is taken)."""
+        fid, hole = s.drag if s.drag is not None else (None, None)
+        if hole is None:
+            self.scene.remove_by_name("/board/drag_target")
+            return
+        other = s.board.fixtures.at_hole(hole)
+        taken = other is not None and other.id != fid
+        x, y = s.board.grid.xy_of_hole(hole)
+        ring = ring_mesh(0.5 * s.board.grid.pitch_m, 0.002)
+        self.scene.add_mesh_simple(
+            "/board/drag_target",
+            np.asarray(ring.vertices, np.float32),
+            np.asarray(ring.faces, np.int32),
+            color=(230, 40, 40) if taken else (40, 200, 80),
+            position=(float(x), float(y), 0.0008),
         )
 
     def _draw_route(self, s: AppState) -> None:

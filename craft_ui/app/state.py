@@ -155,6 +155,7 @@ class AppState:
         click_action: whether a click on an empty hole places a new fixture or moves the
             selected one there.
         selected: id of the selected fixture.
+        drag: (fixture id, hole under the pointer or None) while a fixture is dragged.
         mode: ``annotate`` (clicks edit fixtures) or ``calibrate`` (clicks mark
             reference holes in the raw photo).
         calib_points / calib_pending_uv / calib_fit: the calibration in progress;
@@ -184,6 +185,7 @@ class AppState:
     new_yaw_deg: float = 0.0
     click_action: ClickAction = "place"
     selected: int | None = None
+    drag: tuple[int, tuple[int, int] | None] | None = None
     mode: Mode = "annotate"
     calib_points: tuple[CalibPoint, ...] = ()
     calib_pending_uv: tuple[float, float] | None = None
@@ -281,6 +283,16 @@ class SetFixtureYaw(Intent):
 class MoveFixture(Intent):
     fixture_id: int
     hole: tuple[int, int]
+
+
+@dataclasses.dataclass(frozen=True)
+class DragFixture(Intent):
+    """A fixture dragged over the board: where the pointer is (board frame, None: off the
+    plate); ``done`` drops it there, snapped to the nearest hole (one undoable move)."""
+
+    fixture_id: int
+    xy_board_m: tuple[float, float] | None
+    done: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -603,6 +615,25 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
             return _edit(s, s.board.fixtures.replace(f.with_(yaw_deg=yaw)), services)
         case MoveFixture(fixture_id=fid, hole=hole):
             return _move(s, fid, hole, services)
+        case DragFixture(fixture_id=fid, xy_board_m=xy, done=done):
+            _fixture(s, fid)
+            hole = None if xy is None else s.board.grid.nearest_hole(xy)
+            if not done:
+                return Outcome(dataclasses.replace(s, drag=(fid, hole), selected=fid))
+            t = dataclasses.replace(s, drag=None, selected=fid)
+            if hole is None:
+                return _refuse(
+                    t, cid, "Dropped off the board", "nothing moved; drop the fixture on a hole"
+                )
+            other = s.board.fixtures.at_hole(hole)
+            if other is not None and other.id != fid:
+                return _refuse(
+                    t,
+                    cid,
+                    "Hole taken",
+                    f"hole {list(hole)} holds fixture {other.id}; pick a free hole",
+                )
+            return _move(t, fid, hole, services)
         case DeleteFixture(fixture_id=fid):
             _fixture(s, fid)
             if fid == 0:

@@ -11,7 +11,7 @@ import pytest
 
 from craft_ui.app.services import load_photo
 from craft_ui.app.state import Services
-from craft_ui.board import Board, Camera, load_board, save_board
+from craft_ui.board import Board, Camera, board_from_dict, load_board, save_board
 from craft_ui.planner import Plan, Pose, Step, difficulty
 
 # A camera looking straight down with the image rotated 90° against the board and
@@ -41,9 +41,27 @@ def _project(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return p[:, :2] / p[:, 2:3]
 
 
+TEST_BOARD = {
+    "schema": "craft_ui.board/1",
+    "name": "gui_test",
+    "grid": {"nx": 30, "ny": 40, "pitch_m": 0.0125},
+    "placement": {"xyz_m": [0.1, -0.24, 0.0], "yaw_deg": 0.0},
+    "cable": {"length_m": 1.5, "radius_m": 0.0025},
+    "fixtures": [
+        {"id": 0, "type": "connector", "hole": [1, 2], "yaw_deg": 90},
+        {"id": 1, "type": "peg", "hole": [20, 15]},
+        {"id": 2, "type": "c_clip", "hole": [12, 29], "yaw_deg": 0},
+        {"id": 3, "type": "u_clip", "hole": [24, 30], "yaw_deg": 45},
+    ],
+    "routes": {"default": "0, -1, +2, 3"},
+}
+"""The tests' own board (a tier-2 route), fixed here so that changes to the shipped
+boards do not move the holes the tests click."""
+
+
 @pytest.fixture
 def board() -> Board:
-    return load_board("demo_tier2")
+    return board_from_dict(TEST_BOARD)
 
 
 @pytest.fixture

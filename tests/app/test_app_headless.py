@@ -312,7 +312,7 @@ def test_save_defaults_keep_shipped_boards_untouched(
 
     monkeypatch.setenv("CRAFT_UI_STATE_DIR", str(tmp_path / "st"))
     shipped = dataclasses.replace(app.state, source_path=resolve_board_path("demo_tier2"))
-    assert default_save_path(shipped) == tmp_path / "st" / "boards" / "demo_tier2" / "board.json"
+    assert default_save_path(shipped) == tmp_path / "st" / "boards" / "gui_test" / "board.json"
     own = dataclasses.replace(app.state, source_path=tmp_path / "mine" / "board.json")
     assert default_save_path(own) == tmp_path / "mine" / "board.json"
 

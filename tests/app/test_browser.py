@@ -202,3 +202,38 @@ def test_photo_upload_switches_to_calibration_and_click_marks_pixel(
         page.close()
         app.close()
         app.server.stop()
+
+
+def test_drag_a_fixture_to_another_hole(app: OperatorApp, page: bt.OfflinePage) -> None:
+    client = only_client(app)
+    top_view(app, client)
+    b = app.state.board
+    p = page.page
+    box = p.locator("canvas").first.bounding_box()
+    vp = {"width": int(box["width"]), "height": int(box["height"])}
+    f1 = b.fixtures.by_id(1)
+    g = b.fixture_geometry[f1.type]
+    x0, y0 = b.grid.xy_of_hole(f1.hole)
+    # Grab the peg's top, drop it three holes further along +x.
+    u0, v0 = bt.project_to_screen(
+        client.camera, b.placement.robot_from_board((x0, y0, g.height_m)), vp
+    )
+    target = (f1.hole[0] + 3, f1.hole[1])
+    x1, y1 = b.grid.xy_of_hole(target)
+    u1, v1 = bt.project_to_screen(
+        client.camera, b.placement.robot_from_board((x1, y1, g.height_m)), vp
+    )
+    p.mouse.move(box["x"] + u0, box["y"] + v0)
+    p.mouse.down()
+    for k in range(1, 11):
+        p.mouse.move(box["x"] + u0 + (u1 - u0) * k / 10, box["y"] + v0 + (v1 - v0) * k / 10)
+        time.sleep(0.05)
+    time.sleep(0.3)
+    p.mouse.up()
+    deadline = time.monotonic() + 10
+    while app.state.board.fixtures.by_id(1).hole == f1.hole and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # The drop lands on the hole under the pointer's ray.
+    got = app.state.board.fixtures.by_id(1).hole
+    assert got == target, (got, target)
+    assert app.state.drag is None

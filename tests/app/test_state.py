@@ -207,3 +207,18 @@ def test_photo_at_other_resolution_rescales_or_drops_calibration(
     assert np.allclose(half.pixel_from_board(xy), cam.pixel_from_board(xy) / 2.0)
     other, note = camera_for_photo(cam, (640, 640))
     assert other is None and note and "calibrate this photo" in note
+
+
+def test_drag_shows_target_and_drops_on_nearest_free_hole(board: Board, services: Services) -> None:
+    s0, _ = initial_state(board, services)
+    x, y = hole_xy(board, 10, 10)
+    s, eff = run(s0, services, st.DragFixture(1, (x + 0.003, y)))
+    assert s.drag == (1, (10, 10)) and s.board == s0.board and not eff
+    s, _ = run(s, services, st.DragFixture(1, (x + 0.003, y), done=True))
+    assert s.drag is None and s.board.fixtures.by_id(1).hole == (10, 10) and len(s.undo) == 1
+    # Onto another fixture's hole, or off the board: refused, nothing moves.
+    taken = hole_xy(board, *board.fixtures.by_id(2).hole)
+    s2, eff = run(s, services, st.DragFixture(1, taken, done=True))
+    assert s2.board == s.board and "Hole taken" in notes(eff)[0].title
+    s3, eff = run(s, services, st.DragFixture(1, None, done=True))
+    assert s3.board == s.board and s3.drag is None and "off the board" in notes(eff)[0].title
