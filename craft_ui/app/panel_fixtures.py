@@ -37,6 +37,10 @@ class FixturesPanel:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Click on the board"):
+            gui.add_markdown(
+                "Click a free hole to place a fixture, a fixture to select it; drag a "
+                "fixture to move it. Ctrl+Z / Ctrl+Shift+Z undo and redo."
+            )
             self.click_action = gui.add_dropdown(
                 "A click on a free hole", tuple(CLICK_ACTIONS), initial_value="place a new fixture"
             )
