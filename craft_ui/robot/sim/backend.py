@@ -3,7 +3,9 @@
 How a step runs:
 
 * The TCP follows a straight line to the step's pose with a minimum-jerk profile whose mean
-  speed is the step's ``speed_m_s``. Every control period (10 ms) one differential-IK step
+  speed is the step's ``speed_m_s``. (A free move, nothing held, interpolates the joints
+  instead when that path keeps the TCP no lower than the move's lower end, and falls back to
+  joint space if the straight line runs into a joint limit.) Every control period (10 ms) one differential-IK step
   (mink, joint and velocity limits) turns the profile's pose into joint targets for the
   arm's position servos (with velocity feed-forward); the arm's simulated TCP carries the
   cage (see :mod:`craft_ui.robot.sim.gripper`).
@@ -72,6 +74,10 @@ JAW_TIME_S = 0.3
 
 DESCENT_SPEED_M_S = 0.05
 """Speed of the last vertical approach of a board-level grasp."""
+
+JOINT_MARGIN = 0.05
+"""A free move keeps its tunnel yaw unless that leaves a joint this close (a fraction of its
+range) to a limit."""
 
 TRACKING_LIMIT_M = 0.02
 """The simulated TCP may lag its command by at most this much before a step fails."""
@@ -469,8 +475,10 @@ class SimBackend:
     def _reachable_yaw(
         self, sc: SimScene, arm: Arm, target: Array, yaws: list[float]
     ) -> tuple[float, Array]:
-        """Of the candidate tunnel yaws, the one whose IK solution keeps the joints furthest
-        from their limits, and that solution; StepFailed when none is reachable."""
+        """The first candidate tunnel yaw whose IK solution keeps every joint at least
+        :data:`JOINT_MARGIN` of its range from its limits (else the one with the most margin),
+        and that solution; StepFailed when none is reachable. Candidates come nearest first,
+        so the tunnel turns half a turn only when the wrist needs it."""
         ik = sc.ik[arm]
         best: tuple[float, float, Array] | None = None
         first_err = None
@@ -482,6 +490,8 @@ class SimBackend:
                 continue
             q = np.asarray(res.q_rad)
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
+            if margin >= JOINT_MARGIN:
+                return yaw, q
             if best is None or margin > best[0]:
                 best = (margin, yaw, q)
         if best is None:
@@ -507,7 +517,7 @@ class SimBackend:
             )
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
-        if not follow:
+        if not follow and self._joint_path_stays_high(sc, arm, q_goal, p0, target):
             self._move_joints(sc, arm, q_goal, target, yaw1, speed)
             return
         ik = sc.ik[arm]
@@ -515,6 +525,12 @@ class SimBackend:
         ik.set_posture(q_goal)
         try:
             self._move_line(sc, arm, p0, target, yaw0, yaw1, speed, follow=follow)
+        except StepFailed:
+            if follow:
+                raise
+            # A free straight line that runs into a limit: finish in joint space instead
+            # (from wherever the line got to, so it no longer sweeps low).
+            self._move_joints(sc, arm, q_goal, target, yaw1, speed)
         finally:
             ik.set_posture(posture)
 
@@ -557,6 +573,19 @@ class SimBackend:
             self._command(sc, arm, target, yaw_now)
             self._tick(sc)
         self._check_tracking(sc, arm)
+
+    def _joint_path_stays_high(
+        self, sc: SimScene, arm: Arm, q_goal: Array, p0: Array, target: Array
+    ) -> bool:
+        """Whether the joint-space path to ``q_goal`` keeps the TCP no lower than the lower end
+        of the move (an open cage sweeping low would drag the cable along)."""
+        q0 = self._q_cmd[arm]
+        floor = min(float(p0[2]), float(target[2])) - 0.005
+        for s in np.linspace(0.0, 1.0, 21)[1:-1]:
+            p, _ = sc.ik[arm].fk(q0 + s * (q_goal - q0))
+            if p[2] < floor:
+                return False
+        return True
 
     def _move_joints(
         self, sc: SimScene, arm: Arm, q_goal: Array, target: Array, yaw: float, speed: float
