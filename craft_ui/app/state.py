@@ -167,6 +167,8 @@ class AppState:
         trace: the cable traced in the photo, when perception is available.
         trace_problem: why the cable could not be traced (the plan then assumes the
             default lay).
+        trace_for: the route's first three fixtures when it was traced (they place the
+            initial grasps).
         undo / redo: previous and undone boards.
         controller: the client id that holds control, or None.
         clients: connected client ids.
@@ -198,6 +200,7 @@ class AppState:
     arm_trajectory: ArmTrajectory | None = None
     trace: CableTrace | None = None
     trace_problem: str | None = None
+    trace_for: tuple[int, ...] | None = None
     undo: tuple[Board, ...] = ()
     redo: tuple[Board, ...] = ()
     controller: int | None = None
@@ -660,7 +663,7 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
                 return Outcome(s)
             t = _with_route_text(s, text)
             # The initial grasps sit between F0, F1 and F2: re-trace only when those change.
-            if t.route is not None and _route_head(t.route) != _route_head(s.route):
+            if t.route is not None and _route_head(t.route) != s.trace_for:
                 t = _with_trace(t, services)
             return Outcome(dataclasses.replace(t, edits=s.edits + 1))
         case RequestPlan():
@@ -1000,14 +1003,14 @@ def _route_head(route: Route | None) -> tuple[int, ...] | None:
 
 
 def _with_trace(s: AppState, services: Services) -> AppState:
+    head = _route_head(s.route)
     if services.trace is None or s.photo is None or s.board.camera is None:
-        return dataclasses.replace(s, trace=None, trace_problem=None)
+        return dataclasses.replace(s, trace=None, trace_problem=None, trace_for=head)
     try:
-        return dataclasses.replace(
-            s, trace=services.trace(s.board, s.photo, s.route), trace_problem=None
-        )
+        trace = services.trace(s.board, s.photo, s.route)
+        return dataclasses.replace(s, trace=trace, trace_problem=None, trace_for=head)
     except CraftError as err:
-        return dataclasses.replace(s, trace=None, trace_problem=str(err))
+        return dataclasses.replace(s, trace=None, trace_problem=str(err), trace_for=head)
 
 
 def _with_calib_points(s: AppState, pts: tuple[CalibPoint, ...]) -> AppState:

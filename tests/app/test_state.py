@@ -9,7 +9,7 @@ import pytest
 
 from craft_ui.app import state as st
 from craft_ui.app.state import AppState, Notice, Services, initial_state, reduce
-from craft_ui.board import Board, FixtureType
+from craft_ui.board import Board, FixtureType, Route
 
 
 def run(s: AppState, services: Services, *intents: st.Intent) -> tuple[AppState, list[st.Effect]]:
@@ -222,3 +222,24 @@ def test_drag_shows_target_and_drops_on_nearest_free_hole(board: Board, services
     assert s2.board == s.board and "Hole taken" in notes(eff)[0].title
     s3, eff = run(s, services, st.DragFixture(1, None, done=True))
     assert s3.board == s.board and s3.drag is None and "off the board" in notes(eff)[0].title
+
+
+def test_retrace_only_when_the_first_fixtures_of_the_route_change(photo_board: Board) -> None:
+    from craft_ui.app.services import load_photo
+
+    calls: list[str] = []
+
+    def tracer(board: Board, photo: st.Photo, route: Route | None) -> st.CableTrace:
+        calls.append(str(route))
+        return st.CableTrace("complete", ((0.0, 0.0), (0.1, 0.0)))
+
+    from tests.app.conftest import line_plan
+
+    services = Services(plan=line_plan, load_photo=load_photo, trace=tracer)
+    s, _ = initial_state(photo_board, services)
+    assert len(calls) == 1
+    s, _ = run(s, services, st.SetRouteText("0, -1, +2, 3,"), st.SetRouteText("0, -1, +2, 3"))
+    s, _ = run(s, services, st.SetRouteText("0, -1, +2"))
+    assert len(calls) == 1  # F0, F1, F2 unchanged: the trace still holds
+    s, _ = run(s, services, st.SetRouteText("0, +2, -1"))
+    assert len(calls) == 2 and s.trace is not None
