@@ -25,8 +25,9 @@ Readings the paper leaves open, decided here:
 * U/Y-clip yaw φ is a slot axis, defined modulo 180°: of φ and φ + 180° we use the one for
   which eq. 6 puts the leader on the far side of the clip from P_i (otherwise the cable would
   double back through the slot). The grippers' yaw in the primitive is the fixture's φ.
-* The two grippers' final ω·h descent into a U/Y-clip is written as two consecutive steps
-  (leader, then follower): a Step is one arm's command.
+* The two grippers' final ω·h descent into a U/Y-clip alternates between them in
+  ``insert_stages`` stages (leader, follower, leader, …): a Step is one arm's command, and
+  alternating short stages keeps the span over the slot level, as a joint descent would.
 """
 
 from __future__ import annotations
@@ -328,8 +329,16 @@ class _Craft:
         # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
         w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s)
-        w.add(lead, "insert", "move", *G2, z2 - p.omega * h, phi, p.insert_speed_m_s)
-        w.add(follow, "insert", "move", *Gt4, z2 - p.omega * h, phi, p.insert_speed_m_s)
+        # DEVIATION (simultaneous descent): the paper lowers both grippers together; a Step
+        # is one arm's command, so the ω·h descent alternates leader and follower in
+        # ``insert_stages`` equal stages. The cable over the slot then never tilts by more
+        # than ω·h / insert_stages, and stays over the slot instead of being dragged across
+        # a wall by the gripper that went down first.
+        n = int(p.insert_stages)
+        for q in range(1, n + 1):
+            z = Z0_M + p.omega * h * (n - q) / n  # exactly z0 at the last stage
+            w.add(lead, "insert", "move", *G2, z, phi, p.insert_speed_m_s)
+            w.add(follow, "insert", "move", *Gt4, z, phi, p.insert_speed_m_s)
         w.release(follow, "Gt4")
 
     def _follower_grasp(

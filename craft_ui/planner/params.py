@@ -58,6 +58,8 @@ class PlannerParams:
         speed_m_s: Cartesian speed of routing moves.
         approach_speed_m_s: speed of free moves (no cable load, e.g. to a grasp).
         insert_speed_m_s: speed of the final ω·h descent into a U/Y-clip.
+        insert_stages: the two grippers' ω·h descent into a U/Y-clip alternates between
+            them in this many equal stages (a Step moves one arm; the paper moves both).
         swap_turn_deg: the path turning after F1 above which a hand swap is triggered.
         side_band_m: how far across the robot's mid-plane (robot y = 0) a fixture may lie
             and still be worked by the other side's arm; beyond it the arm of that side leads
@@ -78,6 +80,7 @@ class PlannerParams:
     speed_m_s: float = 0.1
     approach_speed_m_s: float = 0.15
     insert_speed_m_s: float = 0.03
+    insert_stages: int = 3
     swap_turn_deg: float = 90.0
     side_band_m: float = 0.05
 
@@ -88,6 +91,8 @@ class PlannerParams:
                 raise ParamError(f"{name} must be a number, not {type(value).__name__}")
             if not rng.contains(float(value)):
                 raise ParamError(f"{name} = {value:g} is out of range; valid range {rng}")
+        if not float(self.insert_stages).is_integer():
+            raise ParamError(f"insert_stages = {self.insert_stages:g} must be a whole number")
 
     def with_(self, **changes: Any) -> PlannerParams:
         """A validated copy with some parameters changed.
@@ -117,6 +122,7 @@ PARAM_RANGES: dict[str, ParamRange] = {
     "speed_m_s": ParamRange(0.0, 0.5, open_high=False),
     "approach_speed_m_s": ParamRange(0.0, 0.5, open_high=False),
     "insert_speed_m_s": ParamRange(0.0, 0.5, open_high=False),
+    "insert_stages": ParamRange(1.0, 10.0, open_low=False, open_high=False),
     "swap_turn_deg": ParamRange(0.0, 360.0, open_high=False),
     "side_band_m": ParamRange(0.0, 1.0, open_low=False, open_high=False),
 }

@@ -204,10 +204,12 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     assert float(np.dot(pos(g2) - Pc, Pc - P_i)) > 0.0
     assert pos(gt4) == pytest.approx(2 * Pc - pos(g2))
     assert g2.pose.z_m == pytest.approx(P.omega * 0.022) == gt4.pose.z_m
-    # Both descend ω·h into the clip.
-    assert sorted(t.arm for t in inserts) == sorted([lead, gt4.arm]) and lead != gt4.arm
-    for t in inserts:
+    # Both descend ω·h into the clip, alternating in equal stages, each ending at the board.
+    assert lead != gt4.arm
+    assert [t.arm for t in inserts] == [lead, gt4.arm] * P.insert_stages
+    for t in inserts[-2:]:
         assert t.pose.z_m == pytest.approx(0.0)
+    for t in inserts:
         assert t.speed_m_s == P.insert_speed_m_s
     # The clip's yaw φ on every step at the clip (G2, G̃4, the insertion), modulo 180°.
     for t in [g2, gt4, *inserts]:
@@ -222,6 +224,35 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     assert take.pose.yaw_deg == pytest.approx(10.0)
     # Its height is the cable's on the segment P_i (z0) → G2 (ωh).
     assert 0.0 < take.pose.z_m < g2.pose.z_m
+
+
+@pytest.mark.parametrize("stages", [1, 2, 3, 5])
+def test_clip_descent_alternates_in_stages(stages: int) -> None:
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "peg", (10, 20), None), (2, "u_clip", (20, 20), 0.0)]
+    )
+    params = P.with_(insert_stages=stages)
+    steps = item_steps(plan_of(board, "0, +1, 2", params), 2, "bimanual")
+    g2 = next(t for t in steps if t.phase == "G2")
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    inserts = [t for t in steps if t.phase == "insert"]
+    assert [t.arm for t in inserts] == [g2.arm, gt4.arm] * stages
+    # Leader and follower at the same height after every pair of stages: the span over the
+    # slot never tilts by more than one stage, ω·h / stages.
+    z2 = g2.pose.z_m
+    for q in range(stages):
+        lead_t, follow_t = inserts[2 * q], inserts[2 * q + 1]
+        assert lead_t.pose.z_m == pytest.approx(z2 * (1 - (q + 1) / stages), abs=1e-12)
+        assert follow_t.pose.z_m == pytest.approx(lead_t.pose.z_m, abs=1e-12)
+        assert pos(lead_t) == pytest.approx(pos(g2)) and pos(follow_t) == pytest.approx(pos(gt4))
+    assert inserts[-1].pose.z_m == pytest.approx(0.0)
+
+
+def test_insert_stages_must_be_whole() -> None:
+    with pytest.raises(ParamError, match="whole number"):
+        P.with_(insert_stages=2.5)
+    with pytest.raises(ParamError, match="out of range"):
+        P.with_(insert_stages=0)
 
 
 def test_default_selector_predicts_on_segment() -> None:

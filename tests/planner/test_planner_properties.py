@@ -119,8 +119,9 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
         if f.type.bimanual:
             at_clip = [s for s in steps if s.phase in ("G2", "Gt4", "insert")]
             inserts = [s for s in at_clip if s.phase == "insert"]
-            assert len(inserts) == 2 and {s.arm for s in inserts} == {"left", "right"}
-            assert all(s.pose.z_m == 0.0 for s in inserts)
+            assert len(inserts) == 2 * params.insert_stages
+            assert {s.arm for s in inserts} == {"left", "right"}
+            assert all(s.pose.z_m == 0.0 for s in inserts[-2:])
             for s in at_clip:
                 assert math.isclose(math.cos(s.pose.yaw_rad - f.yaw_rad) ** 2, 1.0, abs_tol=1e-9)
 
