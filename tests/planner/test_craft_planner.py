@@ -502,7 +502,7 @@ def test_cable_too_short() -> None:
         {"omega": math.nan},
     ],
 )
-def test_out_of_range_parameters_are_refused(changes: dict[str, float]) -> None:
+def test_out_of_range_parameters_are_refused(changes: dict[str, Any]) -> None:
     with pytest.raises(ParamError, match=next(iter(changes))):
         PlannerParams(**changes)
 
