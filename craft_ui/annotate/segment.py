@@ -4,7 +4,8 @@
    resolution, wider than the cable), so a lighting gradient or vignette does not move
    the threshold.
 2. Otsu's threshold on the normalised image inside the region of interest, kept within a
-   sane band (the cable is much darker than the plate).
+   sane band (the cable is much darker than the plate), with hysteresis: pixels halfway
+   between the threshold and the plate's level count where they touch a dark pixel.
 3. Clean-up: a small opening and closing (noise, highlight gaps), then suppression by
    shape: blobs fatter than the cable (a tool, a shadowed fixture) are opened away with a
    disk wider than the cable, and blobs too small to be a cable piece (holes) are dropped.
@@ -108,6 +109,18 @@ def threshold_value(norm: npt.NDArray[np.float32], roi: Mask | None) -> float:
     return float(np.clip(t / 160.0, *_THRESHOLD_BAND))
 
 
+def _hysteresis(norm: npt.NDArray[np.float32], strong: float, weak: float) -> Mask:
+    """Pixels darker than ``weak`` that touch (8-connected) a pixel darker than ``strong``: a
+    thin or light cable whose edge pixels mix with the plate stays in one piece."""
+    weak_mask = (norm < weak).astype(np.uint8)
+    n, labels = cv2.connectedComponents(weak_mask, connectivity=8)
+    lab = np.asarray(labels, dtype=np.intp)
+    has_strong = np.zeros(n, dtype=bool)
+    has_strong[np.unique(lab[norm < strong])] = True
+    has_strong[0] = False
+    return np.where(has_strong[lab], 255, 0).astype(np.uint8)
+
+
 def _separate_holes(
     norm: npt.NDArray[np.float32], mask: Mask, holes: Mask, cable_width_px: float
 ) -> None:
@@ -154,7 +167,7 @@ def cable_mask(
     gray = to_gray(image)
     norm = normalised_gray(gray, cable_width_px)
     t = threshold_value(norm, roi)
-    mask = (norm < t).astype(np.uint8) * 255
+    mask = _hysteresis(norm, t, t + 0.3 * (1.0 - t))
     if roi is not None:
         mask &= roi
     if holes is not None:

@@ -12,6 +12,7 @@ import pytest
 
 from craft_ui.board import Board, save_board
 from craft_ui.cli import main
+from craft_ui.geometry import resample
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -142,3 +143,42 @@ def test_render_bad_inputs(
         capsys,
         "straight-down",
     )
+
+
+def test_mujoco_engine_round_trip(
+    board_file: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The simulator's own render (an independent renderer) traces too."""
+    pytest.importorskip("craft_ui.robot.sim")  # selects headless EGL before MuJoCo loads
+    png = tmp_path / "mj.png"
+    rc, out, err = _run(
+        [
+            "render",
+            board_file,
+            "-o",
+            str(png),
+            "--engine",
+            "mujoco",
+            "--width",
+            "960",
+            "--height",
+            "540",
+            "--json",
+        ],
+        capsys,
+    )
+    if rc == 2 and "offscreen rendering failed" in err:
+        pytest.skip("no offscreen OpenGL on this machine")
+    assert rc == 0, err
+    assert json.loads(out)["engine"] == "mujoco"
+    rc, out, err = _run(["trace", board_file, "--image", str(png), "--json"], capsys)
+    assert rc == 0, err
+    d = json.loads(out)
+    truth = json.loads(png.with_name("mj.truth.json").read_text())
+    line = np.asarray(truth["centreline_board_m"])
+    got = np.asarray(d["points_board_m"])
+    assert len(got) > 100
+    # Wherever the trace runs, it runs on the simulated cable.
+    dense = resample(line, 0.001)
+    dist = np.min(np.linalg.norm(got[::5, None, :] - dense[None, :, :], axis=2), axis=1)
+    assert np.median(dist) < 0.002
