@@ -3,24 +3,26 @@
 How a step runs:
 
 * The TCP follows a straight line to the step's pose with a minimum-jerk profile whose mean
-  speed is the step's ``speed_m_s``. (A free move, nothing held, interpolates the joints
-  instead when that path keeps the TCP no lower than the move's lower end, and falls back to
-  joint space if the straight line runs into a joint limit.) Every control period (10 ms) one differential-IK step
+  speed is the step's ``speed_m_s``. Every control period (10 ms) one differential-IK step
   (mink, joint and velocity limits) turns the profile's pose into joint targets for the
   arm's position servos (with velocity feed-forward); the arm's simulated TCP carries the
-  cage (see :mod:`craft_ui.robot.sim.gripper`).
+  cage (see :mod:`craft_ui.robot.sim.gripper`). A free move (nothing held) interpolates the
+  joints instead when that keeps the TCP no lower than the move's lower end, and finishes in
+  joint space if its straight line runs into a joint limit.
 * Before any motion the target is solved for reachability on the robot-only model; a target
   out of reach fails the step with a clear text and nothing moves.
 * While a gripper holds the cable (``cage`` or ``grip``), its tunnel turns with the cable: the
   yaw follows the direction from the routed cable, 6 cm back toward F0, to the cage (a
   U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b).
-  Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π
-  nearest the current one, sparing the wrist).
+  Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π,
+  nearest the current one unless the wrist needs the half turn).
 * ``cage``/``grip`` with open jaws close around the cable: the cage is centred over the
   nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
   makes), aligned with it, lowered over it (on the board: until its jaw is just under the
-  board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the cage. ``release`` opens (and unpins) where the
-  gripper is, then moves to the pose. ``move`` and ``slide`` only move.
+  board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the
+  cage. An open gripper sent down to the board is coming to take the cable, so it comes down
+  over the cable the same way. ``release`` opens (and unpins) where the gripper is, then
+  moves to the pose. ``move`` and ``slide`` only move.
 * A gripper that should hold the cable but has none inside its tunnel fails the step
   ("dropped the cable"); this is checked during and after every motion.
 * After a step with ``completes_item`` the item's routed check
@@ -379,8 +381,16 @@ class SimBackend:
         # The cable may have moved while the gripper came: look again before going down.
         target, yaw = self._grasp_point(sc, target, yaw)
         above = np.array([target[0], target[1], target[2] + 0.03])
-        self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False)
-        self._move(sc, arm, target, yaw, min(step.speed_m_s, DESCENT_SPEED_M_S), follow=False)
+        self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False, allow_flip=False)
+        self._move(
+            sc,
+            arm,
+            target,
+            yaw,
+            min(step.speed_m_s, DESCENT_SPEED_M_S),
+            follow=False,
+            allow_flip=False,
+        )
 
     def _grasp_point(self, sc: SimScene, target: Array, yaw: float) -> tuple[Array, float]:
         """Where to centre an open cage to capture the cable near ``target``, and its yaw."""
@@ -504,17 +514,27 @@ class SimBackend:
         return best[1], best[2]
 
     def _move(
-        self, sc: SimScene, arm: Arm, target: Array, yaw: float, speed: float, *, follow: bool
+        self,
+        sc: SimScene,
+        arm: Arm,
+        target: Array,
+        yaw: float,
+        speed: float,
+        *,
+        follow: bool,
+        allow_flip: bool = True,
     ) -> None:
+        """Move an arm's TCP to ``target``; ``follow``: the tunnel turns with the held cable;
+        ``allow_flip``: a free move may turn the tunnel half a turn if the wrist needs it (not
+        next to the cable, where the swing would sweep it away)."""
         p0 = self._cmd_pos[arm].copy()
         yaw0 = self._cmd_yaw[arm]
         if follow:
             yaw1, q_goal = self._reachable_yaw(sc, arm, target, [yaw0])
         else:
             near = nearest_equivalent_yaw(yaw, yaw0)
-            yaw1, q_goal = self._reachable_yaw(
-                sc, arm, target, [near, near - math.pi, near + math.pi]
-            )
+            candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
+            yaw1, q_goal = self._reachable_yaw(sc, arm, target, candidates)
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
         if not follow and self._joint_path_stays_high(sc, arm, q_goal, p0, target):
@@ -600,7 +620,7 @@ class SimBackend:
         # The minimum-jerk peak speed is 1.875 times the mean.
         t_joint = float(np.max(1.875 * np.abs(q_goal - q0) / vmax))
         n = max(math.ceil(max(dist / speed, t_joint, dt) / dt), 1)
-        lead = 120.0 / 3000.0
+        lead = yumi.SERVO_KV / yumi.SERVO_KP
         for k in range(1, n + 1):
             q_prev = self._q_cmd[arm]
             q = q0 + min_jerk(k / n) * (q_goal - q0)
@@ -626,7 +646,7 @@ class SimBackend:
         self._cmd_pos[arm] = p.copy()
         self._cmd_yaw[arm] = yaw
         qd = (q - q_prev) / dt
-        lead = 120.0 / 3000.0  # kv / kp of the servos: velocity feed-forward
+        lead = yumi.SERVO_KV / yumi.SERVO_KP  # velocity feed-forward
         with sc.lock:
             sc.data.ctrl[sc.arm_act[arm]] = q + lead * qd
 

@@ -170,6 +170,19 @@ def _fixture_xml(f: Fixture, g: FixtureGeometry, xy: Array, friction: float, sol
                 f'<geom name="{name}_wall_{side}" type="box" size="{hl} {w / 2} {h / 2}" '
                 f'pos="0 {sy * off} {h / 2}" {col} rgba="{rgba}"/>'
             )
+        # A flared mouth on top of the walls (45°, 5 mm): the cable held by two cages has a
+        # few millimetres of play across the 6.5 mm slot, and the lips funnel it in.
+        lip = 0.005
+        lt = 0.0015
+        for side, sy in (("a", 1.0), ("b", -1.0)):
+            r = math.pi / 4.0
+            cy = sy * (g.slot_width_m / 2.0 + lip / 2.0 * math.sin(r) + lt / 2.0)
+            cz = h + lip / 2.0 * math.cos(r)
+            q = _fmt([math.cos(sy * r / 2.0), -math.sin(sy * r / 2.0), 0.0, 0.0])
+            out.append(
+                f'<geom name="{name}_lip_{side}" type="box" size="{hl} {lt / 2} {lip / 2}" '
+                f'pos="0 {cy} {cz}" quat="{q}" {col} rgba="{rgba}"/>'
+            )
         if f.type is FixtureType.Y_CLIP:
             # Flared entry on the -x end: two walls opening 30° outward, so a cable lowered a
             # little off the axis is funnelled into the slot.

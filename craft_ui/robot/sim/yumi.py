@@ -74,6 +74,12 @@ JOINT_VELOCITY_LIMITS_RAD_S: tuple[float, ...] = (
 )
 """Velocity limit of each joint, physical order."""
 
+SERVO_KP = 3000.0
+"""Position gain of every arm joint's servo, N·m/rad."""
+
+SERVO_KV = 120.0
+"""Damping gain of every arm joint's servo, N·m·s/rad."""
+
 _HOME_BY_ABB_NUMBER_DEG = (0.0, -130.0, 30.0, 0.0, 40.0, 0.0)  # joints 1..6; joint 7 = ∓135
 
 
@@ -83,14 +89,6 @@ def abb_home_rad(arm: Arm) -> tuple[float, ...]:
     j1, j2, j3, j4, j5, j6 = _HOME_BY_ABB_NUMBER_DEG
     j7 = -135.0 if arm == "right" else 135.0
     return tuple(math.radians(v) for v in (j1, j2, j7, j3, j4, j5, j6))
-
-
-WORK_HOME_RAD: dict[Arm, tuple[float, ...]] = {
-    # A tool-down posture above the board (found by IK from the ABB home and kept here so
-    # the simulation starts, and the posture task pulls, toward an elbow-out configuration).
-    "right": (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    "left": (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-}
 
 
 def quat_wxyz_from_rpy(rpy: tuple[float, float, float]) -> npt.NDArray[np.float64]:
@@ -110,7 +108,6 @@ class YumiMjcf:
     Attributes:
         worldbody: the robot body tree (goes inside ``<worldbody>``).
         actuator: position servos of the arm joints (inside ``<actuator>``).
-        contact: contact excludes (inside ``<contact>``), empty when nothing collides.
         arms: the arms included.
     """
 
@@ -134,8 +131,8 @@ def yumi_mjcf(
     base_pos: npt.ArrayLike = (0.0, 0.0, 0.0),
     base_yaw_rad: float = 0.0,
     arms: tuple[Arm, ...] = ("right", "left"),
-    kp: float = 3000.0,
-    kv: float = 120.0,
+    kp: float = SERVO_KP,
+    kv: float = SERVO_KV,
     prefix_torso: bool = True,
 ) -> YumiMjcf:
     """Build the robot's MJCF.
