@@ -4,8 +4,8 @@ Renders synthetic overhead images of the ready-made boards with varied cable lay
 and conditions (camera tilt, lighting gradient, noise, blur, a distractor), traces each one
 and compares against the renderer's ground truth:
 
-- coverage: the fraction of the true cable length that the trace follows (a true point
-  counts when the trace passes within ``--tol-mm`` of it);
+- coverage: the fraction of the true cable length in view that the trace follows (a true
+  point counts when the trace passes within ``--tol-mm`` of it);
 - initial grasp error: distance between each traced grasp (G_F, G_L at their arc lengths
   along the trace) and the true grasp at the same arc length along the true cable, mm;
 - follower grasp (BFS + RANSAC) error: distance from the chosen grasp to the true
@@ -112,6 +112,7 @@ def score_image(
     tol_m: float,
     save_dir: Path | None,
     engine: str = "opencv",
+    repeat: int = 3,
 ) -> ImageScore:
     rendering = (
         render_with_simulator(board, options)
@@ -120,14 +121,26 @@ def score_image(
     )
     truth = rendering.truth
     cam = truth.camera
+    # The fastest of a few repeats: the machine is shared, and a repeat that lost the CPU to
+    # another process says nothing about the tracer.
     t0, c0 = time.perf_counter(), time.process_time()
     result = trace_cable(rendering.image_rgb, board, cam)
     trace_s, trace_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    for _ in range(repeat - 1):
+        t0, c0 = time.perf_counter(), time.process_time()
+        trace_cable(rendering.image_rgb, board, cam)
+        trace_s = min(trace_s, time.perf_counter() - t0)
+        trace_cpu_s = min(trace_cpu_s, time.process_time() - c0)
 
     true_line = truth.centreline_board_m
     samples = resample(true_line, 0.002)
-    covered = _distance_to_polyline(samples, result.points_board_m) <= tol_m
-    coverage = float(np.mean(covered))
+    # Only the cable the camera sees can be traced (the simulator's camera frames the hole
+    # pattern, and a lay may wander past it); the OpenCV engine's camera sees it all.
+    w, h = truth.image_size_px
+    uv = cam.pixel_from_board(samples)
+    in_view = np.all((uv >= 2.0) & (uv <= np.array([w - 3.0, h - 3.0])), axis=1)
+    covered = _distance_to_polyline(samples[in_view], result.points_board_m) <= tol_m
+    coverage = float(np.mean(covered)) if len(covered) else 0.0
 
     errors = []
     s_f, s_l = grasp_arcs_m(board)
@@ -146,9 +159,16 @@ def score_image(
     rng = np.random.default_rng(options.seed)
     total = float(arc_lengths(true_line)[-1])
     f_err, f_yaw, sel_times = [], [], []
-    for _ in range(3):
+    queries = 0
+    for _ in range(50):
+        if queries == 3:
+            break
         s = float(rng.uniform(0.1, total - 0.1))
         p, t = point_at_arc(true_line, s)
+        u, v = cam.pixel_from_board(p)
+        if not (30.0 <= u <= w - 30.0 and 30.0 <= v <= h - 30.0):
+            continue
+        queries += 1
         n = np.array([-t[1], t[0]]) * float(rng.choice([-1.0, 1.0]))
         p_l = p + n * float(rng.uniform(0.004, 0.012))
         t1 = time.perf_counter()
@@ -189,6 +209,7 @@ def run(
     tol_m: float,
     save_dir: Path | None,
     engine: str = "opencv",
+    repeat: int = 3,
 ) -> list[ImageScore]:
     scores = []
     usable = list(boards)
@@ -203,7 +224,9 @@ def run(
             )  # the simulator's camera looks straight down
         opt = RenderOptions(seed=i, width_px=width, height_px=height, **cond)  # type: ignore[arg-type]
         try:
-            scores.append(score_image(board.with_(camera=None), opt, tol_m, save_dir, engine))
+            scores.append(
+                score_image(board.with_(camera=None), opt, tol_m, save_dir, engine, repeat)
+            )
         except CraftError as err:
             # Typically the board is too crowded for a random lay of its cable with this seed;
             # a board that fails three seeds in a row is dropped.
@@ -300,6 +323,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="opencv",
         help="renderer of the test images (mujoco: the simulator's scene, straight down)",
     )
+    p.add_argument(
+        "--repeat", type=int, default=3, help="trace each image this many times; the fastest counts"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--verbose", action="store_true", help="one line per image on stderr")
     args = p.parse_args(argv)
@@ -313,6 +339,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.tol_mm / 1000.0,
         Path(args.save_failures) if args.save_failures else None,
         args.engine,
+        args.repeat,
     )
     if args.verbose:
         for s in scores:
@@ -342,7 +369,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"yaw mean {summ.follower_yaw_error_mean_deg:.1f}°  worst {summ.follower_yaw_error_max_deg:.1f}°"
     )
     print(
-        f"  time per image: trace median {summ.trace_ms_median:.1f} ms wall, {summ.trace_cpu_ms_median:.1f} ms CPU "
+        f"  time per image (fastest of {args.repeat}): trace median {summ.trace_ms_median:.1f} ms wall, {summ.trace_cpu_ms_median:.1f} ms CPU "
         f"(target ≤ 50 ms); follower grasp {summ.select_ms_median:.2f} ms per query"
     )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
