@@ -13,6 +13,7 @@ import numpy as np
 
 from craft_ui.annotate.errors import ImageError, RenderError
 from craft_ui.annotate.render import (
+    SIM_LAY_MARGINS_M,
     Rendering,
     RenderOptions,
     RenderTruth,
@@ -84,7 +85,7 @@ def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
     rendering = (
         render_with_simulator(board, options)
         if engine == "mujoco"
-        else render_overhead(board, options)
+        else render_overhead(board, options, lay_margins_m=SIM_LAY_MARGINS_M)
     )
     image_path, truth_path = write_rendering(rendering, Path(args.output))
     truth = rendering.truth

@@ -461,6 +461,26 @@ def apply_imaging(
     return np.clip(out + 0.5, 0, 255).astype(np.uint8)
 
 
+SIM_LAY_MARGINS_M = (0.06, 0.12, 0.2)
+"""The simulator's lay margins: a long cable on a crowded board that does not fit within
+6 cm of the hole pattern spills further onto the table."""
+
+
+def seeded_lay(board: Board, seed: int, margins_m: tuple[float, ...] = (0.06,)) -> Array:
+    """``random_cable_lay(board, seed)``, with wider margins tried in turn if it does not fit.
+
+    Raises:
+        RenderError: no lay fits within any of the margins.
+    """
+    last = ""
+    for margin in margins_m:
+        try:
+            return random_cable_lay(board, seed, margin_m=margin)
+        except ValueError as err:
+            last = str(err)
+    raise RenderError(f"{last}; use a larger board or a shorter cable")
+
+
 def smooth_lay(lay_m: npt.ArrayLike, spacing_m: float = 0.002) -> Array:
     """A lay polyline as the smooth curve a real cable takes through its vertices: a cubic
     spline in arc length, sampled every ``spacing_m`` (both ends kept)."""
@@ -482,6 +502,7 @@ def render_overhead(
     camera: Camera | None = None,
     centreline_board_m: npt.ArrayLike | None = None,
     draw_cable: bool = True,
+    lay_margins_m: tuple[float, ...] = (0.06,),
 ) -> Rendering:
     """Render a synthetic overhead image of ``board``.
 
@@ -493,7 +514,10 @@ def render_overhead(
         centreline_board_m: draw this cable centreline (metres, from F0's exit) instead of
             ``random_cable_lay(board, seed)``; e.g. a simulated cable state or a test case.
         draw_cable: False draws the board without its cable (the truth centreline is then
-            empty), e.g. for a board too crowded for a random lay.
+            empty).
+        lay_margins_m: how far past the hole pattern the random lay may wander, tried in
+            turn until one fits (:data:`SIM_LAY_MARGINS_M` lets a long cable on a crowded
+            board spill onto the table, as the simulator does).
 
     Raises:
         RenderError: bad options, or no lay of the cable fits the board.
@@ -507,10 +531,7 @@ def render_overhead(
     if not draw_cable:
         cable = np.zeros((0, 2))
     elif centreline_board_m is None:
-        try:
-            cable = smooth_lay(random_cable_lay(board, opt.seed))
-        except ValueError as err:
-            raise RenderError(f"{err}; use a larger board or a shorter cable") from None
+        cable = smooth_lay(seeded_lay(board, opt.seed, lay_margins_m))
     else:
         cable = np.asarray(centreline_board_m, dtype=float)
         if (
