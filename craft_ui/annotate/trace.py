@@ -3,12 +3,14 @@ the initial grasp points (the paper's IV-B.1).
 
 Pipeline: segment the cable (:mod:`craft_ui.annotate.segment`; fixtures and everything off
 the plate masked out from the board file and the camera), thin the mask to a skeleton,
-build its pixel graph, prune spurs shorter than a cable width, merge junction pairs that
-are one crossing, then walk from the skeleton end next to F0's cable exit. At a junction
-the walk takes the continuation that bends least (the mBEST idea); a gap (occlusion, a
-thresholding dropout) is bridged when a loose end lies ahead within ``gap_m``. The path is
-smoothed, mapped to the board frame through the camera homography and resampled by arc
-length.
+build its pixel graph, prune spurs shorter than two cable widths, merge junction pairs
+that are one crossing, then walk from the skeleton end next to F0's cable exit. At a
+junction the walk takes the continuation that bends least (the mBEST idea); a gap (a
+thresholding dropout) is bridged when a loose end lies ahead within ``gap_m``, and a
+stretch hidden under a fixture (or behind its top, seen at an angle) when a loose end
+comes out at the same fixture within 2.5 · ``gap_m``. The path is smoothed (staircase in
+pixels, then a cubic Savitzky–Golay fit on the board), mapped to the board frame through
+the camera homography and resampled by arc length.
 
 Status: ``complete`` when the traced length reaches the cable's length (within the
 tolerance), ``lost`` when the walk ended early (``lost_at_m`` says where), ``ambiguous``
