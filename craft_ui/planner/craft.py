@@ -379,6 +379,11 @@ class _Craft:
         """The leader pulls the cable out by ``swap_pull_m`` away from the fixture it just
         routed, the follower takes it as in step (c), the leader lets go; roles swap.
 
+        The pull runs along the cable as it leaves the fixture (from the wrap's tangent point
+        through the leader), so the cable slides straight through the leader's cage. Pulled
+        radially from the fixture's centre instead, the cage dragged the departing cable
+        sideways and lost it in simulation (tier3_loop after F2's 266° wrap, tier2_zigzag).
+
         DEVIATION (reach): a pull that would leave the envelope is shortened (to 3/4, 1/2,
         1/4 of it, or none at all).
         """
@@ -387,9 +392,8 @@ class _Craft:
         lead = w.lead
         pose = w.pose[lead]
         assert pose is not None
-        C = done.xy
         L = (pose.x_m, pose.y_m)
-        out = unit_from(C, L)
+        out = unit_from(self._departure(done, L), L)
         for frac in (1.0, 0.75, 0.5, 0.25, 0.0):  # at 0 it is L, already in reach
             L2 = along(L, out, frac * p.swap_pull_m)
             if w.in_reach(L2[0], L2[1], pose.z_m):

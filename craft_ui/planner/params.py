@@ -64,7 +64,9 @@ class PlannerParams:
         side_band_m: how far across the robot's mid-plane (robot y = 0) a fixture may lie
             and still be worked by the other side's arm; beyond it the arm of that side leads
             (a hand swap is added before it, and a turn or loop swap that would hand the cable
-            to the far arm is skipped). Each arm reaches only ~0.12–0.24 m past the mid-plane.
+            to the far arm is skipped). Each arm reaches only ~0.12–0.24 m past the mid-plane;
+            0.11 m lets the paper's swap stand on tier3_loop, whose F3 lies 0.10 m past it
+            (0.05 skipped that swap and the right wrist ran into its limits on F3's wrap).
     """
 
     lam: float = 0.5
@@ -82,7 +84,7 @@ class PlannerParams:
     insert_speed_m_s: float = 0.03
     insert_stages: int = 3
     swap_turn_deg: float = 90.0
-    side_band_m: float = 0.05
+    side_band_m: float = 0.11
 
     def __post_init__(self) -> None:
         for name, rng in PARAM_RANGES.items():

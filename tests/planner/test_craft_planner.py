@@ -341,6 +341,12 @@ def test_loop_triggers_exactly_one_swap_at_its_half() -> None:
     before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
     assert np.linalg.norm(pos(pull) - pos(before)) == pytest.approx(P.swap_pull_m)
     assert np.linalg.norm(pos(pull) - C) > np.linalg.norm(pos(before) - C)
+    # The pull runs along the cable as it leaves the peg, not radially from the peg's centre:
+    # its line is tangent to the wrap circle, with the peg on its right.
+    u = (pos(pull) - pos(before)) / P.swap_pull_m
+    to_c = C - pos(before)
+    assert u[0] * to_c[1] - u[1] * to_c[0] == pytest.approx(-rho)
+    assert float(np.dot(u, to_c)) < 0.0
 
 
 def test_two_loops_two_swaps_and_gentle_routes_none() -> None:
@@ -408,6 +414,23 @@ def test_swap_to_the_wrong_side_is_skipped() -> None:
     assert swaps_of(plan_of(board, "0, +1, +2, +3", PlannerParams(side_band_m=1.0))) == [3]
 
 
+def test_fixture_a_decimetre_past_the_mid_plane_is_within_the_band() -> None:
+    # F3 at robot y = −0.1025 m, within the default band: either arm may lead there, so the
+    # paper's sharp-turn swap after F2 stands (the other arm reaches it in simulation).
+    board = make_board(
+        [
+            (0, "connector", (2, 8), 0.0),
+            (1, "peg", (10, 8), None),
+            (2, "peg", (22, 8), None),
+            (3, "peg", (14, 12), None),
+        ]
+    )
+    assert P.side_band_m > 0.1025
+    plan = plan_of(board, "0, +1, +2, +3")
+    assert swaps_of(plan) == [3]
+    assert leader_of(plan, 2) == "right" != leader_of(plan, 3)
+
+
 # --------------------------------------------------------------------------------------
 # Reach
 
@@ -441,21 +464,23 @@ def test_overshoot_is_shortened_to_stay_in_reach() -> None:
 
 
 def test_hand_swap_pull_is_shortened_to_stay_in_reach() -> None:
+    # A sharp clockwise turn at F2 (a swap after it); the pull heads along the departing
+    # cable towards F3 and, at 0.3 m, would run past the envelope's near edge (robot x 0.08).
     board = make_board(
         [
             (0, "connector", (2, 20), 0.0),
             (1, "peg", (10, 20), None),
-            (2, "peg", (28, 35), None),  # near the +x, +y corner; the cable then doubles back
-            (3, "peg", (29, 38), None),
+            (2, "peg", (22, 20), None),
+            (3, "peg", (14, 17), None),
+            (4, "peg", (6, 17), None),
         ]
     )
-    ws = Workspace(x_m=(0.08, 0.15 + 0.3625 + 0.02), y_m=(-0.26, -0.24 + 0.4875 + 0.02))
-    board = dataclasses.replace(board, workspace=ws)
-    plan = plan_of(board, "0, +1, +2, +3", PlannerParams(side_band_m=1.0))
+    params = PlannerParams(swap_pull_m=0.3)
+    plan = plan_of(board, "0, +1, +2, +3, +4", params)
     assert any("fixture 2" in n and "pull shortened" in n for n in plan.notes)
     pull = next(t for t in plan.steps if t.phase == "pull")
     before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
-    assert 0.0 < np.linalg.norm(pos(pull) - pos(before)) < P.swap_pull_m
+    assert 0.0 < np.linalg.norm(pos(pull) - pos(before)) < params.swap_pull_m
     assert all(board.in_reach(t.pose.xyz) for t in plan.steps)
 
 
