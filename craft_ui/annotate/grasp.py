@@ -12,9 +12,10 @@ fitted to the skeleton pixels in the window (mask pixels of a cable only 2–3 w
 long give yaw errors of 10–30°; its centreline gives a few degrees), and the grasp point
 is the BFS pixel projected onto the line.
 
-The paper's window is 15×15 px; a cable seen wider than 4 px gets a window of 3.75 cable
-widths (25 px for the whole board at 1280×720), so the line spans the same stretch of
-cable at any image scale. Pass ``window_px`` to fix it.
+The paper's window is 15×15 px; a cable seen wider than 3 px gets a window of 5 cable
+widths (33 px, 25 mm, for the whole board at 1280×720), so the line spans the same
+stretch of cable at any image scale: over a shorter stretch a hole the cable touches
+tilts the line by 10–20°. Pass ``window_px`` to fix it.
 """
 
 from __future__ import annotations
@@ -141,8 +142,8 @@ def ransac_line(
 
 
 def auto_window_px(cable_width_px: float) -> int:
-    """The RANSAC window side: the paper's 15 px, or 3.75 cable widths if larger (odd)."""
-    return max(15, round(3.75 * cable_width_px) | 1)
+    """The RANSAC window side: the paper's 15 px, or 5 cable widths if larger (odd)."""
+    return max(15, round(5.0 * cable_width_px) | 1)
 
 
 def select_grasp_px(
