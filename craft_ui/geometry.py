@@ -125,7 +125,8 @@ def random_cable_lay(
 
     The cable leaves F0 along the connector's exit yaw and meanders as a curvature-bounded
     random walk that stays within the board (grown by ``margin_m``), keeps ``clearance_m``
-    from every fixture's footprint and never comes closer to itself than four cable radii.
+    from every fixture's footprint (F0's housing included, once the cable has left its
+    exit) and never comes closer to itself than four cable radii.
     The same (board, seed) always gives the same lay.
 
     Returns:
@@ -151,6 +152,11 @@ def random_cable_lay(
         for f in board.fixtures
         if f.id != 0
     ]
+    # F0's own housing is an obstacle too, once the cable has left its exit: a lay that
+    # curls back through the connector is not one a real cable can have.
+    f0_xy = board.grid.xy_of_hole(f0.hole)
+    f0_keepout_m = max(g0.radius_m, g0.length_m / 2.0) + clearance_m
+    exit_steps = math.ceil(2.0 * f0_keepout_m / spacing_m)
     self_gap = max(4.0 * board.cable.radius_m, 1.5 * spacing_m)
     for _ in range(max_tries):
         pts = [start]
@@ -174,6 +180,8 @@ def random_cable_lay(
                 if np.any(q < lo) or np.any(q > hi):
                     continue
                 if any(np.linalg.norm(q - c_xy) < r for c_xy, r in obstacles):
+                    continue
+                if k >= exit_steps and np.linalg.norm(q - f0_xy) < f0_keepout_m:
                     continue
                 if len(pts) > 4:
                     older = np.asarray(pts[:-3])
