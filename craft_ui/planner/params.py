@@ -2,8 +2,14 @@
 
 h and r (fixture height and peg radius) and φ (U-clip orientation) come from the board's
 fixtures, not from here. Defaults are the values that routed every tested case in
-simulation (notes/primitive.md §4); the ranges are the paper's (λ∈(0,1), ω>1, μ>1, σ>1,
-α>1, β>1, m>1, 0<τ<1) closed off at practical upper bounds.
+simulation (notes/primitive.md §4), except μ (below); the ranges are the paper's (λ∈(0,1),
+ω>1, μ>1, σ>1, α>1, β>1, m>1, 0<τ<1) closed off at practical upper bounds.
+
+μ = 3 rather than the single-peg study's 2: on the static boards (``craft-ui sim``, seed 0)
+μ = 3 routed 18 of the 41 fixtures against 17 at μ = 2, and fully routed tier2_zigzag (4/4,
+against 3/4) and routed tier3_mixed's U-clip (3/6, against 2/6), at a cost on tier3_loop
+(2/5, against 3/5); tier 1, demo_tier2, tier4_spiral and tier4_long were unchanged.
+μ = 2.5 was no better than μ = 2 on tier2_zigzag and worse on tier3_loop.
 """
 
 from __future__ import annotations
@@ -71,7 +77,7 @@ class PlannerParams:
 
     lam: float = 0.5
     omega: float = 1.5
-    mu: float = 2.0
+    mu: float = 3.0
     sigma: float = 1.5
     alpha: float = 1.15
     beta: float = 1.3
