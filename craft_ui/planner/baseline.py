@@ -3,7 +3,7 @@
 What it is: one leader takes the cable where CRAFT's G_L would (d(F0,F1) + d(F1,F2)/2 along
 the traced cable) and drags it through the route at one constant low height, half the lowest
 routed fixture's height, so the cable catches on each fixture. It circles each peg and
-C-clip on the route's side at the routing radius μr (entering on the side n = s·(ẑ × ê) of
+C-clip on the route's side at twice its radius (entering on the side n = s·(ẑ × ê) of
 the incoming direction, sweeping the wrap angle θ_r in the wrap direction, waypoints ≤ 45°
 apart), runs along the slot axis of each U/Y-clip (length/2 + γ either side of the centre)
 and ends over a final connector. There is no lift (ωh), no overshoot (αβ), no rotation
@@ -35,6 +35,12 @@ from craft_ui.planner.plan import Plan
 
 ARC_STEP_RAD = math.pi / 4.0
 
+WRAP_RADIUS_FACTOR = 2.0
+"""The baseline circles a peg or C-clip at this multiple of its radius. It is the reference
+the CRAFT planner is compared against, so it is fixed here instead of following CRAFT's
+tuned μ (2 was μ's default when the baseline was defined; at μ = 3 in simulation the
+baseline lost both tier-1 boards and gained on demo_tier2 and tier3_mixed)."""
+
 
 def build_baseline_plan(
     board: Board,
@@ -44,7 +50,8 @@ def build_baseline_plan(
 ) -> Plan:
     """The baseline plan (see the module docstring). Pure and deterministic.
 
-    Uses μ (the routing radius μr), γ (slot overshoot) and the speeds from ``params``.
+    Uses γ (slot overshoot) and the speeds from ``params``; its wrap radius is
+    :data:`WRAP_RADIUS_FACTOR` times the fixture's, whatever ``params.mu``.
 
     Raises:
         PlanError: a route of F0 alone, a cable too short for the grasps, or a waypoint
@@ -85,7 +92,7 @@ def _waypoints(
     e_in = unit_from(prev.xy, P)
     if stop.sign:
         s = stop.sign
-        rho = params.mu * stop.geometry.radius_m
+        rho = WRAP_RADIUS_FACTOR * stop.geometry.radius_m
         start = heading((-s * e_in[1], s * e_in[0]))  # the n side of the incoming direction
         sweep = -s * math.radians(stop.turn_deg) if nxt is not None else 0.0
         n = math.ceil(abs(sweep) / ARC_STEP_RAD - 1e-9)

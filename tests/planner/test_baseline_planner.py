@@ -40,10 +40,12 @@ def test_baseline_slides_around_on_the_signed_side() -> None:
     follower = [s for s in plan.steps if s.arm != routing[0].arm]
     assert {s.item for s in follower} == {1} and {s.primitive for s in follower} == {"initial"}
     assert [s.action for s in follower if s.action != "move"] == ["grip", "release"]
-    # Around F2 ('-'): counter-clockwise, at the routing radius μr.
+    # Around F2 ('-'): counter-clockwise, at twice the peg's radius, whatever CRAFT's μ.
     P2 = board.xy_of(2)
     around = np.array([[s.pose.x_m, s.pose.y_m] for s in routing if s.item == 2])
-    assert np.linalg.norm(around - P2, axis=1) == pytest.approx(P.mu * 0.010)
+    assert np.linalg.norm(around - P2, axis=1) == pytest.approx(2.0 * 0.010)
+    other = build_baseline_plan(board, route, default_cable_lay(board), P.with_(mu=4.0))
+    assert other.steps == plan.steps
     turn = math.radians(plan.difficulty.turning_per_item_deg[2])
     assert winding_angle(around, P2) == pytest.approx(turn)
     # F1 ('+', straight on) is passed on its left, i.e. clockwise side.
