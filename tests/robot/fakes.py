@@ -5,15 +5,21 @@ from __future__ import annotations
 import math
 import threading
 import time
-from types import TracebackType
 
 from craft_ui.board import Board
 from craft_ui.planner import difficulty
 from craft_ui.planner.plan import ARMS, Arm, Plan, Pose, Step
-from craft_ui.robot.backend import ArmState, BackendError, GripperState, RobotState, StepResult
+from craft_ui.robot.backend import (
+    ArmState,
+    BackendError,
+    ConnectOnEnter,
+    GripperState,
+    RobotState,
+    StepResult,
+)
 
 
-class RecordingBackend:
+class RecordingBackend(ConnectOnEnter):
     """Executes a step by waiting ``step_s`` (interruptible by :meth:`stop`) and records every call.
 
     ``accepted`` lists ``(time.monotonic(), step.index)`` of each execute that was not refused;
@@ -40,18 +46,6 @@ class RecordingBackend:
 
     def close(self) -> None:
         self._connected = False
-
-    def __enter__(self) -> RecordingBackend:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def stop(self) -> None:
         with self._lock:

@@ -8,7 +8,6 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from types import TracebackType
 
 import numpy as np
 import numpy.typing as npt
@@ -16,7 +15,14 @@ import numpy.typing as npt
 from craft_ui.board import Board
 from craft_ui.planner.plan import ARMS, Arm, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import ArmState, BackendError, GripperState, RobotState, StepResult
+from craft_ui.robot.backend import (
+    ArmState,
+    BackendError,
+    ConnectOnEnter,
+    GripperState,
+    RobotState,
+    StepResult,
+)
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import EgmChannel, angle_error_rad
 from craft_ui.robot.real.errors import ControllerError
@@ -34,7 +40,7 @@ _GRIPPER_ACTIONS = {
 }
 
 
-class YuMiBackend:
+class YuMiBackend(ConnectOnEnter):
     """:class:`~craft_ui.robot.backend.Backend` for an ABB YuMi IRB 14000 (IRC5, RobotWare 6).
 
     Motion: each step's Cartesian target (board frame) is solved by
@@ -170,18 +176,6 @@ class YuMiBackend:
         for ch in self._channels.values():
             ch.close()
         self._connected = False
-
-    def __enter__(self) -> YuMiBackend:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # -- commands -----------------------------------------------------------------------
 

@@ -39,7 +39,6 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from types import TracebackType
 
 import numpy as np
 import numpy.typing as npt
@@ -47,7 +46,14 @@ import numpy.typing as npt
 from craft_ui.board import Board
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Step
-from craft_ui.robot.backend import ArmState, BackendError, GripperState, RobotState, StepResult
+from craft_ui.robot.backend import (
+    ArmState,
+    BackendError,
+    ConnectOnEnter,
+    GripperState,
+    RobotState,
+    StepResult,
+)
 from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim import yumi
 from craft_ui.robot.sim.checks import RoutedCheck, check_item
@@ -115,7 +121,7 @@ class _Stopped(Exception):
     """Internal: ``stop()`` was called while a step ran."""
 
 
-class SimBackend:
+class SimBackend(ConnectOnEnter):
     """The simulated YuMi with caging grippers on a board.
 
     Args:
@@ -183,18 +189,6 @@ class SimBackend:
         self._stop.set()
         self._connected = False
         self._scene = None
-
-    def __enter__(self) -> SimBackend:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def stop(self) -> None:
         """Halt at once (safe from any thread); ``execute`` is refused until ``connect()``."""
