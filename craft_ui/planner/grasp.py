@@ -1,9 +1,9 @@
 """Grasp points for the following gripper (the paper's step 2.2 (c), also used by the hand swap).
 
 A :data:`GraspSelector` turns the seed point P̃_l = P_i + τ(G2 − P_i) of eq. 7 into a grasp on
-the cable. At run time the perception engineer's selector does what the paper describes
-(threshold the overhead image, BFS to the cable pixel nearest P̃_l, RANSAC line in a 15×15
-window, grasp perpendicular to it). At plan time, without an image, the planner predicts the
+the cable. At run time the image-based selector (``craft_ui.annotate.image_grasp_selector``)
+does what the paper describes (threshold the overhead image, BFS to the cable pixel nearest
+P̃_l, RANSAC line in a small window, grasp perpendicular to it). At plan time, without an image, the planner predicts the
 grasp with :func:`segment_grasp`: P̃_l itself, perpendicular to the straight segment the cable
 is assumed to follow.
 
