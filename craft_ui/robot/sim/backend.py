@@ -326,7 +326,18 @@ class SimBackend(ConnectOnEnter):
                 # over the cable as for a grasp, not onto it beside the pose.
                 self._approach(sc, arm, step)
             else:
-                self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=held)
+                # Beside a U/Y-clip (G2, G̃4, the insertion) the plan's yaw is the slot axis φ
+                # (eq. 6): a held tunnel turns toward it rather than with the cable.
+                at_clip = step.primitive == "bimanual" and step.phase in ("G2", "Gt4", "insert")
+                self._move(
+                    sc,
+                    arm,
+                    target,
+                    step.pose.yaw_rad,
+                    step.speed_m_s,
+                    follow=held,
+                    yaw_goal=step.pose.yaw_rad if (held and at_clip) else None,
+                )
         elif step.action in ("cage", "grip"):
             if held:
                 # Already holding: carry the cable to the pose, then tighten or loosen.
@@ -517,8 +528,10 @@ class SimBackend(ConnectOnEnter):
         *,
         follow: bool,
         allow_flip: bool = True,
+        yaw_goal: float | None = None,
     ) -> None:
-        """Move an arm's TCP to ``target``; ``follow``: the tunnel turns with the held cable;
+        """Move an arm's TCP to ``target``; ``follow``: the tunnel turns with the held cable
+        (toward ``yaw_goal`` instead, where the plan prescribes the jaws' yaw);
         ``allow_flip``: a free move may turn the tunnel half a turn if the wrist needs it (not
         next to the cable, where the swing would sweep it away)."""
         p0 = self._cmd_pos[arm].copy()
@@ -538,7 +551,9 @@ class SimBackend(ConnectOnEnter):
         posture = ik.posture_rad.copy()
         ik.set_posture(q_goal)
         try:
-            self._move_line(sc, arm, p0, target, yaw0, yaw1, speed, follow=follow)
+            self._move_line(
+                sc, arm, p0, target, yaw0, yaw1, speed, follow=follow, yaw_goal=yaw_goal
+            )
         except StepFailed:
             if follow:
                 raise
@@ -559,17 +574,27 @@ class SimBackend(ConnectOnEnter):
         speed: float,
         *,
         follow: bool,
+        yaw_goal: float | None = None,
     ) -> None:
         dist = float(np.linalg.norm(target - p0))
         dt = self.config.control_period_s
-        duration = max(dist / speed, 0.0 if follow else abs(yaw1 - yaw0) / YAW_RATE_RAD_S, dt)
+        if yaw_goal is not None:
+            turn = abs(nearest_equivalent_yaw(yaw_goal, yaw0) - yaw0)
+        else:
+            turn = 0.0 if follow else abs(yaw1 - yaw0)
+        # Long enough for the tunnel to finish its turn at its rate limit.
+        duration = max(dist / speed, turn / YAW_RATE_RAD_S, dt)
         n = max(math.ceil(duration / dt), 1)
         yaw_now = yaw0
         for k in range(1, n + 1):
             s = min_jerk(k / n)
             p = p0 + s * (target - p0)
             if follow:
-                want = self._follow_yaw(sc, arm, yaw_now)
+                want = (
+                    self._follow_yaw(sc, arm, yaw_now)
+                    if yaw_goal is None
+                    else nearest_equivalent_yaw(yaw_goal, yaw_now)
+                )
                 step_max = YAW_RATE_RAD_S * dt
                 yaw_now += min(max(want - yaw_now, -step_max), step_max)
             else:

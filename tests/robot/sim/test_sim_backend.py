@@ -252,3 +252,29 @@ def test_a_dropped_cable_is_reported() -> None:
         )
         assert not lift.ok
         assert lift.failure is not None and "dropped the cable" in lift.failure
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("primitive", ["bimanual", "unimanual"])
+def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
+    """Beside a U/Y-clip the jaws must line the cable up with the slot (eq. 6), so a held
+    tunnel turns to the plan's yaw; elsewhere it turns with the cable."""
+    b = SimBackend(_board(), seed=1)
+    with b:
+        cable = b.cable_xyz()
+        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+        p, tangent = point_at_arc(cable, float(arc_lengths(cable)[k]))
+        cable_yaw = math.atan2(tangent[1], tangent[0])
+        slot_yaw = cable_yaw + math.radians(60.0)
+        grasp = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0, cable_yaw), 0.15)  # fmt: skip
+        lift = Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.04, cable_yaw), 0.1)  # fmt: skip
+        beside = Step(2, "right", "lead", primitive, 2, 2, "G2", "move", Pose(p[0] + 0.02, p[1], 0.04, slot_yaw), 0.1)  # type: ignore[arg-type]  # fmt: skip
+        for st in (grasp, lift, beside):
+            r = b.execute(st)
+            assert r.ok, r.failure
+        tcp_yaw = b.state().arms["right"].tcp.yaw_rad
+        off_slot = abs(math.remainder(tcp_yaw - slot_yaw, math.pi))
+        if primitive == "bimanual":
+            assert off_slot < math.radians(8.0)
+        else:
+            assert off_slot > math.radians(30.0)
