@@ -544,8 +544,8 @@ class LiveRobot:
 
     def _build_mujoco(self) -> None:
         import mujoco as _mujoco
-        import trimesh
 
+        from craft_ui.app.robot_model import geom_mesh
         from craft_ui.robot.sim import yumi
 
         mujoco: Any = _mujoco
@@ -564,11 +564,10 @@ class LiveRobot:
             self._qadr[arm] = adr
         self._mj = (mujoco, model, data)
         for g in range(model.ngeom):
-            mesh = _geom_mesh(int(model.geom_type[g]), model.geom_size[g], mujoco, trimesh)
+            mesh = geom_mesh(int(model.geom_type[g]), model.geom_size[g], mujoco)
             if mesh is None:
                 self._handles.append(None)
                 continue
-            assert isinstance(mesh, trimesh.Trimesh)
             rgba = model.geom_rgba[g]
             self._handles.append(
                 self.scene.add_mesh_simple(
@@ -633,20 +632,6 @@ class LiveRobot:
             thickness=0.02,
         )
         self._handles = [h]
-
-
-def _geom_mesh(kind: int, size: Any, mujoco: Any, trimesh: Any) -> Any:
-    """A MuJoCo primitive geom as a triangle mesh in its own frame (None for other kinds)."""
-    gt = mujoco.mjtGeom
-    if kind == gt.mjGEOM_BOX:
-        return trimesh.creation.box(extents=2.0 * size[:3])
-    if kind == gt.mjGEOM_CAPSULE:
-        return trimesh.creation.capsule(height=2.0 * size[1], radius=size[0], count=(10, 10))
-    if kind == gt.mjGEOM_CYLINDER:
-        return trimesh.creation.cylinder(radius=size[0], height=2.0 * size[1], sections=20)
-    if kind == gt.mjGEOM_SPHERE:
-        return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
-    return None
 
 
 def _status_color(routed: bool | None, current: bool) -> tuple[int, int, int]:

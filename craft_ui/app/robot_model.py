@@ -39,7 +39,8 @@ class BodyPose:
     wxyz: tuple[float, float, float, float]
 
 
-def _geom_mesh(kind: int, size: npt.NDArray[np.float64], mujoco_mod: Any) -> trimesh.Trimesh | None:
+def geom_mesh(kind: int, size: npt.NDArray[np.float64], mujoco_mod: Any) -> trimesh.Trimesh | None:
+    """A MuJoCo primitive geom as a triangle mesh in its own frame (None for other kinds)."""
     gt = mujoco_mod.mjtGeom
     if kind == gt.mjGEOM_BOX:
         return trimesh.creation.box(extents=2.0 * size[:3])
@@ -95,7 +96,7 @@ class YumiModel:
         mj, model = self._mj, self.model
         parts: dict[tuple[str, tuple[int, int, int]], list[trimesh.Trimesh]] = {}
         for g in range(model.ngeom):
-            mesh = _geom_mesh(int(model.geom_type[g]), model.geom_size[g], mj)
+            mesh = geom_mesh(int(model.geom_type[g]), model.geom_size[g], mj)
             if mesh is None:
                 continue
             T = np.eye(4)
