@@ -1055,16 +1055,15 @@ def board_from_text(
         raise BoardError(f"{origin}: {err}") from None
 
 
-def save_board(board: Board, path: str | os.PathLike[str]) -> Path:
-    """Write a board file atomically (write to a temporary file, then rename over the
-    target), so a crash mid-write never leaves a truncated file."""
+def write_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to a temporary file beside ``path``, flush it to disk, then rename it
+    over ``path``: a crash mid-write never leaves a truncated file."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    text = board_to_json(board)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
@@ -1072,3 +1071,8 @@ def save_board(board: Board, path: str | os.PathLike[str]) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
+
+
+def save_board(board: Board, path: str | os.PathLike[str]) -> Path:
+    """Write a board file atomically (:func:`write_atomic`)."""
+    return write_atomic(path, board_to_json(board).encode("utf-8"))

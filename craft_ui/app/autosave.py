@@ -14,10 +14,9 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 from pathlib import Path
 
-from craft_ui.board import Board, board_from_dict, board_to_dict
+from craft_ui.board import Board, board_from_dict, board_to_dict, write_atomic
 from craft_ui.errors import CraftError
 
 log = logging.getLogger(__name__)
@@ -32,21 +31,6 @@ def state_dir() -> Path:
         return Path(env).expanduser()
     base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
     return Path(base) / "craft_ui"
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path`` and rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 @dataclasses.dataclass(frozen=True)
