@@ -3,6 +3,7 @@ backend to the fake controller (and the simulator), run, STOP, and what the pane
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Iterator
@@ -51,8 +52,10 @@ def fake() -> Iterator[FakeYuMiController]:
         yield f
 
 
-@pytest.fixture
-def panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+@contextlib.contextmanager
+def execution_panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+    """An app on ``board`` with the short plan made and the execution panel wired to the
+    fake controller's real backend."""
     services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     s, eff = st.initial_state(board, services, source_path=None)
@@ -63,10 +66,18 @@ def panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
     )
     app.enqueue(st.RequestPlan())
     app.wait_idle()
-    yield p
-    p.close()
-    app.close()
-    server.stop()
+    try:
+        yield p
+    finally:
+        p.close()
+        app.close()
+        server.stop()
+
+
+@pytest.fixture
+def panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+    with execution_panel(board, fake) as p:
+        yield p
 
 
 def _redrawn(panel: ExecutionPanel) -> None:

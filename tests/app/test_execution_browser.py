@@ -8,18 +8,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import viser
 
-from craft_ui.app import state as st
 from craft_ui.app import testing as bt
-from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, install_execution
-from craft_ui.app.services import load_photo
+from craft_ui.app.execution import ExecutionPanel
 from craft_ui.board import Board
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
-from tests.app.test_execution import short_plan
+from tests.app.test_execution import execution_panel
 
 pytestmark = [
     pytest.mark.browser,
@@ -34,20 +30,8 @@ ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 
 @pytest.fixture
 def panel(board: Board) -> Iterator[ExecutionPanel]:
-    with FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake:
-        services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-        s, eff = st.initial_state(board, services, source_path=None)
-        app = OperatorApp(server, s, services, initial_effects=eff)
-        p = install_execution(
-            app, backend_kind="real", factories={"real": lambda b, _a: fake.backend(b)}
-        )
-        app.enqueue(st.RequestPlan())
-        app.wait_idle()
+    with FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake, execution_panel(board, fake) as p:
         yield p
-        p.close()
-        app.close()
-        server.stop()
 
 
 def test_escape_stops_a_run_from_the_browser(panel: ExecutionPanel) -> None:
