@@ -6,7 +6,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -14,7 +14,7 @@ import pytest
 from craft_ui.board import Board, load_board
 from craft_ui.planner.plan import Action, Arm, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import BackendError, GripperState
+from craft_ui.robot.backend import BackendError, GripperState, StepResult
 from craft_ui.robot.real import ControllerError, FakeYuMiController, YuMiBackend, YuMiConfig
 from craft_ui.robot.real.egm import joints_from_egm, joints_to_egm
 
@@ -63,6 +63,20 @@ def _move(
         Pose(x, y, z, math.radians(yaw_deg)),
         speed,
     )
+
+
+def _fault_mid_step(robot: YuMiBackend, fault: Callable[[], None]) -> StepResult:
+    """Run a 0.1 m/s move, inject ``fault`` 0.3 s into it, and return the step's result."""
+    results: list[StepResult] = []
+    t = threading.Thread(
+        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
+    )
+    t.start()
+    time.sleep(0.3)
+    fault()
+    t.join(timeout=5)
+    assert results, "the step did not return after the fault"
+    return results[0]
 
 
 def test_joint_order_and_units_of_the_egm_mapping() -> None:
@@ -166,16 +180,9 @@ def test_packet_loss_slows_the_stream_but_the_plan_completes(
 def test_a_controller_that_vanishes_mid_step_fails_it_with_a_clear_reason(
     fake: FakeYuMiController, robot: YuMiBackend
 ) -> None:
-    results = []
-    t = threading.Thread(
-        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
-    )
-    t.start()
-    time.sleep(0.3)
-    fake.vanish()
-    t.join(timeout=5)
-    assert results and not results[0].ok and not results[0].stopped
-    assert "stopped answering" in (results[0].failure or "")
+    result = _fault_mid_step(robot, fake.vanish)
+    assert not result.ok and not result.stopped
+    assert "stopped answering" in (result.failure or "")
     with pytest.raises(ControllerError, match="stopped answering"):
         robot.execute(_move(1, 0.25, 0.1, 0.06))
     with pytest.raises(ControllerError, match="did not answer"):
@@ -185,16 +192,9 @@ def test_a_controller_that_vanishes_mid_step_fails_it_with_a_clear_reason(
 def test_motors_off_mid_step_fails_it_and_reconnect_switches_them_on(
     fake: FakeYuMiController, robot: YuMiBackend
 ) -> None:
-    results = []
-    t = threading.Thread(
-        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
-    )
-    t.start()
-    time.sleep(0.3)
-    fake.motors_off()
-    t.join(timeout=5)
-    assert results and not results[0].ok
-    assert "motors off" in (results[0].failure or "")
+    result = _fault_mid_step(robot, fake.motors_off)
+    assert not result.ok
+    assert "motors off" in (result.failure or "")
     robot.connect()
     assert fake.ctrl_state == "motoron"
     assert robot.execute(_move(1, 0.25, 0.1, 0.08)).ok
@@ -203,15 +203,8 @@ def test_motors_off_mid_step_fails_it_and_reconnect_switches_them_on(
 def test_emergency_stop_fails_the_step_and_blocks_connect(
     fake: FakeYuMiController, robot: YuMiBackend
 ) -> None:
-    results = []
-    t = threading.Thread(
-        target=lambda: results.append(robot.execute(_move(0, 0.3, 0.1, 0.06, speed=0.1)))
-    )
-    t.start()
-    time.sleep(0.3)
-    fake.emergency_stop()
-    t.join(timeout=5)
-    assert results and not results[0].ok
+    result = _fault_mid_step(robot, fake.emergency_stop)
+    assert not result.ok
     with pytest.raises(ControllerError, match="emergency stop"):
         robot.connect()
 
