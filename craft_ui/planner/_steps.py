@@ -266,6 +266,8 @@ class StepWriter:
         z: float,
         yaw: float,
         speed: float,
+        *,
+        holds_yaw: bool = False,
     ) -> None:
         stop = self.stop
         if not self.in_reach(x, y, z):
@@ -289,6 +291,7 @@ class StepWriter:
                 pose=pose,
                 speed_m_s=speed,
                 sign=stop.sign,
+                holds_yaw=holds_yaw,
             )
         )
         self.pose[arm] = pose

@@ -319,7 +319,7 @@ class _Craft:
             e_phi = (-e_phi[0], -e_phi[1])
         G2 = along(P_i1, e_phi, sign_g * p.gamma_m)
         z2 = Z0_M + p.omega * h
-        w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s)
+        w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s, holds_yaw=True)
         # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), then the follower's grasp G̃3 near it.
         if w.holding[follow]:  # G_F still pins the cable at M (F1 is a clip): the initial
             w.working_on(stop, "initial")  # stage's release, before its grasp G̃3 (which a
@@ -328,7 +328,7 @@ class _Craft:
         self._follower_grasp(P_i, z_i, G2, z2, "Gt3")
         # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
-        w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s)
+        w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True)
         # DEVIATION (simultaneous descent): the paper lowers both grippers together; a Step
         # is one arm's command, so the ω·h descent alternates leader and follower in
         # ``insert_stages`` equal stages. The cable over the slot then never tilts by more
@@ -337,8 +337,8 @@ class _Craft:
         n = int(p.insert_stages)
         for q in range(1, n + 1):
             z = Z0_M + p.omega * h * (n - q) / n  # exactly z0 at the last stage
-            w.add(lead, "insert", "move", *G2, z, phi, p.insert_speed_m_s)
-            w.add(follow, "insert", "move", *Gt4, z, phi, p.insert_speed_m_s)
+            w.add(lead, "insert", "move", *G2, z, phi, p.insert_speed_m_s, holds_yaw=True)
+            w.add(follow, "insert", "move", *Gt4, z, phi, p.insert_speed_m_s, holds_yaw=True)
         w.release(follow, "Gt4")
 
     def _follower_grasp(

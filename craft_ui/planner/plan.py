@@ -77,6 +77,9 @@ class Step:
             item's routed check is made.
         sign: the route item's wrap sign (+1 clockwise, -1 counter-clockwise, 0 unsigned), so
             a backend can check the item without the route.
+        holds_yaw: a fixture prescribes the jaws' yaw on this move (a U/Y-clip's slot axis φ,
+            eq. 6): a gripper holding the cable keeps ``pose.yaw_rad`` instead of turning
+            with the cable.
     """
 
     index: int
@@ -91,6 +94,7 @@ class Step:
     speed_m_s: float
     completes_item: bool = False
     sign: int = 0
+    holds_yaw: bool = False
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -106,6 +110,7 @@ class Step:
             "speed_m_s": self.speed_m_s,
             "completes_item": self.completes_item,
             "sign": self.sign,
+            "holds_yaw": self.holds_yaw,
         }
 
     @staticmethod
@@ -123,6 +128,7 @@ class Step:
             speed_m_s=float(d["speed_m_s"]),
             completes_item=bool(d.get("completes_item", False)),
             sign=int(d.get("sign", 0)),
+            holds_yaw=bool(d.get("holds_yaw", False)),
         )
 
 

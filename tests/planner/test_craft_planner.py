@@ -555,3 +555,22 @@ def test_build_plan_for_board() -> None:
     assert build_plan_for_board(board, route, planner="baseline").planner == "baseline"
     with pytest.raises(PlanError, match="unknown planner 'fast'; valid options: craft, baseline"):
         build_plan_for_board(board, route, planner="fast")
+
+
+def test_clip_steps_hold_the_slot_yaw_and_nothing_else_does() -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "u_clip", (20, 20), 30.0),
+            (3, "peg", (28, 23), None),
+        ]
+    )
+    plan = plan_of(board, "0, +1, 2, -3")
+    held = [t for t in plan.steps if t.holds_yaw]
+    assert {t.phase for t in held} == {"G2", "Gt4", "insert"}
+    assert all(t.primitive == "bimanual" and t.item == 2 and t.action == "move" for t in held)
+    for t in held:
+        assert math.isclose(math.cos(t.pose.yaw_rad - math.radians(30.0)) ** 2, 1.0, abs_tol=1e-12)
+    assert sum(t.phase == "insert" for t in held) == 2 * P.insert_stages
+    assert Step.from_json(held[0].to_json()) == held[0]

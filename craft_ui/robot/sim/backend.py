@@ -326,9 +326,8 @@ class SimBackend(ConnectOnEnter):
                 # over the cable as for a grasp, not onto it beside the pose.
                 self._approach(sc, arm, step)
             else:
-                # Beside a U/Y-clip (G2, G̃4, the insertion) the plan's yaw is the slot axis φ
-                # (eq. 6): a held tunnel turns toward it rather than with the cable.
-                at_clip = step.primitive == "bimanual" and step.phase in ("G2", "Gt4", "insert")
+                # Where the plan prescribes the yaw (a U/Y-clip's slot axis φ, eq. 6) a held
+                # tunnel turns toward it rather than with the cable.
                 self._move(
                     sc,
                     arm,
@@ -336,7 +335,7 @@ class SimBackend(ConnectOnEnter):
                     step.pose.yaw_rad,
                     step.speed_m_s,
                     follow=held,
-                    yaw_goal=step.pose.yaw_rad if (held and at_clip) else None,
+                    yaw_goal=step.pose.yaw_rad if (held and step.holds_yaw) else None,
                 )
         elif step.action in ("cage", "grip"):
             if held:

@@ -268,7 +268,7 @@ def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
         slot_yaw = cable_yaw + math.radians(60.0)
         grasp = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0, cable_yaw), 0.15)  # fmt: skip
         lift = Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.04, cable_yaw), 0.1)  # fmt: skip
-        beside = Step(2, "right", "lead", primitive, 2, 2, "G2", "move", Pose(p[0] + 0.02, p[1], 0.04, slot_yaw), 0.1)  # type: ignore[arg-type]  # fmt: skip
+        beside = Step(2, "right", "lead", primitive, 2, 2, "G2", "move", Pose(p[0] + 0.02, p[1], 0.04, slot_yaw), 0.1, holds_yaw=primitive == "bimanual")  # type: ignore[arg-type]  # fmt: skip
         for st in (grasp, lift, beside):
             r = b.execute(st)
             assert r.ok, r.failure
