@@ -85,13 +85,6 @@ def perpendicular_yaw(tangent: npt.ArrayLike) -> float:
     return wrap_pi(math.atan2(t[1], t[0]) + math.pi / 2.0)
 
 
-def signed_angle(u: npt.ArrayLike, v: npt.ArrayLike) -> float:
-    """Counter-clockwise angle from u to v in (−π, π]."""
-    a = np.asarray(u, dtype=float)
-    b = np.asarray(v, dtype=float)
-    return math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
-
-
 def winding_angle(polyline: npt.ArrayLike, center: npt.ArrayLike) -> float:
     """Signed sweep of a polyline about a point (CCW positive), radians."""
     p = np.asarray(polyline, dtype=float)[:, :2] - np.asarray(center, dtype=float)[:2]
@@ -99,17 +92,6 @@ def winding_angle(polyline: npt.ArrayLike, center: npt.ArrayLike) -> float:
     d = np.diff(ang)
     d = (d + np.pi) % (2.0 * np.pi) - np.pi
     return float(np.sum(d))
-
-
-def segments_intersect(a0: Array, a1: Array, b0: Array, b1: Array) -> bool:
-    """Whether segments a0–a1 and b0–b1 properly cross."""
-
-    def orient(p: Array, q: Array, r: Array) -> float:
-        return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
-
-    d1, d2 = orient(b0, b1, a0), orient(b0, b1, a1)
-    d3, d4 = orient(a0, a1, b0), orient(a0, a1, b1)
-    return (d1 * d2 < 0.0) and (d3 * d4 < 0.0)
 
 
 def random_cable_lay(

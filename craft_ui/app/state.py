@@ -643,8 +643,7 @@ def _reduce(s: AppState, it: Intent, services: Services) -> Outcome:
                 raise BoardError(
                     "fixture 0 is the connector F0 where the cable is fixed; move it instead"
                 )
-            arr = Arrangement(tuple(f for f in s.board.fixtures if f.id != fid))
-            out = _edit(s, arr, services)
+            out = _edit(s, s.board.fixtures.without(fid), services)
             return Outcome(dataclasses.replace(out.state, selected=None), out.effects)
         case Undo():
             if not s.undo:
@@ -893,7 +892,7 @@ def _click(s: AppState, it: Click) -> Outcome:
     fid = s.board.fixtures.next_id()
     yaw = None if t is FixtureType.PEG else s.new_yaw_deg
     f = Fixture(fid, t, hole, yaw)
-    out = _edit(s, Arrangement((*s.board.fixtures.fixtures, f)), None)
+    out = _edit(s, s.board.fixtures.replace(f), None)
     return Outcome(dataclasses.replace(out.state, selected=fid), out.effects)
 
 
