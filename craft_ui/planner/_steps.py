@@ -317,16 +317,14 @@ class StepWriter:
             self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v)
         self.act(arm, phase, action)
 
-    def release(self, arm: Arm, phase: str) -> None:
-        """Open, then retreat straight up to the travel height."""
+    def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
+        """Open, then retreat straight up to the travel height plus ``above_m``."""
         self.act(arm, phase, "release")
         p = self.pose[arm]
         assert p is not None
-        if p.z_m < self.z_travel:
-            self.add(
-                arm, phase, "move", p.x_m, p.y_m, self.z_travel, p.yaw_rad,
-                self.params.approach_speed_m_s,
-            )  # fmt: skip
+        z = self.z_travel + above_m
+        if p.z_m < z:
+            self.add(arm, phase, "move", p.x_m, p.y_m, z, p.yaw_rad, self.params.approach_speed_m_s)
 
     def plan(self, route: Route, planner: str, diff: Difficulty) -> Plan:
         """The plan, with ``completes_item`` set on the last step of every item."""

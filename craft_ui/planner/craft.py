@@ -67,6 +67,10 @@ SHORTEN_STEPS = 8
 """Overshoot shortening tries R4 at 8/8, 7/8, … 0/8 of the way from its floor to nominal."""
 
 
+SWAP_RETREAT_M = 0.05
+"""How far above the travel height a leader that has handed the cable over waits."""
+
+
 def build_plan(
     board: Board,
     route: Route,
@@ -409,5 +413,7 @@ class _Craft:
         # centre, the predicted grasp would miss the cable by up to (1 − τ)(r + cable radius).
         A = self._departure(done, L2)
         self._follower_grasp(A, Z0_M, L2, pose.z_m, "Gt3", action="cage")
-        w.release(lead, "release")
+        # The new leader lifts the cable to the travel height right beside the old one
+        # (G1): an open gripper waiting there would take the cable back between its fingers.
+        w.release(lead, "release", above_m=SWAP_RETREAT_M)
         w.lead = w.follow

@@ -45,7 +45,7 @@ import numpy.typing as npt
 
 from craft_ui.board import Board
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
-from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Step
+from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Role, Step
 from craft_ui.robot.backend import (
     ArmState,
     BackendError,
@@ -90,6 +90,13 @@ range) to a limit."""
 TRACKING_LIMIT_M = 0.02
 """The simulated TCP may lag its command by at most this much before a step fails."""
 
+CABLE_CLEARANCE_M = 0.03
+"""Below this height an open cage is among the cable lying on the board: a free move there
+keeps to its straight line and its yaw, because a swinging cage rakes the cable along."""
+
+LINE_DEVIATION_M = 0.01
+"""How far a free joint-space move may stray from the straight line while it is low."""
+
 
 def min_jerk(s: float) -> float:
     """The minimum-jerk profile 10s³ − 15s⁴ + 6s⁵ on [0, 1]."""
@@ -111,6 +118,30 @@ def nearest_equivalent_yaw(yaw: float, reference: float) -> float:
     elif d < -math.pi / 2:
         d += math.pi
     return reference + d
+
+
+def _stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -> int:
+    """The vertex nearest the goal on the stretch of cable (a run of consecutive vertices
+    within :data:`SNAP_RADIUS_M` of it) whose arc length is nearest ``s_held``, among the
+    stretches before ``s_held`` (``before``) or after it; the nearest vertex if there is no
+    stretch on that side."""
+    near = d <= SNAP_RADIUS_M
+    best, best_key = int(np.argmin(d)), math.inf
+    k = 0
+    n = len(d)
+    while k < n:
+        if not near[k]:
+            k += 1
+            continue
+        j = k
+        while j < n and near[j]:
+            j += 1
+        m = k + int(np.argmin(d[k:j]))
+        key = s_held - float(s[m]) if before else float(s[m]) - s_held
+        if 0.0 <= key < best_key:
+            best, best_key = m, key
+        k = j
+    return best
 
 
 class StepFailed(Exception):
@@ -377,13 +408,15 @@ class SimBackend(ConnectOnEnter):
         """Bring an open cage down over the cable near the step's pose (see
         :meth:`_approach_and_close`)."""
         self._set_jaw(sc, arm, open_=True)
-        target, yaw = self._grasp_point(sc, np.array(step.pose.xyz), step.pose.yaw_rad)
+        target, yaw = self._grasp_point(
+            sc, arm, np.array(step.pose.xyz), step.pose.yaw_rad, step.role
+        )
         if float(np.linalg.norm(self._cmd_pos[arm] - target)) < 0.004:
             return  # already down over the cable (the previous step came down to it)
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
         # The cable may have moved while the gripper came: look again before going down.
-        target, yaw = self._grasp_point(sc, target, yaw)
+        target, yaw = self._grasp_point(sc, arm, target, yaw, step.role)
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False, allow_flip=False)
         self._move(
@@ -396,18 +429,32 @@ class SimBackend(ConnectOnEnter):
             allow_flip=False,
         )
 
-    def _grasp_point(self, sc: SimScene, target: Array, yaw: float) -> tuple[Array, float]:
-        """Where to centre an open cage to capture the cable near ``target``, and its yaw."""
+    def _grasp_point(
+        self, sc: SimScene, arm: Arm, target: Array, yaw: float, role: Role
+    ) -> tuple[Array, float]:
+        """Where to centre an open cage to capture the cable near ``target``, and its yaw.
+
+        Where several stretches of cable pass within :data:`SNAP_RADIUS_M` (a long free
+        tail lying across the routed part), and the other gripper holds the cable, the
+        stretch nearest the held point *along the cable* on the role's side of it is taken:
+        a follower grasps between F0 and the leader (between the last fixture and the
+        leader, eq. 7, and in a hand swap), a leader past the follower (G0 past GF). That is
+        where a camera-guided grasp that traces the cable from F0 would put it too."""
         capture = sc.cage.capture_height_m
         target = target.copy()
         with sc.lock:
             cable = sc.cable_xyz()
+            other: Arm = "left" if arm == "right" else "right"
+            held_at = sc.cage_pose(other)[0] if self._grip[other] is not GripperState.OPEN else None
         # Nearest in 3-D, so a grasp on the board does not pick a stretch of cable in the air.
         goal = np.array([target[0], target[1], max(target[2], self.board.cable.radius_m)])
         d = np.linalg.norm(cable - goal, axis=1)
+        s = arc_lengths(cable)
         k = int(np.argmin(d))
+        if held_at is not None and d[k] <= SNAP_RADIUS_M:
+            s_held = float(s[int(np.argmin(np.linalg.norm(cable - held_at, axis=1)))])
+            k = _stretch_nearest_along(d, s, s_held, before=role == "follow")
         if d[k] <= SNAP_RADIUS_M:
-            s = arc_lengths(cable)
             a, _ = point_at_arc(cable, float(s[k]) - 0.02)
             b, _ = point_at_arc(cable, float(s[k]) + 0.02)
             tangent = b[:2] - a[:2]
@@ -539,6 +586,11 @@ class SimBackend(ConnectOnEnter):
             yaw1, q_goal = self._reachable_yaw(sc, arm, target, [yaw0])
         else:
             near = nearest_equivalent_yaw(yaw, yaw0)
+            if self._is_retreat(p0, target):
+                # Leaving the cable straight up: turning the open cage while it is still
+                # among the cable would sweep the cable away; the next move turns it.
+                near = yaw0
+                allow_flip = False
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
             yaw1, q_goal = self._reachable_yaw(sc, arm, target, candidates)
         # The differential IK's null space is pulled toward the goal solution, so it stays on
@@ -612,17 +664,33 @@ class SimBackend(ConnectOnEnter):
             self._tick(sc)
         self._check_tracking(sc, arm)
 
+    @staticmethod
+    def _is_retreat(p0: Array, target: Array) -> bool:
+        """Whether a move goes up from among the cable, about vertically."""
+        return (
+            float(p0[2]) < CABLE_CLEARANCE_M
+            and float(target[2]) > float(p0[2])
+            and float(np.linalg.norm(target[:2] - p0[:2])) < LINE_DEVIATION_M
+        )
+
     def _joint_path_stays_high(
         self, sc: SimScene, arm: Arm, q_goal: Array, p0: Array, target: Array
     ) -> bool:
         """Whether the joint-space path to ``q_goal`` keeps the TCP no lower than the lower end
-        of the move (an open cage sweeping low would drag the cable along)."""
+        of the move, and close to the straight line wherever it is among the cable (below
+        :data:`CABLE_CLEARANCE_M`): an open cage sweeping low would drag the cable along."""
         q0 = self._q_cmd[arm]
         floor = min(float(p0[2]), float(target[2])) - 0.005
+        seg = target - p0
+        seg_len2 = max(float(seg @ seg), 1e-12)
         for s in np.linspace(0.0, 1.0, 21)[1:-1]:
             p, _ = sc.ik[arm].fk(q0 + s * (q_goal - q0))
             if p[2] < floor:
                 return False
+            if p[2] < CABLE_CLEARANCE_M:
+                u = min(max(float((p - p0) @ seg) / seg_len2, 0.0), 1.0)
+                if float(np.linalg.norm(p - (p0 + u * seg))) > LINE_DEVIATION_M:
+                    return False
         return True
 
     def _move_joints(
