@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from craft_ui.board import Arrangement, Board, Fixture, FixtureType, Grid
-from craft_ui.geometry import arc_lengths, point_at_arc
+from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
 from craft_ui.robot.sim import SimBackend, build_scene, render_overhead, yumi
+from craft_ui.robot.sim.backend import _stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk, tool_down_rotation
 
 
@@ -278,3 +279,49 @@ def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
             assert off_slot < math.radians(8.0)
         else:
             assert off_slot > math.radians(30.0)
+
+
+def test_a_grasp_takes_the_stretch_next_to_the_held_point_along_the_cable() -> None:
+    # A cable that runs out along y = 0 and comes back along y = 0.01: two stretches pass
+    # within the snap radius of the grasp goal at x = 0.30, at arc 0.30 m and about 0.72 m.
+    out = np.stack([np.linspace(0.0, 0.5, 51), np.zeros(51), np.zeros(51)], axis=1)
+    back = np.stack([np.linspace(0.5, 0.0, 51), np.full(51, 0.01), np.zeros(51)], axis=1)
+    cable = np.concatenate([out, back[1:]])
+    s = arc_lengths(cable)
+    d = np.linalg.norm(cable - np.array([0.30, 0.006, 0.0]), axis=1)
+    assert s[int(np.argmin(d))] > 0.6  # the nearest point is on the returning stretch
+    # A follower grasps between F0 and a leader held at arc 0.35 m: the outgoing stretch.
+    k = _stretch_nearest_along(d, s, 0.35, before=True)
+    assert abs(cable[k, 0] - 0.30) < 0.006 and cable[k, 1] == 0.0
+    # A leader grasps past a follower held at arc 0.60 m: the returning stretch.
+    k = _stretch_nearest_along(d, s, 0.60, before=False)
+    assert abs(cable[k, 0] - 0.30) < 0.006 and cable[k, 1] == 0.01
+    # Nothing on the asked side: the nearest point.
+    assert _stretch_nearest_along(d, s, 0.05, before=True) == int(np.argmin(d))
+
+
+@pytest.mark.slow
+def test_an_open_gripper_leaves_the_cable_straight_up_without_turning() -> None:
+    # Turning the open cage while it is still among the cable (or swinging it on a
+    # joint-space path) would rake the cable along with it.
+    b = SimBackend(_board(), seed=1)
+    with b:
+        cable = b.cable_xyz()
+        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+        p = cable[k]
+
+        def step(i: int, action: str, z: float, yaw: float) -> Step:
+            pose = Pose(float(p[0]), float(p[1]), z, yaw)
+            return Step(i, "right", "lead", "initial", 1, 1, "G0", action, pose, 0.15)  # type: ignore[arg-type]
+
+        for st in (step(0, "cage", 0.0, 0.0), step(1, "release", 0.0, 0.0)):
+            r = b.execute(st)
+            assert r.ok, r.failure
+        before = b.cable_xyz()
+        yaw0 = b.state().arms["right"].tcp.yaw_rad
+        # Straight up, asking for a tunnel yaw 90° off the one it has.
+        r = b.execute(step(2, "move", 0.06, yaw0 + math.pi / 2))
+        assert r.ok, r.failure
+        moved = float(np.max(np.linalg.norm(b.cable_xyz() - before, axis=1)))
+        assert moved < 0.01
+        assert abs(wrap_pi(b.state().arms["right"].tcp.yaw_rad - yaw0)) < math.radians(5)
