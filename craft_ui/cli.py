@@ -143,6 +143,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from craft_ui.annotate.cli import run_render
 
+    if args.engine == "mujoco":
+        from craft_ui.bench.sim_render import render_with_simulator
+
+        return run_render(args, print_json=_print_json, simulator=render_with_simulator)
     return run_render(args, print_json=_print_json)
 
 

@@ -9,66 +9,37 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from craft_ui.annotate.errors import ImageError, RenderError
 from craft_ui.annotate.render import (
     SIM_LAY_MARGINS_M,
     Rendering,
     RenderOptions,
-    RenderTruth,
-    apply_imaging,
     check_output_path,
     render_overhead,
     write_rendering,
 )
 from craft_ui.annotate.segment import check_image, load_image
 from craft_ui.annotate.trace import camera_for_image, trace_cable
-from craft_ui.board import Board, Camera, load_board
+from craft_ui.board import Board, load_board
 
 log = logging.getLogger("craft_ui.annotate")
 
 PrintJson = Callable[[Any], None]
 
 
-def render_with_simulator(board: Board, options: RenderOptions) -> Rendering:
-    """The simulator's own overhead render of the board with the cable settled from the
-    seeded lay, with the same imaging imperfections as the OpenCV engine.
-
-    The simulator is imported here, at the command line's edge, and only for this engine:
-    the perception library itself depends on the board alone.
-    """
-    if options.tilt_deg != 0.0 or options.distractor:
-        raise RenderError(
-            "the mujoco engine renders the simulator's straight-down camera without a distractor; "
-            "drop --tilt-deg/--distractor or use --engine opencv"
-        )
-    from craft_ui.robot.sim import build_scene
-    from craft_ui.robot.sim import render_overhead as sim_render_overhead
-
-    scene = build_scene(board, options.seed)
-    rgb, H = sim_render_overhead(scene, options.width_px, options.height_px)
-    cable = np.asarray(scene.cable_xyz(), dtype=float)[:, :2]
-    camera = Camera(
-        H_pixel_from_board=tuple(tuple(float(v) for v in row) for row in H),  # type: ignore[arg-type]
-        image_size_px=(options.width_px, options.height_px),
-    )
-    image = apply_imaging(rgb, options, np.random.default_rng([options.seed, 7919]))
-    truth = RenderTruth(
-        seed=options.seed,
-        image_size_px=(options.width_px, options.height_px),
-        camera=camera,
-        cable_radius_m=board.cable.radius_m,
-        centreline_board_m=cable,
-        centreline_px=camera.pixel_from_board(cable),
-        distractor_board_m=None,
-        options=options,
-    )
-    return Rendering(image_rgb=image, truth=truth)
+SimulatorRenderer = Callable[[Board, RenderOptions], Rendering]
+"""Renders a board as the simulator sees it (``--engine mujoco``)."""
 
 
-def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
-    """Render a synthetic overhead image of BOARD to ``args.output`` (+ its truth JSON)."""
+def run_render(
+    args: argparse.Namespace,
+    print_json: PrintJson,
+    simulator: SimulatorRenderer | None = None,
+) -> int:
+    """Render a synthetic overhead image of BOARD to ``args.output`` (+ its truth JSON).
+
+    ``simulator`` renders ``--engine mujoco``; the caller that composes the command line
+    supplies it, since the perception layer depends on the board alone."""
     board = load_board(args.board)
     options = RenderOptions(
         seed=args.seed,
@@ -82,11 +53,12 @@ def run_render(args: argparse.Namespace, print_json: PrintJson) -> int:
     )
     check_output_path(args.output)
     engine = "mujoco" if args.engine == "mujoco" else "opencv"
-    rendering = (
-        render_with_simulator(board, options)
-        if engine == "mujoco"
-        else render_overhead(board, options, lay_margins_m=SIM_LAY_MARGINS_M)
-    )
+    if engine == "mujoco":
+        if simulator is None:
+            raise RenderError("the mujoco engine is not available here; use --engine opencv")
+        rendering = simulator(board, options)
+    else:
+        rendering = render_overhead(board, options, lay_margins_m=SIM_LAY_MARGINS_M)
     image_path, truth_path = write_rendering(rendering, Path(args.output))
     truth = rendering.truth
     if args.distractor and truth.distractor_board_m is None:

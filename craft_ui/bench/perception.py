@@ -39,9 +39,9 @@ from craft_ui.annotate import (
     trace_cable,
     write_rendering,
 )
-from craft_ui.annotate.cli import render_with_simulator
 from craft_ui.annotate.shapes import grown_footprint_m
 from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
+from craft_ui.bench.sim_render import render_with_simulator
 from craft_ui.board import Board, load_board, static_board_names
 from craft_ui.errors import CraftError
 from craft_ui.geometry import arc_lengths, point_at_arc, resample, unit
