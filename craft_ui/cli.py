@@ -264,6 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="the simulated benchmark (Table II / III)")
     p.add_argument("--tiers", default="1,2,3,4")
     p.add_argument("--configs", type=int, default=2, metavar="K", help="configurations per tier")
+    p.add_argument(
+        "--random",
+        type=int,
+        default=0,
+        metavar="K",
+        help="K boards per tier drawn at random (not in the repository) instead of the static ones",
+    )
     p.add_argument("--trials", type=int, default=1, metavar="T", help="trials per configuration")
     p.add_argument("--planner", default="craft,baseline", help="comma-separated: craft, baseline")
     p.add_argument("--gripper", default="craft", help="comma-separated: craft, caging")

@@ -2,8 +2,10 @@
 CRAFT vs the baseline) and Table III (planner × gripper ablation).
 
 Configurations are the ``static_boards/`` boards whose default route falls in each requested
-tier (eq. 8), the first ``--configs`` of them per tier; each is run ``--trials`` times with
-cable-lay seeds 0, 1, …. Every (board, seed, planner, gripper) run is one process task, so
+tier (eq. 8), the first ``--configs`` of them per tier, or with ``--random`` that many boards
+per tier drawn by :func:`craft_ui.bench.boards.random_board` (seeds 0, 1, …; boards that are
+not in the repository, as the paper samples its configurations); each is run ``--trials``
+times with cable-lay seeds 0, 1, …. Every (board, seed, planner, gripper) run is one process task, so
 ``--jobs`` spreads them over cores. Results go to ``--out`` as ``runs.csv``, ``runs.json``
 and ``tables.md``; the tables are printed too, with the real-time factor and physics
 steps per second.
@@ -22,6 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from craft_ui.board import Board
 from craft_ui.errors import CraftError, ParamError
 
 log = logging.getLogger("craft_ui.bench")
@@ -102,12 +105,38 @@ def select_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, fl
     return [b for t in tiers for b in by_tier[t]]
 
 
-def _run_one(task: tuple[str, int, float, int, str, str]) -> BenchRun:
+RANDOM_PREFIX = "random_t"
+"""Names of drawn boards: ``random_t{tier}_s{seed}`` (what :func:`random_board` names them)."""
+
+
+def random_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, float]]:
+    """(board name, tier, score) of ``configs`` drawn boards per tier."""
+    from craft_ui.bench.boards import random_board
+    from craft_ui.planner import difficulty
+
+    out: list[tuple[str, int, float]] = []
+    for t in tiers:
+        for k in range(configs):
+            board = random_board(t, k)
+            out.append((board.name, t, difficulty(board, board.route()).score))
+    return out
+
+
+def _board_of(name: str) -> Board:
+    from craft_ui.bench.boards import random_board
     from craft_ui.board import load_board
+
+    if name.startswith(RANDOM_PREFIX):
+        tier, seed = name[len(RANDOM_PREFIX) :].split("_s")
+        return random_board(int(tier), int(seed))
+    return load_board(name)
+
+
+def _run_one(task: tuple[str, int, float, int, str, str]) -> BenchRun:
     from craft_ui.robot.sim.cli import simulate_route
 
     name, tier, score, seed, planner, gripper = task
-    board = load_board(name)
+    board = _board_of(name)
     try:
         run = simulate_route(board, None, planner=planner, seed=seed, gripper=gripper)
     except CraftError as err:
@@ -191,7 +220,10 @@ def run_bench(args: argparse.Namespace, print_json: Callable[[Any], None]) -> in
     grippers = _split(args.gripper, GRIPPERS, "gripper")
     if args.configs < 1 or args.trials < 1 or args.jobs < 1:
         raise ParamError("--configs, --trials and --jobs must be at least 1")
-    boards = select_boards(tiers, args.configs)
+    random_k = getattr(args, "random", 0) or 0
+    if random_k < 0:
+        raise ParamError("--random must be at least 1 (or left out for the static boards)")
+    boards = random_boards(tiers, random_k) if random_k else select_boards(tiers, args.configs)
     if not boards:
         raise ParamError(f"no static board has a default route in tiers {args.tiers}")
     tasks = [

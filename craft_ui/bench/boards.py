@@ -1,0 +1,168 @@
+"""Random routing configurations per tier, as the paper samples them for Table II.
+
+``random_board(tier, seed)`` draws a board that is not in ``static_boards/``: a connector F0
+on the board's edge, then fixtures of every type at random holes, at least
+:data:`MIN_SPACING_HOLES` apart, within the part of the board both YuMi arms reach with room
+for the overshoot (columns 2–24 with the default placement, as the static boards), and a
+route through them in order whose wrap signs follow the path's turns (the side a person
+routing it by hand would take, with some turns taken the long way round on the higher
+tiers). A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner
+plans it; the same (tier, seed) always gives the same board.
+
+``python -m craft_ui.bench.boards --tier 3 --seed 7 --out DIR`` writes one as
+``DIR/board.json`` (``craft-ui sim DIR --json`` runs it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from craft_ui.board import Board, board_from_dict, save_board
+from craft_ui.errors import CraftError, ParamError
+
+MIN_SPACING_HOLES = 7
+"""Fixtures are at least this many holes (8.75 cm at the default pitch) apart."""
+
+COLUMNS = (2, 24)
+"""Hole columns fixtures may take: the arms reach past them with the overshoot."""
+
+ROWS = (3, 38)
+"""Hole rows fixtures may take."""
+
+ITEMS = {1: (2, 3), 2: (3, 4), 3: (4, 6), 4: (6, 9)}
+"""Route items after F0 per tier (inclusive range)."""
+
+LONG_WAY_P = {1: 0.0, 2: 0.15, 3: 0.3, 4: 0.45}
+"""Chance that a wrap is taken the long way round (against the path's turn)."""
+
+MAX_TURNING_DEG = 960.0
+"""Routes turn at most this much in all (the paper's hardest configuration turns 930°)."""
+
+MAX_TRIES = 4000
+
+
+def _fixture_types(rng: np.random.Generator, n: int, tier: int) -> list[str]:
+    """Mostly pegs; clips appear from tier 1 on, more on the higher tiers (a Y-clip is
+    turned into a U-clip by the caller unless it is the last item)."""
+    p_clip = (0.15, 0.25, 0.3, 0.3)[tier - 1]
+    out: list[str] = []
+    for _ in range(n):
+        r = rng.random()
+        if r < p_clip:
+            out.append(str(rng.choice(["u_clip", "y_clip"])))
+        elif r < p_clip + 0.2:
+            out.append("c_clip")
+        else:
+            out.append("peg")
+    return out
+
+
+def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
+    n = int(rng.integers(ITEMS[tier][0], ITEMS[tier][1] + 1))
+    # F0 on the left or bottom edge, its socket facing into the board.
+    if rng.random() < 0.5:
+        f0 = (1, int(rng.integers(ROWS[0], ROWS[1] + 1)))
+        f0_yaw = 0.0
+    else:
+        f0 = (int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)), 1)
+        f0_yaw = 90.0
+    holes: list[tuple[int, int]] = [f0]
+    while len(holes) < n + 1:
+        h = (
+            int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)),
+            int(rng.integers(ROWS[0], ROWS[1] + 1)),
+        )
+        if all(math.dist(h, o) >= MIN_SPACING_HOLES for o in holes):
+            holes.append(h)
+    types = _fixture_types(rng, n, tier)
+    # A Y-clip takes the free end, so only the last item may be one.
+    types = ["u_clip" if t == "y_clip" and k < n - 1 else t for k, t in enumerate(types)]
+    fixtures: list[dict[str, object]] = [
+        {"id": 0, "type": "connector", "hole": list(f0), "yaw_deg": f0_yaw}
+    ]
+    for k, (h, t) in enumerate(zip(holes[1:], types, strict=True), start=1):
+        f: dict[str, object] = {"id": k, "type": t, "hole": list(h)}
+        if t in ("u_clip", "y_clip"):
+            # Slot along the path through the clip (the way a person would mount it).
+            a = np.subtract(h, holes[k - 1])
+            b = np.subtract(holes[k + 1], h) if k + 1 < len(holes) else a
+            d = a / np.linalg.norm(a) + b / np.linalg.norm(b)
+            yaw = math.degrees(math.atan2(d[1], d[0])) if np.linalg.norm(d) > 1e-6 else 0.0
+            f["yaw_deg"] = float(round(yaw / 15.0) * 15.0 % 360.0)
+        elif t == "c_clip":
+            f["yaw_deg"] = float(rng.choice([0.0, 90.0, 180.0, 270.0]))
+        fixtures.append(f)
+    items = ["0"]
+    for k in range(1, n + 1):
+        t = types[k - 1]
+        if t in ("u_clip", "y_clip"):
+            items.append(str(k))
+            continue
+        a = np.subtract(holes[k], holes[k - 1])
+        b = np.subtract(holes[k + 1], holes[k]) if k < n else a
+        cross = float(a[0] * b[1] - a[1] * b[0])
+        sign = "+" if cross < 0 else "-"  # the inside of the turn
+        if rng.random() < LONG_WAY_P[tier]:
+            sign = "-" if sign == "+" else "+"
+        items.append(f"{sign}{k}")
+    path_m = sum(math.dist(holes[k], holes[k + 1]) for k in range(n)) * 0.0125
+    cable_m = round(min(max(1.6 * path_m + 0.6, 1.2), 2.5), 1)
+    return {
+        "schema": "craft_ui.board/1",
+        "name": f"random_t{tier}_s{seed}",
+        "grid": {"nx": 30, "ny": 40, "pitch_m": 0.0125},
+        "placement": {"xyz_m": [0.10, -0.24, 0.0], "yaw_deg": 0.0},
+        "cable": {"length_m": cable_m, "radius_m": 0.0025},
+        "fixtures": fixtures,
+        "routes": {"default": ", ".join(items)},
+    }
+
+
+def random_board(tier: int, seed: int) -> Board:
+    """A random board whose default route is in ``tier`` (1–4) and that CRAFT can plan.
+
+    Raises:
+        ParamError: a tier outside 1–4, or no such board found (should not happen).
+    """
+    from craft_ui.planner import build_plan_for_board, difficulty
+
+    if tier not in ITEMS:
+        raise ParamError(f"tier {tier} is not a tier; valid: 1, 2, 3, 4")
+    rng = np.random.default_rng([tier, seed, 20261214])
+    for _ in range(MAX_TRIES):
+        try:
+            board = board_from_dict(_draw(rng, tier, seed))
+            route = board.route()
+            d = difficulty(board, route)
+            if d.tier != tier or d.turning_deg > MAX_TURNING_DEG:
+                continue
+            build_plan_for_board(board, route)
+        except CraftError:
+            continue
+        return board
+    raise ParamError(f"no tier-{tier} board found for seed {seed} in {MAX_TRIES} draws")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m craft_ui.bench.boards", description=__doc__)
+    parser.add_argument("--tier", type=int, required=True)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", required=True, metavar="DIR")
+    args = parser.parse_args(argv)
+    try:
+        board = random_board(args.tier, args.seed)
+        path = save_board(board, Path(args.out) / "board.json")
+    except CraftError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}: route {board.routes['default']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,46 @@
+"""Random routing configurations: in their tier, plannable, reproducible, and new."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from craft_ui.bench.boards import MIN_SPACING_HOLES, main, random_board
+from craft_ui.board import board_to_json, load_board, static_board_names
+from craft_ui.errors import ParamError
+from craft_ui.planner import build_plan_for_board, difficulty
+
+
+@pytest.mark.parametrize("tier", [1, 2, 3, 4])
+def test_a_random_board_is_in_its_tier_and_plannable(tier: int) -> None:
+    for seed in range(3):
+        board = random_board(tier, seed)
+        route = board.route()
+        assert difficulty(board, route).tier == tier
+        plan = build_plan_for_board(board, route)
+        assert plan.steps and all(board.in_reach(s.pose.xyz) for s in plan.steps)
+        holes = [f.hole for f in board.fixtures]
+        assert all(
+            math.dist(a, b) >= MIN_SPACING_HOLES for i, a in enumerate(holes) for b in holes[:i]
+        )
+
+
+def test_random_boards_are_reproducible_and_differ_by_seed() -> None:
+    assert board_to_json(random_board(3, 5)) == board_to_json(random_board(3, 5))
+    assert board_to_json(random_board(3, 5)) != board_to_json(random_board(3, 6))
+    statics = {load_board(n).fixtures for n in static_board_names()}
+    assert random_board(2, 0).fixtures not in statics
+
+
+def test_a_bad_tier_is_refused() -> None:
+    with pytest.raises(ParamError, match="tier 5"):
+        random_board(5, 0)
+
+
+def test_the_command_writes_a_board_the_simulator_can_load(tmp_path: Path) -> None:
+    assert main(["--tier", "2", "--seed", "1", "--out", str(tmp_path)]) == 0
+    board = load_board(tmp_path / "board.json")
+    assert board.name == "random_t2_s1"
+    assert main(["--tier", "7", "--out", str(tmp_path)]) == 2
