@@ -4,7 +4,8 @@
 on the board's edge, then fixtures of every type at random holes, at least
 :data:`MIN_SPACING_HOLES` apart, within the part of the board both YuMi arms reach with room
 for the overshoot (columns 2–24 with the default placement, as the static boards), and a
-route through them in order whose wrap signs follow the path's turns (the side a person
+route through them, nearest first from F0 and not crossing itself, whose wrap signs follow
+the path's turns (the side a person
 routing it by hand would take, with some turns taken the long way round on the higher
 tiers). A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner
 plans it; the same (tier, seed) always gives the same board.
@@ -16,6 +17,7 @@ plans it; the same (tier, seed) always gives the same board.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -46,6 +48,25 @@ MAX_TURNING_DEG = 960.0
 MAX_TRIES = 4000
 
 
+class _Redraw(Exception):
+    """Internal: the draw is not a usable configuration."""
+
+
+def _crosses_itself(path: list[tuple[int, int]]) -> bool:
+    """Whether two non-adjacent segments of a polyline cross."""
+
+    def ccw(a: tuple[int, int], b: tuple[int, int], c: tuple[int, int]) -> int:
+        v = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        return (v > 0) - (v < 0)
+
+    segs = list(itertools.pairwise(path))
+    for i, (a, b) in enumerate(segs):
+        for c, d in segs[i + 2 :]:
+            if ccw(a, b, c) * ccw(a, b, d) < 0 and ccw(c, d, a) * ccw(c, d, b) < 0:
+                return True
+    return False
+
+
 def _fixture_types(rng: np.random.Generator, n: int, tier: int) -> list[str]:
     """Mostly pegs; clips appear from tier 1 on, more on the higher tiers (a Y-clip is
     turned into a U-clip by the caller unless it is the last item)."""
@@ -71,14 +92,22 @@ def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
     else:
         f0 = (int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)), 1)
         f0_yaw = 90.0
-    holes: list[tuple[int, int]] = [f0]
-    while len(holes) < n + 1:
+    spots: list[tuple[int, int]] = []
+    while len(spots) < n:
         h = (
             int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)),
             int(rng.integers(ROWS[0], ROWS[1] + 1)),
         )
-        if all(math.dist(h, o) >= MIN_SPACING_HOLES for o in holes):
-            holes.append(h)
+        if all(math.dist(h, o) >= MIN_SPACING_HOLES for o in [f0, *spots]):
+            spots.append(h)
+    # The route visits them nearest first from F0 (a person lays a route out so, not as a
+    # tangle); a path that still crosses itself is drawn again.
+    holes: list[tuple[int, int]] = [f0]
+    while spots:
+        spots.sort(key=lambda h: math.dist(h, holes[-1]))
+        holes.append(spots.pop(0))
+    if _crosses_itself(holes):
+        raise _Redraw
     types = _fixture_types(rng, n, tier)
     # A Y-clip takes the free end, so only the last item may be one.
     types = ["u_clip" if t == "y_clip" and k < n - 1 else t for k, t in enumerate(types)]
@@ -142,7 +171,7 @@ def random_board(tier: int, seed: int) -> Board:
             if d.tier != tier or d.turning_deg > MAX_TURNING_DEG:
                 continue
             build_plan_for_board(board, route)
-        except CraftError:
+        except (CraftError, _Redraw):
             continue
         return board
     raise ParamError(f"no tier-{tier} board found for seed {seed} in {MAX_TRIES} draws")
