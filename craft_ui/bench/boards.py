@@ -85,13 +85,11 @@ def _fixture_types(rng: np.random.Generator, n: int, tier: int) -> list[str]:
 
 def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
     n = int(rng.integers(ITEMS[tier][0], ITEMS[tier][1] + 1))
-    # F0 on the left or bottom edge, its socket facing into the board.
+    # F0 on the left or bottom edge; its socket is turned toward F1 below (as it is mounted).
     if rng.random() < 0.5:
         f0 = (1, int(rng.integers(ROWS[0], ROWS[1] + 1)))
-        f0_yaw = 0.0
     else:
         f0 = (int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)), 1)
-        f0_yaw = 90.0
     spots: list[tuple[int, int]] = []
     while len(spots) < n:
         h = (
@@ -108,6 +106,8 @@ def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
         holes.append(spots.pop(0))
     if _crosses_itself(holes):
         raise _Redraw
+    to_f1 = math.degrees(math.atan2(holes[1][1] - f0[1], holes[1][0] - f0[0]))
+    f0_yaw = float(round(to_f1 / 45.0) * 45.0 % 360.0)
     types = _fixture_types(rng, n, tier)
     # A Y-clip takes the free end, so only the last item may be one.
     types = ["u_clip" if t == "y_clip" and k < n - 1 else t for k, t in enumerate(types)]

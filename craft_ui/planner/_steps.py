@@ -199,6 +199,17 @@ def grasp_on_cable(cable: npt.NDArray[np.float64], arc_m: float, who: str) -> Ca
     return CableGrasp((float(p[0]), float(p[1])), math.atan2(float(t[1]), float(t[0])), arc_m)
 
 
+INITIAL_SLACK_M = 0.005
+"""Cable G_F keeps in hand beyond what the straight way from F0's exit to M takes."""
+
+
+def initial_midpoint(stops: list[Stop]) -> tuple[XY, float]:
+    """M, where G_F holds the cable while F1 is routed: the midpoint of F0 and F1, at the
+    height of F0 (where the connector lifts the cable off the board)."""
+    f0, f1 = stops[0].xy, stops[1].xy
+    return ((f0[0] + f1[0]) / 2.0, (f0[1] + f1[1]) / 2.0), Z0_M + stops[0].geometry.height_m
+
+
 def initial_grasps(
     stops: list[Stop], cable: npt.NDArray[np.float64]
 ) -> tuple[CableGrasp, CableGrasp]:
@@ -206,12 +217,22 @@ def initial_grasps(
 
     With F1 the last item there is no F2; d(F1,F2) is then taken as d(F0,F1) (the cable
     continuing straight past F1, as for the last item's virtual P_{i+2}).
+
+    DEVIATION: the cable starts at F0's exit, not its centre, and M is lifted to F0's
+    height, so where F1 lies beside or behind the connector the paper's d(F0,F1)/2 is less
+    than the straight way from the exit to M: G_F would pull the cable taut against the
+    connector (in simulation it tore the pinch). G_F then grasps that way plus
+    :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
     """
     d01 = dist(stops[0].xy, stops[1].xy)
     d12 = dist(stops[1].xy, stops[2].xy) if len(stops) > 2 else d01
+    m_xy, m_z = initial_midpoint(stops)
+    start = np.asarray(cable[0], dtype=np.float64)
+    to_m = math.hypot(m_xy[0] - float(start[0]), m_xy[1] - float(start[1]), m_z)
+    arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M)
     return (
-        grasp_on_cable(cable, d01 / 2.0, "G_F"),
-        grasp_on_cable(cable, d01 + d12 / 2.0, "G_L"),
+        grasp_on_cable(cable, arc_f, "G_F"),
+        grasp_on_cable(cable, arc_f + d01 / 2.0 + d12 / 2.0, "G_L"),
     )
 
 

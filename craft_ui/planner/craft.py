@@ -51,6 +51,7 @@ from craft_ui.planner._steps import (
     heading,
     heading_from,
     initial_grasps,
+    initial_midpoint,
     route_stops,
     unit_from,
 )
@@ -134,8 +135,7 @@ class _Craft:
         gf = w.follow
         w.grasp(gf, "GF", grasp_f.xy, Z0_M, grasp_f.cable_yaw, "grip")
         w.grasp(w.lead, "G0", grasp_l.xy, Z0_M, grasp_l.cable_yaw, "cage")
-        m_xy = ((stops[0].xy[0] + f1.xy[0]) / 2.0, (stops[0].xy[1] + f1.xy[1]) / 2.0)
-        m_z = Z0_M + stops[0].geometry.height_m
+        m_xy, m_z = initial_midpoint(stops)
         w.add(gf, "GF", "move", *m_xy, m_z, heading_from(stops[0].xy, f1.xy), self.p.speed_m_s)
         # P_i of F1 is M (see the module docstring), held at h(F0).
         p_i, z_i = m_xy, m_z

@@ -162,6 +162,32 @@ def test_first_item_is_anchored_at_the_follower() -> None:
     assert item_steps(plan, 1)[-1].completes_item
 
 
+def test_follower_keeps_enough_cable_to_reach_m_when_f1_is_beside_the_connector() -> None:
+    # F0 faces +x, F1 is 7 holes up and 2 across: d(F0,F1)/2 of cable from F0's exit does
+    # not reach M (the midpoint, lifted to F0's height), so G_F takes more, G_L as far past.
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (4, 27), None),
+            (2, "peg", (14, 29), None),
+        ]
+    )
+    plan = plan_of(board, "0, +1, +2")
+    init = item_steps(plan, 1, "initial")
+    gf = init[0].arm
+    exit_xy = xy((2, 20)) + np.array([0.015, 0.0])
+    grasp = pos(next(t for t in init if t.arm == gf and t.action == "grip"))
+    M = (xy((2, 20)) + xy((4, 27))) / 2
+    to_m = math.hypot(*(M - exit_xy), 0.025)
+    d01 = float(np.linalg.norm(xy((4, 27)) - xy((2, 20))))
+    assert to_m > d01 / 2  # the paper's grasp would be pulled taut
+    # The default cable lies straight along +x from the exit, so arc length is x.
+    assert grasp[0] - exit_xy[0] == pytest.approx(to_m + 0.005)
+    g0 = pos(next(t for t in init if t.arm != gf and t.action == "cage"))
+    d12 = float(np.linalg.norm(xy((14, 29)) - xy((4, 27))))
+    assert g0[0] - grasp[0] == pytest.approx(d01 / 2 + d12 / 2)
+
+
 def test_lead_arm_by_side() -> None:
     # Board y maps to robot y − 0.24: F1 at board y 0.2375 is on the robot's −y side → right.
     plan = plan_of(turn_board(90, 1), "0, +1, +2, +3")
@@ -503,7 +529,7 @@ def test_nothing_to_route_after_f0() -> None:
 
 def test_cable_too_short() -> None:
     board = turn_board(90, 1)
-    with pytest.raises(PlanError, match="G_L grasps the cable"):
+    with pytest.raises(PlanError, match=r"G_[FL] grasps the cable"):
         build_plan(
             board, parse_route("0, +1, +2", board.fixtures), np.array([[0.0, 0.0], [0.1, 0.0]])
         )

@@ -499,13 +499,22 @@ class SimBackend(ConnectOnEnter):
             sc.data.eq_active[sc.pinch_eq[arm]] = 0
 
     def _holds_cable(self, sc: SimScene, arm: Arm) -> bool:
-        """Whether the cable passes through the closed tunnel of an arm's cage."""
+        """Whether the cable passes through the closed tunnel of an arm's cage; for a pinch,
+        whether the pinched point of the cable is still in the jaws (the cable may fold at
+        a pinch and leave the tunnel on the side it came in, held all the same)."""
+        lim = sc.cage.inner_m / 2.0 + 0.002
         with sc.lock:
             if sc.data.qpos[sc.jaw_qpos_adr[arm]] > 0.5 * sc.cage.jaw_travel_m:
                 return False
             p, R = sc.cage_pose(arm)
+            eq = sc.pinch_eq[arm]
+            if sc.data.eq_active[eq]:
+                # The pinch pulls the vertex nearest the jaws (at most half an element away
+                # along the tunnel when it is made) to their centre.
+                pinned = (sc.data.xpos[int(sc.model.eq_obj2id[eq])] - p) @ R
+                along = lim + self.config.segment_m / 2.0
+                return bool(abs(pinned[0]) <= along and np.all(np.abs(pinned[1:]) <= lim))
             local = (sc.cable_xyz() - p) @ R
-        lim = sc.cage.inner_m / 2.0 + 0.002
         x = local[:, 0]
         for k in range(len(local) - 1):
             if (x[k] <= 0.0 < x[k + 1]) or (x[k + 1] <= 0.0 < x[k]):
