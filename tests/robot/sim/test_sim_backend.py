@@ -93,6 +93,12 @@ def test_unreachable_step_fails_clearly_and_moves_nothing(backend: SimBackend) -
     )
 
 
+def _cable_point_near(backend: SimBackend, xy: tuple[float, float] = (0.16, 0.08)) -> np.ndarray:
+    """The simulated cable's vertex nearest a board point (on the lay of ``_board()``)."""
+    cable = backend.cable_xyz()
+    return cable[int(np.argmin(np.linalg.norm(cable[:, :2] - np.array(xy), axis=1)))]
+
+
 def _vertex_at_gripper(backend: SimBackend) -> int:
     """Index of the cable vertex nearest the right gripper's TCP."""
     cable = backend.cable_xyz()
@@ -238,9 +244,7 @@ def test_realtime_paces_to_the_wall_clock() -> None:
 def test_a_dropped_cable_is_reported() -> None:
     b = SimBackend(_board(), seed=1)
     with b:
-        cable = b.cable_xyz()
-        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
-        p = cable[k]
+        p = _cable_point_near(b)
         r = b.execute(
             Step(0, "right", "lead", "initial", 1, 1, "G0", "cage", Pose(p[0], p[1], 0.0), 0.15)
         )
@@ -306,9 +310,7 @@ def test_an_open_gripper_leaves_the_cable_straight_up_without_turning() -> None:
     # joint-space path) would rake the cable along with it.
     b = SimBackend(_board(), seed=1)
     with b:
-        cable = b.cable_xyz()
-        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
-        p = cable[k]
+        p = _cable_point_near(b)
 
         def step(i: int, action: str, z: float, yaw: float) -> Step:
             pose = Pose(float(p[0]), float(p[1]), z, yaw)
