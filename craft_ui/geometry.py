@@ -85,6 +85,23 @@ def perpendicular_yaw(tangent: npt.ArrayLike) -> float:
     return wrap_pi(math.atan2(t[1], t[0]) + math.pi / 2.0)
 
 
+def true_runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """(start, end) index pairs (end exclusive) of the True runs of a mask."""
+    out: list[tuple[int, int]] = []
+    k = 0
+    n = len(mask)
+    while k < n:
+        if mask[k]:
+            j = k
+            while j < n and mask[j]:
+                j += 1
+            out.append((k, j))
+            k = j
+        else:
+            k += 1
+    return out
+
+
 def winding_angle(polyline: npt.ArrayLike, center: npt.ArrayLike) -> float:
     """Signed sweep of a polyline about a point (CCW positive), radians."""
     p = np.asarray(polyline, dtype=float)[:, :2] - np.asarray(center, dtype=float)[:2]

@@ -44,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board
-from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
+from craft_ui.geometry import arc_lengths, point_at_arc, true_runs, wrap_pi
 from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Role, Step
 from craft_ui.robot.backend import (
     ArmState,
@@ -125,22 +125,12 @@ def _stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -
     within :data:`SNAP_RADIUS_M` of it) whose arc length is nearest ``s_held``, among the
     stretches before ``s_held`` (``before``) or after it; the nearest vertex if there is no
     stretch on that side."""
-    near = d <= SNAP_RADIUS_M
     best, best_key = int(np.argmin(d)), math.inf
-    k = 0
-    n = len(d)
-    while k < n:
-        if not near[k]:
-            k += 1
-            continue
-        j = k
-        while j < n and near[j]:
-            j += 1
-        m = k + int(np.argmin(d[k:j]))
+    for a, b in true_runs(d <= SNAP_RADIUS_M):
+        m = a + int(np.argmin(d[a:b]))
         key = s_held - float(s[m]) if before else float(s[m]) - s_held
         if 0.0 <= key < best_key:
             best, best_key = m, key
-        k = j
     return best
 
 

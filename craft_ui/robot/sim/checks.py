@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Fixture, FixtureGeometry, FixtureType
-from craft_ui.geometry import resample, winding_angle
+from craft_ui.geometry import resample, true_runs, winding_angle
 from craft_ui.robot.sim.shapes import c_clip_post_radius, c_clip_ring_underside
 
 Array = npt.NDArray[np.float64]
@@ -64,23 +64,6 @@ def _as_xyz(cable_xyz: npt.ArrayLike) -> Array:
     return p
 
 
-def _runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """(start, end) index pairs (end exclusive) of the True runs of a mask."""
-    out: list[tuple[int, int]] = []
-    k = 0
-    n = len(mask)
-    while k < n:
-        if mask[k]:
-            j = k
-            while j < n and mask[j]:
-                j += 1
-            out.append((k, j))
-            k = j
-        else:
-            k += 1
-    return out
-
-
 def check_wrap(
     cable_xyz: npt.ArrayLike,
     center_xy_m: npt.ArrayLike,
@@ -106,7 +89,7 @@ def check_wrap(
     dist = np.linalg.norm(p[:, :2] - c, axis=1)
     touch_r = radius_m + cable_radius_m + CONTACT_TOLERANCE_M
     best: tuple[float, float] | None = None  # (sweep_deg, gap_m) of the best-matching pass
-    for a, b in _runs(dist <= radius_m + WINDOW_M):
+    for a, b in true_runs(dist <= radius_m + WINDOW_M):
         if b - a < 2:
             continue
         seg = p[a:b]
@@ -161,7 +144,7 @@ def check_slot(
     half_w = geometry.slot_width_m / 2.0
     footprint = (np.abs(q[:, 0]) <= hl) & (np.abs(q[:, 1]) <= geometry.radius_m + cable_radius_m)
     reasons: list[str] = []
-    for a, b in _runs(footprint):
+    for a, b in true_runs(footprint):
         seg = q[a:b]
         spans = seg[:, 0].min() <= -0.8 * hl and seg[:, 0].max() >= 0.8 * hl
         is_end = b == len(q)
