@@ -44,3 +44,20 @@ def test_the_command_writes_a_board_the_simulator_can_load(tmp_path: Path) -> No
     board = load_board(tmp_path / "board.json")
     assert board.name == "random_t2_s1"
     assert main(["--tier", "7", "--out", str(tmp_path)]) == 2
+
+
+def test_the_bench_names_drawn_boards_so_a_worker_can_draw_them_again() -> None:
+    from craft_ui.bench.cli import _board_of, random_boards
+
+    picked = random_boards([1, 3], 2)
+    assert [(n, t) for n, t, _ in picked] == [
+        ("random_t1_s0", 1),
+        ("random_t1_s1", 1),
+        ("random_t3_s0", 3),
+        ("random_t3_s1", 3),
+    ]
+    for name, tier, score in picked:
+        board = _board_of(name)
+        assert board_to_json(board) == board_to_json(random_board(tier, int(name[-1])))
+        assert difficulty(board, board.route()).score == score
+    assert _board_of("demo_tier2").name == "demo_tier2"
