@@ -510,6 +510,22 @@ def test_hand_swap_pull_is_shortened_to_stay_in_reach() -> None:
     assert all(board.in_reach(t.pose.xyz) for t in plan.steps)
 
 
+def test_a_swapped_out_leader_waits_above_where_the_new_leader_lifts_the_cable() -> None:
+    from craft_ui.planner._steps import travel_height
+
+    board = make_board(LOOP)
+    plan = plan_of(board, "0, +1, +2, +3, +4, +5")
+    swap = [t for t in plan.steps if t.primitive == "hand_swap"]
+    old = next(t for t in swap if t.action == "release").arm
+    retreat = [t for t in swap if t.arm == old and t.phase == "release"][-1]
+    z_travel = travel_height(board, P)
+    assert retreat.action == "move" and retreat.pose.z_m == pytest.approx(z_travel + 0.05)
+    # The new leader's lift (G1) stays below it; the end-of-route release does not wait higher.
+    g1 = next(t for t in plan.steps if t.item == 3 and t.phase == "G1")
+    assert g1.arm != old and g1.pose.z_m < retreat.pose.z_m
+    assert plan.steps[-1].pose.z_m == pytest.approx(z_travel)
+
+
 def test_unreachable_overshoot_names_the_fixture() -> None:
     board = edge_board(x_max=0.15 + 0.3625 + 0.01)  # 1 cm of room past F2
     with pytest.raises(PlanError, match=r"^fixture 2 \(peg, route item 2\):") as err:
