@@ -13,6 +13,7 @@ import pytest
 from craft_ui.board import Board, save_board
 from craft_ui.cli import main
 from craft_ui.geometry import resample
+from tests.annotate.test_trace import TRACE_JSON_KEYS
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -78,14 +79,7 @@ def test_trace_json(board_file: str, rendered: Path, capsys: pytest.CaptureFixtu
     rc, out, _ = _run(["trace", board_file, "--image", str(rendered), "--json"], capsys)
     assert rc == 0
     d = json.loads(out)
-    assert set(d) == {
-        "status",
-        "length_m",
-        "points_px",
-        "points_board_m",
-        "grasp_follow",
-        "grasp_lead",
-    }
+    assert set(d) == TRACE_JSON_KEYS
     assert d["status"] == "complete" and abs(d["length_m"] - 1.5) < 0.03
     assert set(d["grasp_follow"]) == {"xy_m", "yaw_deg", "arc_m"}
 

@@ -22,6 +22,16 @@ from craft_ui.geometry import arc_lengths, point_at_arc, resample
 
 from .conftest import H, W, crossing_case, distance_to
 
+TRACE_JSON_KEYS = {
+    "status",
+    "length_m",
+    "points_px",
+    "points_board_m",
+    "grasp_follow",
+    "grasp_lead",
+}
+"""The keys of ``craft-ui trace --json`` (DESIGN.md)."""
+
 
 def _coverage(result_pts: np.ndarray, truth: np.ndarray, tol_m: float = 0.003) -> float:
     return float(np.mean(distance_to(resample(truth, 0.004), result_pts) <= tol_m))
@@ -96,14 +106,7 @@ def test_a_cut_cable_is_lost_where_it_is_cut(board: Board, clean: Rendering) -> 
 
 def test_json_shape(board: Board, clean: Rendering) -> None:
     d = trace_cable(clean.image_rgb, board, clean.truth.camera).to_json()
-    assert set(d) == {
-        "status",
-        "length_m",
-        "points_px",
-        "points_board_m",
-        "grasp_follow",
-        "grasp_lead",
-    }
+    assert set(d) == TRACE_JSON_KEYS
     assert len(d["points_px"]) == len(d["points_board_m"]) > 100
     assert all(len(p) == 2 for p in d["points_px"][:5])
     assert set(d["grasp_follow"]) == set(d["grasp_lead"]) == {"xy_m", "yaw_deg", "arc_m"}

@@ -17,16 +17,9 @@ from craft_ui.app import testing as bt
 from craft_ui.app.app import OperatorApp
 from craft_ui.app.cli import build_app
 from craft_ui.board import Board
+from tests.app.browser import ARTIFACTS, BROWSER_MARKS
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        bt.chromium_path() is None, reason="Debian's chromium is not installed (/usr/bin/chromium)"
-    ),
-]
-
-ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+pytestmark = BROWSER_MARKS
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
@@ -15,17 +14,10 @@ from craft_ui.board import Board
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
+from tests.app.browser import ARTIFACTS, BROWSER_MARKS
 from tests.app.test_execution import execution_panel
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        bt.chromium_path() is None, reason="Debian's chromium is not installed (/usr/bin/chromium)"
-    ),
-]
-
-ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+pytestmark = BROWSER_MARKS
 
 
 @pytest.fixture

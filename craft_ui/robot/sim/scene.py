@@ -322,6 +322,11 @@ class SimScene:
                 "the physics diverged (MuJoCo bad-acceleration warning); try a smaller timestep_s"
             )
 
+    def forward(self) -> None:
+        """Recompute positions and contacts from ``data.qpos`` without stepping time (after
+        writing state directly; call under :attr:`lock`)."""
+        mujoco.mj_forward(self.model, self.data)
+
     def set_arm_q(self, arm: Arm, q_rad: npt.ArrayLike) -> None:
         """Teleport an arm (used only while building the scene) and its cage."""
         q = np.asarray(q_rad, dtype=float)
@@ -336,7 +341,7 @@ class SimScene:
         mujoco.mju_mat2Quat(quat, R.ravel())
         self.data.qpos[adr + 3 : adr + 7] = quat
         self.follow_tcp()
-        mujoco.mj_forward(self.model, self.data)
+        self.forward()
 
 
 def board_texture(board: Board, px_per_m: float = 2000.0) -> npt.NDArray[np.uint8]:

@@ -13,7 +13,7 @@ from craft_ui.board import Arrangement, Board, Fixture, FixtureType, Grid
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
-from craft_ui.robot.sim import SimBackend, build_scene, render_overhead, yumi
+from craft_ui.robot.sim import SimBackend, SimScene, build_scene, render_overhead, yumi
 from craft_ui.robot.sim.backend import _stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk, tool_down_rotation
 
@@ -327,3 +327,46 @@ def test_an_open_gripper_leaves_the_cable_straight_up_without_turning() -> None:
         moved = float(np.max(np.linalg.norm(b.cable_xyz() - before, axis=1)))
         assert moved < 0.01
         assert abs(wrap_pi(b.state().arms["right"].tcp.yaw_rad - yaw0)) < math.radians(5)
+
+
+def _place_vertex(sc: SimScene, k: int, xyz: np.ndarray) -> None:
+    """Put cable vertex k at a board-frame point (its body slides in its parent's frame)."""
+    m, d = sc.model, sc.data
+    body = int(sc.vertex_body[k])
+    parent = int(m.body_parentid[body])
+    local = d.xmat[parent].reshape(3, 3).T @ (xyz - d.xpos[parent]) - m.body_pos[body]
+    adr = int(m.jnt_qposadr[m.body_jntadr[body]])
+    d.qpos[adr : adr + 3] = local
+
+
+@pytest.mark.slow
+def test_a_pinched_cable_folded_at_the_jaws_is_still_held() -> None:
+    # Folded at a pinch, the cable leaves the tunnel on the side it came in: it does not
+    # cross the tunnel's mid-plane, and is held all the same while the pinched point is in
+    # the jaws; pulled out of them, it is dropped.
+    b = SimBackend(_board(), seed=1)
+    with b:
+        p = _cable_point_near(b)
+        grip = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0), 0.15)
+        res = b.execute(grip)
+        assert res.ok, res.failure
+        sc = b.scene
+        c, R = sc.cage_pose("right")
+        eq = sc.pinch_eq["right"]
+        pinned = next(
+            k for k in range(sc.n_vertices) if sc.vertex_body[k] == sc.model.eq_obj2id[eq]
+        )
+        x, y = R[:, 0], R[:, 1]
+        for k, (ax, ay) in {
+            pinned - 1: (0.015, -0.004),
+            pinned: (0.002, 0.0),
+            pinned + 1: (0.015, 0.004),
+        }.items():
+            _place_vertex(sc, k, c + ax * x + ay * y)
+        sc.forward()
+        local = (b.cable_xyz()[pinned - 1 : pinned + 2] - c) @ R
+        assert np.all(local[:, 0] > 0.0)  # nothing crosses the mid-plane here
+        assert b._holds_cable(sc, "right")
+        _place_vertex(sc, pinned, c + 0.03 * y)
+        sc.forward()
+        assert not b._holds_cable(sc, "right")
