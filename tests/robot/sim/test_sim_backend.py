@@ -370,3 +370,33 @@ def test_a_pinched_cable_folded_at_the_jaws_is_still_held() -> None:
         _place_vertex(sc, pinned, c + 0.03 * y)
         sc.forward()
         assert not b._holds_cable(sc, "right")
+
+
+def test_a_free_joint_space_move_must_keep_to_its_line_while_it_is_among_the_cable(
+    backend: SimBackend,
+) -> None:
+    # The same sideways move, as a joint-space interpolation: from just above the board it
+    # strays more than 1 cm off the straight line while still low (and would rake the
+    # cable), though it never dips below its start; well above the cable it may.
+    arm = "right"
+    ik = backend.scene.ik[arm]
+
+    def joint_path(p0: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q0 = np.asarray(ik.solve(p0, tool_down_rotation(0.0), ik.posture_rad, max_iters=300).q_rad)
+        q1 = np.asarray(ik.solve(target, tool_down_rotation(0.0), q0, max_iters=300).q_rad)
+        return q0, q1
+
+    saved = backend._q_cmd[arm].copy()
+    try:
+        low, up = np.array([0.12, 0.10, 0.005]), np.array([0.30, 0.18, 0.08])
+        q0, q1 = joint_path(low, up)
+        backend._q_cmd[arm] = q0
+        lowest = min(ik.fk(q0 + s * (q1 - q0))[0][2] for s in np.linspace(0.05, 0.95, 19))
+        assert lowest >= low[2] - 0.005  # not refused for dipping
+        assert not backend._joint_path_stays_high(backend.scene, arm, q1, low, up)
+        high, higher = np.array([0.12, 0.10, 0.12]), np.array([0.30, 0.18, 0.20])
+        q0, q1 = joint_path(high, higher)
+        backend._q_cmd[arm] = q0
+        assert backend._joint_path_stays_high(backend.scene, arm, q1, high, higher)
+    finally:
+        backend._q_cmd[arm] = saved  # the module's backend: leave its command as it was
