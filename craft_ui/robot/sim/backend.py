@@ -22,7 +22,8 @@ How a step runs:
   board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the
   cage. An open gripper sent down to the board is coming to take the cable, so it comes down
   over the cable the same way. ``release`` opens (and unpins) where the gripper is, then
-  moves to the pose. ``move`` and ``slide`` only move.
+  moves to the pose (keeping its yaw if the pose is where it opened: the open cage is still
+  around the cable). ``move`` and ``slide`` only move.
 * A gripper that should hold the cable but has none inside its tunnel fails the step
   ("dropped the cable"); this is checked during and after every motion.
 * After a step with ``completes_item`` the item's routed check
@@ -380,7 +381,12 @@ class SimBackend(ConnectOnEnter):
             self._set_jaw(sc, arm, open_=True)
             self._grip[arm] = GripperState.OPEN
             self._run_for(sc, JAW_TIME_S, arm)
-            self._move(sc, arm, target, step.pose.yaw_rad, step.speed_m_s, follow=False)
+            # The open cage is still around the cable: turning it to the pose's yaw there
+            # would rake the cable out of the other gripper; the retreat keeps it too.
+            yaw = step.pose.yaw_rad
+            if float(np.linalg.norm(target[:2] - self._cmd_pos[arm][:2])) < LINE_DEVIATION_M:
+                yaw = self._cmd_yaw[arm]
+            self._move(sc, arm, target, yaw, step.speed_m_s, follow=False, allow_flip=False)
 
     def _approach_and_close(self, sc: SimScene, arm: Arm, step: Step) -> None:
         """Close an open gripper around the cable near the step's pose.

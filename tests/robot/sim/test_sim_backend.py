@@ -329,6 +329,25 @@ def test_an_open_gripper_leaves_the_cable_straight_up_without_turning() -> None:
         assert abs(wrap_pi(b.state().arms["right"].tcp.yaw_rad - yaw0)) < math.radians(5)
 
 
+def test_a_release_opens_in_place_without_turning_to_the_pose_yaw() -> None:
+    # A held tunnel turns with the cable, so its yaw differs from the plan's; turning the
+    # open cage to the plan's yaw right where it let go swept the cable out of the other
+    # gripper 4 cm away (tier3_loop's hand swap).
+    b = SimBackend(_board(), seed=1)
+    with b:
+        p = _cable_point_near(b)
+        pose = Pose(float(p[0]), float(p[1]), 0.0, 0.0)
+        r = b.execute(Step(0, "right", "lead", "initial", 1, 1, "G0", "cage", pose, 0.15))
+        assert r.ok, r.failure
+        yaw0 = b.state().arms["right"].tcp.yaw_rad
+        before = b.cable_xyz()
+        turned = Pose(pose.x_m, pose.y_m, 0.0, wrap_pi(yaw0 + math.pi / 2))
+        r = b.execute(Step(1, "right", "lead", "initial", 1, 1, "G0", "release", turned, 0.15))
+        assert r.ok, r.failure
+        assert abs(wrap_pi(b.state().arms["right"].tcp.yaw_rad - yaw0)) < math.radians(5)
+        assert float(np.max(np.linalg.norm(b.cable_xyz() - before, axis=1))) < 0.01
+
+
 def _place_vertex(sc: SimScene, k: int, xyz: np.ndarray) -> None:
     """Put cable vertex k at a board-frame point (its body slides in its parent's frame)."""
     m, d = sc.model, sc.data
