@@ -72,6 +72,10 @@ def cage_spec(kind: str) -> CageSpec:
     raise ParamError(f"gripper {kind!r} is not known; valid options: {', '.join(GRIPPER_KINDS)}")
 
 
+CAGE_CONTACT_BIT = 2
+"""The collision bit cage geoms and the cable share (nothing else has it)."""
+
+
 def cage_body_name(arm: Arm) -> str:
     return f"cage_{ARM_SUFFIX[arm]}"
 
@@ -82,6 +86,10 @@ def cage_target_name(arm: Arm) -> str:
 
 def jaw_joint_name(arm: Arm) -> str:
     return f"jaw_{ARM_SUFFIX[arm]}"
+
+
+def jaw_geom_name(arm: Arm) -> str:
+    return f"cage_bottom_{ARM_SUFFIX[arm]}"
 
 
 def pinch_name(arm: Arm) -> str:
@@ -98,7 +106,7 @@ def cage_mjcf(
     hl = spec.length_m / 2.0
     ref = f"{2.0 * timestep_s:.6g} 1"
     contact = (
-        f'contype="2" conaffinity="2" priority="1" condim="3" friction="{spec.friction:g} 0.005 0.0001" '
+        f'contype="{CAGE_CONTACT_BIT}" conaffinity="{CAGE_CONTACT_BIT}" priority="1" condim="3" friction="{spec.friction:g} 0.005 0.0001" '
         f'solref="{ref}" solimp="0.95 0.99 0.001" margin="0.001" group="0" rgba="0.2 0.75 0.3 1"'
     )
     x, y, z = pos
@@ -114,7 +122,7 @@ def cage_mjcf(
     <joint name="{jaw_joint_name(arm)}" type="slide" axis="0 1 0" range="0 {spec.jaw_travel_m}" damping="5"
            limited="true" solreflimit="{ref}" solimplimit="0.95 0.99 0.001" armature="0.01"/>
     <inertial pos="0 0 {a + t}" mass="0.03" diaginertia="1e-6 1e-6 1e-6"/>
-    <geom name="cage_bottom_{sfx}" type="box" size="{hl} {a + 2 * t} {t}" pos="0 0 {a + t}" {contact}/>
+    <geom name="{jaw_geom_name(arm)}" type="box" size="{hl} {a + 2 * t} {t}" pos="0 0 {a + t}" {contact}/>
   </body>
 </body>"""
     equality = (

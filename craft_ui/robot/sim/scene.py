@@ -221,6 +221,10 @@ def _fixture_xml(f: Fixture, g: FixtureGeometry, xy: Array, friction: float, sol
     return "\n".join(out)
 
 
+def latch_name(fixture_id: int) -> str:
+    return f"latch_{fixture_id}"
+
+
 def f0_exit(board: Board) -> tuple[Array, float]:
     """Board-frame xy of the point where the cable leaves F0, and the exit yaw."""
     f0 = board.fixtures.by_id(0)
@@ -274,6 +278,9 @@ class SimScene:
     jaw_act: dict[Arm, int] = dataclasses.field(default_factory=dict)
     jaw_qpos_adr: dict[Arm, int] = dataclasses.field(default_factory=dict)
     pinch_eq: dict[Arm, int] = dataclasses.field(default_factory=dict)
+    jaw_geom: dict[Arm, int] = dataclasses.field(default_factory=dict)
+    latch_eq: dict[int, int] = dataclasses.field(default_factory=dict)
+    fixture_body: dict[int, int] = dataclasses.field(default_factory=dict)
     vertex_body: npt.NDArray[np.int64] = dataclasses.field(
         default_factory=lambda: np.zeros(0, dtype=np.int64)
     )
@@ -326,6 +333,30 @@ class SimScene:
         """Recompute positions and contacts from ``data.qpos`` without stepping time (after
         writing state directly; call under :attr:`lock`)."""
         mujoco.mj_forward(self.model, self.data)
+
+    def set_jaw(self, arm: Arm, *, open_: bool) -> None:
+        """Command an arm's jaw open or closed (call under :attr:`lock`).
+
+        An open jaw touches nothing: slid out, its plate lies under the board surface beside
+        the cage, under any cable lying there, and would lift that cable as the gripper rises
+        (a real jaw opens beside the cable, not under the board). It touches the cable again
+        from the moment it is told to close, so it scoops up the cable as it slides in."""
+        self.data.ctrl[self.jaw_act[arm]] = self.cage.jaw_travel_m if open_ else 0.0
+        g = self.jaw_geom[arm]
+        bit = 0 if open_ else grip.CAGE_CONTACT_BIT
+        self.model.geom_contype[g] = bit
+        self.model.geom_conaffinity[g] = bit
+
+    def latch(self, fixture_id: int) -> None:
+        """Latch the cable's free end where it is in a connector's socket, as a plug snaps in
+        (call under :attr:`lock`)."""
+        eq = self.latch_eq[fixture_id]
+        b = self.fixture_body[fixture_id]
+        R = self.data.xmat[b].reshape(3, 3)
+        end = self.data.xpos[int(self.vertex_body[-1])]
+        self.model.eq_data[eq, :] = 0.0
+        self.model.eq_data[eq, 0:3] = R.T @ (end - self.data.xpos[b])
+        self.data.eq_active[eq] = 1
 
     def set_arm_q(self, arm: Arm, q_rad: npt.ArrayLike) -> None:
         """Teleport an arm (used only while building the scene) and its cage."""
@@ -461,6 +492,13 @@ def scene_xml(
         f'<exclude body1="{grip.cage_body_name("left")}" body2="{grip.cage_body_name("right")}"/>'
     )
     parts.append("</worldbody>")
+    # A connector other than F0 latches a plugged-in free end (see SimScene.latch_eq).
+    for f in board.fixtures:
+        if f.type is FixtureType.CONNECTOR and f.id != 0:
+            equality.append(
+                f'<connect name="{latch_name(f.id)}" body1="fixture_{f.id}" body2="cable_{n_seg}" '
+                f'anchor="0 0 0" solref="{solref}" solimp="0.95 0.99 0.001" active="false"/>'
+            )
     parts.append("<equality>" + "\n".join(equality) + "</equality>")
     parts.append("<actuator>" + "\n".join(actuators) + "</actuator>")
     parts.append("<contact>" + "\n".join(excludes) + "</contact>")
@@ -534,7 +572,7 @@ def build_scene(
             )
         iks[arm].set_posture(res.q_rad)
         sc.set_arm_q(arm, res.q_rad)
-        data.ctrl[sc.jaw_act[arm]] = spec.jaw_travel_m
+        sc.set_jaw(arm, open_=True)
         data.qpos[sc.jaw_qpos_adr[arm]] = spec.jaw_travel_m
     mujoco.mj_forward(model, data)
     if settle:
@@ -580,6 +618,12 @@ def _index(sc: SimScene) -> None:
         sc.jaw_act[arm] = aid(f"act_jaw_{yumi.ARM_SUFFIX[arm]}")
         sc.jaw_qpos_adr[arm] = int(m.jnt_qposadr[jid(grip.jaw_joint_name(arm))])
         sc.pinch_eq[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, grip.pinch_name(arm))
+        sc.jaw_geom[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, grip.jaw_geom_name(arm))
+    for f in sc.board.fixtures:
+        sc.fixture_body[f.id] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"fixture_{f.id}")
+        eq = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, latch_name(f.id))
+        if eq >= 0:
+            sc.latch_eq[f.id] = eq
     sc.vertex_body = np.array(m.flex_vertbodyid[: sc.n_vertices], dtype=np.int64)
     sc.overhead_cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
 
