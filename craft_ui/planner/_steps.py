@@ -289,6 +289,7 @@ class StepWriter:
         speed: float,
         *,
         holds_yaw: bool = False,
+        from_end_m: float | None = None,
     ) -> None:
         stop = self.stop
         if not self.in_reach(x, y, z):
@@ -313,30 +314,41 @@ class StepWriter:
                 speed_m_s=speed,
                 sign=stop.sign,
                 holds_yaw=holds_yaw,
+                from_end_m=from_end_m,
             )
         )
         self.pose[arm] = pose
 
-    def act(self, arm: Arm, phase: str, action: Action) -> None:
+    def act(self, arm: Arm, phase: str, action: Action, *, from_end_m: float | None = None) -> None:
         """An action in place (``cage``, ``grip``, ``release``)."""
         p = self.pose[arm]
         assert p is not None, f"the {arm} arm has no pose yet"
-        self.add(arm, phase, action, p.x_m, p.y_m, p.z_m, p.yaw_rad, self.params.approach_speed_m_s)
+        v = self.params.approach_speed_m_s
+        self.add(arm, phase, action, p.x_m, p.y_m, p.z_m, p.yaw_rad, v, from_end_m=from_end_m)
         if action in ("cage", "grip"):
             self.holding[arm] = True
         elif action == "release":
             self.holding[arm] = False
 
     def grasp(
-        self, arm: Arm, phase: str, xy: XY, z: float, cable_yaw: float, action: Action
+        self,
+        arm: Arm,
+        phase: str,
+        xy: XY,
+        z: float,
+        cable_yaw: float,
+        action: Action,
+        *,
+        from_end_m: float | None = None,
     ) -> None:
-        """Approach from above at the travel height, descend to the cable, close."""
+        """Approach from above at the travel height, descend to the cable, close
+        (``from_end_m``: that far from the cable's free end, see :class:`Step`)."""
         v = self.params.approach_speed_m_s
         above = max(self.z_travel, z)
         self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v)
         if z < above:
-            self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v)
-        self.act(arm, phase, action)
+            self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v, from_end_m=from_end_m)
+        self.act(arm, phase, action, from_end_m=from_end_m)
 
     def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
         """Open, then retreat straight up to the travel height plus ``above_m``."""

@@ -21,7 +21,8 @@ Readings the paper leaves open, decided here:
   M is held at the connector's height h(F0).
 * h in eqs. 1 and 6 is the current fixture's height (``board.geometry_of``), r its radius.
 * A last item has no P_{i+2}: the cable continues straight (ψ = 0, as eq. 8's θ_r = 0 there).
-* A connector as the last item (unimanual, unsigned) is placed: eq. 1, over it at ωh, down.
+* A connector as the last item (unimanual, unsigned) takes the cable's free end, which the
+  paper leaves open (see :meth:`_Craft.insert_end`).
 * U/Y-clip yaw φ is a slot axis, defined modulo 180°: of φ and φ + 180° we use the one for
   which eq. 6 puts the leader on the far side of the clip from P_i (otherwise the cable would
   double back through the slot). The grippers' yaw in the primitive is the fixture's φ.
@@ -39,6 +40,7 @@ import numpy.typing as npt
 
 from craft_ui.board import Z0_M, Board, FixtureType, Route
 from craft_ui.errors import PlanError
+from craft_ui.geometry import arc_lengths, point_at_arc
 from craft_ui.planner._steps import (
     XY,
     CableGrasp,
@@ -58,7 +60,7 @@ from craft_ui.planner._steps import (
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Action, Plan
+from craft_ui.planner.plan import Action, Arm, Plan
 from craft_ui.planner.swap import hand_swaps, side_arm
 
 ARC_STEP_RAD = math.pi / 4.0
@@ -70,6 +72,12 @@ SHORTEN_STEPS = 8
 
 SWAP_RETREAT_M = 0.05
 """How far above the travel height a leader that has handed the cable over waits."""
+
+END_GRIP_M = 0.025
+"""How far from its free end the leader pinches the cable to put the end into a socket."""
+
+FETCH_MARGIN_M = 0.04
+"""A traced cable point is taken as in reach when this much around it is."""
 
 
 def build_plan(
@@ -99,7 +107,7 @@ def build_plan(
     cable = as_polyline(initial_cable)
     grasp_f, grasp_l = initial_grasps(stops, cable)
     w = StepWriter(board, params, stops)
-    _Craft(board, params, w, stops, grasp_selector).run(grasp_f, grasp_l)
+    _Craft(board, params, w, stops, grasp_selector, cable).run(grasp_f, grasp_l)
     return w.plan(route, "craft", diff)
 
 
@@ -113,12 +121,14 @@ class _Craft:
         writer: StepWriter,
         stops: list[Stop],
         grasp_selector: GraspSelector | None,
+        cable: npt.NDArray[np.float64],
     ) -> None:
         self.p = params
         self.w = writer
         self.stops = stops
         self.selector = grasp_selector
         self.cable_r = board.cable.radius_m
+        self.cable = cable  # as traced before the run: where the free end is expected
         self.w.notes.append(
             f"{writer.lead} arm leads: F1 is on its side of the robot "
             f"(the right arm works the robot's -y half)"
@@ -145,7 +155,7 @@ class _Craft:
             if stop.fixture.type.bimanual:
                 self.bimanual(p_i, z_i, stop)
             elif stop.fixture.type is FixtureType.CONNECTOR:
-                self.place(p_i, stop)
+                self.insert_end(stop)
             else:
                 self.unimanual(p_i, stop, nxt)
             if k == 1 and w.holding[gf]:
@@ -291,15 +301,96 @@ class _Craft:
         the peg (wrapped at ``wrap_r``) tangentially, with the peg on its right for '+'."""
         return ang - s * math.asin(min(1.0, wrap_r / R)) if R > 0.0 else ang
 
-    def place(self, P_i: XY, stop: Stop) -> None:
-        """A connector as the last item: eq. 1, over it at ωh, down to the board."""
+    def insert_end(self, stop: Stop) -> None:
+        """A connector as the last item: the cable's free end goes into its socket.
+
+        DEVIATION: the paper names the connector an end point routed unimanually but gives
+        no motion for it, and the leader's cage is wherever the last primitive left it along
+        the cable, often tens of centimetres short of the free end (sliding the cage on
+        along the cable does not help: the cable slides through the low-friction cage
+        rather than being dragged straight across the board, and the cage runs off the
+        end). So the leader lets go and takes the cable :data:`END_GRIP_M` from its free end
+        (a grasp with ``from_end_m``: the backend finds the end, here expected where the
+        trace saw it), carries it over the socket pointing in (along −yaw of the connector,
+        whose socket opens along +yaw), and lowers it into the slot, the end at the socket's
+        centre. The arm on the connector's side of the robot does it, if either must.
+        """
         w, p = self.w, self.p
         w.working_on(stop, "unimanual")
-        G1, z1 = self.g1(P_i, stop)
-        w.add(w.lead, "G1", "slide", *G1, z1, heading_from(P_i, G1), p.speed_m_s)
-        yaw = heading_from(P_i, stop.xy)
-        w.add(w.lead, "G2", "move", *stop.xy, z1, yaw, p.speed_m_s)
-        w.add(w.lead, "insert", "move", *stop.xy, Z0_M, yaw, p.insert_speed_m_s)
+        w.release(w.lead, "end")
+        arm = side_arm(w.reach, stop, p.side_band_m) or w.lead
+        if arm != w.lead:
+            w.notes.append(
+                f"the {arm} arm takes the free end: {stop.where} lies on its side of the robot"
+            )
+            w.lead = arm
+        phi = stop.fixture.yaw_rad
+        a = (math.cos(phi), math.sin(phi))
+        S = along(stop.xy, a, END_GRIP_M)
+        guess = self._fetch_end(arm, S)
+        w.grasp(arm, "end", guess, Z0_M, heading_from(S, guess), "grip", from_end_m=END_GRIP_M)
+        yaw_in = phi + math.pi  # the end points into the socket
+        v = p.approach_speed_m_s
+        w.add(arm, "end", "move", *guess, w.z_travel, yaw_in, v, holds_yaw=True)
+        w.add(arm, "G2", "move", *S, w.z_travel, yaw_in, v, holds_yaw=True)
+        z_over = Z0_M + stop.geometry.height_m + 0.01
+        w.add(arm, "G2", "move", *S, z_over, yaw_in, v, holds_yaw=True)
+        w.add(arm, "insert", "move", *S, Z0_M, yaw_in, p.insert_speed_m_s, holds_yaw=True)
+
+    def _comfortable(self, pt: XY) -> bool:
+        """In reach at the board with :data:`FETCH_MARGIN_M` to spare all around (a traced
+        point is only where the cable was)."""
+        m = FETCH_MARGIN_M
+        return all(
+            self.w.in_reach(pt[0] + dx, pt[1] + dy, Z0_M)
+            for dx, dy in ((0, 0), (m, 0), (-m, 0), (0, m), (0, -m))
+        )
+
+    def _fetch_end(self, arm: Arm, toward: XY) -> XY:
+        """Where to look for the free end, dragging it into reach first where the trace saw
+        it out of reach: ``arm`` takes the cable at the traced point nearest the end that is
+        comfortably in reach, carries it at the travel height toward ``toward`` by as much
+        cable as lies beyond it (and 5 cm), and lets go there; the tail trails behind."""
+        w, p = self.w, self.p
+        cable = self.cable
+        s = arc_lengths(cable)
+        length = float(s[-1])
+        end = (float(cable[-1, 0]), float(cable[-1, 1]))
+        if self._comfortable(end):
+            return end
+        back = 0.01
+        while back < length:
+            pt_a, tan = point_at_arc(cable, length - back)
+            pt = (float(pt_a[0]), float(pt_a[1]))
+            if self._comfortable(pt):
+                break
+            back += 0.01
+        else:
+            return self._into_reach(end, toward)
+        d = min(back + 0.05, dist(pt, toward))
+        drop = along(pt, unit_from(pt, toward), d)
+        w.notes.append(
+            f"the free end was traced out of reach at ({end[0]:.3f}, {end[1]:.3f}) m: the "
+            f"{arm} arm drags the cable {d:.2f} m in first"
+        )
+        w.grasp(arm, "fetch", pt, Z0_M, math.atan2(float(tan[1]), float(tan[0])), "grip")
+        v = p.approach_speed_m_s
+        w.add(arm, "fetch", "move", *pt, w.z_travel, heading_from(pt, drop), v)
+        w.add(arm, "fetch", "move", *drop, w.z_travel, heading_from(pt, drop), v)
+        w.add(arm, "fetch", "move", *drop, Z0_M, heading_from(pt, drop), v)
+        w.release(arm, "fetch")
+        return self._into_reach(along(drop, unit_from(drop, pt), min(back, d)), toward)
+
+    def _into_reach(self, pt: XY, toward: XY) -> XY:
+        """``pt``, or the point nearest it on the way to ``toward`` that is in reach (a
+        waypoint must be)."""
+        d = dist(pt, toward)
+        n = max(1, math.ceil(d / 0.01))
+        for q in range(n + 1):
+            c = along(pt, unit_from(pt, toward), d * q / n)
+            if self.w.in_reach(c[0], c[1], self.w.z_travel):
+                return c
+        return toward
 
     # -- 2.2 bimanual ----------------------------------------------------------------
 

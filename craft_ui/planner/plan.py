@@ -80,6 +80,12 @@ class Step:
         holds_yaw: a fixture prescribes the jaws' yaw on this move (a U/Y-clip's slot axis φ,
             eq. 6): a gripper holding the cable keeps ``pose.yaw_rad`` instead of turning
             with the cable.
+        from_end_m: on the steps of a grasp (its descent and its ``grip``), take the cable
+            this far from its free end rather than where the pose is: the pose is only the
+            planner's estimate of that point, and the backend finds the end (in simulation
+            on its cable, on a robot with a camera by tracing it). Once it holds the end, a
+            gripper's ``holds_yaw`` moves point the end along ``pose.yaw_rad``. None: an
+            ordinary grasp.
     """
 
     index: int
@@ -95,6 +101,7 @@ class Step:
     completes_item: bool = False
     sign: int = 0
     holds_yaw: bool = False
+    from_end_m: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -111,6 +118,7 @@ class Step:
             "completes_item": self.completes_item,
             "sign": self.sign,
             "holds_yaw": self.holds_yaw,
+            "from_end_m": self.from_end_m,
         }
 
     @staticmethod
@@ -129,6 +137,7 @@ class Step:
             completes_item=bool(d.get("completes_item", False)),
             sign=int(d.get("sign", 0)),
             holds_yaw=bool(d.get("holds_yaw", False)),
+            from_end_m=None if d.get("from_end_m") is None else float(d["from_end_m"]),
         )
 
 

@@ -10,9 +10,10 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from craft_ui.board import Board, Route, Workspace, parse_route
+from craft_ui.board import Board, FixtureType, Route, Workspace, parse_route
 from craft_ui.geometry import random_cable_lay, winding_angle
 from craft_ui.planner import Plan, PlannerParams, build_baseline_plan, build_plan
+from craft_ui.planner.craft import END_GRIP_M
 from tests.boards import FixtureSpec, make_board
 
 # A lattice 7.5 cm apart in the middle of the default 30 × 40 board, so every fixture's
@@ -98,8 +99,26 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
         # Beyond the mid-plane band, the arm of that side leads (each arm's reach).
         y_robot = board.placement.robot_from_board([*board.xy_of(f.id), 0.0])[1]
         if abs(y_robot) > params.side_band_m + 1e-9:
-            g1 = next(s for s in steps if s.phase == "G1")
-            assert g1.arm == ("right" if y_robot < 0 else "left")
+            # A final connector has no G1: its first grasp takes the free end.
+            first = next(
+                s
+                for s in steps
+                if s.phase == "G1" or (s.action == "grip" and s.from_end_m is not None)
+            )
+            assert first.arm == ("right" if y_robot < 0 else "left")
+        if f.type is FixtureType.CONNECTOR:
+            # The free end, taken END_GRIP_M from its end, goes down into the socket pointing
+            # in (against the connector's yaw), then is let go.
+            ends = [s for s in steps if s.from_end_m is not None]
+            assert [s.action for s in ends] == ["move", "grip"]
+            assert all(s.from_end_m == END_GRIP_M for s in ends)
+            insert = next(s for s in steps if s.phase == "insert")
+            a = np.array([math.cos(f.yaw_rad), math.sin(f.yaw_rad)])
+            expected = board.xy_of(f.id) + END_GRIP_M * a
+            assert np.allclose([insert.pose.x_m, insert.pose.y_m], expected, atol=1e-9)
+            assert insert.pose.z_m == 0.0 and insert.holds_yaw
+            assert math.isclose(math.cos(insert.pose.yaw_rad - f.yaw_rad), -1.0, abs_tol=1e-9)
+            assert steps[-2].action == "release" and steps[-2].arm == insert.arm
         if f.type.signed:
             # The routed side: winding about the fixture −s·(π + ψ/m) (clockwise for '+').
             s_ = route.items[k].sign

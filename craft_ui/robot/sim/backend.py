@@ -23,7 +23,14 @@ How a step runs:
   cage. An open gripper sent down to the board is coming to take the cable, so it comes down
   over the cable the same way. ``release`` opens (and unpins) where the gripper is, then
   moves to the pose (keeping its yaw if the pose is where it opened: the open cage is still
-  around the cable). ``move`` and ``slide`` only move.
+  around the cable). ``move`` and ``slide`` only move. An open jaw touches nothing (see
+  :meth:`~craft_ui.robot.sim.scene.SimScene.set_jaw`). Where a lifted stretch fell while the
+  cage came down over it, the cage follows it down before it closes.
+* A grasp with ``from_end_m`` takes the cable that far from its free end, wherever the end
+  lies within :data:`END_SEARCH_M` of the pose (what a camera tracing the cable would find),
+  its tunnel turned so that the end sticks out ahead; ``holds_yaw`` moves then point the end
+  along the pose's yaw. Let go inside a connector's socket (the connector's routed check
+  passes), the free end is latched there, as a plug snaps in.
 * A gripper that should hold the cable but has none inside its tunnel fails the step
   ("dropped the cable"); this is checked during and after every motion.
 * After a step with ``completes_item`` the item's routed check
@@ -57,7 +64,7 @@ from craft_ui.robot.backend import (
 )
 from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim import yumi
-from craft_ui.robot.sim.checks import RoutedCheck, check_item
+from craft_ui.robot.sim.checks import RoutedCheck, check_connector, check_item
 from craft_ui.robot.sim.ik import tool_down_rotation
 from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, build_scene
 
@@ -97,6 +104,10 @@ keeps to its straight line and its yaw, because a swinging cage rakes the cable 
 
 LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
+
+END_SEARCH_M = 0.3
+"""A grasp ``from_end_m`` looks for the cable's free end this far around its pose (what an
+overhead camera tracing the cable would find)."""
 
 
 def min_jerk(s: float) -> float:
@@ -179,6 +190,9 @@ class SimBackend(ConnectOnEnter):
         self._moving = False
         self._t0 = 0.0
         self._grip: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
+        # Holding the cable's free end: +1 if the end sticks out along the cage's +x, -1
+        # along -x; None otherwise.
+        self._end_side: dict[Arm, float | None] = dict.fromkeys(ARMS, None)
         self._cmd_pos: dict[Arm, Array] = {}
         self._cmd_yaw: dict[Arm, float] = {}
         self._q_cmd: dict[Arm, Array] = {}
@@ -357,7 +371,7 @@ class SimBackend(ConnectOnEnter):
                     step.pose.yaw_rad,
                     step.speed_m_s,
                     follow=held,
-                    yaw_goal=step.pose.yaw_rad if (held and step.holds_yaw) else None,
+                    yaw_goal=self._yaw_goal(arm, step) if (held and step.holds_yaw) else None,
                 )
         elif step.action in ("cage", "grip"):
             if held:
@@ -368,6 +382,11 @@ class SimBackend(ConnectOnEnter):
             if step.action == "grip":
                 self._pinch(sc, arm)
                 self._grip[arm] = GripperState.GRIP
+                if step.from_end_m is not None:
+                    with sc.lock:
+                        p, R = sc.cage_pose(arm)
+                        out = float((sc.cable_xyz()[-1] - p) @ R[:, 0])
+                    self._end_side[arm] = 1.0 if out >= 0.0 else -1.0
             else:
                 self._unpinch(sc, arm)
                 self._grip[arm] = GripperState.CAGE
@@ -377,9 +396,12 @@ class SimBackend(ConnectOnEnter):
                     f"({target[0]:.3f}, {target[1]:.3f}) m"
                 )
         elif step.action == "release":
+            if self._end_side[arm] is not None:
+                self._latch_if_plugged(sc)
             self._unpinch(sc, arm)
             self._set_jaw(sc, arm, open_=True)
             self._grip[arm] = GripperState.OPEN
+            self._end_side[arm] = None
             self._run_for(sc, JAW_TIME_S, arm)
             # The open cage is still around the cable: turning it to the pose's yaw there
             # would rake the cable out of the other gripper; the retreat keeps it too.
@@ -404,26 +426,33 @@ class SimBackend(ConnectOnEnter):
         """Bring an open cage down over the cable near the step's pose (see
         :meth:`_approach_and_close`)."""
         self._set_jaw(sc, arm, open_=True)
-        target, yaw = self._grasp_point(
-            sc, arm, np.array(step.pose.xyz), step.pose.yaw_rad, step.role
-        )
+
+        def look(near: Array, yaw: float) -> tuple[Array, float]:
+            if step.from_end_m is not None:
+                return self._end_grasp_point(sc, np.array(step.pose.xyz), step.from_end_m)
+            return self._grasp_point(sc, arm, near, yaw, step.role)
+
+        target, yaw = look(np.array(step.pose.xyz), step.pose.yaw_rad)
         if float(np.linalg.norm(self._cmd_pos[arm] - target)) < 0.004:
             return  # already down over the cable (the previous step came down to it)
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, step.speed_m_s, follow=False)
         # The cable may have moved while the gripper came: look again before going down.
-        target, yaw = self._grasp_point(sc, arm, target, yaw, step.role)
+        target, yaw = look(target, yaw)
         above = np.array([target[0], target[1], target[2] + 0.03])
         self._move(sc, arm, above, yaw, DESCENT_SPEED_M_S, follow=False, allow_flip=False)
-        self._move(
-            sc,
-            arm,
-            target,
-            yaw,
-            min(step.speed_m_s, DESCENT_SPEED_M_S),
-            follow=False,
-            allow_flip=False,
-        )
+        speed = min(step.speed_m_s, DESCENT_SPEED_M_S)
+        self._move(sc, arm, target, yaw, speed, follow=False, allow_flip=False)
+        # A lifted stretch may have fallen meanwhile (it was let go, or slid off a fixture):
+        # follow it down, over it first at this height (the cage is above the cable).
+        for _ in range(2):
+            lower, yaw_l = look(target, yaw)
+            if float(target[2] - lower[2]) < 0.004:
+                break
+            over = np.array([lower[0], lower[1], target[2]])
+            target, yaw = lower, yaw_l
+            self._move(sc, arm, over, yaw, speed, follow=False, allow_flip=False)
+            self._move(sc, arm, target, yaw, speed, follow=False, allow_flip=False)
 
     def _grasp_point(
         self, sc: SimScene, arm: Arm, target: Array, yaw: float, role: Role
@@ -465,9 +494,66 @@ class SimBackend(ConnectOnEnter):
         target[2] = max(target[2], capture)
         return target, yaw
 
+    def _end_grasp_point(self, sc: SimScene, pose: Array, from_end_m: float) -> tuple[Array, float]:
+        """Where to centre an open cage to take the cable ``from_end_m`` from its free end,
+        and the yaw that points the tunnel's +x at the end.
+
+        Raises:
+            StepFailed: the free end is not within :data:`END_SEARCH_M` of ``pose``.
+        """
+        with sc.lock:
+            cable = sc.cable_xyz()
+        end = cable[-1]
+        off = float(np.linalg.norm(end[:2] - pose[:2]))
+        if off > END_SEARCH_M:
+            raise StepFailed(
+                f"the cable's free end is {off:.2f} m from where the plan expects it "
+                f"({pose[0]:.3f}, {pose[1]:.3f}) m, beyond the {END_SEARCH_M:.2f} m searched"
+            )
+        s = arc_lengths(cable)
+        at = max(float(s[-1]) - from_end_m, 0.0)
+        pt, _ = point_at_arc(cable, at)
+        ahead = end[:2] - pt[:2]
+        yaw = math.atan2(float(ahead[1]), float(ahead[0]))
+        capture = sc.cage.capture_height_m
+        z = max(float(pt[2]), capture)
+        if z - capture < 0.003:
+            z = capture  # on the board: the jaw goes in under the board surface
+        return np.array([pt[0], pt[1], z]), yaw
+
+    def _latch_if_plugged(self, sc: SimScene) -> None:
+        """A free end let go inside a connector's socket stays there: the connector holds it
+        as a plug is held (F0 holds the other end the same way)."""
+        with sc.lock:
+            cable = sc.cable_xyz()
+            for fid in sc.latch_eq:
+                f = self.board.fixtures.by_id(fid)
+                g = self.board.fixture_geometry[f.type]
+                xy = self.board.grid.xy_of_hole(f.hole)
+                r = self.board.cable.radius_m
+                if check_connector(cable, xy, f.yaw_rad, g, r).routed:
+                    sc.latch(fid)
+                    return
+
+    def _yaw_goal(self, arm: Arm, step: Step) -> float:
+        """The tunnel yaw a ``holds_yaw`` step asks for: the pose's, or, holding the free end,
+        the one that points the end along the pose's yaw."""
+        side = self._end_side[arm]
+        if side is None or side > 0:
+            return step.pose.yaw_rad
+        return step.pose.yaw_rad + math.pi
+
+    def _toward(self, arm: Arm, yaw_goal: float, reference: float) -> float:
+        """``yaw_goal`` unwrapped next to ``reference``: modulo π for a symmetric tunnel, but
+        modulo 2π while the arm holds the free end (which end of the tunnel it sticks out of
+        matters)."""
+        if self._end_side[arm] is not None:
+            return reference + wrap_pi(yaw_goal - reference)
+        return nearest_equivalent_yaw(yaw_goal, reference)
+
     def _set_jaw(self, sc: SimScene, arm: Arm, *, open_: bool) -> None:
         with sc.lock:
-            sc.data.ctrl[sc.jaw_act[arm]] = sc.cage.jaw_travel_m if open_ else 0.0
+            sc.set_jaw(arm, open_=open_)
 
     def _pinch(self, sc: SimScene, arm: Arm) -> None:
         with sc.lock:
@@ -635,7 +721,7 @@ class SimBackend(ConnectOnEnter):
         dist = float(np.linalg.norm(target - p0))
         dt = self.config.control_period_s
         if yaw_goal is not None:
-            turn = abs(nearest_equivalent_yaw(yaw_goal, yaw0) - yaw0)
+            turn = abs(self._toward(arm, yaw_goal, yaw0) - yaw0)
         else:
             turn = 0.0 if follow else abs(yaw1 - yaw0)
         # Long enough for the tunnel to finish its turn at its rate limit.
@@ -649,7 +735,7 @@ class SimBackend(ConnectOnEnter):
                 want = (
                     self._follow_yaw(sc, arm, yaw_now)
                     if yaw_goal is None
-                    else nearest_equivalent_yaw(yaw_goal, yaw_now)
+                    else self._toward(arm, yaw_goal, yaw_now)
                 )
                 step_max = YAW_RATE_RAD_S * dt
                 yaw_now += min(max(want - yaw_now, -step_max), step_max)

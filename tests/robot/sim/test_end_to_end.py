@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from craft_ui.board import load_board
+from craft_ui.board import board_from_dict, board_to_dict, load_board
 from craft_ui.cli import main
 from craft_ui.planner import difficulty
 from craft_ui.robot.sim import simulate_route
@@ -25,6 +25,27 @@ def test_tier1_board_routes_completely_in_time() -> None:
     assert run.completion_ratio == 1.0
     assert run.execution_time_s > 5.0  # the motions took simulated time
     assert wall < 120.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_route_ending_at_a_connector_plugs_the_free_end_in(seed: int) -> None:
+    # The free end is wherever the lay left it, in reach or not: the leader fetches it,
+    # takes it 2.5 cm from its end and lowers it into the socket, which holds it.
+    data = board_to_dict(load_board("tier1_pegs"))  # its placement and reach
+    data["fixtures"] = [
+        {"id": 0, "type": "connector", "hole": [3, 20], "yaw_deg": 0.0},
+        {"id": 1, "type": "peg", "hole": [12, 12]},
+        {"id": 2, "type": "connector", "hole": [18, 26], "yaw_deg": 90.0},
+    ]
+    data["cable"]["length_m"] = 0.5
+    data["routes"] = {"default": "0, -1, 2"}
+    for key in ("image", "camera"):
+        data.pop(key, None)
+    board = board_from_dict(data)
+    run = simulate_route(board, "0, -1, 2", planner="craft", seed=seed, gripper="craft")
+    assert run.failure is None, run.failure
+    assert run.routed == (True, True)
 
 
 def test_sim_command_rejects_a_bad_route_with_exit_2(capsys: pytest.CaptureFixture[str]) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -9,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from craft_ui.board import Arrangement, Board, Fixture, FixtureType, Grid
+from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
@@ -346,6 +347,47 @@ def test_a_release_opens_in_place_without_turning_to_the_pose_yaw() -> None:
         assert r.ok, r.failure
         assert abs(wrap_pi(b.state().arms["right"].tcp.yaw_rad - yaw0)) < math.radians(5)
         assert float(np.max(np.linalg.norm(b.cable_xyz() - before, axis=1))) < 0.01
+
+
+@pytest.mark.slow
+def test_a_grasp_from_the_end_pinches_the_cable_that_far_from_its_free_end() -> None:
+    board = dataclasses.replace(_board(), cable=CableSpec(0.6))
+    b = SimBackend(board, seed=2)
+    with b:
+        end = b.cable_xyz()[-1]
+        # The plan's estimate of the end is 10 cm off; the backend finds the end itself.
+        guess = Pose(float(end[0]) - 0.1, float(end[1]), 0.0, 0.0)
+        grip = Step(
+            0, "right", "lead", "unimanual", 1, 1, "end", "grip", guess, 0.15, from_end_m=0.025
+        )
+        r = b.execute(grip)
+        assert r.ok, r.failure
+        cable = b.cable_xyz()
+        s = arc_lengths(cable)
+        tcp = np.array(b.state().arms["right"].tcp.xyz)
+        held = float(s[int(np.argmin(np.linalg.norm(cable - tcp, axis=1)))])
+        assert abs((float(s[-1]) - held) - 0.025) <= b.config.segment_m / 2 + 1e-9
+        # Pointed along +y, the end sticks out of the cage on that side.
+        lift = Pose(tcp[0], tcp[1], 0.05, math.pi / 2)
+        move = Step(1, "right", "lead", "unimanual", 1, 1, "end", "move", lift, 0.1, holds_yaw=True)
+        r = b.execute(move)
+        assert r.ok, r.failure
+        cable = b.cable_xyz()
+        tcp = np.array(b.state().arms["right"].tcp.xyz)
+        assert cable[-1][1] - tcp[1] > 0.015
+
+
+def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near() -> None:
+    board = dataclasses.replace(_board(), cable=CableSpec(0.6))
+    b = SimBackend(board, seed=2)
+    with b:
+        end = b.cable_xyz()[-1]
+        far = Pose(float(end[0]) - 0.25, float(end[1]) - 0.25, 0.0, 0.0)  # 0.35 m off
+        r = b.execute(
+            Step(0, "right", "lead", "unimanual", 1, 1, "end", "grip", far, 0.15, from_end_m=0.025)
+        )
+        assert not r.ok and r.failure is not None
+        assert "free end" in r.failure and "Traceback" not in r.failure
 
 
 def _place_vertex(sc: SimScene, k: int, xyz: np.ndarray) -> None:
