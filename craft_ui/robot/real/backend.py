@@ -1,4 +1,8 @@
-"""The real ABB YuMi backend: EGM joint streaming per arm, RWS for RAPID and the SmartGripper."""
+"""The real ABB YuMi backend: EGM joint streaming per arm, RWS for RAPID and the SmartGripper.
+
+It has no camera: a grasp with ``Step.from_end_m`` runs at the planned pose (where the trace
+saw the free end), which is only right while the end has not moved since.
+"""
 
 from __future__ import annotations
 
