@@ -7,7 +7,7 @@ for the overshoot (columns 2–24 with the default placement, as the static boar
 route through them, nearest first from F0 and not crossing itself, whose wrap signs follow
 the path's turns (the side a person
 routing it by hand would take, with some turns taken the long way round on the higher
-tiers). A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner
+tiers); some routes end at a connector that takes the free end. A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner
 plans it; the same (tier, seed) always gives the same board.
 
 ``python -m craft_ui.bench.boards --tier 3 --seed 7 --out DIR`` writes one as
@@ -44,6 +44,10 @@ LONG_WAY_P = {1: 0.0, 2: 0.15, 3: 0.3, 4: 0.45}
 
 MAX_TURNING_DEG = 960.0
 """Routes turn at most this much in all (the paper's hardest configuration turns 930°)."""
+
+END_CONNECTOR_P = 0.25
+"""Chance that a route ends at a connector that takes the cable's free end (the paper's other
+end point besides the Y-clip), instead of at its last peg or C-clip."""
 
 MAX_TRIES = 4000
 
@@ -83,7 +87,9 @@ def _fixture_types(rng: np.random.Generator, n: int, tier: int) -> list[str]:
     return out
 
 
-def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
+def _draw(
+    rng: np.random.Generator, end_rng: np.random.Generator, tier: int, seed: int
+) -> dict[str, object]:
     n = int(rng.integers(ITEMS[tier][0], ITEMS[tier][1] + 1))
     # F0 on the left or bottom edge; its socket is turned toward F1 below (as it is mounted).
     if rng.random() < 0.5:
@@ -111,6 +117,9 @@ def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
     types = _fixture_types(rng, n, tier)
     # A Y-clip takes the free end, so only the last item may be one.
     types = ["u_clip" if t == "y_clip" and k < n - 1 else t for k, t in enumerate(types)]
+    # Drawn apart, so the rest of a board is the same whichever end it gets.
+    if end_rng.random() < END_CONNECTOR_P and types[-1] in ("peg", "c_clip"):
+        types[-1] = "connector"
     fixtures: list[dict[str, object]] = [
         {"id": 0, "type": "connector", "hole": list(f0), "yaw_deg": f0_yaw}
     ]
@@ -125,11 +134,15 @@ def _draw(rng: np.random.Generator, tier: int, seed: int) -> dict[str, object]:
             f["yaw_deg"] = float(round(yaw / 15.0) * 15.0 % 360.0)
         elif t == "c_clip":
             f["yaw_deg"] = float(rng.choice([0.0, 90.0, 180.0, 270.0]))
+        elif t == "connector":
+            # Its socket faces the fixture before it, where the cable comes from.
+            a = np.subtract(holes[k - 1], h)
+            f["yaw_deg"] = float(round(math.degrees(math.atan2(a[1], a[0])) / 45.0) * 45.0 % 360.0)
         fixtures.append(f)
     items = ["0"]
     for k in range(1, n + 1):
         t = types[k - 1]
-        if t in ("u_clip", "y_clip"):
+        if t in ("u_clip", "y_clip", "connector"):
             items.append(str(k))
             continue
         a = np.subtract(holes[k], holes[k - 1])
@@ -163,9 +176,10 @@ def random_board(tier: int, seed: int) -> Board:
     if tier not in ITEMS:
         raise ParamError(f"tier {tier} is not a tier; valid: 1, 2, 3, 4")
     rng = np.random.default_rng([tier, seed, 20261214])
+    end_rng = np.random.default_rng([tier, seed, 20261217])
     for _ in range(MAX_TRIES):
         try:
-            board = board_from_dict(_draw(rng, tier, seed))
+            board = board_from_dict(_draw(rng, end_rng, tier, seed))
             route = board.route()
             d = difficulty(board, route)
             if d.tier != tier or d.turning_deg > MAX_TURNING_DEG:

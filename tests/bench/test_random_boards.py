@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from craft_ui.bench.boards import MIN_SPACING_HOLES, main, random_board
-from craft_ui.board import board_to_json, load_board, static_board_names
+from craft_ui.board import FixtureType, board_to_json, load_board, static_board_names
 from craft_ui.errors import ParamError
 from craft_ui.planner import build_plan_for_board, difficulty
 
@@ -32,6 +32,21 @@ def test_random_boards_are_reproducible_and_differ_by_seed() -> None:
     assert board_to_json(random_board(3, 5)) != board_to_json(random_board(3, 6))
     statics = {load_board(n).fixtures for n in static_board_names()}
     assert random_board(2, 0).fixtures not in statics
+
+
+def test_some_routes_end_at_a_connector_whose_socket_faces_the_route() -> None:
+    ended = 0
+    for seed in range(12):
+        board = random_board(2, seed)
+        route = board.route()
+        last = board.fixtures.by_id(route.items[-1].fixture_id)
+        if last.type is not FixtureType.CONNECTOR:
+            continue
+        ended += 1
+        prev = board.xy_of(route.items[-2].fixture_id) - board.xy_of(last.id)
+        facing = math.degrees(math.atan2(prev[1], prev[0])) - last.yaw_deg
+        assert abs((facing + 180.0) % 360.0 - 180.0) <= 22.5 + 1e-9
+    assert 1 <= ended <= 8
 
 
 def test_a_bad_tier_is_refused() -> None:
