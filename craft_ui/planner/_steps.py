@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -210,8 +211,14 @@ def initial_midpoint(stops: list[Stop]) -> tuple[XY, float]:
     return ((f0[0] + f1[0]) / 2.0, (f0[1] + f1[1]) / 2.0), Z0_M + stops[0].geometry.height_m
 
 
+MIN_GRASP_GAP_M = 0.05
+"""G_L never takes the cable closer than this past G_F."""
+
+
 def initial_grasps(
-    stops: list[Stop], cable: npt.NDArray[np.float64]
+    stops: list[Stop],
+    cable: npt.NDArray[np.float64],
+    reachable: Callable[[XY], bool] = lambda xy: True,
 ) -> tuple[CableGrasp, CableGrasp]:
     """G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2 along the traced cable (IV-B.1).
 
@@ -223,6 +230,11 @@ def initial_grasps(
     than the straight way from the exit to M: G_F would pull the cable taut against the
     connector (in simulation it tore the pinch). G_F then grasps that way plus
     :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
+
+    DEVIATION: where the traced cable lies out of reach at G_L's arc length (a lay that runs
+    off the board), G_L takes the nearest arc length (in 1 cm steps) at which ``reachable``
+    holds, at least :data:`MIN_GRASP_GAP_M` past G_F; the leader's first slide (G1) takes
+    the cable from there as from anywhere.
     """
     d01 = dist(stops[0].xy, stops[1].xy)
     d12 = dist(stops[1].xy, stops[2].xy) if len(stops) > 2 else d01
@@ -230,10 +242,19 @@ def initial_grasps(
     start = np.asarray(cable[0], dtype=np.float64)
     to_m = math.hypot(m_xy[0] - float(start[0]), m_xy[1] - float(start[1]), m_z)
     arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M)
-    return (
-        grasp_on_cable(cable, arc_f, "G_F"),
-        grasp_on_cable(cable, arc_f + d01 / 2.0 + d12 / 2.0, "G_L"),
-    )
+    arc_l = arc_f + d01 / 2.0 + d12 / 2.0
+    grasp_f = grasp_on_cable(cable, arc_f, "G_F")
+    nominal = grasp_on_cable(cable, arc_l, "G_L")
+    if reachable(nominal.xy):
+        return grasp_f, nominal
+    length = polyline_length(cable)
+    for k in range(1, math.ceil(length / 0.01) + 1):
+        for arc in (arc_l - 0.01 * k, arc_l + 0.01 * k):
+            if arc_f + MIN_GRASP_GAP_M <= arc <= length:
+                g = grasp_on_cable(cable, arc, "G_L")
+                if reachable(g.xy):
+                    return grasp_f, g
+    return grasp_f, nominal  # the step writer names the fixture and the waypoint
 
 
 # --------------------------------------------------------------------------------------
@@ -276,6 +297,10 @@ class StepWriter:
 
     def in_reach(self, x: float, y: float, z: float) -> bool:
         return z >= Z0_M and self.reach.contains(x, y, z)
+
+    def graspable(self, xy: XY) -> bool:
+        """Whether a grasp there is in reach: on the board and at the travel height."""
+        return self.in_reach(xy[0], xy[1], Z0_M) and self.in_reach(xy[0], xy[1], self.z_travel)
 
     def add(
         self,

@@ -60,8 +60,8 @@ def build_baseline_plan(
     diff = difficulty(board, route)
     stops = route_stops(board, route, diff)
     cable = as_polyline(initial_cable)
-    grasp_f, grasp_l = initial_grasps(stops, cable)
     w = StepWriter(board, params, stops)
+    grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
     z_b = Z0_M + 0.5 * min(s.geometry.height_m for s in stops[1:])
     v = params.speed_m_s
     f1 = stops[1]

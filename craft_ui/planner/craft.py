@@ -105,8 +105,8 @@ def build_plan(
     diff = difficulty(board, route)
     stops = route_stops(board, route, diff)
     cable = as_polyline(initial_cable)
-    grasp_f, grasp_l = initial_grasps(stops, cable)
     w = StepWriter(board, params, stops)
+    grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
     _Craft(board, params, w, stops, grasp_selector, cable).run(grasp_f, grasp_l)
     return w.plan(route, "craft", diff)
 
@@ -270,8 +270,14 @@ class _Craft:
             G3 = along(P_i, a, alpha * d)
             # (d) eq. 4: down to the board on the line P_i→P_{i+1}, β‖G3 − P_i‖ from P_i.
             G4 = along(P_i, e, beta * dist(P_i, G3))
+            # DEVIATION (descent): the paper goes from G3 straight to G4, down and across at
+            # once; in simulation the cable then slid across the fixture's top (a C-clip's
+            # ring) before it was low enough to pass beside it, and ended on the wrong side
+            # or far off. Going down at G3 first lays the cable beside the fixture on the
+            # routed side, and the move across to G4 then presses it against the fixture.
             out: list[tuple[str, Action, float, float, float, float]] = [
                 ("G3", "slide", G3[0], G3[1], z3, heading(a)),
+                ("G4", "move", G3[0], G3[1], Z0_M, heading(a)),
                 ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r)),
             ]
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
@@ -348,8 +354,9 @@ class _Craft:
 
     def _fetch_end(self, arm: Arm, toward: XY) -> XY:
         """Where to look for the free end, dragging it into reach first where the trace saw
-        it out of reach: ``arm`` takes the cable at the traced point nearest the end that is
-        comfortably in reach, carries it at the travel height toward ``toward`` by as much
+        it out of reach: ``arm`` takes the cable where the trace saw the point nearest the
+        end that is comfortably in reach (as far from the end as that was, ``from_end_m``:
+        the tail may have moved since), carries it at the travel height toward ``toward`` by as much
         cable as lies beyond it (and 5 cm), and lets go there; the tail trails behind."""
         w, p = self.w, self.p
         cable = self.cable
@@ -373,7 +380,8 @@ class _Craft:
             f"the free end was traced out of reach at ({end[0]:.3f}, {end[1]:.3f}) m: the "
             f"{arm} arm drags the cable {d:.2f} m in first"
         )
-        w.grasp(arm, "fetch", pt, Z0_M, math.atan2(float(tan[1]), float(tan[0])), "grip")
+        yaw = math.atan2(float(tan[1]), float(tan[0]))
+        w.grasp(arm, "fetch", pt, Z0_M, yaw, "grip", from_end_m=back)
         v = p.approach_speed_m_s
         w.add(arm, "fetch", "move", *pt, w.z_travel, heading_from(pt, drop), v)
         w.add(arm, "fetch", "move", *drop, w.z_travel, heading_from(pt, drop), v)

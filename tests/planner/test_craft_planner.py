@@ -106,10 +106,14 @@ def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
         by_phase.setdefault(t.phase, []).append(t)
     assert [t.phase for t in steps[:4]] == ["G1", "G2", "G3", "G4"]
     assert {t.phase for t in steps} == {"G1", "G2", "G3", "G4", "G5"}
-    for g in ("G1", "G2", "G3", "G4"):
+    for g in ("G1", "G2", "G3"):
         assert pos(by_phase[g][0]) == pytest.approx(exp[g], abs=1e-12)
+    # G4: first straight down at G3 (the cable is laid beside the peg), then across to G4.
+    assert len(by_phase["G4"]) == 2
+    assert pos(by_phase["G4"][0]) == pytest.approx(exp["G3"], abs=1e-12)
+    assert pos(by_phase["G4"][1]) == pytest.approx(exp["G4"], abs=1e-12)
     assert pos(by_phase["G5"][-1]) == pytest.approx(exp["G5"], abs=1e-12)
-    assert [t.action for t in steps[:4]] == ["slide", "move", "slide", "move"]
+    assert [t.action for t in steps[:5]] == ["slide", "move", "slide", "move", "move"]
     # Heights: G1–G3 at z0 + ωh, G4 and G5 on the board.
     for t in by_phase["G1"] + by_phase["G2"] + by_phase["G3"]:
         assert t.pose.z_m == pytest.approx(exp["z_lift"])
@@ -122,7 +126,7 @@ def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
     assert np.sign(e[0] * rel[1] - e[1] * rel[0]) == s
     # Fix 4: the arc about the peg, radius R4 = (αβ − 1)d, waypoints ≤ 45° apart.
     R4 = (P.alpha * P.beta - 1.0) * 0.15
-    arc = [pos(by_phase["G4"][0])] + [pos(t) for t in by_phase["G5"]]
+    arc = [pos(by_phase["G4"][-1])] + [pos(t) for t in by_phase["G5"]]
     for q in arc:
         assert np.linalg.norm(q - P1) == pytest.approx(R4, abs=1e-12)
     for q0, q1 in itertools.pairwise(arc):
@@ -149,8 +153,10 @@ def test_first_item_is_anchored_at_the_follower() -> None:
     steps = item_steps(plan, 1, "unimanual")
     G0 = pos(next(t for t in init if t.arm != gf and t.action == "cage"))
     exp = expected_g(M, xy((10, 20)), G0, 1, 0.0, 0.035, 0.010)
-    for t in steps[:4]:
+    for t in steps[:3]:
         assert pos(t) == pytest.approx(exp[t.phase], abs=1e-12)
+    assert pos(steps[3]) == pytest.approx(exp["G3"], abs=1e-12)  # down at G3, then G4
+    assert pos(steps[4]) == pytest.approx(exp["G4"], abs=1e-12)
     # The cable's grasps: G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2 along the cable.
     exit_x = xy((2, 20))[0] + 0.015
     assert init[0].pose.x_m == pytest.approx(exit_x + 0.05)
@@ -482,7 +488,7 @@ def test_overshoot_is_shortened_to_stay_in_reach() -> None:
         assert board.in_reach(t.pose.xyz), t
     notes = [n for n in plan.notes if "overshoot" in n]
     assert len(notes) == 1 and "fixture 2" in notes[0]
-    g4 = next(t for t in item_steps(plan, 2) if t.phase == "G4")
+    g4 = [t for t in item_steps(plan, 2) if t.phase == "G4"][-1]
     R4 = np.linalg.norm(pos(g4) - xy((30, 20)))
     assert 0.02 <= R4 < (P.alpha * P.beta - 1) * 0.25
     # Unshortened, G4 would have left the envelope (board x < 0.47 m at this placement).
@@ -616,3 +622,55 @@ def test_clip_steps_hold_the_slot_yaw_and_nothing_else_does() -> None:
         assert math.isclose(math.cos(t.pose.yaw_rad - math.radians(30.0)) ** 2, 1.0, abs_tol=1e-12)
     assert sum(t.phase == "insert" for t in held) == 2 * P.insert_stages
     assert Step.from_json(held[0].to_json()) == held[0]
+
+
+def _connector_board() -> Board:
+    return make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (12, 14), None),
+            (2, "connector", (20, 24), 90.0),
+        ]
+    )
+
+
+def test_a_final_connector_takes_the_free_end_where_the_trace_saw_it() -> None:
+    board = _connector_board()
+    end = np.array([0.2, 0.35])
+    # A traced cable that ends in reach: F0 → peg → a bend → its end.
+    traced = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], end])
+    plan = build_plan(board, parse_route("0, -1, 2", board.fixtures), traced)
+    steps = item_steps(plan, 2)
+    assert not [s for s in steps if s.phase == "fetch"]
+    grip = next(s for s in steps if s.action == "grip")
+    assert grip.from_end_m == pytest.approx(0.025) and np.allclose(pos(grip), end)
+    insert = next(s for s in steps if s.phase == "insert")
+    assert np.allclose(pos(insert), xy((20, 24)) + [0.0, 0.025])  # the socket opens along +y
+    assert math.isclose(insert.pose.yaw_rad, -math.pi / 2, abs_tol=1e-9)  # the end points in
+    assert [s.action for s in steps[-2:]] == ["release", "move"]
+
+
+def test_a_free_end_traced_out_of_reach_is_dragged_in_first() -> None:
+    board = _connector_board()
+    plan = plan_of(board, "0, -1, 2")  # the default lay runs 1.5 m straight out of F0
+    steps = item_steps(plan, 2)
+    fetch = [s for s in steps if s.phase == "fetch"]
+    assert [s.action for s in fetch][:3] == ["move", "move", "grip"]
+    assert fetch[2].from_end_m is not None and fetch[2].from_end_m > 0.025
+    assert any("drags the cable" in n for n in plan.notes)
+    assert all(board.in_reach(s.pose.xyz) for s in steps)
+
+
+def test_g_l_takes_the_nearest_cable_in_reach_where_the_trace_runs_out_of_reach() -> None:
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "peg", (10, 20), None), (2, "peg", (14, 30), None)]
+    )
+    # Out of F0 and straight back past it, off the board's left edge and out of reach there.
+    traced = np.array([[0.0275, 0.2375], [0.0575, 0.2375], [-0.3, 0.2375]])
+    plan = build_plan(board, parse_route("0, -1, +2", board.fixtures), traced)
+    g0 = [s for s in plan.steps if s.phase == "G0"]
+    assert g0 and all(board.in_reach(s.pose.xyz) for s in g0)
+    # Still on the traced cable, and no nearer G_F than 5 cm along it.
+    assert g0[0].pose.y_m == pytest.approx(0.2375) and g0[0].pose.x_m > -0.07
+    gf = next(s for s in plan.steps if s.phase == "GF")
+    assert gf.pose.x_m - g0[0].pose.x_m >= 0.05 - 1e-9  # both on the run back, G0 further

@@ -109,9 +109,12 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
         if f.type is FixtureType.CONNECTOR:
             # The free end, taken END_GRIP_M from its end, goes down into the socket pointing
             # in (against the connector's yaw), then is let go.
-            ends = [s for s in steps if s.from_end_m is not None]
+            ends = [s for s in steps if s.from_end_m is not None and s.phase == "end"]
             assert [s.action for s in ends] == ["move", "grip"]
             assert all(s.from_end_m == END_GRIP_M for s in ends)
+            # A fetch first takes the cable further from the end, as far as the trace saw.
+            fetch = [s for s in steps if s.phase == "fetch" and s.from_end_m is not None]
+            assert all(s.from_end_m > END_GRIP_M for s in fetch)
             insert = next(s for s in steps if s.phase == "insert")
             a = np.array([math.cos(f.yaw_rad), math.sin(f.yaw_rad)])
             expected = board.xy_of(f.id) + END_GRIP_M * a

@@ -26,8 +26,8 @@ How a step runs:
   around the cable). ``move`` and ``slide`` only move. An open jaw touches nothing (see
   :meth:`~craft_ui.robot.sim.scene.SimScene.set_jaw`). Where a lifted stretch fell while the
   cage came down over it, the cage follows it down before it closes.
-* A grasp with ``from_end_m`` takes the cable that far from its free end, wherever the end
-  lies within :data:`END_SEARCH_M` of the pose (what a camera tracing the cable would find),
+* A grasp with ``from_end_m`` takes the cable that far from its free end, wherever that
+  point lies within :data:`END_SEARCH_M` of the pose (what a camera tracing the cable finds),
   its tunnel turned so that the end sticks out ahead; ``holds_yaw`` moves then point the end
   along the pose's yaw. Let go inside a connector's socket (the connector's routed check
   passes), the free end is latched there, as a plug snaps in.
@@ -106,7 +106,7 @@ LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
 
 END_SEARCH_M = 0.3
-"""A grasp ``from_end_m`` looks for the cable's free end this far around its pose (what an
+"""A grasp ``from_end_m`` looks for that point of the cable this far around its pose (what an
 overhead camera tracing the cable would find)."""
 
 
@@ -496,24 +496,26 @@ class SimBackend(ConnectOnEnter):
 
     def _end_grasp_point(self, sc: SimScene, pose: Array, from_end_m: float) -> tuple[Array, float]:
         """Where to centre an open cage to take the cable ``from_end_m`` from its free end,
-        and the yaw that points the tunnel's +x at the end.
+        and the yaw that points the tunnel's +x toward the end.
 
         Raises:
-            StepFailed: the free end is not within :data:`END_SEARCH_M` of ``pose``.
+            StepFailed: that point of the cable is not within :data:`END_SEARCH_M` of
+                ``pose``.
         """
         with sc.lock:
             cable = sc.cable_xyz()
-        end = cable[-1]
-        off = float(np.linalg.norm(end[:2] - pose[:2]))
-        if off > END_SEARCH_M:
-            raise StepFailed(
-                f"the cable's free end is {off:.2f} m from where the plan expects it "
-                f"({pose[0]:.3f}, {pose[1]:.3f}) m, beyond the {END_SEARCH_M:.2f} m searched"
-            )
         s = arc_lengths(cable)
         at = max(float(s[-1]) - from_end_m, 0.0)
         pt, _ = point_at_arc(cable, at)
-        ahead = end[:2] - pt[:2]
+        off = float(np.linalg.norm(pt[:2] - pose[:2]))
+        if off > END_SEARCH_M:
+            raise StepFailed(
+                f"the cable {from_end_m:.2f} m from its free end is {off:.2f} m from where the "
+                f"plan expects it ({pose[0]:.3f}, {pose[1]:.3f}) m, beyond the "
+                f"{END_SEARCH_M:.2f} m searched"
+            )
+        ahead_pt, _ = point_at_arc(cable, min(at + 0.01, float(s[-1])))
+        ahead = ahead_pt[:2] - pt[:2]
         yaw = math.atan2(float(ahead[1]), float(ahead[0]))
         capture = sc.cage.capture_height_m
         z = max(float(pt[2]), capture)
