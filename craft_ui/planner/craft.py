@@ -79,6 +79,10 @@ END_GRIP_M = 0.025
 FETCH_MARGIN_M = 0.04
 """A traced cable point is taken as in reach when this much around it is."""
 
+FETCH_FROM_END_M = 0.08
+"""Before a final connector, the cable is fetched toward the socket by the point this far
+from its free end (or further, where the trace saw that out of reach)."""
+
 
 def build_plan(
     board: Board,
@@ -353,39 +357,38 @@ class _Craft:
         )
 
     def _fetch_end(self, arm: Arm, toward: XY) -> XY:
-        """Where to look for the free end, dragging it into reach first where the trace saw
-        it out of reach: ``arm`` takes the cable where the trace saw the point nearest the
-        end that is comfortably in reach (as far from the end as that was, ``from_end_m``:
-        the tail may have moved since), carries it at the travel height toward ``toward`` by as much
-        cable as lies beyond it (and 5 cm), and lets go there; the tail trails behind."""
+        """Bring the free end near ``toward`` and say where to look for it.
+
+        The route's motions drag the tail about, so the end is seldom where the trace saw
+        it, and may lie out of reach. ``arm`` takes the cable :data:`FETCH_FROM_END_M` from
+        its end, or further where the trace saw that out of reach (the nearest point that
+        was comfortably in reach; a grasp with ``from_end_m``, so it is found wherever it
+        lies now), carries it at the travel height toward ``toward`` by as much cable as lies
+        beyond it and 5 cm (at most all the way), the end pointing back the way it came, and
+        lets go; the tail then lies behind it."""
         w, p = self.w, self.p
         cable = self.cable
-        s = arc_lengths(cable)
-        length = float(s[-1])
-        end = (float(cable[-1, 0]), float(cable[-1, 1]))
-        if self._comfortable(end):
-            return end
-        back = 0.01
-        while back < length:
+        length = float(arc_lengths(cable)[-1])
+        back = min(FETCH_FROM_END_M, length)
+        while True:
             pt_a, tan = point_at_arc(cable, length - back)
             pt = (float(pt_a[0]), float(pt_a[1]))
-            if self._comfortable(pt):
+            if self._comfortable(pt) or back >= length:
                 break
-            back += 0.01
-        else:
-            return self._into_reach(end, toward)
+            back = min(back + 0.01, length)
+        if not self._comfortable(pt):
+            pt = self._into_reach(pt, toward)
         d = min(back + 0.05, dist(pt, toward))
         drop = along(pt, unit_from(pt, toward), d)
-        w.notes.append(
-            f"the free end was traced out of reach at ({end[0]:.3f}, {end[1]:.3f}) m: the "
-            f"{arm} arm drags the cable {d:.2f} m in first"
-        )
         yaw = math.atan2(float(tan[1]), float(tan[0]))
         w.grasp(arm, "fetch", pt, Z0_M, yaw, "grip", from_end_m=back)
         v = p.approach_speed_m_s
-        w.add(arm, "fetch", "move", *pt, w.z_travel, heading_from(pt, drop), v)
-        w.add(arm, "fetch", "move", *drop, w.z_travel, heading_from(pt, drop), v)
-        w.add(arm, "fetch", "move", *drop, Z0_M, heading_from(pt, drop), v)
+        # The end trails straight behind: turned with the cable instead, the tunnel swung the
+        # tail round past the socket, out of reach.
+        trail = heading_from(drop, pt)
+        w.add(arm, "fetch", "move", *pt, w.z_travel, trail, v, holds_yaw=True)
+        w.add(arm, "fetch", "move", *drop, w.z_travel, trail, v, holds_yaw=True)
+        w.add(arm, "fetch", "move", *drop, Z0_M, trail, v, holds_yaw=True)
         w.release(arm, "fetch")
         return self._into_reach(along(drop, unit_from(drop, pt), min(back, d)), toward)
 

@@ -44,7 +44,7 @@ def test_some_routes_end_at_a_connector_whose_socket_faces_the_route() -> None:
             continue
         ended += 1
         prev = board.xy_of(route.items[-2].fixture_id) - board.xy_of(last.id)
-        facing = math.degrees(math.atan2(prev[1], prev[0])) - last.yaw_deg
+        facing = math.degrees(math.atan2(prev[1], prev[0])) - (last.yaw_deg or 0.0)
         assert abs((facing + 180.0) % 360.0 - 180.0) <= 22.5 + 1e-9
     assert 1 <= ended <= 8
 

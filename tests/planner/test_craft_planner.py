@@ -24,6 +24,7 @@ from craft_ui.planner import (
     build_plan_for_board,
     default_cable_lay,
 )
+from craft_ui.planner.craft import FETCH_FROM_END_M
 from tests.boards import make_board
 
 P = PlannerParams()
@@ -634,30 +635,36 @@ def _connector_board() -> Board:
     )
 
 
-def test_a_final_connector_takes_the_free_end_where_the_trace_saw_it() -> None:
+def test_a_final_connector_fetches_the_free_end_then_plugs_it_in() -> None:
     board = _connector_board()
-    end = np.array([0.2, 0.35])
     # A traced cable that ends in reach: F0 → peg → a bend → its end.
-    traced = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], end])
+    traced = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
     plan = build_plan(board, parse_route("0, -1, 2", board.fixtures), traced)
     steps = item_steps(plan, 2)
-    assert not [s for s in steps if s.phase == "fetch"]
-    grip = next(s for s in steps if s.action == "grip")
-    assert grip.from_end_m == pytest.approx(0.025) and np.allclose(pos(grip), end)
+    # The leader lets go; the cable 8 cm from the end (where the trace saw that point) is
+    # carried toward the socket and dropped; then the end itself is taken 2.5 cm from it.
+    grips = [s for s in steps if s.action == "grip"]
+    assert [s.phase for s in grips] == ["fetch", "end"]
+    assert grips[0].from_end_m == pytest.approx(FETCH_FROM_END_M)
+    assert grips[1].from_end_m == pytest.approx(0.025)
+    back = np.array([0.05, -0.15]) / math.hypot(0.05, 0.15)
+    on_trace = np.array([0.2, 0.35]) + FETCH_FROM_END_M * back
+    assert np.allclose(pos(grips[0]), on_trace)
+    S = xy((20, 24)) + np.array([0.0, 0.025])  # the socket opens along +y
+    dropped = next(s for s in steps if s.phase == "fetch" and s.action == "release")
+    assert np.linalg.norm(pos(dropped) - S) < np.linalg.norm(on_trace - S)
     insert = next(s for s in steps if s.phase == "insert")
-    assert np.allclose(pos(insert), xy((20, 24)) + [0.0, 0.025])  # the socket opens along +y
+    assert np.allclose(pos(insert), S)
     assert math.isclose(insert.pose.yaw_rad, -math.pi / 2, abs_tol=1e-9)  # the end points in
     assert [s.action for s in steps[-2:]] == ["release", "move"]
 
 
-def test_a_free_end_traced_out_of_reach_is_dragged_in_first() -> None:
+def test_a_free_end_traced_out_of_reach_is_fetched_where_the_cable_was_in_reach() -> None:
     board = _connector_board()
     plan = plan_of(board, "0, -1, 2")  # the default lay runs 1.5 m straight out of F0
     steps = item_steps(plan, 2)
-    fetch = [s for s in steps if s.phase == "fetch"]
-    assert [s.action for s in fetch][:3] == ["move", "move", "grip"]
-    assert fetch[2].from_end_m is not None and fetch[2].from_end_m > 0.025
-    assert any("drags the cable" in n for n in plan.notes)
+    fetch = next(s for s in steps if s.phase == "fetch" and s.action == "grip")
+    assert fetch.from_end_m is not None and fetch.from_end_m > 0.5
     assert all(board.in_reach(s.pose.xyz) for s in steps)
 
 

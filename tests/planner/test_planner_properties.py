@@ -113,8 +113,8 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
             assert [s.action for s in ends] == ["move", "grip"]
             assert all(s.from_end_m == END_GRIP_M for s in ends)
             # A fetch first takes the cable further from the end, as far as the trace saw.
-            fetch = [s for s in steps if s.phase == "fetch" and s.from_end_m is not None]
-            assert all(s.from_end_m > END_GRIP_M for s in fetch)
+            fetch = [s.from_end_m for s in steps if s.phase == "fetch"]
+            assert all(m > END_GRIP_M for m in fetch if m is not None)
             insert = next(s for s in steps if s.phase == "insert")
             a = np.array([math.cos(f.yaw_rad), math.sin(f.yaw_rad)])
             expected = board.xy_of(f.id) + END_GRIP_M * a

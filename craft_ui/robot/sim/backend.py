@@ -105,7 +105,7 @@ keeps to its straight line and its yaw, because a swinging cage rakes the cable 
 LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
 
-END_SEARCH_M = 0.3
+END_SEARCH_M = 0.5
 """A grasp ``from_end_m`` looks for that point of the cable this far around its pose (what an
 overhead camera tracing the cable would find)."""
 

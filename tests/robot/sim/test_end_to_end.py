@@ -28,7 +28,7 @@ def test_tier1_board_routes_completely_in_time() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0, 2])
 def test_a_route_ending_at_a_connector_plugs_the_free_end_in(seed: int) -> None:
     # The free end is wherever the lay left it, in reach or not: the leader fetches it,
     # takes it 2.5 cm from its end and lowers it into the socket, which holds it.

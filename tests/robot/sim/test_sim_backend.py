@@ -15,6 +15,7 @@ from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
 from craft_ui.robot.sim import SimBackend, SimScene, build_scene, render_overhead, yumi
+from craft_ui.robot.sim import backend as sim_backend
 from craft_ui.robot.sim.backend import _stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk, tool_down_rotation
 
@@ -377,15 +378,20 @@ def test_a_grasp_from_the_end_pinches_the_cable_that_far_from_its_free_end() -> 
         assert cable[-1][1] - tcp[1] > 0.015
 
 
-def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near() -> None:
+def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The backend looks for the end around the plan's estimate, not anywhere at all.
+    monkeypatch.setattr(sim_backend, "END_SEARCH_M", 0.1)
     board = dataclasses.replace(_board(), cable=CableSpec(0.6))
     b = SimBackend(board, seed=2)
     with b:
         end = b.cable_xyz()[-1]
-        far = Pose(float(end[0]) - 0.25, float(end[1]) - 0.25, 0.0, 0.0)  # 0.35 m off
-        r = b.execute(
-            Step(0, "right", "lead", "unimanual", 1, 1, "end", "grip", far, 0.15, from_end_m=0.025)
+        far = Pose(float(end[0]) - 0.2, float(end[1]) - 0.1, 0.0, 0.0)
+        grip = Step(
+            0, "right", "lead", "unimanual", 1, 1, "end", "grip", far, 0.15, from_end_m=0.025
         )
+        r = b.execute(grip)
         assert not r.ok and r.failure is not None
         assert "free end" in r.failure and "Traceback" not in r.failure
 
