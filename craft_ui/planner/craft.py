@@ -236,7 +236,9 @@ class _Craft:
         psi = math.radians(stop.turn_deg) if nxt is not None else 0.0
         omega_rot = -s * psi / p.m
         # (c), (d) and the arc: eqs. 3–5, shortened if the overshoot leaves the reach envelope.
-        wp = self._overshoot_waypoints(P_i, P_i1, d, e, a, s, r, z1, omega_rot)
+        wp = self._overshoot_waypoints(
+            P_i, P_i1, d, e, a, s, r, z1, omega_rot, down_first=nxt is not None
+        )
         for phase, action, x, y, z, yaw in wp:
             w.add(lead, phase, action, x, y, z, yaw, p.speed_m_s)
 
@@ -251,6 +253,8 @@ class _Craft:
         r: float,
         z3: float,
         omega_rot: float,
+        *,
+        down_first: bool = True,
     ) -> list[tuple[str, Action, float, float, float, float]]:
         """G3, G4 and the G4→G5 arc, with the overshoot αβ shortened where it must be.
 
@@ -279,11 +283,16 @@ class _Craft:
             # ring) before it was low enough to pass beside it, and ended on the wrong side
             # or far off. Going down at G3 first lays the cable beside the fixture on the
             # routed side, and the move across to G4 then presses it against the fixture.
+            # Not on the route's last item: with no arc after G4 to wrap it, the cable
+            # dragged across at board level ended on the wrong side (tier1_pegs, tier3_loop).
             out: list[tuple[str, Action, float, float, float, float]] = [
-                ("G3", "slide", G3[0], G3[1], z3, heading(a)),
-                ("G4", "move", G3[0], G3[1], Z0_M, heading(a)),
-                ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r)),
+                ("G3", "slide", G3[0], G3[1], z3, heading(a))
             ]
+            if down_first:
+                out.append(("G4", "move", G3[0], G3[1], Z0_M, heading(a)))
+            out.append(
+                ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r))
+            )
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
             # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
             # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.

@@ -681,3 +681,12 @@ def test_g_l_takes_the_nearest_cable_in_reach_where_the_trace_runs_out_of_reach(
     assert g0[0].pose.y_m == pytest.approx(0.2375) and g0[0].pose.x_m > -0.07
     gf = next(s for s in plan.steps if s.phase == "GF")
     assert gf.pose.x_m - g0[0].pose.x_m >= 0.05 - 1e-9  # both on the run back, G0 further
+
+
+def test_the_last_item_goes_from_g3_to_g4_in_one_move() -> None:
+    # With no arc after G4 to wrap the cable, laying it down first and dragging it across
+    # left it on the wrong side in simulation; the last item keeps the paper's one move.
+    board = turn_board(90, 1)
+    plan = plan_of(board, "0, +1, +2, +3")
+    assert [t.phase for t in item_steps(plan, 2, "unimanual")].count("G4") == 2
+    assert [t.phase for t in item_steps(plan, 3, "unimanual")].count("G4") == 1
