@@ -328,10 +328,10 @@ class _Craft:
         the cable, often tens of centimetres short of the free end (sliding the cage on
         along the cable does not help: the cable slides through the low-friction cage
         rather than being dragged straight across the board, and the cage runs off the
-        end). So the leader lets go and takes the cable :data:`END_GRIP_M` from its free end
-        (a grasp with ``from_end_m``: the backend finds the end, here expected where the
-        trace saw it), carries it over the socket pointing in (along −yaw of the connector,
-        whose socket opens along +yaw), and lowers it into the slot, the end at the socket's
+        end). So the leader lets go; the end is fetched toward the socket (:meth:`_fetch_end`)
+        and taken :data:`END_GRIP_M` from its end (a grasp with ``from_end_m``: the backend
+        finds the end), carried over the socket pointing in (along −yaw of the connector,
+        whose socket opens along +yaw) and lowered into the slot, the end at the socket's
         centre. The arm on the connector's side of the robot does it, if either must.
         """
         w, p = self.w, self.p
