@@ -64,7 +64,7 @@ from craft_ui.robot.backend import (
 )
 from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim import yumi
-from craft_ui.robot.sim.checks import RoutedCheck, check_connector, check_item
+from craft_ui.robot.sim.checks import RoutedCheck, check_item
 from craft_ui.robot.sim.ik import tool_down_rotation
 from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, build_scene
 
@@ -527,13 +527,8 @@ class SimBackend(ConnectOnEnter):
         """A free end let go inside a connector's socket stays there: the connector holds it
         as a plug is held (F0 holds the other end the same way)."""
         with sc.lock:
-            cable = sc.cable_xyz()
             for fid in sc.latch_eq:
-                f = self.board.fixtures.by_id(fid)
-                g = self.board.fixture_geometry[f.type]
-                xy = self.board.grid.xy_of_hole(f.hole)
-                r = self.board.cable.radius_m
-                if check_connector(cable, xy, f.yaw_rad, g, r).routed:
+                if self.check(fid, 0).routed:  # a connector's check: the end inserted
                     sc.latch(fid)
                     return
 
