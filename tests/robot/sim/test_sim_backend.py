@@ -396,6 +396,32 @@ def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
         assert "free end" in r.failure and "Traceback" not in r.failure
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("latched", [False, True])
+def test_a_connector_latch_holds_the_free_end_against_a_pull(latched: bool) -> None:
+    board = Board(
+        name="latch-test",
+        grid=Grid(30, 40, 0.0125),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (2, 4), 0.0),
+                Fixture(1, FixtureType.CONNECTOR, (20, 30), 90.0),
+            )
+        ),
+        cable=CableSpec(0.6),
+    )
+    sc = build_scene(board, seed=2)
+    with sc.lock:
+        if latched:
+            sc.latch(1)
+        end_body = int(sc.vertex_body[-1])
+        before = sc.cable_xyz()[-1].copy()
+        sc.data.xfrc_applied[end_body, :3] = (0.0, 0.0, 0.05)  # 0.05 N up, ~8x its weight
+        sc.step(round(0.5 / sc.config.timestep_s))
+        moved = float(np.linalg.norm(sc.cable_xyz()[-1] - before))
+    assert (moved < 0.005) if latched else (moved > 0.02)
+
+
 def _place_vertex(sc: SimScene, k: int, xyz: np.ndarray) -> None:
     """Put cable vertex k at a board-frame point (its body slides in its parent's frame)."""
     m, d = sc.model, sc.data
