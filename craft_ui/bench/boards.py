@@ -5,10 +5,10 @@ on the board's edge, then fixtures of every type at random holes, at least
 :data:`MIN_SPACING_HOLES` apart, within the part of the board both YuMi arms reach with room
 for the overshoot (columns 2–24 with the default placement, as the static boards), and a
 route through them, nearest first from F0 and not crossing itself, whose wrap signs follow
-the path's turns (the side a person
-routing it by hand would take, with some turns taken the long way round on the higher
-tiers); some routes end at a connector that takes the free end. A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner
-plans it; the same (tier, seed) always gives the same board.
+the path's turns (the side a person routing it by hand would take, with some turns taken the
+long way round on the higher tiers); some routes end at a connector that takes the free end.
+A draw is kept when eq. 8 puts its route in the asked tier and the CRAFT planner plans it;
+the same (tier, seed) always gives the same board.
 
 ``python -m craft_ui.bench.boards --tier 3 --seed 7 --out DIR`` writes one as
 ``DIR/board.json`` (``craft-ui sim DIR --json`` runs it).

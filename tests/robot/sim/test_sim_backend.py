@@ -396,6 +396,26 @@ def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
         assert "free end" in r.failure and "Traceback" not in r.failure
 
 
+@pytest.mark.parametrize("open_", [True, False])
+def test_an_open_jaw_touches_no_cable(open_: bool) -> None:
+    # Slid out, the jaw plate lies under the board surface beside the cage; touching the
+    # cable lying there, it carried a stretch of tail up with the rising gripper.
+    sc = build_scene(_board(), seed=1, settle=False)
+    with sc.lock:
+        sc.set_jaw("right", open_=open_)
+        sc.forward()
+        g = sc.jaw_geom["right"]
+        plate = sc.data.geom_xpos[g].copy()
+        _place_vertex(sc, sc.n_vertices // 2, plate)  # a cable point inside the plate
+        sc.forward()
+        touching = [
+            k
+            for k in range(sc.data.ncon)
+            if g in (sc.data.contact[k].geom1, sc.data.contact[k].geom2)
+        ]
+    assert (not touching) if open_ else touching
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("latched", [False, True])
 def test_a_connector_latch_holds_the_free_end_against_a_pull(latched: bool) -> None:
