@@ -31,7 +31,8 @@ def test_tier1_board_routes_completely_in_time() -> None:
 @pytest.mark.parametrize("seed", [0, 2])
 def test_a_route_ending_at_a_connector_plugs_the_free_end_in(seed: int) -> None:
     # The free end is wherever the lay left it, in reach or not: the leader fetches it,
-    # takes it 2.5 cm from its end and lowers it into the socket, which holds it.
+    # takes it 2.5 cm from its end and lowers it into the socket, which holds it. (Seeds 1,
+    # 4 and 5 of this board stop at the end grasp: a wrist limit, an end out of reach.)
     data = board_to_dict(load_board("tier1_pegs"))  # its placement and reach
     data["fixtures"] = [
         {"id": 0, "type": "connector", "hole": [3, 20], "yaw_deg": 0.0},
