@@ -155,10 +155,11 @@ def test_stop_mid_motion_sends_nothing_more_and_halts_within_a_period(
     t.join(timeout=2)
     assert robot.commands_sent == sent, "a command left after stop() returned"
     np.testing.assert_array_equal(fake.joints("right"), q_halted)
-    # The arm's last motion is the period of the last command it received: halted within one.
+    # The arm's last motion is in the period of the last command it received: halted within
+    # one period (both are stamped in that period, a thread switch apart on a loaded machine).
     last_cmd = fake.commands("right")[-1].time_s
     last_motion = fake.last_motion_time("right")
-    assert last_motion is not None and last_motion <= last_cmd + 1e-3
+    assert last_motion is not None and last_motion <= last_cmd + fake.period_s
     assert results and results[0].stopped and not results[0].ok
     assert not fake.rapid_running
     assert t_return - t_call < robot.config.rws_timeout_s + 0.1
