@@ -13,8 +13,8 @@ How a step runs:
   out of reach fails the step with a clear text and nothing moves.
 * While a gripper holds the cable (``cage`` or ``grip``), its tunnel turns with the cable: the
   yaw follows the direction from the routed cable, 6 cm back toward F0, to the cage (a
-  U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b).
-  Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π,
+  U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b), but
+  no further than :data:`FOLLOW_PLAN_LIMIT_RAD` from the step's yaw. Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π,
   nearest the current one unless the wrist needs the half turn).
 * ``cage``/``grip`` with open jaws close around the cable: the cage is centred over the
   nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
@@ -79,6 +79,11 @@ YAW_RATE_RAD_S = 3.0
 FOLLOW_BACK_M = 0.06
 """How far back toward F0 along the cable the held tunnel's yaw is aimed from."""
 
+FOLLOW_PLAN_LIMIT_RAD = math.radians(60.0)
+"""A held tunnel follows the cable, but no further than this from the plan's yaw for the
+move: where the cable leaves the cage arched or slack, its direction 6 cm back says little,
+and following it turned a wrist into its limit (tier3_loop after the hand swap at F2)."""
+
 LOW_APPROACH_M = 0.01
 """An open gripper sent this low is approaching the cable to take it."""
 
@@ -130,6 +135,13 @@ def nearest_equivalent_yaw(yaw: float, reference: float) -> float:
     elif d < -math.pi / 2:
         d += math.pi
     return reference + d
+
+
+def within_of(yaw: float, reference: float, limit: float) -> float:
+    """``yaw``, moved to within ``limit`` of ``reference`` modulo π (the tunnel is
+    symmetric) if it is further."""
+    ref = nearest_equivalent_yaw(reference, yaw)
+    return ref + min(max(yaw - ref, -limit), limit)
 
 
 def _stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -> int:
@@ -691,7 +703,16 @@ class SimBackend(ConnectOnEnter):
         ik.set_posture(q_goal)
         try:
             self._move_line(
-                sc, arm, p0, target, yaw0, yaw1, speed, follow=follow, yaw_goal=yaw_goal
+                sc,
+                arm,
+                p0,
+                target,
+                yaw0,
+                yaw1,
+                speed,
+                follow=follow,
+                yaw_goal=yaw_goal,
+                plan_yaw=yaw if follow else None,
             )
         except StepFailed:
             if follow:
@@ -714,6 +735,7 @@ class SimBackend(ConnectOnEnter):
         *,
         follow: bool,
         yaw_goal: float | None = None,
+        plan_yaw: float | None = None,
     ) -> None:
         dist = float(np.linalg.norm(target - p0))
         dt = self.config.control_period_s
@@ -729,11 +751,12 @@ class SimBackend(ConnectOnEnter):
             s = min_jerk(k / n)
             p = p0 + s * (target - p0)
             if follow:
-                want = (
-                    self._follow_yaw(sc, arm, yaw_now)
-                    if yaw_goal is None
-                    else self._toward(arm, yaw_goal, yaw_now)
-                )
+                if yaw_goal is not None:
+                    want = self._toward(arm, yaw_goal, yaw_now)
+                else:
+                    want = self._follow_yaw(sc, arm, yaw_now)
+                    if plan_yaw is not None:
+                        want = within_of(want, plan_yaw, FOLLOW_PLAN_LIMIT_RAD)
                 step_max = YAW_RATE_RAD_S * dt
                 yaw_now += min(max(want - yaw_now, -step_max), step_max)
             else:

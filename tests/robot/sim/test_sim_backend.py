@@ -287,6 +287,40 @@ def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
             assert off_slot > math.radians(30.0)
 
 
+@pytest.mark.slow
+def test_a_held_tunnel_follows_the_cable_no_further_than_60_degrees_from_the_plan() -> None:
+    # Where the cable leaves the cage arched or slack its direction says little; followed
+    # all the way, it once turned a wrist 140° past the plan into its limit (tier3_loop).
+    b = SimBackend(_board(), seed=1)
+    with b:
+        cable = b.cable_xyz()
+        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+        p, tangent = point_at_arc(cable, float(arc_lengths(cable)[k]))
+        cable_yaw = math.atan2(tangent[1], tangent[0])
+        plan_yaw = cable_yaw + math.radians(90.0)
+        grasp = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0, cable_yaw), 0.15)  # fmt: skip
+        lift = Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.04, plan_yaw), 0.1)  # fmt: skip
+        for st in (grasp, lift):
+            r = b.execute(st)
+            assert r.ok, r.failure
+        tcp_yaw = b.state().arms["right"].tcp.yaw_rad
+        off_plan = abs(math.remainder(tcp_yaw - plan_yaw, math.pi))
+        assert math.radians(40.0) < off_plan < math.radians(62.0)
+
+
+def test_within_of_limits_the_turn_from_a_reference_modulo_pi() -> None:
+    lim = math.radians(60.0)
+    assert sim_backend.within_of(0.3, 0.0, lim) == pytest.approx(0.3)
+    assert sim_backend.within_of(math.radians(80.0), 0.0, lim) == pytest.approx(lim)
+    # 170° is 10° from the reference's other end, 180°.
+    assert sim_backend.within_of(math.radians(170.0), 0.0, lim) == pytest.approx(
+        math.radians(170.0)
+    )
+    assert sim_backend.within_of(math.radians(-100.0), math.radians(10.0), lim) == pytest.approx(
+        math.radians(-110.0)
+    )
+
+
 def test_a_grasp_takes_the_stretch_next_to_the_held_point_along_the_cable() -> None:
     # A cable that runs out along y = 0 and comes back along y = 0.01: two stretches pass
     # within the snap radius of the grasp goal at x = 0.30, at arc 0.30 m and about 0.72 m.
