@@ -261,6 +261,17 @@ def test_a_dropped_cable_is_reported() -> None:
         assert lift.failure is not None and "dropped the cable" in lift.failure
 
 
+def _grasp_across_the_cable(b: SimBackend) -> tuple[np.ndarray, float, Step]:
+    """A point of the cable (on the lay of ``_board()``), the cable's yaw there, and a step
+    that grips it there."""
+    cable = b.cable_xyz()
+    k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
+    p, tangent = point_at_arc(cable, float(arc_lengths(cable)[k]))
+    cable_yaw = math.atan2(tangent[1], tangent[0])
+    pose = Pose(float(p[0]), float(p[1]), 0.0, cable_yaw)
+    return p, cable_yaw, Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", pose, 0.15)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("primitive", ["bimanual", "unimanual"])
 def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
@@ -268,12 +279,8 @@ def test_held_tunnel_takes_the_clip_yaw_beside_a_clip(primitive: str) -> None:
     tunnel turns to the plan's yaw; elsewhere it turns with the cable."""
     b = SimBackend(_board(), seed=1)
     with b:
-        cable = b.cable_xyz()
-        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
-        p, tangent = point_at_arc(cable, float(arc_lengths(cable)[k]))
-        cable_yaw = math.atan2(tangent[1], tangent[0])
+        p, cable_yaw, grasp = _grasp_across_the_cable(b)
         slot_yaw = cable_yaw + math.radians(60.0)
-        grasp = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0, cable_yaw), 0.15)  # fmt: skip
         lift = Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.04, cable_yaw), 0.1)  # fmt: skip
         beside = Step(2, "right", "lead", primitive, 2, 2, "G2", "move", Pose(p[0] + 0.02, p[1], 0.04, slot_yaw), 0.1, holds_yaw=primitive == "bimanual")  # type: ignore[arg-type]  # fmt: skip
         for st in (grasp, lift, beside):
@@ -293,12 +300,8 @@ def test_a_held_tunnel_follows_the_cable_no_further_than_60_degrees_from_the_pla
     # all the way, it once turned a wrist 140° past the plan into its limit (tier3_loop).
     b = SimBackend(_board(), seed=1)
     with b:
-        cable = b.cable_xyz()
-        k = int(np.argmin(np.linalg.norm(cable[:, :2] - np.array([0.16, 0.08]), axis=1)))
-        p, tangent = point_at_arc(cable, float(arc_lengths(cable)[k]))
-        cable_yaw = math.atan2(tangent[1], tangent[0])
+        p, cable_yaw, grasp = _grasp_across_the_cable(b)
         plan_yaw = cable_yaw + math.radians(90.0)
-        grasp = Step(0, "right", "lead", "initial", 1, 1, "G0", "grip", Pose(p[0], p[1], 0.0, cable_yaw), 0.15)  # fmt: skip
         lift = Step(1, "right", "lead", "initial", 1, 1, "G1", "move", Pose(p[0], p[1], 0.04, plan_yaw), 0.1)  # fmt: skip
         for st in (grasp, lift):
             r = b.execute(st)
