@@ -14,8 +14,9 @@ How a step runs:
 * While a gripper holds the cable (``cage`` or ``grip``), its tunnel turns with the cable: the
   yaw follows the direction from the routed cable, 6 cm back toward F0, to the cage (a
   U-turn inside a fixed tunnel would pull the cable through a peg; notes/caging.md §2b), but
-  no further than :data:`FOLLOW_PLAN_LIMIT_RAD` from the step's yaw. Otherwise the yaw goes to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π,
-  nearest the current one unless the wrist needs the half turn).
+  no further than :data:`FOLLOW_PLAN_LIMIT_RAD` from the step's yaw. Otherwise the yaw goes
+  to the pose's yaw (the tunnel is symmetric, so yaw is taken modulo π, nearest the current
+  one unless the wrist needs the half turn).
 * ``cage``/``grip`` with open jaws close around the cable: the cage is centred over the
   nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
   makes), aligned with it, lowered over it (on the board: until its jaw is just under the
