@@ -40,7 +40,7 @@ import numpy.typing as npt
 
 from craft_ui.board import Z0_M, Board, FixtureType, Route
 from craft_ui.errors import PlanError
-from craft_ui.geometry import arc_lengths, point_at_arc
+from craft_ui.geometry import point_at_arc, polyline_length
 from craft_ui.planner._steps import (
     XY,
     CableGrasp,
@@ -377,7 +377,7 @@ class _Craft:
         lets go; the tail then lies behind it."""
         w, p = self.w, self.p
         cable = self.cable
-        length = float(arc_lengths(cable)[-1])
+        length = polyline_length(cable)
         back = min(FETCH_FROM_END_M, length)
         while True:
             pt_a, tan = point_at_arc(cable, length - back)

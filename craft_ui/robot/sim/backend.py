@@ -145,6 +145,14 @@ def within_of(yaw: float, reference: float, limit: float) -> float:
     return ref + min(max(yaw - ref, -limit), limit)
 
 
+def _cage_height(cable_z: float, capture: float) -> float:
+    """Where an open cage's centre goes to take the cable at height ``cable_z``: on it, but
+    no lower than the capture height, and at it for a cable lying on the board (the jaw goes
+    in under the board surface)."""
+    z = max(cable_z, capture)
+    return capture if z - capture < 0.003 else z
+
+
 def _stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -> int:
     """The vertex nearest the goal on the stretch of cable (a run of consecutive vertices
     within :data:`SNAP_RADIUS_M` of it) whose arc length is nearest ``s_held``, among the
@@ -501,9 +509,7 @@ class SimBackend(ConnectOnEnter):
             # The point of the cable nearest the pose, no more than 2 cm from vertex k.
             along = min(max(float(np.dot(target[:2] - cable[k, :2], u)), -0.02), 0.02)
             pt, _ = point_at_arc(cable, float(s[k]) + along)
-            target = np.array([pt[0], pt[1], max(float(pt[2]), capture)])
-            if target[2] - capture < 0.003:
-                target[2] = capture  # on the board: the jaw goes in under the board surface
+            target = np.array([pt[0], pt[1], _cage_height(float(pt[2]), capture)])
         target[2] = max(target[2], capture)
         return target, yaw
 
@@ -530,10 +536,7 @@ class SimBackend(ConnectOnEnter):
         ahead_pt, _ = point_at_arc(cable, min(at + 0.01, float(s[-1])))
         ahead = ahead_pt[:2] - pt[:2]
         yaw = math.atan2(float(ahead[1]), float(ahead[0]))
-        capture = sc.cage.capture_height_m
-        z = max(float(pt[2]), capture)
-        if z - capture < 0.003:
-            z = capture  # on the board: the jaw goes in under the board surface
+        z = _cage_height(float(pt[2]), sc.cage.capture_height_m)
         return np.array([pt[0], pt[1], z]), yaw
 
     def _latch_if_plugged(self, sc: SimScene) -> None:

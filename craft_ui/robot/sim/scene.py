@@ -127,8 +127,12 @@ _FIXTURE_RGBA = {
 }
 
 
+def fixture_body_name(fixture_id: int) -> str:
+    return f"fixture_{fixture_id}"
+
+
 def _fixture_xml(f: Fixture, g: FixtureGeometry, xy: Array, friction: float, solref: str) -> str:
-    name = f"fixture_{f.id}"
+    name = fixture_body_name(f.id)
     rgba = _FIXTURE_RGBA[f.type]
     col = f'contype="1" conaffinity="1" condim="3" friction="{friction} 0.005 0.0001" solref="{solref}" solimp="0.95 0.99 0.001"'
     out = [f'<body name="{name}" pos="{_fmt([xy[0], xy[1], 0.0])}" quat="{_yaw_quat(f.yaw_rad)}">']
@@ -496,7 +500,7 @@ def scene_xml(
     for f in board.fixtures:
         if f.type is FixtureType.CONNECTOR and f.id != 0:
             equality.append(
-                f'<connect name="{latch_name(f.id)}" body1="fixture_{f.id}" body2="cable_{n_seg}" '
+                f'<connect name="{latch_name(f.id)}" body1="{fixture_body_name(f.id)}" body2="cable_{n_seg}" '
                 f'anchor="0 0 0" solref="{solref}" solimp="0.95 0.99 0.001" active="false"/>'
             )
     parts.append("<equality>" + "\n".join(equality) + "</equality>")
@@ -620,7 +624,9 @@ def _index(sc: SimScene) -> None:
         sc.pinch_eq[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, grip.pinch_name(arm))
         sc.jaw_geom[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, grip.jaw_geom_name(arm))
     for f in sc.board.fixtures:
-        sc.fixture_body[f.id] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"fixture_{f.id}")
+        sc.fixture_body[f.id] = mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_BODY, fixture_body_name(f.id)
+        )
         eq = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, latch_name(f.id))
         if eq >= 0:
             sc.latch_eq[f.id] = eq
