@@ -20,7 +20,9 @@ Readings the paper leaves open, decided here:
   behaves as if anchored at M; with P_i = F0, eq. 1 (λ = 0.5) would put G1 on top of G_F.
   M is held at the connector's height h(F0).
 * h in eqs. 1 and 6 is the current fixture's height (``board.geometry_of``), r its radius.
-* A last item has no P_{i+2}: the cable continues straight (ψ = 0, as eq. 8's θ_r = 0 there).
+* A last item has no P_{i+2}: the cable wraps the fixture by ``LAST_WRAP_RAD`` in its routed
+  direction (eq. 8's θ_r = 0 there would leave it touching at a tangent), and the leader
+  pulls out ``LAST_PULL_M`` from the fixture before it lets go.
 * A connector as the last item (unimanual, unsigned) takes the cable's free end, which the
   paper leaves open (see :meth:`_Craft.insert_end`).
 * U/Y-clip yaw φ is a slot axis, defined modulo 180°: of φ and φ + 180° we use the one for
@@ -65,6 +67,19 @@ from craft_ui.planner.swap import hand_swaps, side_arm
 
 ARC_STEP_RAD = math.pi / 4.0
 """Largest angle between consecutive G4→G5 arc waypoints (fix 4 asks ≤ 90°; we use 45°)."""
+
+CROSS_LIFT_M = 0.02
+"""Height of the gripper over the cable's own incoming stretch in a wrap of 180° or more: a
+5 mm cable on the board and the closed jaws reaching 8 mm below the TCP, with room to spare."""
+
+CROSS_CLEAR_M = 0.015
+"""Half the jaws' length along the arc (10 mm) and 5 mm more, each side of that stretch."""
+
+LAST_WRAP_RAD = math.pi / 4.0
+"""The turn about a route's last peg or C-clip, which has no P_{i+2} to turn towards."""
+
+LAST_PULL_M = 0.03
+"""How far the leader pulls out from a route's last peg or C-clip before it lets go."""
 
 SHORTEN_STEPS = 8
 """Overshoot shortening tries R4 at 8/8, 7/8, … 0/8 of the way from its floor to nominal."""
@@ -231,14 +246,14 @@ class _Craft:
         # from u to v, which turns the gripper away from P_{i+2}; we rotate by the angle from
         # v to u instead, unwrapped in the wrap direction (atan2 takes the short way, wrong
         # for turns ≥ 180°): omega_rot = −s·ψ with ψ = θ_r, the required wrap, from the route.
-        # v = G4 − P_{i+1} ∥ ê, so ψ is simply the planned turn at P_{i+1}; a last item has no
-        # P_{i+2} and continues straight (ψ = 0).
-        psi = math.radians(stop.turn_deg) if nxt is not None else 0.0
+        # v = G4 − P_{i+1} ∥ ê, so ψ is simply the planned turn at P_{i+1}. DEVIATION (last
+        # item): with no P_{i+2}, the paper's cable would continue straight and leave the
+        # fixture touching it at a tangent, which the slack tail undoes once the leader lets go
+        # (tier1_pegs, tier3_loop: 16–23 mm off); it turns LAST_WRAP_RAD round it instead.
+        psi = math.radians(stop.turn_deg) if nxt is not None else LAST_WRAP_RAD
         omega_rot = -s * psi / p.m
         # (c), (d) and the arc: eqs. 3–5, shortened if the overshoot leaves the reach envelope.
-        wp = self._overshoot_waypoints(
-            P_i, P_i1, d, e, a, s, r, z1, omega_rot, down_first=nxt is not None
-        )
+        wp = self._overshoot_waypoints(P_i, P_i1, d, e, a, s, r, z1, omega_rot, last=nxt is None)
         for phase, action, x, y, z, yaw in wp:
             w.add(lead, phase, action, x, y, z, yaw, p.speed_m_s)
 
@@ -254,9 +269,10 @@ class _Craft:
         z3: float,
         omega_rot: float,
         *,
-        down_first: bool = True,
+        last: bool = False,
     ) -> list[tuple[str, Action, float, float, float, float]]:
-        """G3, G4 and the G4→G5 arc, with the overshoot αβ shortened where it must be.
+        """G3, G4 and the G4→G5 arc (on the route's ``last`` item G4 in one move and a pull
+        after the arc), with the overshoot αβ shortened where it must be.
 
         DEVIATION (reach): where G3, G4 or the arc would leave the reach envelope, the orbit
         radius R4 = (αβ − 1)d is shortened towards min(R4, μr) (never closer to the peg than
@@ -288,7 +304,7 @@ class _Craft:
             out: list[tuple[str, Action, float, float, float, float]] = [
                 ("G3", "slide", G3[0], G3[1], z3, heading(a))
             ]
-            if down_first:
+            if not last:
                 out.append(("G4", "move", G3[0], G3[1], Z0_M, heading(a)))
             out.append(
                 ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r))
@@ -296,12 +312,20 @@ class _Craft:
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
             # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
             # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.
-            n_arc = max(1, math.ceil(abs(omega_rot) / ARC_STEP_RAD - 1e-9))
             base = heading(e)
-            for q in range(1, n_arc + 1):
-                ang = base + omega_rot * q / n_arc
+            for turn, z in self._arc_samples(omega_rot, R4, p.mu * r):
+                ang = base + turn
                 G = (P_i1[0] + R4 * math.cos(ang), P_i1[1] + R4 * math.sin(ang))
-                out.append(("G5", "move", G[0], G[1], Z0_M, self._tangent_yaw(ang, R4, s, wrap_r)))
+                out.append(("G5", "move", G[0], G[1], z, self._tangent_yaw(ang, R4, s, wrap_r)))
+            if last:
+                # DEVIATION (last item): the arc leaves the cable kinked at the leader's cage,
+                # the stretch back to the fixture lying where G4 laid it; let go like that,
+                # the kink sprang open and took the cable 2–4 cm off the fixture (tier3_loop,
+                # every seed). Pulling out from the fixture first draws that stretch straight
+                # and tight round it.
+                _, _, x5, y5, z5, yaw5 = out[-1]
+                G = along((x5, y5), unit_from(P_i1, (x5, y5)), LAST_PULL_M)
+                out.append(("pull", "move", G[0], G[1], z5, yaw5))
             if all(w.in_reach(x, y, z) for _, _, x, y, z, _ in out):
                 if j < SHORTEN_STEPS:
                     w.notes.append(
@@ -313,6 +337,31 @@ class _Craft:
             f"{w.stop.where}: even the shortest overshoot (R4 = {R4_min:.3f} m) leaves the "
             f"robot's reach; move the fixture away from the edge of the reach envelope"
         )
+
+    @staticmethod
+    def _arc_samples(omega_rot: float, R4: float, offset_m: float) -> list[tuple[float, float]]:
+        """Waypoints of the G4→G5 arc as (turn from G4 about the peg, z), ≤ ``ARC_STEP_RAD``
+        apart.
+
+        DEVIATION (loops): a wrap of 180° or more carries the gripper across the cable's own
+        incoming stretch, which lies on the board along the ray from the peg back towards
+        P_i, at most ``offset_m`` (μr, the routing point's offset) to the routed side, which
+        the gripper reaches after sweeping π. At board height the closed jaws would sweep
+        that stretch along and drag the wrap apart (tier3_loop, item 2: the held cable was
+        lost in the pull that followed); from ``CROSS_CLEAR_M`` before that ray to
+        ``CROSS_CLEAR_M`` past the offset, the arc is flown ``CROSS_LIFT_M`` above the board.
+        """
+        sweep = abs(omega_rot)
+        n_arc = max(1, math.ceil(sweep / ARC_STEP_RAD - 1e-9))
+        turns = [omega_rot * q / n_arc for q in range(1, n_arc + 1)]
+        if R4 <= 0.0:
+            return [(t, Z0_M) for t in turns]
+        lo = math.pi - math.asin(min(1.0, CROSS_CLEAR_M / R4))
+        hi = math.pi + math.asin(min(1.0, (offset_m + CROSS_CLEAR_M) / R4))
+        if sweep >= lo:
+            turns += [math.copysign(a, omega_rot) for a in (lo, hi) if a < sweep]
+            turns.sort(key=abs)
+        return [(t, Z0_M + CROSS_LIFT_M if lo <= abs(t) <= hi else Z0_M) for t in turns]
 
     @staticmethod
     def _tangent_yaw(ang: float, R: float, s: int, wrap_r: float) -> float:

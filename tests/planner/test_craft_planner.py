@@ -24,7 +24,13 @@ from craft_ui.planner import (
     build_plan_for_board,
     default_cable_lay,
 )
-from craft_ui.planner.craft import FETCH_FROM_END_M
+from craft_ui.planner.craft import (
+    CROSS_CLEAR_M,
+    CROSS_LIFT_M,
+    FETCH_FROM_END_M,
+    LAST_PULL_M,
+    LAST_WRAP_RAD,
+)
 from tests.boards import make_board
 
 P = PlannerParams()
@@ -115,14 +121,26 @@ def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
     assert pos(by_phase["G4"][1]) == pytest.approx(exp["G4"], abs=1e-12)
     assert pos(by_phase["G5"][-1]) == pytest.approx(exp["G5"], abs=1e-12)
     assert [t.action for t in steps[:5]] == ["slide", "move", "slide", "move", "move"]
-    # Heights: G1–G3 at z0 + ωh, G4 and G5 on the board.
+    # Heights: G1–G3 at z0 + ωh, G4 and G5 on the board, except where a wrap of 180° or
+    # more carries the gripper over the cable's incoming stretch: the ray from the peg back
+    # towards P_i, within μr on the routed side (n) and CROSS_CLEAR_M either side of that.
     for t in by_phase["G1"] + by_phase["G2"] + by_phase["G3"]:
         assert t.pose.z_m == pytest.approx(exp["z_lift"])
+    e = (P1 - P_i) / np.linalg.norm(P1 - P_i)
     for t in by_phase["G4"] + by_phase["G5"]:
-        assert t.pose.z_m == 0.0
+        back, side = float(np.dot(pos(t) - P1, -e)), float(np.dot(pos(t) - P1, exp["n"]))
+        over = back > 0.0 and -CROSS_CLEAR_M - 1e-9 <= side <= P.mu * 0.010 + CROSS_CLEAR_M + 1e-9
+        assert t.pose.z_m == (CROSS_LIFT_M if over else 0.0)
+    # The lift is flown across the whole stretch: waypoints at both edges of the band.
+    sides = [float(np.dot(pos(t) - P1, exp["n"])) for t in by_phase["G5"] if t.pose.z_m > 0.0]
+    if psi_deg >= 180:
+        assert sides and min(sides) == pytest.approx(-CROSS_CLEAR_M, abs=1e-12)
+    if psi_deg > 180:
+        assert max(sides) == pytest.approx(P.mu * 0.010 + CROSS_CLEAR_M, abs=1e-12)
+    if psi_deg < 180:
+        assert not sides
     # G2 lies on the side n_{r+1} = s·(ẑ × ê): left of P_i→P_{i+1} for '+', right for '-'.
     assert float(np.dot(pos(by_phase["G2"][0]) - P_i, exp["n"])) > 0.0
-    e = (P1 - P_i) / np.linalg.norm(P1 - P_i)
     rel = pos(by_phase["G2"][0]) - P_i
     assert np.sign(e[0] * rel[1] - e[1] * rel[0]) == s
     # Fix 4: the arc about the peg, radius R4 = (αβ − 1)d, waypoints ≤ 45° apart.
@@ -690,3 +708,28 @@ def test_the_last_item_goes_from_g3_to_g4_in_one_move() -> None:
     plan = plan_of(board, "0, +1, +2, +3")
     assert [t.phase for t in item_steps(plan, 2, "unimanual")].count("G4") == 2
     assert [t.phase for t in item_steps(plan, 3, "unimanual")].count("G4") == 1
+
+
+@pytest.mark.parametrize("s", [1, -1])
+def test_the_last_peg_is_wrapped_by_a_set_turn_and_pulled_tight(s: int) -> None:
+    # With no P_{i+2} to turn towards, a cable left straight past the last peg touched it
+    # only at a tangent and came off it once let go; the arc turns LAST_WRAP_RAD round it,
+    # and a pull draws tight the stretch the arc left kinked at the cage.
+    board = turn_board(90, s)
+    sg = "+" if s > 0 else "-"
+    plan = plan_of(board, f"0, {sg}1, {sg}2, {sg}3")
+    steps = item_steps(plan, 3, "unimanual")
+    P_i, P3 = xy((22, 20)), xy((22, 20 - s * 10))
+    chain = [P_i, *(pos(t) for t in steps if t.phase in ("G2", "G3", "G4", "G5"))]
+    w = winding_angle(np.array(chain), P3)
+    assert w == pytest.approx(-s * (math.pi + LAST_WRAP_RAD / P.m), abs=1e-9)
+    assert all(t.pose.z_m == 0.0 for t in steps if t.phase in ("G4", "G5", "pull"))
+    # Then it pulls out from the peg, the tunnel's yaw kept, and lets go there.
+    k = next(i for i, t in enumerate(steps) if t.phase == "pull")
+    g5, pull, release = steps[k - 1 : k + 2]
+    assert (g5.phase, pull.phase, release.action) == ("G5", "pull", "release")
+    out = pos(pull) - pos(g5)
+    assert np.linalg.norm(out) == pytest.approx(LAST_PULL_M, abs=1e-12)
+    radial = (pos(g5) - P3) / np.linalg.norm(pos(g5) - P3)
+    assert float(np.dot(out, radial)) == pytest.approx(LAST_PULL_M, abs=1e-12)
+    assert pull.pose.yaw_rad == g5.pose.yaw_rad and pos(release) == pytest.approx(pos(pull))

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from craft_ui.board import Board, FixtureType, Route, Workspace, parse_route
 from craft_ui.geometry import random_cable_lay, winding_angle
 from craft_ui.planner import Plan, PlannerParams, build_baseline_plan, build_plan
-from craft_ui.planner.craft import END_GRIP_M
+from craft_ui.planner.craft import END_GRIP_M, LAST_WRAP_RAD
 from tests.boards import FixtureSpec, make_board
 
 # A lattice 7.5 cm apart in the middle of the default 30 × 40 board, so every fixture's
@@ -135,7 +135,7 @@ def check_craft(board: Board, route: Route, plan: Plan, params: PlannerParams) -
             psi = (
                 math.radians(plan.difficulty.turning_per_item_deg[k])
                 if k < len(route.items) - 1
-                else 0.0
+                else LAST_WRAP_RAD
             )
             assert math.isclose(w, -s_ * (math.pi + psi / params.m), abs_tol=1e-6)
         if f.type.bimanual:
