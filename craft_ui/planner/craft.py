@@ -350,12 +350,13 @@ class _Craft:
         that stretch along and drag the wrap apart (tier3_loop, item 2: the held cable was
         lost in the pull that followed); from ``CROSS_CLEAR_M`` before that ray to
         ``CROSS_CLEAR_M`` past the offset, the arc is flown ``CROSS_LIFT_M`` above the board.
+
+        R4 > 0: it is at least min((αβ − 1)d, μr) with α, β, μ > 1 and d > 0 (no two fixtures
+        share a hole, and a route never visits one fixture twice in a row).
         """
         sweep = abs(omega_rot)
         n_arc = max(1, math.ceil(sweep / ARC_STEP_RAD - 1e-9))
         turns = [omega_rot * q / n_arc for q in range(1, n_arc + 1)]
-        if R4 <= 0.0:
-            return [(t, Z0_M) for t in turns]
         lo = math.pi - math.asin(min(1.0, CROSS_CLEAR_M / R4))
         hi = math.pi + math.asin(min(1.0, (offset_m + CROSS_CLEAR_M) / R4))
         if sweep >= lo:

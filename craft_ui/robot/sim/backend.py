@@ -716,7 +716,7 @@ class SimBackend(ConnectOnEnter):
                 speed,
                 follow=follow,
                 yaw_goal=yaw_goal,
-                plan_yaw=yaw if follow else None,
+                plan_yaw=yaw,
             )
         except StepFailed:
             if follow:
@@ -739,8 +739,12 @@ class SimBackend(ConnectOnEnter):
         *,
         follow: bool,
         yaw_goal: float | None = None,
-        plan_yaw: float | None = None,
+        plan_yaw: float,
     ) -> None:
+        """Move the TCP along the straight line ``p0`` → ``target``. A free move turns the
+        tunnel from ``yaw0`` to ``yaw1``; a ``follow`` move turns it toward ``yaw_goal``, or
+        else with the cable but within :data:`FOLLOW_PLAN_LIMIT_RAD` of the step's
+        ``plan_yaw``."""
         dist = float(np.linalg.norm(target - p0))
         dt = self.config.control_period_s
         if yaw_goal is not None:
@@ -758,9 +762,9 @@ class SimBackend(ConnectOnEnter):
                 if yaw_goal is not None:
                     want = self._toward(arm, yaw_goal, yaw_now)
                 else:
-                    want = self._follow_yaw(sc, arm, yaw_now)
-                    if plan_yaw is not None:
-                        want = within_of(want, plan_yaw, FOLLOW_PLAN_LIMIT_RAD)
+                    want = within_of(
+                        self._follow_yaw(sc, arm, yaw_now), plan_yaw, FOLLOW_PLAN_LIMIT_RAD
+                    )
                 step_max = YAW_RATE_RAD_S * dt
                 yaw_now += min(max(want - yaw_now, -step_max), step_max)
             else:
