@@ -116,6 +116,11 @@ END_SEARCH_M = 0.5
 overhead camera tracing the cable would find)."""
 
 
+def _x_yaw(R: Array) -> float:
+    """Yaw of a rotation's x axis (a tunnel's) on the horizontal plane."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
 def min_jerk(s: float) -> float:
     """The minimum-jerk profile 10s³ − 15s⁴ + 6s⁵ on [0, 1]."""
     s = min(max(s, 0.0), 1.0)
@@ -564,6 +569,42 @@ class SimBackend(ConnectOnEnter):
             return reference + wrap_pi(yaw_goal - reference)
         return nearest_equivalent_yaw(yaw_goal, reference)
 
+    def _unwound_goal(self, sc: SimScene, arm: Arm, yaw_goal: float, yaw0: float) -> float | None:
+        """Where turning a held tunnel the short way toward ``yaw_goal`` would wind the wrist's
+        last joint past its limit, the equivalent goal the other way round that does not
+        (None where the short way is fine, or no way is).
+
+        With the tool pointing down, the last joint turns the tunnel about the TCP with the
+        rest of the arm still, so the tunnel's yaw and that joint move in lock step: the joint
+        after the turn is predicted from the turn alone. A held tunnel has no other way to
+        unwind (a free move can flip half a turn; holding the free end, the pinch cannot
+        even do that), and a wrist wound on by a long route (a wrap of several pegs) could
+        otherwise not turn toward the plan's yaw at all (tier4_long: the tool at −419°)."""
+        ik = sc.ik[arm]
+        q = self._q_cmd[arm]
+        near = self._toward(arm, yaw_goal, yaw0)
+        period = math.pi if self._end_side[arm] is None else 2.0 * math.pi
+        dq = 1e-3
+        q_probe = q.copy()
+        q_probe[-1] += dq
+        _, R0 = ik.fk(q)
+        _, R1 = ik.fk(q_probe)
+        # The tunnel (the TCP's x axis) turned per radian of the last joint.
+        rate = wrap_pi(_x_yaw(R1) - _x_yaw(R0)) / dq
+        if abs(rate) < 0.5:
+            return None  # the last joint is not about the tool axis here: no prediction
+
+        def fits(goal: float) -> bool:
+            last = float(q[-1]) + (goal - yaw0) / rate
+            return bool(ik.lower[-1] < last < ik.upper[-1])
+
+        if fits(near):
+            return None
+        for goal in sorted((near - period, near + period), key=lambda g: abs(g - yaw0)):
+            if fits(goal):
+                return goal
+        return None
+
     def _set_jaw(self, sc: SimScene, arm: Arm, *, open_: bool) -> None:
         with sc.lock:
             sc.set_jaw(arm, open_=open_)
@@ -686,8 +727,11 @@ class SimBackend(ConnectOnEnter):
         next to the cable, where the swing would sweep it away)."""
         p0 = self._cmd_pos[arm].copy()
         yaw0 = self._cmd_yaw[arm]
+        yaw_goal_abs = None
         if follow:
             yaw1, q_goal = self._reachable_yaw(sc, arm, target, [yaw0])
+            if yaw_goal is not None:
+                yaw_goal_abs = self._unwound_goal(sc, arm, yaw_goal, yaw0)
         else:
             near = nearest_equivalent_yaw(yaw, yaw0)
             if self._is_retreat(p0, target):
@@ -716,6 +760,7 @@ class SimBackend(ConnectOnEnter):
                 speed,
                 follow=follow,
                 yaw_goal=yaw_goal,
+                yaw_goal_abs=yaw_goal_abs,
                 plan_yaw=yaw,
             )
         except StepFailed:
@@ -739,15 +784,18 @@ class SimBackend(ConnectOnEnter):
         *,
         follow: bool,
         yaw_goal: float | None = None,
+        yaw_goal_abs: float | None = None,
         plan_yaw: float,
     ) -> None:
         """Move the TCP along the straight line ``p0`` → ``target``. A free move turns the
-        tunnel from ``yaw0`` to ``yaw1``; a ``follow`` move turns it toward ``yaw_goal``, or
-        else with the cable but within :data:`FOLLOW_PLAN_LIMIT_RAD` of the step's
-        ``plan_yaw``."""
+        tunnel from ``yaw0`` to ``yaw1``; a ``follow`` move turns it toward ``yaw_goal``
+        (to exactly ``yaw_goal_abs`` where that is given: the long way round), or else with
+        the cable but within :data:`FOLLOW_PLAN_LIMIT_RAD` of the step's ``plan_yaw``."""
         dist = float(np.linalg.norm(target - p0))
         dt = self.config.control_period_s
-        if yaw_goal is not None:
+        if yaw_goal_abs is not None:
+            turn = abs(yaw_goal_abs - yaw0)
+        elif yaw_goal is not None:
             turn = abs(self._toward(arm, yaw_goal, yaw0) - yaw0)
         else:
             turn = 0.0 if follow else abs(yaw1 - yaw0)
@@ -759,7 +807,9 @@ class SimBackend(ConnectOnEnter):
             s = min_jerk(k / n)
             p = p0 + s * (target - p0)
             if follow:
-                if yaw_goal is not None:
+                if yaw_goal_abs is not None:
+                    want = yaw_goal_abs
+                elif yaw_goal is not None:
                     want = self._toward(arm, yaw_goal, yaw_now)
                 else:
                     want = within_of(

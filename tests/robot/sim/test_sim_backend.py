@@ -415,6 +415,35 @@ def test_a_grasp_from_the_end_pinches_the_cable_that_far_from_its_free_end() -> 
         assert cable[-1][1] - tcp[1] > 0.015
 
 
+@pytest.mark.slow
+def test_a_held_end_turned_on_and_on_unwinds_the_wrist_the_other_way_round() -> None:
+    board = dataclasses.replace(_board(), cable=CableSpec(0.6))
+    b = SimBackend(board, seed=2)
+    with b:
+        end = b.cable_xyz()[-1]
+        grip = Step(0, "right", "lead", "unimanual", 1, 1, "end", "grip", Pose(float(end[0]), float(end[1]), 0.0, 0.0), 0.15, from_end_m=0.025)  # fmt: skip
+        assert b.execute(grip).ok
+        tcp = b.state().arms["right"].tcp
+        lift = Pose(tcp.xyz[0], tcp.xyz[1], 0.05, tcp.yaw_rad)
+        assert b.execute(Step(1, "right", "lead", "unimanual", 1, 1, "end", "move", lift, 0.1, holds_yaw=True)).ok  # fmt: skip
+        goal, turns = tcp.yaw_rad, []
+        lower, upper = yumi.JOINT_LIMITS_RAD[-1]
+        # Each step asks the end to point 150° further round; the wrist's last joint, which
+        # turns the tunnel, has 458° in all, so turning on the short way runs out by the
+        # third step, and the wrist must go back round the other way instead.
+        for k in range(2, 6):
+            goal += math.radians(150.0)
+            before = b.state().arms["right"].joints_rad[-1]
+            pose = Pose(tcp.xyz[0], tcp.xyz[1], 0.05, goal)
+            r = b.execute(Step(k, "right", "lead", "unimanual", 1, 1, "end", "move", pose, 0.1, holds_yaw=True))  # fmt: skip
+            assert r.ok, r.failure
+            after = b.state().arms["right"].joints_rad[-1]
+            assert lower < after < upper
+            turns.append(math.degrees(after - before))
+        assert all(abs(t) > 90.0 for t in turns), turns
+        assert len({math.copysign(1.0, t) for t in turns}) == 2, turns
+
+
 def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
