@@ -141,6 +141,25 @@ class Reach:
         zr = z + self._t[2]
         return x0 < xr < x1 and y0 < yr < y1 and z0 <= zr < z1
 
+    def arm_contains(self, arm: Arm, x: float, y: float, z: float) -> bool:
+        """:meth:`contains`, and on ``arm``'s side of the robot or no further past its
+        mid-plane than :func:`arm_reach_across_m` there."""
+        if not self.contains(x, y, z):
+            return False
+        xr = self._c * x - self._s * y + self._t[0]
+        yr = self._s * x + self._c * y + self._t[1]
+        past = -yr if arm == "left" else yr
+        return past < arm_reach_across_m(xr)
+
+
+def arm_reach_across_m(x_robot_m: float) -> float:
+    """How far one YuMi arm reaches past the robot's mid-plane (y = 0) into the other arm's
+    half, tool down at every yaw, at robot-frame x: 0.18 m out to x = 0.25 m, narrowing to
+    0.10 m at x = 0.42 m. From a sweep of ``yumi_kinematics.solve_ik`` on the board plane
+    (each arm took every yaw to 0.20 m across at x ≤ 0.25 m, 0.15 m at 0.35 m, 0.10 m at
+    0.42 m, and none 5 cm further), a little inside it."""
+    return min(0.18, max(0.05, 0.18 - 0.47 * (x_robot_m - 0.25)))
+
 
 def lead_arm_for(reach: Reach, xy: XY) -> Arm:
     """The arm whose half of the workspace holds ``xy``: the YuMi's right arm works the

@@ -41,6 +41,7 @@ def build_plan_for_board(
     planner: str = "craft",
     initial_cable: npt.ArrayLike | None = None,
     grasp_selector: GraspSelector | None = None,
+    free_end_cable: npt.ArrayLike | None = None,
 ) -> Plan:
     """Plan ``route`` on ``board`` with the CRAFT planner or the baseline.
 
@@ -48,13 +49,15 @@ def build_plan_for_board(
         initial_cable: the traced cable from F0, (N, 2) board-frame; None plans with
             :func:`default_cable_lay`.
         grasp_selector: the follower's grasps (CRAFT only; the baseline takes none).
+        free_end_cable: the cable as seen before a final connector (CRAFT only, see
+            :func:`~craft_ui.planner.craft.build_plan`).
 
     Raises:
         PlanError: an unknown planner, or whatever the planner refuses.
     """
     cable = default_cable_lay(board) if initial_cable is None else initial_cable
     if planner == "craft":
-        return build_plan(board, route, cable, params, grasp_selector)
+        return build_plan(board, route, cable, params, grasp_selector, free_end_cable)
     if planner == "baseline":
         return build_baseline_plan(board, route, cable, params)
     raise PlanError(f"unknown planner {planner!r}; valid options: {', '.join(PLANNERS)}")

@@ -36,6 +36,7 @@ Readings the paper leaves open, decided here:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -84,6 +85,29 @@ LAST_PULL_M = 0.03
 SHORTEN_STEPS = 8
 """Overshoot shortening tries R4 at 8/8, 7/8, … 0/8 of the way from its floor to nominal."""
 
+SWEEP_CLEAR_M = 0.008
+"""Clearance of the cable over a fixture the arc sweeps it across: above the fixture's top,
+and around its footprint (bounding circle) in the angle the lift lasts."""
+
+
+class _Footprint(NamedTuple):
+    """A fixture as an obstacle to the cable an arc sweeps: its bounding circle on the board
+    and its height."""
+
+    fixture_id: int
+    xy: XY
+    radius_m: float
+    height_m: float
+
+
+class _LiftWindow(NamedTuple):
+    """Part of a G4→G5 arc flown above the board: turns from G4 (unsigned, in the arc's
+    direction) in [lo_rad, hi_rad], at z_m."""
+
+    lo_rad: float
+    hi_rad: float
+    z_m: float
+
 
 SWAP_RETREAT_M = 0.05
 """How far above the travel height a leader that has handed the cable over waits."""
@@ -105,6 +129,7 @@ def build_plan(
     initial_cable: npt.ArrayLike,
     params: PlannerParams = PlannerParams(),  # noqa: B008 (frozen, validated once)
     grasp_selector: GraspSelector | None = None,
+    free_end_cable: npt.ArrayLike | None = None,
 ) -> Plan:
     """The CRAFT plan for ``route`` on ``board``. Pure and deterministic.
 
@@ -115,6 +140,11 @@ def build_plan(
         params: Table I and motion settings.
         grasp_selector: the follower's grasp for the bimanual step (c) and the hand swap,
             from P̃_l; None predicts it on the straight segment (:func:`segment_grasp`).
+        free_end_cable: the cable as seen once the route is done up to a final connector,
+            (N, 2) board-frame from F0: where the free end really lies, which the route's
+            motions have moved from where ``initial_cable`` saw it. Only that connector's
+            steps read it (every step before them is the same with or without it); None
+            plans them from ``initial_cable``, as a guess.
 
     Raises:
         PlanError: a route of F0 alone, a cable too short for the initial grasps, or a
@@ -126,7 +156,8 @@ def build_plan(
     cable = as_polyline(initial_cable)
     w = StepWriter(board, params, stops)
     grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
-    _Craft(board, params, w, stops, grasp_selector, cable).run(grasp_f, grasp_l)
+    live = None if free_end_cable is None else as_polyline(free_end_cable)
+    _Craft(board, params, w, stops, grasp_selector, cable, live).run(grasp_f, grasp_l)
     return w.plan(route, "craft", diff)
 
 
@@ -141,6 +172,7 @@ class _Craft:
         stops: list[Stop],
         grasp_selector: GraspSelector | None,
         cable: npt.NDArray[np.float64],
+        live_cable: npt.NDArray[np.float64] | None = None,
     ) -> None:
         self.p = params
         self.w = writer
@@ -148,6 +180,17 @@ class _Craft:
         self.selector = grasp_selector
         self.cable_r = board.cable.radius_m
         self.cable = cable  # as traced before the run: where the free end is expected
+        self.live_cable = live_cable  # as seen before a final connector, if it was
+        self.footprints = [
+            _Footprint(
+                f.id,
+                (float(xy[0]), float(xy[1])),
+                math.hypot(g.radius_m, g.length_m / 2.0),  # pegs and C-clips: length 0
+                g.height_m,
+            )
+            for f in board.fixtures
+            for g, xy in [(board.fixture_geometry[f.type], board.grid.xy_of_hole(f.hole))]
+        ]
         self.w.notes.append(
             f"{writer.lead} arm leads: F1 is on its side of the robot "
             f"(the right arm works the robot's -y half)"
@@ -253,7 +296,12 @@ class _Craft:
         psi = math.radians(stop.turn_deg) if nxt is not None else LAST_WRAP_RAD
         omega_rot = -s * psi / p.m
         # (c), (d) and the arc: eqs. 3–5, shortened if the overshoot leaves the reach envelope.
-        wp = self._overshoot_waypoints(P_i, P_i1, d, e, a, s, r, z1, omega_rot, last=nxt is None)
+        # The arc aims the cable at P_{i+2}: that one is the next primitive's to route.
+        skip = {stop.fixture.id} | ({nxt.fixture.id} if nxt is not None else set())
+        obstacles = [f for f in self.footprints if f.fixture_id not in skip]
+        wp = self._overshoot_waypoints(
+            P_i, P_i1, d, e, a, s, r, z1, omega_rot, obstacles, last=nxt is None
+        )
         for phase, action, x, y, z, yaw in wp:
             w.add(lead, phase, action, x, y, z, yaw, p.speed_m_s)
 
@@ -268,6 +316,7 @@ class _Craft:
         r: float,
         z3: float,
         omega_rot: float,
+        obstacles: list[_Footprint],
         *,
         last: bool = False,
     ) -> list[tuple[str, Action, float, float, float, float]]:
@@ -306,14 +355,14 @@ class _Craft:
             ]
             if not last:
                 out.append(("G4", "move", G3[0], G3[1], Z0_M, heading(a)))
-            out.append(
-                ("G4", "move", G4[0], G4[1], Z0_M, self._tangent_yaw(heading(e), R4, s, wrap_r))
-            )
+            base = heading(e)
+            windows, sweep_notes = self._sweep_lifts(obstacles, P_i1, base, omega_rot, R4, r)
+            z4 = _lift_at(0.0, windows)
+            out.append(("G4", "move", G4[0], G4[1], z4, self._tangent_yaw(base, R4, s, wrap_r)))
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
             # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
             # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.
-            base = heading(e)
-            for turn, z in self._arc_samples(omega_rot, R4, p.mu * r):
+            for turn, z in self._arc_samples(omega_rot, R4, p.mu * r, windows):
                 ang = base + turn
                 G = (P_i1[0] + R4 * math.cos(ang), P_i1[1] + R4 * math.sin(ang))
                 out.append(("G5", "move", G[0], G[1], z, self._tangent_yaw(ang, R4, s, wrap_r)))
@@ -327,6 +376,7 @@ class _Craft:
                 G = along((x5, y5), unit_from(P_i1, (x5, y5)), LAST_PULL_M)
                 out.append(("pull", "move", G[0], G[1], z5, yaw5))
             if all(w.in_reach(x, y, z) for _, _, x, y, z, _ in out):
+                w.notes.extend(f"{w.stop.where}: {n}" for n in sweep_notes)
                 if j < SHORTEN_STEPS:
                     w.notes.append(
                         f"{w.stop.where}: overshoot αβ shortened from {p.alpha * p.beta:.3f} "
@@ -338,10 +388,56 @@ class _Craft:
             f"robot's reach; move the fixture away from the edge of the reach envelope"
         )
 
+    def _sweep_lifts(
+        self,
+        obstacles: list[_Footprint],
+        P_i1: XY,
+        base: float,
+        omega_rot: float,
+        R4: float,
+        r: float,
+    ) -> tuple[list[_LiftWindow], list[str]]:
+        """Where the arc must lift the cable over another fixture, and notes for the plan.
+
+        DEVIATION (obstacles): the paper's arc sweeps the cable, a straight stretch from the
+        fixture to the gripper R4 away, across everything in that sector; a fixture standing
+        in it catches the cable and holds it off the one being wrapped (tier4_long, item 4:
+        connector F10 5 cm past peg 4 on the overshoot line; the cable hooked on it, 16 mm
+        off the peg). While the stretch passes a lower fixture the gripper flies high enough
+        that the straight stretch clears that fixture's top by ``SWEEP_CLEAR_M``. One as tall
+        as the fixture being wrapped cannot be cleared without lifting the cable off it: it
+        is left in the way, with a note.
+        """
+        sweep = abs(omega_rot)
+        h_wrap = self.w.stop.geometry.height_m
+        windows: list[_LiftWindow] = []
+        notes: list[str] = []
+        for f in obstacles:
+            D = dist(P_i1, f.xy)
+            if D - f.radius_m >= R4 + SWEEP_CLEAR_M:
+                continue  # beyond the swept disk
+            half = math.asin(min(1.0, (f.radius_m + SWEEP_CLEAR_M) / D))
+            # The obstacle's bearing from G4's, measured in the arc's direction.
+            bearing = math.copysign(1.0, omega_rot) * (heading_from(P_i1, f.xy) - base)
+            at = (bearing + half) % (2.0 * math.pi) - half
+            if at - half > sweep:
+                continue  # outside the swept sector
+            far = min(R4, D + f.radius_m)
+            lift = (f.height_m + SWEEP_CLEAR_M) * (R4 - r) / (far - r)
+            what = f"fixture {f.fixture_id} stands in the sector the arc sweeps the cable over"
+            if f.height_m >= h_wrap:
+                notes.append(f"{what}, as tall as this one: the cable may catch on it")
+                continue
+            windows.append(_LiftWindow(at - half, at + half, Z0_M + lift))
+            notes.append(f"{what}: the gripper lifts to {lift * 1000:.0f} mm while passing it")
+        return windows, notes
+
     @staticmethod
-    def _arc_samples(omega_rot: float, R4: float, offset_m: float) -> list[tuple[float, float]]:
+    def _arc_samples(
+        omega_rot: float, R4: float, offset_m: float, lifts: list[_LiftWindow]
+    ) -> list[tuple[float, float]]:
         """Waypoints of the G4→G5 arc as (turn from G4 about the peg, z), ≤ ``ARC_STEP_RAD``
-        apart.
+        apart, each edge of a lifted stretch a waypoint (``lifts`` and the crossing below).
 
         DEVIATION (loops): a wrap of 180° or more carries the gripper across the cable's own
         incoming stretch, which lies on the board along the ray from the peg back towards
@@ -359,10 +455,12 @@ class _Craft:
         turns = [omega_rot * q / n_arc for q in range(1, n_arc + 1)]
         lo = math.pi - math.asin(min(1.0, CROSS_CLEAR_M / R4))
         hi = math.pi + math.asin(min(1.0, (offset_m + CROSS_CLEAR_M) / R4))
-        if sweep >= lo:
-            turns += [math.copysign(a, omega_rot) for a in (lo, hi) if a < sweep]
+        windows = [*lifts, _LiftWindow(lo, hi, Z0_M + CROSS_LIFT_M)]
+        edges = {a for wdw in windows for a in (wdw.lo_rad, wdw.hi_rad) if 0.0 < a < sweep}
+        if edges:
+            turns += [math.copysign(a, omega_rot) for a in sorted(edges)]
             turns.sort(key=abs)
-        return [(t, Z0_M + CROSS_LIFT_M if lo <= abs(t) <= hi else Z0_M) for t in turns]
+        return [(t, _lift_at(abs(t), windows)) for t in turns]
 
     @staticmethod
     def _tangent_yaw(ang: float, R: float, s: int, wrap_r: float) -> float:
@@ -387,16 +485,27 @@ class _Craft:
         w, p = self.w, self.p
         w.working_on(stop, "unimanual")
         w.release(w.lead, "end")
-        arm = side_arm(w.reach, stop, p.side_band_m) or w.lead
+        live = self.live_cable
+        arm = side_arm(w.reach, stop, p.side_band_m)
+        why = f"{stop.where} lies on its side of the robot"
+        if arm is None and live is not None:
+            # Either arm can plug it in: the one that can take the cable nearest its end.
+            other: Arm = "left" if w.lead == "right" else "right"
+            arm = min((w.lead, other), key=lambda a: self._fetch_point(a, live)[1])
+            why = "it reaches the cable nearer its free end"
+        arm = arm or w.lead
         if arm != w.lead:
-            w.notes.append(
-                f"the {arm} arm takes the free end: {stop.where} lies on its side of the robot"
-            )
+            w.notes.append(f"the {arm} arm takes the free end: {why}")
             w.lead = arm
         phi = stop.fixture.yaw_rad
         a = (math.cos(phi), math.sin(phi))
         S = along(stop.xy, a, END_GRIP_M)
-        guess = self._fetch_end(arm, S)
+        if live is not None and self._fetch_point(arm, live)[1] <= END_GRIP_M:
+            # Seen in reach: no need to bring it closer first.
+            guess = self._fetch_point(arm, live)[0]
+            w.notes.append(f"the free end lies in the {arm} arm's reach: taken where it lies")
+        else:
+            guess = self._fetch_end(arm, S)
         w.grasp(arm, "end", guess, Z0_M, heading_from(S, guess), "grip", from_end_m=END_GRIP_M)
         yaw_in = phi + math.pi  # the end points into the socket
         v = p.approach_speed_m_s
@@ -406,14 +515,35 @@ class _Craft:
         w.add(arm, "G2", "move", *S, z_over, yaw_in, v, holds_yaw=True)
         w.add(arm, "insert", "move", *S, Z0_M, yaw_in, p.insert_speed_m_s, holds_yaw=True)
 
-    def _comfortable(self, pt: XY) -> bool:
+    def _comfortable(self, pt: XY, arm: Arm | None = None) -> bool:
         """In reach at the board with :data:`FETCH_MARGIN_M` to spare all around (a traced
-        point is only where the cable was)."""
+        point is only where the cable was); of ``arm`` alone where it is given."""
         m = FETCH_MARGIN_M
+        reach = self.w.reach
         return all(
-            self.w.in_reach(pt[0] + dx, pt[1] + dy, Z0_M)
+            (
+                reach.contains(pt[0] + dx, pt[1] + dy, Z0_M)
+                if arm is None
+                else reach.arm_contains(arm, pt[0] + dx, pt[1] + dy, Z0_M)
+            )
             for dx, dy in ((0, 0), (m, 0), (-m, 0), (0, m), (0, -m))
         )
+
+    def _fetch_point(
+        self, arm: Arm | None, cable: npt.NDArray[np.float64], from_end_m: float = END_GRIP_M
+    ) -> tuple[XY, float, npt.NDArray[np.float64]]:
+        """The point of ``cable`` nearest its free end, ``from_end_m`` or further from it, in
+        comfortable reach (of ``arm``, or of either arm where None): (point, its distance
+        from the end along the cable, the cable's direction there); the cable's start where
+        no point is."""
+        length = polyline_length(cable)
+        back = min(from_end_m, length)
+        while True:
+            pt_a, tan = point_at_arc(cable, length - back)
+            pt = (float(pt_a[0]), float(pt_a[1]))
+            if self._comfortable(pt, arm) or back >= length:
+                return pt, back, tan
+            back = min(back + 0.01, length)
 
     def _fetch_end(self, arm: Arm, toward: XY) -> XY:
         """Bring the free end near ``toward`` and say where to look for it.
@@ -426,16 +556,11 @@ class _Craft:
         beyond it and 5 cm (at most all the way), the end pointing back the way it came, and
         lets go; the tail then lies behind it."""
         w, p = self.w, self.p
-        cable = self.cable
-        length = polyline_length(cable)
-        back = min(FETCH_FROM_END_M, length)
-        while True:
-            pt_a, tan = point_at_arc(cable, length - back)
-            pt = (float(pt_a[0]), float(pt_a[1]))
-            if self._comfortable(pt) or back >= length:
-                break
-            back = min(back + 0.01, length)
-        if not self._comfortable(pt):
+        # Seen before the connector, the cable says which arm reaches where it lies.
+        by = None if self.live_cable is None else arm
+        cable = self.cable if self.live_cable is None else self.live_cable
+        pt, back, tan = self._fetch_point(by, cable, FETCH_FROM_END_M)
+        if not self._comfortable(pt, by):
             pt = self._into_reach(pt, toward)
         d = min(back + 0.05, dist(pt, toward))
         drop = along(pt, unit_from(pt, toward), d)
@@ -578,3 +703,8 @@ class _Craft:
         # (G1): an open gripper waiting there would take the cable back between its fingers.
         w.release(lead, "release", above_m=SWAP_RETREAT_M)
         w.lead = w.follow
+
+
+def _lift_at(turn_rad: float, windows: list[_LiftWindow]) -> float:
+    """z of the arc ``turn_rad`` from G4: the highest window over it, else the board."""
+    return max((wdw.z_m for wdw in windows if wdw.lo_rad <= turn_rad <= wdw.hi_rad), default=Z0_M)

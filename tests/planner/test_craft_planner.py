@@ -30,6 +30,7 @@ from craft_ui.planner.craft import (
     FETCH_FROM_END_M,
     LAST_PULL_M,
     LAST_WRAP_RAD,
+    SWEEP_CLEAR_M,
 )
 from tests.boards import make_board
 
@@ -157,6 +158,59 @@ def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
     w = winding_angle(np.array(chain), P1)
     assert np.sign(w) == -s
     assert w == pytest.approx(-s * (math.pi + math.radians(psi_deg) / P.m), abs=1e-9)
+
+
+def sweep_board(obstacle: str) -> Board:
+    """turn_board(90, +1) with ``obstacle`` 53 mm from peg 2, 45° into its clockwise arc."""
+    return make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (10, 20), None),
+            (2, "peg", (22, 20), None),
+            (3, "peg", (22, 10), None),
+            (4, obstacle, (25, 17), None if obstacle == "peg" else 90.0),
+        ]
+    )
+
+
+def test_the_arc_lifts_the_cable_over_a_lower_fixture_it_sweeps() -> None:
+    board = sweep_board("connector")
+    plan = plan_of(board, "0, +1, +2, +3")
+    P1, obst = xy((22, 20)), xy((25, 17))
+    g = board.geometry_of(4)
+    rho = math.hypot(g.radius_m, g.length_m / 2.0)  # the connector's bounding circle
+    D = float(np.linalg.norm(obst - P1))
+    half = math.asin((rho + SWEEP_CLEAR_M) / D)
+    bearing = math.atan2(*(obst - P1)[::-1])
+    arc = [t for t in item_steps(plan, 2) if t.phase in ("G4", "G5")][1:]  # from G4 on
+    R4 = (P.alpha * P.beta - 1.0) * 0.15
+    lifted = []
+    for t in arc:
+        q = pos(t) - P1
+        off = abs(wrap_pi(math.atan2(q[1], q[0]) - bearing))
+        if off <= half + 1e-9:
+            # The straight cable from the peg (radius r) to the gripper clears the obstacle's
+            # top over its whole footprint, out to its far edge.
+            height_at_far_edge = t.pose.z_m * (D + rho - 0.010) / (R4 - 0.010)
+            assert height_at_far_edge >= g.height_m + SWEEP_CLEAR_M - 1e-9
+            lifted.append(off)
+        else:
+            assert t.pose.z_m == 0.0
+    # Lifted from one edge of the obstacle's window to the other, each edge a waypoint.
+    assert len(lifted) >= 2
+    assert max(lifted) == pytest.approx(half, abs=1e-9)
+    assert sum(1 for o in lifted if o == pytest.approx(half, abs=1e-9)) == 2
+    assert any("fixture 4" in n and "lifts" in n for n in plan.notes)
+    # Without the obstacle nothing is lifted (and the plan is the paper's).
+    plain = plan_of(turn_board(90, 1), "0, +1, +2, +3")
+    assert all(t.pose.z_m == 0.0 for t in item_steps(plain, 2) if t.phase in ("G4", "G5"))
+
+
+def test_a_fixture_as_tall_as_the_wrapped_one_is_not_lifted_over_but_noted() -> None:
+    plan = plan_of(sweep_board("peg"), "0, +1, +2, +3")
+    arc = [t for t in item_steps(plan, 2) if t.phase in ("G4", "G5")]
+    assert all(t.pose.z_m == 0.0 for t in arc)
+    assert any("fixture 4" in n and "may catch" in n for n in plan.notes)
 
 
 def test_first_item_is_anchored_at_the_follower() -> None:
@@ -684,6 +738,49 @@ def test_a_free_end_traced_out_of_reach_is_fetched_where_the_cable_was_in_reach(
     fetch = next(s for s in steps if s.phase == "fetch" and s.action == "grip")
     assert fetch.from_end_m is not None and fetch.from_end_m > 0.5
     assert all(board.in_reach(s.pose.xyz) for s in steps)
+
+
+def test_a_free_end_seen_in_reach_is_taken_where_it_lies_and_nothing_before_changes() -> None:
+    board = _connector_board()
+    route = parse_route("0, -1, 2", board.fixtures)
+    traced = default_cable_lay(board)  # 1.5 m straight out of F0, the end out of reach
+    guessed = build_plan(board, route, traced)
+    # Seen before the connector: the tail has been dragged back, its end in reach.
+    seen_cable = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
+    seen = build_plan(board, route, traced, free_end_cable=seen_cable)
+    first = next(i for i, s in enumerate(guessed.steps) if s.item == 2)
+    assert seen.steps[:first] == guessed.steps[:first]
+    steps = item_steps(seen, 2)
+    assert "fetch" not in {s.phase for s in steps}
+    grip = next(s for s in steps if s.action == "grip")
+    assert grip.phase == "end" and grip.from_end_m == pytest.approx(0.025)
+    back = np.array([0.05, -0.15]) / math.hypot(0.05, 0.15)
+    assert np.allclose(pos(grip), np.array([0.2, 0.35]) + 0.025 * back)
+    assert any("taken where it lies" in n for n in seen.notes)
+
+
+def test_a_free_end_seen_out_of_one_arms_reach_is_taken_by_the_other() -> None:
+    # The connector stands in the band about the mid-plane (either arm may plug it in); the
+    # end lies 0.25 m into the robot's -y half, which the left arm does not reach.
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (12, 26), None),
+            (2, "connector", (20, 20), 90.0),
+        ]
+    )
+    route = parse_route("0, -1, 2", board.fixtures)
+    traced = default_cable_lay(board)
+    guessed = build_plan(board, route, traced)
+    lead = next(s.arm for s in guessed.steps if s.item == 2)
+    assert lead == "left"
+    end_xy = np.array([0.30, 0.0])
+    assert board.placement.robot_from_board([*end_xy, 0.0])[1] < -0.2
+    seen_cable = np.array([xy((2, 20)), xy((12, 26)), [0.30, 0.25], end_xy])
+    seen = build_plan(board, route, traced, free_end_cable=seen_cable)
+    grips = [s for s in item_steps(seen, 2) if s.action == "grip"]
+    assert grips and all(s.arm == "right" for s in grips)
+    assert any("right arm takes the free end: it reaches the cable nearer" in n for n in seen.notes)
 
 
 def test_g_l_takes_the_nearest_cable_in_reach_where_the_trace_runs_out_of_reach() -> None:

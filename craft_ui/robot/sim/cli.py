@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from craft_ui.board import Board, load_board
+from craft_ui.board import Board, FixtureType, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.planner.plan import Plan
@@ -99,8 +99,13 @@ def simulate_route(
     if frame_sink is not None:
         backend.add_observer(frame_sink, 1.0 / VIDEO_FPS)
     cable = backend.cable_xyz()
+    params = params or PlannerParams()
     plan: Plan = build_plan_for_board(
-        board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable[:, :2]
+        board, route, params=params, planner=planner, initial_cable=cable[:, :2]
+    )
+    ends_at_connector = (
+        planner == "craft"
+        and board.fixtures.by_id(route.items[-1].fixture_id).type is FixtureType.CONNECTOR
     )
     routed = [False] * n_items
     failure: str | None = None
@@ -110,7 +115,36 @@ def simulate_route(
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     executed = 0
-    for step in plan.steps:
+    steps = list(plan.steps)
+    # The route's motions drag the tail about, so where the free end lies by the end of the
+    # route is for a camera to see, not the first trace: a final connector's steps are
+    # planned again from the simulated cable as it lies when the route reaches them (what
+    # an overhead trace would give).
+    replan_at = (
+        next((i for i, st in enumerate(steps) if st.item == n_items), None)
+        if ends_at_connector
+        else None
+    )
+    i = 0
+    while i < len(steps):
+        if i == replan_at:
+            try:
+                seen = build_plan_for_board(
+                    board,
+                    route,
+                    params=params,
+                    planner=planner,
+                    initial_cable=cable[:, :2],
+                    free_end_cable=backend.cable_xyz()[:, :2],
+                )
+            except CraftError as err:
+                failure = f"item {n_items}: planning the free end from the cable as it lies: {err}"
+                break
+            # Only that item's steps read the seen cable; anything else would be a bug.
+            assert seen.steps[:i] == plan.steps[:i], "replanning changed the steps already run"
+            steps[i:] = seen.steps[i:]
+        step = steps[i]
+        i += 1
         res = backend.execute(step)
         executed += 1
         if not res.ok:

@@ -28,11 +28,14 @@ def test_tier1_board_routes_completely_in_time() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 4])
 def test_a_route_ending_at_a_connector_plugs_the_free_end_in(seed: int) -> None:
-    # The free end is wherever the lay left it, in reach or not: the leader fetches it,
-    # takes it 2.5 cm from its end and lowers it into the socket, which holds it. (Seeds 1,
-    # 4 and 5 of this board stop at the end grasp: a wrist limit, an end out of reach.)
+    # The free end is wherever the lay and the route left it, in reach or not: the connector's
+    # steps are planned again from the cable as it lies when the route reaches it; an arm
+    # takes the end 2.5 cm from it (fetching it closer first if it lies out of reach) and
+    # lowers it into the socket, which holds it. (Planned from the first lay alone, seeds 1,
+    # 3, 4 and 5 of this board stopped at the end grasp: the end not where it was guessed, or
+    # out of reach; seeds 0-5 all plug it in now.)
     data = board_to_dict(load_board("tier1_pegs"))  # its placement and reach
     data["fixtures"] = [
         {"id": 0, "type": "connector", "hole": [3, 20], "yaw_deg": 0.0},
