@@ -44,6 +44,7 @@ from craft_ui.robot.backend import Backend, BackendError, RobotState
 from craft_ui.robot.supervisor import (
     EventKind,
     GraspRefiner,
+    Replanner,
     Supervisor,
     SupervisorEvent,
     SupervisorSnapshot,
@@ -126,6 +127,23 @@ def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner |
         return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
 
     return overhead_grasp_refiner(board, capture)
+
+
+def free_end_replanner(backend: Backend, board: Board) -> Replanner:
+    """Plans a final connector's steps again from the cable as the backend sees it when the
+    route reaches them (the simulator sees its cable; the real robot, without a camera
+    interface in this project, sees none, and its plan runs as previewed)."""
+    from craft_ui.planner import free_end_step, replan_free_end
+
+    def replan(plan: Plan, index: int) -> Plan | None:
+        if index != free_end_step(board, plan):
+            return None
+        cable = backend.state().cable_xyz_m
+        if cable is None:
+            return None
+        return replan_free_end(board, plan, cable[:, :2])
+
+    return replan
 
 
 class ExecutionError(CraftError):
@@ -385,7 +403,12 @@ class ExecutionSession:
             with self._lock:
                 self._connection, self._problem = "failed", str(err)
             raise ExecutionError(f"{kind} backend not connected: {err}") from None
-        sup = Supervisor(backend, board, refine_grasp=self.refiners(kind, backend, board))
+        sup = Supervisor(
+            backend,
+            board,
+            refine_grasp=self.refiners(kind, backend, board),
+            replan=free_end_replanner(backend, board),
+        )
         sup.subscribe(self._on_event)
         with self._lock:
             self._backend, self._board, self._supervisor = backend, board, sup

@@ -7,6 +7,8 @@ from craft_ui.planner.baseline import build_baseline_plan as build_baseline_plan
 from craft_ui.planner.build import PLANNERS as PLANNERS
 from craft_ui.planner.build import build_plan_for_board as build_plan_for_board
 from craft_ui.planner.build import default_cable_lay as default_cable_lay
+from craft_ui.planner.build import free_end_step as free_end_step
+from craft_ui.planner.build import replan_free_end as replan_free_end
 from craft_ui.planner.craft import build_plan as build_plan
 from craft_ui.planner.difficulty import Difficulty as Difficulty
 from craft_ui.planner.difficulty import difficulty as difficulty
@@ -20,6 +22,7 @@ from craft_ui.planner.params import PARAM_RANGES as PARAM_RANGES
 from craft_ui.planner.params import PlannerParams as PlannerParams
 from craft_ui.planner.plan import PLAN_SCHEMA as PLAN_SCHEMA
 from craft_ui.planner.plan import Plan as Plan
+from craft_ui.planner.plan import PlanInputs as PlanInputs
 from craft_ui.planner.plan import Pose as Pose
 from craft_ui.planner.plan import Step as Step
 from craft_ui.planner.swap import SwapTrigger as SwapTrigger

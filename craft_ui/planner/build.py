@@ -18,6 +18,47 @@ from craft_ui.planner.plan import Plan
 PLANNERS = ("craft", "baseline")
 
 
+def free_end_step(board: Board, plan: Plan) -> int | None:
+    """The index of the first step of ``plan``'s final connector, which
+    :func:`replan_free_end` can plan again from a newer view of the cable; None where there
+    is none, or the plan's inputs are not recorded (the baseline's, one read from JSON, one
+    planned with a grasp selector)."""
+    if plan.inputs is None or plan.planner != "craft":
+        return None
+    route = board.route(plan.route)
+    if board.fixtures.by_id(route.items[-1].fixture_id).type is not FixtureType.CONNECTOR:
+        return None
+    last = len(route.items) - 1
+    return next((s.index for s in plan.steps if s.item == last), None)
+
+
+def replan_free_end(board: Board, plan: Plan, cable_seen: npt.ArrayLike) -> Plan | None:
+    """``plan`` with its final connector's steps (from :func:`free_end_step` on) planned
+    again from the cable as seen just before them (``cable_seen``, (N, 2) board frame from
+    F0): the route's motions drag the tail about, so the free end is seldom where the first
+    trace saw it.
+
+    None where :func:`free_end_step` is. Every step before those comes out the same (only
+    the connector's steps read the seen cable); where one did not, the plan would no longer
+    be the one that ran, and None is returned too.
+
+    Raises:
+        PlanError: the connector's steps cannot be planned from the cable as seen.
+    """
+    index = free_end_step(board, plan)
+    if index is None or plan.inputs is None:
+        return None
+    route = board.route(plan.route)
+    seen = build_plan(
+        board,
+        route,
+        np.asarray(plan.inputs.initial_cable_xy_m, dtype=np.float64),
+        plan.inputs.params,
+        free_end_cable=cable_seen,
+    )
+    return seen if seen.steps[:index] == plan.steps[:index] else None
+
+
 def default_cable_lay(board: Board) -> npt.NDArray[np.float64]:
     """The cable as planned when nothing traced it: straight out of F0 along the connector's
     exit yaw, from the exit (half the connector's length from its hole, where

@@ -35,6 +35,7 @@ Readings the paper leaves open, decided here:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -63,7 +64,7 @@ from craft_ui.planner._steps import (
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Action, Arm, Plan
+from craft_ui.planner.plan import Action, Arm, Plan, PlanInputs
 from craft_ui.planner.swap import hand_swaps, side_arm
 
 ARC_STEP_RAD = math.pi / 4.0
@@ -158,7 +159,11 @@ def build_plan(
     grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
     live = None if free_end_cable is None else as_polyline(free_end_cable)
     _Craft(board, params, w, stops, grasp_selector, cable, live).run(grasp_f, grasp_l)
-    return w.plan(route, "craft", diff)
+    plan = w.plan(route, "craft", diff)
+    if grasp_selector is not None:
+        return plan  # planned from a selector's grasps, which its inputs do not record
+    xy = tuple((float(x), float(y)) for x, y in cable)
+    return dataclasses.replace(plan, inputs=PlanInputs(xy, params))
 
 
 class _Craft:

@@ -7,6 +7,7 @@ import math
 from typing import Any, Literal
 
 from craft_ui.planner.difficulty import Difficulty
+from craft_ui.planner.params import PlannerParams
 
 PLAN_SCHEMA = "craft_ui.plan/1"
 
@@ -142,6 +143,19 @@ class Step:
 
 
 @dataclasses.dataclass(frozen=True)
+class PlanInputs:
+    """The CRAFT planner's inputs besides the board and the route.
+
+    Attributes:
+        initial_cable_xy_m: the traced cable it planned from, board frame, F0 first.
+        params: its parameters.
+    """
+
+    initial_cable_xy_m: tuple[tuple[float, float], ...]
+    params: PlannerParams
+
+
+@dataclasses.dataclass(frozen=True)
 class Plan:
     """An ordered list of steps for a route on a board.
 
@@ -151,6 +165,9 @@ class Plan:
         steps: the commands, in execution order (``steps[k].index == k``).
         difficulty: eq. 8 for the route.
         notes: human-readable remarks the planner made (e.g. why a hand swap happened).
+        inputs: what the CRAFT planner planned from, so that a part of the plan can be
+            planned again from a newer view of the cable (None on plans read from JSON
+            and the baseline's); not part of the JSON, nor of equality.
     """
 
     route: str
@@ -158,6 +175,7 @@ class Plan:
     steps: tuple[Step, ...]
     difficulty: Difficulty
     notes: tuple[str, ...] = ()
+    inputs: PlanInputs | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
         """The ``craft-ui plan --json`` object (DESIGN.md)."""

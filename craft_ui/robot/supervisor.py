@@ -87,6 +87,7 @@ class EventKind(enum.StrEnum):
     STEP_DONE = "step_done"
     ITEM_CHECKED = "item_checked"
     GRASP_REFINED = "grasp_refined"
+    REPLANNED = "replanned"
     DONE = "done"
     FAILED = "failed"
     STOPPED = "stopped"
@@ -145,6 +146,15 @@ Called on the worker thread once per bimanual item, right before the follower's 
 grasp's approach, descent and close, all at the predicted grasp. Returns them with their
 poses moved to the grasp found in the image (same length, indices, arms and actions).
 Raising keeps the planned grasp (the supervisor reports it and the run goes on).
+"""
+
+Replanner = Callable[[Plan, int], "Plan | None"]
+"""Plans the rest of a run again from a fresh view of the cable.
+
+Called on the worker thread right before each step is sent, with the loaded plan and the
+step's index. Returns None to go on as planned, or a plan whose steps from that index on
+replace the remaining ones (the steps before it are the ones that ran). Raising keeps the
+plan (the supervisor reports it and the run goes on).
 """
 
 
@@ -219,6 +229,7 @@ class Supervisor:
         board: the board, for the workspace and height checks.
         limits: step limits.
         refine_grasp: optional :data:`GraspRefiner` for bimanual items.
+        replan: optional :data:`Replanner`.
     """
 
     def __init__(
@@ -228,11 +239,13 @@ class Supervisor:
         *,
         limits: SupervisorLimits | None = None,
         refine_grasp: GraspRefiner | None = None,
+        replan: Replanner | None = None,
     ) -> None:
         self.backend = backend
         self.board = board
         self.limits = limits or SupervisorLimits()
         self.refine_grasp = refine_grasp
+        self.replan = replan
         self._cond = threading.Condition()
         self._state = S.IDLE
         self._plan: Plan | None = None
@@ -483,9 +496,40 @@ class Supervisor:
                 if self._shutdown:
                     return
                 index = self._next
+            self._replan_at(index)
             self._refine_if_bimanual(index)
             self._send(index)
             self._flush()
+
+    def _replan_at(self, index: int) -> None:
+        with self._cond:
+            plan = self._plan
+            if self.replan is None or plan is None or self._state not in ACTIVE_STATES:
+                return
+        try:
+            seen = self.replan(plan, index)
+        except Exception as err:
+            # Perception failing (or a bug in it) must not stop the run: keep the plan.
+            if not isinstance(err, CraftError):
+                log.exception("replanning from step %d failed", index)
+            with self._cond:
+                self._event(EventKind.REPLANNED, f"kept the plan from step {index}: {err}", index)
+            return
+        if seen is None:
+            return
+        with self._cond:
+            if self._next != index or self._plan is not plan:
+                return  # reloaded meanwhile
+            if len(seen.steps) <= index:
+                self._event(EventKind.REPLANNED, f"kept the plan from step {index}: the new plan ends before it", index)  # fmt: skip
+                return
+            self._steps[index:] = seen.steps[index:]
+            self._event(
+                EventKind.REPLANNED,
+                f"steps {index}-{len(self._steps) - 1} planned again from the cable as it lies "
+                f"(item {self._steps[index].item})",
+                index,
+            )
 
     def _refine_if_bimanual(self, index: int) -> None:
         with self._cond:

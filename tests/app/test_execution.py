@@ -4,24 +4,36 @@ backend to the fake controller (and the simulator), run, STOP, and what the pane
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import time
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, install_execution
+from craft_ui.app.execution import ExecutionPanel, free_end_replanner, install_execution
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
-from craft_ui.planner import Plan, Pose, Step, difficulty
+from craft_ui.planner import (
+    Plan,
+    Pose,
+    Step,
+    build_plan_for_board,
+    difficulty,
+    free_end_step,
+    replan_free_end,
+)
 from craft_ui.planner.plan import Action
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import Backend
+from craft_ui.robot.backend import Backend, RobotState
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
+from tests.boards import make_board
+from tests.robot.fakes import RecordingBackend
 
 
 def short_plan(board: Board, route: Route, trace: object) -> Plan:
@@ -309,3 +321,41 @@ def test_stop_while_connecting_leaves_the_robot_stopped(
     panel.run_button.value = True
     panel.session.wait_idle()
     assert "press Connect to re-arm" in panel.session.view().log[-1].text
+
+
+class _SeeingBackend(RecordingBackend):
+    """A fake robot whose state carries a cable, as the simulator's does."""
+
+    def __init__(self, cable_xyz_m: np.ndarray | None) -> None:
+        super().__init__()
+        self.cable_xyz_m = cable_xyz_m
+
+    def state(self) -> RobotState:
+        return dataclasses.replace(super().state(), cable_xyz_m=self.cable_xyz_m)
+
+
+@pytest.mark.parametrize("sees", [True, False])
+def test_the_free_end_replanner_plans_a_final_connector_from_the_cable_the_robot_sees(
+    sees: bool,
+) -> None:
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (12, 14), None),
+            (2, "connector", (20, 24), 90.0),
+        ],
+        routes={"default": "0, -1, 2"},
+    )
+    plan = build_plan_for_board(board, board.route(None))
+    seen_xy = np.array([[0.0275, 0.2375], [0.1375, 0.1625], [0.25, 0.2], [0.2, 0.35]])
+    seen_xyz = np.column_stack([seen_xy, np.zeros(len(seen_xy))])
+    replan = free_end_replanner(_SeeingBackend(seen_xyz if sees else None), board)
+    at = free_end_step(board, plan)
+    assert at is not None
+    assert replan(plan, at - 1) is None  # only where the connector's steps start
+    got = replan(plan, at)
+    if sees:
+        expected = replan_free_end(board, plan, seen_xy)
+        assert got is not None and expected is not None and got.steps == expected.steps
+    else:
+        assert got is None  # a robot that sees no cable runs the plan as previewed

@@ -23,6 +23,8 @@ from craft_ui.planner import (
     build_plan,
     build_plan_for_board,
     default_cable_lay,
+    free_end_step,
+    replan_free_end,
 )
 from craft_ui.planner.craft import (
     CROSS_CLEAR_M,
@@ -757,6 +759,29 @@ def test_a_free_end_seen_in_reach_is_taken_where_it_lies_and_nothing_before_chan
     back = np.array([0.05, -0.15]) / math.hypot(0.05, 0.15)
     assert np.allclose(pos(grip), np.array([0.2, 0.35]) + 0.025 * back)
     assert any("taken where it lies" in n for n in seen.notes)
+
+
+def test_replan_free_end_plans_the_connector_again_from_the_step_that_starts_it() -> None:
+    board = _connector_board()
+    board = dataclasses.replace(board, routes={"default": "0, -1, 2"})
+    plan = build_plan_for_board(board, board.route(None))
+    assert plan.inputs is not None and plan.inputs.params == P
+    at = free_end_step(board, plan)
+    assert at == next(s.index for s in plan.steps if s.item == 2)
+    seen_cable = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
+    seen = replan_free_end(board, plan, seen_cable)
+    assert seen is not None and seen.steps[:at] == plan.steps[:at]
+    expected = build_plan(
+        board, board.route(None), default_cable_lay(board), free_end_cable=seen_cable
+    )
+    assert seen.steps == expected.steps and seen.steps != plan.steps
+    # Nothing to plan again: a route ending elsewhere, the baseline, a plan read from JSON.
+    peg_end = build_plan_for_board(board, board.route("0, -1"))
+    assert free_end_step(board, peg_end) is None
+    assert replan_free_end(board, peg_end, seen_cable) is None
+    baseline = build_plan_for_board(board, board.route(None), planner="baseline")
+    assert free_end_step(board, baseline) is None
+    assert free_end_step(board, dataclasses.replace(plan, inputs=None)) is None
 
 
 def test_a_free_end_seen_out_of_one_arms_reach_is_taken_by_the_other() -> None:

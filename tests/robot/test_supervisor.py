@@ -248,6 +248,50 @@ def test_a_failing_grasp_refiner_keeps_the_planned_grasp(
     sup.close()
 
 
+def test_a_replanner_replaces_the_remaining_steps_from_where_it_is_asked(
+    backend: RecordingBackend, board: Board
+) -> None:
+    plan = make_plan(board, n_items=3, steps_per_item=4)
+    # From step 8 on (item 3) the replanned plan has one step fewer, 1 cm further in x.
+    tail = [
+        dataclasses.replace(s, pose=dataclasses.replace(s.pose, x_m=s.pose.x_m + 0.01))
+        for s in plan.steps[8:-1]
+    ]
+    tail[-1] = dataclasses.replace(tail[-1], completes_item=True)
+    revised = dataclasses.replace(plan, steps=plan.steps[:8] + tuple(tail))
+    asked: list[int] = []
+
+    def replan(p: Plan, index: int) -> Plan | None:
+        assert p is plan
+        asked.append(index)
+        return revised if index == 8 else None
+
+    sup, events = _supervisor(backend, board, replan=replan)
+    sup.load_plan(plan)
+    sup.run()
+    assert sup.wait(timeout_s=5) is S.DONE
+    assert asked == list(range(11))  # before every step that was sent
+    assert [i for _, i in backend.accepted] == [s.index for s in revised.steps]
+    assert sup.steps == revised.steps  # what was sent, 1 cm further from step 8 on
+    assert [e.step_index for e in events if e.kind is EventKind.REPLANNED] == [8]
+    sup.close()
+
+
+def test_a_failing_replanner_keeps_the_plan(backend: RecordingBackend, board: Board) -> None:
+    def replan(p: Plan, index: int) -> Plan | None:
+        raise CraftError("the cable is not visible")
+
+    plan = make_plan(board)
+    sup, events = _supervisor(backend, board, replan=replan)
+    sup.load_plan(plan)
+    sup.run()
+    assert sup.wait(timeout_s=5) is S.DONE
+    assert sup.steps == plan.steps
+    assert [i for _, i in backend.accepted] == [s.index for s in plan.steps]
+    assert any("kept the plan from step 0" in e.reason for e in events)
+    sup.close()
+
+
 def test_intents_not_allowed_in_the_state_raise_a_clear_error(
     backend: RecordingBackend, board: Board
 ) -> None:

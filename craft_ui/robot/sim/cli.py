@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from craft_ui.board import Board, FixtureType, load_board
+from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.planner.plan import Plan
@@ -85,7 +85,7 @@ def simulate_route(
     Raises:
         CraftError: a bad route, planner parameter or board (what to fix is in the message).
     """
-    from craft_ui.planner import build_plan_for_board
+    from craft_ui.planner import build_plan_for_board, free_end_step, replan_free_end
 
     route = board.route(route_text)
     n_items = len(route) - 1
@@ -103,10 +103,6 @@ def simulate_route(
     plan: Plan = build_plan_for_board(
         board, route, params=params, planner=planner, initial_cable=cable[:, :2]
     )
-    ends_at_connector = (
-        planner == "craft"
-        and board.fixtures.by_id(route.items[-1].fixture_id).type is FixtureType.CONNECTOR
-    )
     routed = [False] * n_items
     failure: str | None = None
     first_failed: int | None = None
@@ -116,33 +112,20 @@ def simulate_route(
     cpu0 = time.process_time()
     executed = 0
     steps = list(plan.steps)
-    # The route's motions drag the tail about, so where the free end lies by the end of the
-    # route is for a camera to see, not the first trace: a final connector's steps are
-    # planned again from the simulated cable as it lies when the route reaches them (what
-    # an overhead trace would give).
-    replan_at = (
-        next((i for i, st in enumerate(steps) if st.item == n_items), None)
-        if ends_at_connector
-        else None
-    )
+    # The route's motions drag the tail about: a final connector's steps are planned again
+    # from the simulated cable as it lies when the route reaches them (what an overhead
+    # trace would give).
+    replan_at = free_end_step(board, plan)
     i = 0
-    while i < len(steps):
+    while i < len(steps):  # the steps from replan_at on may be replaced, more or fewer
         if i == replan_at:
             try:
-                seen = build_plan_for_board(
-                    board,
-                    route,
-                    params=params,
-                    planner=planner,
-                    initial_cable=cable[:, :2],
-                    free_end_cable=backend.cable_xyz()[:, :2],
-                )
+                seen = replan_free_end(board, plan, backend.cable_xyz()[:, :2])
             except CraftError as err:
                 failure = f"item {n_items}: planning the free end from the cable as it lies: {err}"
                 break
-            # Only that item's steps read the seen cable; anything else would be a bug.
-            assert seen.steps[:i] == plan.steps[:i], "replanning changed the steps already run"
-            steps[i:] = seen.steps[i:]
+            if seen is not None:
+                steps[i:] = seen.steps[i:]
         step = steps[i]
         i += 1
         res = backend.execute(step)
