@@ -136,12 +136,14 @@ def free_end_replanner(backend: Backend, board: Board) -> Replanner:
     from craft_ui.planner import free_end_step, replan_free_end
 
     def replan(plan: Plan, index: int) -> Plan | None:
-        if index != free_end_step(board, plan):
+        if index != free_end_step(plan):
             return None
-        cable = backend.state().cable_xyz_m
+        # The simulator can wait for the cable to come to rest before it looks.
+        settled = getattr(backend, "settled_cable", None)
+        cable = settled() if callable(settled) else backend.state().cable_xyz_m
         if cable is None:
             return None
-        return replan_free_end(board, plan, cable[:, :2])
+        return replan_free_end(board, plan, np.asarray(cable, dtype=np.float64)[:, :2])
 
     return replan
 

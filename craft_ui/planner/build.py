@@ -18,43 +18,36 @@ from craft_ui.planner.plan import Plan
 PLANNERS = ("craft", "baseline")
 
 
-def free_end_step(board: Board, plan: Plan) -> int | None:
-    """The index of the first step of ``plan``'s final connector, which
-    :func:`replan_free_end` can plan again from a newer view of the cable; None where there
-    is none, or the plan's inputs are not recorded (the baseline's, one read from JSON, one
-    planned with a grasp selector)."""
-    if plan.inputs is None or plan.planner != "craft":
-        return None
-    route = board.route(plan.route)
-    if board.fixtures.by_id(route.items[-1].fixture_id).type is not FixtureType.CONNECTOR:
-        return None
-    last = len(route.items) - 1
-    return next((s.index for s in plan.steps if s.item == last), None)
+def free_end_step(plan: Plan) -> int | None:
+    """The index of the step before which :func:`replan_free_end` would plan ``plan`` again
+    from a newer view of the cable: a final connector's first step, or, after a fetch of the
+    free end, the next grasp of it. None where there is none, or the plan's inputs are not
+    recorded (the baseline's, one read from JSON, one planned with a grasp selector)."""
+    return None if plan.inputs is None else plan.inputs.next_look_step
 
 
 def replan_free_end(board: Board, plan: Plan, cable_seen: npt.ArrayLike) -> Plan | None:
-    """``plan`` with its final connector's steps (from :func:`free_end_step` on) planned
-    again from the cable as seen just before them (``cable_seen``, (N, 2) board frame from
-    F0): the route's motions drag the tail about, so the free end is seldom where the first
-    trace saw it.
+    """``plan`` with its final connector's steps from :func:`free_end_step` on planned again
+    from the cable as seen just before that step (``cable_seen``, (N, 2) board frame from
+    F0) as well as every earlier view: the route's motions drag the tail about, so the free
+    end is seldom where the first trace saw it, and a fetch puts it somewhere new.
 
-    None where :func:`free_end_step` is. Every step before those comes out the same (only
-    the connector's steps read the seen cable); where one did not, the plan would no longer
-    be the one that ran, and None is returned too.
+    None where :func:`free_end_step` is. Every step before that one comes out the same (a
+    view shapes only the steps after it is taken); where one did not, the plan would no
+    longer be the one that ran, and None is returned too.
 
     Raises:
-        PlanError: the connector's steps cannot be planned from the cable as seen.
+        PlanError: the steps cannot be planned from the cable as seen.
     """
-    index = free_end_step(board, plan)
+    index = free_end_step(plan)
     if index is None or plan.inputs is None:
         return None
-    route = board.route(plan.route)
     seen = build_plan(
         board,
-        route,
+        board.route(plan.route),
         np.asarray(plan.inputs.initial_cable_xy_m, dtype=np.float64),
         plan.inputs.params,
-        free_end_cable=cable_seen,
+        free_end_views=[*plan.inputs.free_end_views, cable_seen],
     )
     return seen if seen.steps[:index] == plan.steps[:index] else None
 
@@ -82,7 +75,6 @@ def build_plan_for_board(
     planner: str = "craft",
     initial_cable: npt.ArrayLike | None = None,
     grasp_selector: GraspSelector | None = None,
-    free_end_cable: npt.ArrayLike | None = None,
 ) -> Plan:
     """Plan ``route`` on ``board`` with the CRAFT planner or the baseline.
 
@@ -90,15 +82,13 @@ def build_plan_for_board(
         initial_cable: the traced cable from F0, (N, 2) board-frame; None plans with
             :func:`default_cable_lay`.
         grasp_selector: the follower's grasps (CRAFT only; the baseline takes none).
-        free_end_cable: the cable as seen before a final connector (CRAFT only, see
-            :func:`~craft_ui.planner.craft.build_plan`).
 
     Raises:
         PlanError: an unknown planner, or whatever the planner refuses.
     """
     cable = default_cable_lay(board) if initial_cable is None else initial_cable
     if planner == "craft":
-        return build_plan(board, route, cable, params, grasp_selector, free_end_cable)
+        return build_plan(board, route, cable, params, grasp_selector)
     if planner == "baseline":
         return build_baseline_plan(board, route, cable, params)
     raise PlanError(f"unknown planner {planner!r}; valid options: {', '.join(PLANNERS)}")

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -86,6 +87,10 @@ LAST_PULL_M = 0.03
 SHORTEN_STEPS = 8
 """Overshoot shortening tries R4 at 8/8, 7/8, … 0/8 of the way from its floor to nominal."""
 
+MAX_FETCHES = 3
+"""How many times the free end is fetched closer (each time seen again) before it is taken
+wherever the last look expects it."""
+
 SWEEP_CLEAR_M = 0.008
 """Clearance of the cable over a fixture the arc sweeps it across: above the fixture's top,
 and around its footprint (bounding circle) in the angle the lift lasts."""
@@ -130,7 +135,7 @@ def build_plan(
     initial_cable: npt.ArrayLike,
     params: PlannerParams = PlannerParams(),  # noqa: B008 (frozen, validated once)
     grasp_selector: GraspSelector | None = None,
-    free_end_cable: npt.ArrayLike | None = None,
+    free_end_views: Sequence[npt.ArrayLike] = (),
 ) -> Plan:
     """The CRAFT plan for ``route`` on ``board``. Pure and deterministic.
 
@@ -141,11 +146,13 @@ def build_plan(
         params: Table I and motion settings.
         grasp_selector: the follower's grasp for the bimanual step (c) and the hand swap,
             from P̃_l; None predicts it on the straight segment (:func:`segment_grasp`).
-        free_end_cable: the cable as seen once the route is done up to a final connector,
-            (N, 2) board-frame from F0: where the free end really lies, which the route's
-            motions have moved from where ``initial_cable`` saw it. Only that connector's
-            steps read it (every step before them is the same with or without it); None
-            plans them from ``initial_cable``, as a guess.
+        free_end_views: for a final connector, the cable as seen (each (N, 2) board frame
+            from F0) when the route reached it, then after each fetch of the free end that
+            the views before asked for: where the end really lies, which the route's motions
+            have moved from where ``initial_cable`` saw it. View k shapes only the steps
+            after the k-th look (``Plan.inputs.next_look_step`` is where the next look is
+            wanted, if one is); none: those steps are planned from ``initial_cable``, as a
+            guess.
 
     Raises:
         PlanError: a route of F0 alone, a cable too short for the initial grasps, or a
@@ -157,13 +164,20 @@ def build_plan(
     cable = as_polyline(initial_cable)
     w = StepWriter(board, params, stops)
     grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
-    live = None if free_end_cable is None else as_polyline(free_end_cable)
-    _Craft(board, params, w, stops, grasp_selector, cable, live).run(grasp_f, grasp_l)
+    views = [as_polyline(v) for v in free_end_views]
+    craft = _Craft(board, params, w, stops, grasp_selector, cable, views)
+    craft.run(grasp_f, grasp_l)
     plan = w.plan(route, "craft", diff)
     if grasp_selector is not None:
         return plan  # planned from a selector's grasps, which its inputs do not record
-    xy = tuple((float(x), float(y)) for x, y in cable)
-    return dataclasses.replace(plan, inputs=PlanInputs(xy, params))
+    inputs = PlanInputs(
+        _xy_tuple(cable), params, tuple(_xy_tuple(v) for v in views), craft.next_look
+    )
+    return dataclasses.replace(plan, inputs=inputs)
+
+
+def _xy_tuple(p: npt.NDArray[np.float64]) -> tuple[tuple[float, float], ...]:
+    return tuple((float(x), float(y)) for x, y in p)
 
 
 class _Craft:
@@ -177,7 +191,7 @@ class _Craft:
         stops: list[Stop],
         grasp_selector: GraspSelector | None,
         cable: npt.NDArray[np.float64],
-        live_cable: npt.NDArray[np.float64] | None = None,
+        views: list[npt.NDArray[np.float64]] | None = None,
     ) -> None:
         self.p = params
         self.w = writer
@@ -185,7 +199,8 @@ class _Craft:
         self.selector = grasp_selector
         self.cable_r = board.cable.radius_m
         self.cable = cable  # as traced before the run: where the free end is expected
-        self.live_cable = live_cable  # as seen before a final connector, if it was
+        self.views = views or []  # as seen before a final connector and after its fetches
+        self.next_look: int | None = None
         self.footprints = [
             _Footprint(
                 f.id,
@@ -489,14 +504,16 @@ class _Craft:
         """
         w, p = self.w, self.p
         w.working_on(stop, "unimanual")
+        views = self.views
+        if not views:
+            self.next_look = len(w.steps)  # look at the cable before anything moves
         w.release(w.lead, "end")
-        live = self.live_cable
         arm = side_arm(w.reach, stop, p.side_band_m)
         why = f"{stop.where} lies on its side of the robot"
-        if arm is None and live is not None:
+        if arm is None and views:
             # Either arm can plug it in: the one that can take the cable nearest its end.
             other: Arm = "left" if w.lead == "right" else "right"
-            arm = min((w.lead, other), key=lambda a: self._fetch_point(a, live)[1])
+            arm = min((w.lead, other), key=lambda a: self._fetch_point(a, views[0])[1])
             why = "it reaches the cable nearer its free end"
         arm = arm or w.lead
         if arm != w.lead:
@@ -505,12 +522,7 @@ class _Craft:
         phi = stop.fixture.yaw_rad
         a = (math.cos(phi), math.sin(phi))
         S = along(stop.xy, a, END_GRIP_M)
-        if live is not None and self._fetch_point(arm, live)[1] <= END_GRIP_M:
-            # Seen in reach: no need to bring it closer first.
-            guess = self._fetch_point(arm, live)[0]
-            w.notes.append(f"the free end lies in the {arm} arm's reach: taken where it lies")
-        else:
-            guess = self._fetch_end(arm, S)
+        guess = self._seen_end(arm, S) if views else self._fetch_end(arm, S, self.cable, None)
         w.grasp(arm, "end", guess, Z0_M, heading_from(S, guess), "grip", from_end_m=END_GRIP_M)
         yaw_in = phi + math.pi  # the end points into the socket
         v = p.approach_speed_m_s
@@ -519,6 +531,25 @@ class _Craft:
         z_over = Z0_M + stop.geometry.height_m + 0.01
         w.add(arm, "G2", "move", *S, z_over, yaw_in, v, holds_yaw=True)
         w.add(arm, "insert", "move", *S, Z0_M, yaw_in, p.insert_speed_m_s, holds_yaw=True)
+
+    def _seen_end(self, arm: Arm, toward: XY) -> XY:
+        """Where ``arm`` will take the free end, as the views of the cable show it: where it
+        lies, once a view shows it in ``arm``'s comfortable reach; until then each view
+        fetches it closer (:meth:`_fetch_end`), and the next look is wanted after the last
+        fetch, up to :data:`MAX_FETCHES` of them (a fetch that took the cable far from its
+        end leaves the end anywhere that far around the drop)."""
+        guess = toward
+        for k, view in enumerate(self.views):
+            pt, back, _ = self._fetch_point(arm, view)
+            if back <= END_GRIP_M:
+                self.w.notes.append(
+                    f"the free end lies in the {arm} arm's reach: taken where it lies"
+                )
+                return pt
+            guess = self._fetch_end(arm, toward, view, arm)
+            if k == len(self.views) - 1 and k + 1 < MAX_FETCHES:
+                self.next_look = len(self.w.steps)
+        return guess
 
     def _comfortable(self, pt: XY, arm: Arm | None = None) -> bool:
         """In reach at the board with :data:`FETCH_MARGIN_M` to spare all around (a traced
@@ -550,7 +581,9 @@ class _Craft:
                 return pt, back, tan
             back = min(back + 0.01, length)
 
-    def _fetch_end(self, arm: Arm, toward: XY) -> XY:
+    def _fetch_end(
+        self, arm: Arm, toward: XY, cable: npt.NDArray[np.float64], by: Arm | None
+    ) -> XY:
         """Bring the free end near ``toward`` and say where to look for it.
 
         The route's motions drag the tail about, so the end is seldom where the trace saw
@@ -559,11 +592,10 @@ class _Craft:
         was comfortably in reach; a grasp with ``from_end_m``, so it is found wherever it
         lies now), carries it at the travel height toward ``toward`` by as much cable as lies
         beyond it and 5 cm (at most all the way), the end pointing back the way it came, and
-        lets go; the tail then lies behind it."""
+        lets go; the tail then lies behind it. ``cable`` is where it looks (the trace, or
+        the cable as seen); ``by``, whose reach counts (either arm's where None: a trace
+        says little of where the cable lies by now)."""
         w, p = self.w, self.p
-        # Seen before the connector, the cable says which arm reaches where it lies.
-        by = None if self.live_cable is None else arm
-        cable = self.cable if self.live_cable is None else self.live_cable
         pt, back, tan = self._fetch_point(by, cable, FETCH_FROM_END_M)
         if not self._comfortable(pt, by):
             pt = self._into_reach(pt, toward)

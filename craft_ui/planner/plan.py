@@ -149,10 +149,17 @@ class PlanInputs:
     Attributes:
         initial_cable_xy_m: the traced cable it planned from, board frame, F0 first.
         params: its parameters.
+        free_end_views: the cable as seen before a final connector and after each of its
+            fetches, as planned from (see ``craft.build_plan``).
+        next_look_step: the index of the step before which a newer view of the cable would
+            be planned from (a final connector's first step, or the grasp after a fetch);
+            None where none would.
     """
 
     initial_cable_xy_m: tuple[tuple[float, float], ...]
     params: PlannerParams
+    free_end_views: tuple[tuple[tuple[float, float], ...], ...] = ()
+    next_look_step: int | None = None
 
 
 @dataclasses.dataclass(frozen=True)

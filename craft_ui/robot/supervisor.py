@@ -151,10 +151,10 @@ Raising keeps the planned grasp (the supervisor reports it and the run goes on).
 Replanner = Callable[[Plan, int], "Plan | None"]
 """Plans the rest of a run again from a fresh view of the cable.
 
-Called on the worker thread right before each step is sent, with the loaded plan and the
-step's index. Returns None to go on as planned, or a plan whose steps from that index on
-replace the remaining ones (the steps before it are the ones that ran). Raising keeps the
-plan (the supervisor reports it and the run goes on).
+Called on the worker thread right before each step is sent, with the loaded plan (or the
+plan it last returned) and the step's index. Returns None to go on as planned, or a plan
+whose steps from that index on replace the remaining ones (the steps before it are the ones
+that ran). Raising keeps the plan (the supervisor reports it and the run goes on).
 """
 
 
@@ -254,6 +254,7 @@ class Supervisor:
         self._pause_requested = False
         self._item_routed: list[bool | None] = []
         self._refined_items: set[int] = set()
+        self._revised: Plan | None = None  # the loaded plan as last replanned
         self._robot_time_s = 0.0
         self._t_first_run: float | None = None
         self._t_end: float | None = None
@@ -353,6 +354,7 @@ class Supervisor:
             self._pause_requested = False
             self._item_routed = [None] * _route_items(plan)
             self._refined_items = set()
+            self._revised = None
             self._robot_time_s = 0.0
             self._t_first_run = None
             self._t_end = None
@@ -503,7 +505,7 @@ class Supervisor:
 
     def _replan_at(self, index: int) -> None:
         with self._cond:
-            plan = self._plan
+            loaded, plan = self._plan, self._revised or self._plan
             if self.replan is None or plan is None or self._state not in ACTIVE_STATES:
                 return
         try:
@@ -518,12 +520,13 @@ class Supervisor:
         if seen is None:
             return
         with self._cond:
-            if self._next != index or self._plan is not plan:
+            if self._next != index or self._plan is not loaded:
                 return  # reloaded meanwhile
             if len(seen.steps) <= index:
                 self._event(EventKind.REPLANNED, f"kept the plan from step {index}: the new plan ends before it", index)  # fmt: skip
                 return
             self._steps[index:] = seen.steps[index:]
+            self._revised = seen
             self._event(
                 EventKind.REPLANNED,
                 f"steps {index}-{len(self._steps) - 1} planned again from the cable as it lies "

@@ -350,7 +350,7 @@ def test_the_free_end_replanner_plans_a_final_connector_from_the_cable_the_robot
     seen_xy = np.array([[0.0275, 0.2375], [0.1375, 0.1625], [0.25, 0.2], [0.2, 0.35]])
     seen_xyz = np.column_stack([seen_xy, np.zeros(len(seen_xy))])
     replan = free_end_replanner(_SeeingBackend(seen_xyz if sees else None), board)
-    at = free_end_step(board, plan)
+    at = free_end_step(plan)
     assert at is not None
     assert replan(plan, at - 1) is None  # only where the connector's steps start
     got = replan(plan, at)

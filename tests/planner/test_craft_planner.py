@@ -32,6 +32,7 @@ from craft_ui.planner.craft import (
     FETCH_FROM_END_M,
     LAST_PULL_M,
     LAST_WRAP_RAD,
+    MAX_FETCHES,
     SWEEP_CLEAR_M,
 )
 from tests.boards import make_board
@@ -749,7 +750,7 @@ def test_a_free_end_seen_in_reach_is_taken_where_it_lies_and_nothing_before_chan
     guessed = build_plan(board, route, traced)
     # Seen before the connector: the tail has been dragged back, its end in reach.
     seen_cable = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
-    seen = build_plan(board, route, traced, free_end_cable=seen_cable)
+    seen = build_plan(board, route, traced, free_end_views=[seen_cable])
     first = next(i for i, s in enumerate(guessed.steps) if s.item == 2)
     assert seen.steps[:first] == guessed.steps[:first]
     steps = item_steps(seen, 2)
@@ -766,22 +767,57 @@ def test_replan_free_end_plans_the_connector_again_from_the_step_that_starts_it(
     board = dataclasses.replace(board, routes={"default": "0, -1, 2"})
     plan = build_plan_for_board(board, board.route(None))
     assert plan.inputs is not None and plan.inputs.params == P
-    at = free_end_step(board, plan)
+    at = free_end_step(plan)
     assert at == next(s.index for s in plan.steps if s.item == 2)
     seen_cable = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
     seen = replan_free_end(board, plan, seen_cable)
     assert seen is not None and seen.steps[:at] == plan.steps[:at]
     expected = build_plan(
-        board, board.route(None), default_cable_lay(board), free_end_cable=seen_cable
+        board, board.route(None), default_cable_lay(board), free_end_views=[seen_cable]
     )
     assert seen.steps == expected.steps and seen.steps != plan.steps
     # Nothing to plan again: a route ending elsewhere, the baseline, a plan read from JSON.
     peg_end = build_plan_for_board(board, board.route("0, -1"))
-    assert free_end_step(board, peg_end) is None
+    assert free_end_step(peg_end) is None
     assert replan_free_end(board, peg_end, seen_cable) is None
     baseline = build_plan_for_board(board, board.route(None), planner="baseline")
-    assert free_end_step(board, baseline) is None
-    assert free_end_step(board, dataclasses.replace(plan, inputs=None)) is None
+    assert free_end_step(baseline) is None
+    assert free_end_step(dataclasses.replace(plan, inputs=None)) is None
+
+
+def test_a_free_end_seen_out_of_reach_is_fetched_and_looked_at_again() -> None:
+    board = dataclasses.replace(_connector_board(), routes={"default": "0, -1, 2"})
+    plan = build_plan_for_board(board, board.route(None))
+    first = free_end_step(plan)
+    assert first is not None
+    # Seen: the tail runs off the board's far edge, its end 1 m out of reach.
+    far = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.25, 1.2]])
+    once = replan_free_end(board, plan, far)
+    assert once is not None and once.inputs is not None
+    steps = item_steps(once, 2)
+    fetch = [s for s in steps if s.phase == "fetch" and s.action == "grip"]
+    assert len(fetch) == 1 and fetch[0].from_end_m is not None and fetch[0].from_end_m > 0.4
+    # The next look is wanted right where the end is to be taken, after the fetch's retreat.
+    again = once.inputs.next_look_step
+    end_grasp = next(s for s in steps if s.phase == "end" and s.index > fetch[0].index)
+    assert again == end_grasp.index
+    # Seen again with the end in reach: taken where it lies; what ran is unchanged.
+    near = np.array([xy((2, 20)), xy((12, 12)), [0.25, 0.2], [0.2, 0.35]])
+    twice = replan_free_end(board, once, near)
+    assert twice is not None and twice.steps[:again] == once.steps[:again]
+    assert twice.inputs is not None and twice.inputs.next_look_step is None
+    grip = next(s for s in twice.steps[again:] if s.action == "grip")
+    back = np.array([0.05, -0.15]) / math.hypot(0.05, 0.15)
+    assert grip.phase == "end" and np.allclose(pos(grip), np.array([0.2, 0.35]) + 0.025 * back)
+    # Out of reach at every look: fetched at most MAX_FETCHES times, then taken as guessed.
+    p = plan
+    for _ in range(MAX_FETCHES):
+        nxt = replan_free_end(board, p, far)
+        assert nxt is not None
+        p = nxt
+    assert free_end_step(p) is None
+    fetches = [s for s in p.steps if s.phase == "fetch" and s.action == "grip"]
+    assert len(fetches) == MAX_FETCHES
 
 
 def test_a_free_end_seen_out_of_one_arms_reach_is_taken_by_the_other() -> None:
@@ -802,7 +838,7 @@ def test_a_free_end_seen_out_of_one_arms_reach_is_taken_by_the_other() -> None:
     end_xy = np.array([0.30, 0.0])
     assert board.placement.robot_from_board([*end_xy, 0.0])[1] < -0.2
     seen_cable = np.array([xy((2, 20)), xy((12, 26)), [0.30, 0.25], end_xy])
-    seen = build_plan(board, route, traced, free_end_cable=seen_cable)
+    seen = build_plan(board, route, traced, free_end_views=[seen_cable])
     grips = [s for s in item_steps(seen, 2) if s.action == "grip"]
     assert grips and all(s.arm == "right" for s in grips)
     assert any("right arm takes the free end: it reaches the cable nearer" in n for n in seen.notes)

@@ -262,7 +262,7 @@ def test_a_replanner_replaces_the_remaining_steps_from_where_it_is_asked(
     asked: list[int] = []
 
     def replan(p: Plan, index: int) -> Plan | None:
-        assert p is plan
+        assert p is (plan if index <= 8 else revised)  # the plan as last replanned
         asked.append(index)
         return revised if index == 8 else None
 

@@ -116,6 +116,13 @@ END_SEARCH_M = 0.5
 overhead camera tracing the cable would find)."""
 
 
+SETTLE_SPEED_M_S = 0.01
+"""The cable counts as at rest when no vertex moves faster than this."""
+
+SETTLE_TIMEOUT_S = 3.0
+"""The longest :meth:`SimBackend.settled_cable` waits for the cable to come to rest."""
+
+
 def _x_yaw(R: Array) -> float:
     """Yaw of a rotation's x axis (a tunnel's) on the horizontal plane."""
     return math.atan2(float(R[1, 0]), float(R[0, 0]))
@@ -292,6 +299,37 @@ class SimBackend(ConnectOnEnter):
     def cable_xyz(self) -> Array:
         """The simulated cable centreline (board frame, F0 first)."""
         sc = self.scene
+        with sc.lock:
+            return sc.cable_xyz()
+
+    def settled_cable(
+        self, timeout_s: float = SETTLE_TIMEOUT_S, speed_m_s: float = SETTLE_SPEED_M_S
+    ) -> Array:
+        """The cable once it has come to rest (no vertex faster than ``speed_m_s``), the
+        grippers holding where they are; as it is after ``timeout_s`` of robot time if it
+        has not, or at once if the backend is stopped meanwhile. What a camera waits for
+        before it looks: a fetched tail swings for a second or more after the drop.
+
+        Raises:
+            BackendError: not connected.
+        """
+        if not self._connected or self._scene is None:
+            raise BackendError("the simulation is not connected; call connect() first")
+        sc = self._scene
+        dt = self.config.control_period_s
+        with sc.lock:
+            before = sc.cable_xyz()
+        self._wall_ref = (time.perf_counter(), float(sc.data.time))
+        try:
+            for _ in range(max(1, math.ceil(timeout_s / dt))):
+                self._tick(sc)
+                with sc.lock:
+                    now = sc.cable_xyz()
+                if float(np.max(np.linalg.norm(now - before, axis=1))) < speed_m_s * dt:
+                    break
+                before = now
+        except _Stopped:
+            pass
         with sc.lock:
             return sc.cable_xyz()
 

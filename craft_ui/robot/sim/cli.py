@@ -113,19 +113,20 @@ def simulate_route(
     executed = 0
     steps = list(plan.steps)
     # The route's motions drag the tail about: a final connector's steps are planned again
-    # from the simulated cable as it lies when the route reaches them (what an overhead
-    # trace would give).
-    replan_at = free_end_step(board, plan)
+    # from the simulated cable as it lies, once at rest, when the route reaches them and
+    # after each fetch of the free end (what an overhead trace would give).
+    revised = plan
     i = 0
-    while i < len(steps):  # the steps from replan_at on may be replaced, more or fewer
-        if i == replan_at:
+    while i < len(steps):  # the steps from a look on may be replaced, more or fewer
+        if i == free_end_step(revised):
             try:
-                seen = replan_free_end(board, plan, backend.cable_xyz()[:, :2])
+                seen = replan_free_end(board, revised, backend.settled_cable()[:, :2])
             except CraftError as err:
                 failure = f"item {n_items}: planning the free end from the cable as it lies: {err}"
                 break
             if seen is not None:
                 steps[i:] = seen.steps[i:]
+                revised = seen
         step = steps[i]
         i += 1
         res = backend.execute(step)

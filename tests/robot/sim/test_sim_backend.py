@@ -444,6 +444,30 @@ def test_a_held_end_turned_on_and_on_unwinds_the_wrist_the_other_way_round() -> 
         assert len({math.copysign(1.0, t) for t in turns}) == 2, turns
 
 
+def test_the_cable_is_looked_at_once_it_has_come_to_rest() -> None:
+    b = SimBackend(_board(), seed=2)
+    with b:
+        sc = b.scene
+        with sc.lock:
+            # Toss the whole cable up at 0.4 m/s, as a fetched tail is flung about.
+            m = sc.model
+            for body in sc.vertex_body:
+                if body > 0 and m.body_jntnum[body] == 3:
+                    adr = int(m.body_dofadr[body])
+                    sc.data.qvel[adr : adr + 3] = 0.4 / math.sqrt(3.0)
+        t0 = b.state().time_s
+        seen = b.settled_cable()
+        waited = b.state().time_s - t0
+        assert 0.1 < waited <= sim_backend.SETTLE_TIMEOUT_S + 1e-6
+        assert float(np.max(seen[:, 2])) < 0.01  # back down on the board
+        later = b.settled_cable(timeout_s=0.2, speed_m_s=0.0)  # 0.2 s more, whatever moves
+        assert float(np.max(np.linalg.norm(later - seen, axis=1))) < 0.003
+        # At rest already, it looks at once.
+        t1 = b.state().time_s
+        b.settled_cable()
+        assert b.state().time_s - t1 < 0.05
+
+
 def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
