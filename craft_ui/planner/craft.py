@@ -501,6 +501,12 @@ class _Craft:
         finds the end), carried over the socket pointing in (along −yaw of the connector,
         whose socket opens along +yaw) and lowered into the slot, the end at the socket's
         centre. The arm on the connector's side of the robot does it, if either must.
+
+        The route's motions move the tail from where the first trace saw it, so these steps
+        are meant to be planned again from views of the cable (``self.views``): the first
+        before the leader lets go, the next after each fetch (:meth:`_seen_end`); in the
+        band about the mid-plane the first view picks the arm that reaches nearer the end.
+        ``self.next_look`` is the step the next view is wanted before.
         """
         w, p = self.w, self.p
         w.working_on(stop, "unimanual")
@@ -538,7 +544,7 @@ class _Craft:
         fetches it closer (:meth:`_fetch_end`), and the next look is wanted after the last
         fetch, up to :data:`MAX_FETCHES` of them (a fetch that took the cable far from its
         end leaves the end anywhere that far around the drop)."""
-        guess = toward
+        guess = toward  # (there is always a view: the loop sets it)
         for k, view in enumerate(self.views):
             pt, back, _ = self._fetch_point(arm, view)
             if back <= END_GRIP_M:
