@@ -99,9 +99,8 @@ def simulate_route(
     if frame_sink is not None:
         backend.add_observer(frame_sink, 1.0 / VIDEO_FPS)
     cable = backend.cable_xyz()
-    params = params or PlannerParams()
     plan: Plan = build_plan_for_board(
-        board, route, params=params, planner=planner, initial_cable=cable[:, :2]
+        board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable[:, :2]
     )
     routed = [False] * n_items
     failure: str | None = None
