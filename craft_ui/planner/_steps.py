@@ -130,14 +130,17 @@ class Reach:
         ws = board.workspace
         self._box = (ws.x_m, ws.y_m, ws.z_m)
 
+    def robot_xy(self, x: float, y: float) -> tuple[float, float]:
+        """Robot-frame (x, y) of a board-frame point."""
+        return self._c * x - self._s * y + self._t[0], self._s * x + self._c * y + self._t[1]
+
     def robot_y(self, x: float, y: float) -> float:
         """Robot-frame y of a board-frame point (which arm's side it is on)."""
-        return self._s * x + self._c * y + self._t[1]
+        return self.robot_xy(x, y)[1]
 
     def contains(self, x: float, y: float, z: float) -> bool:
         (x0, x1), (y0, y1), (z0, z1) = self._box
-        xr = self._c * x - self._s * y + self._t[0]
-        yr = self._s * x + self._c * y + self._t[1]
+        xr, yr = self.robot_xy(x, y)
         zr = z + self._t[2]
         return x0 < xr < x1 and y0 < yr < y1 and z0 <= zr < z1
 
@@ -146,8 +149,7 @@ class Reach:
         mid-plane than :func:`arm_reach_across_m` there."""
         if not self.contains(x, y, z):
             return False
-        xr = self._c * x - self._s * y + self._t[0]
-        yr = self._s * x + self._c * y + self._t[1]
+        xr, yr = self.robot_xy(x, y)
         past = -yr if arm == "left" else yr
         return past < arm_reach_across_m(xr)
 

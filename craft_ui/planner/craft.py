@@ -191,7 +191,7 @@ class _Craft:
         stops: list[Stop],
         grasp_selector: GraspSelector | None,
         cable: npt.NDArray[np.float64],
-        views: list[npt.NDArray[np.float64]] | None = None,
+        views: list[npt.NDArray[np.float64]],
     ) -> None:
         self.p = params
         self.w = writer
@@ -199,7 +199,7 @@ class _Craft:
         self.selector = grasp_selector
         self.cable_r = board.cable.radius_m
         self.cable = cable  # as traced before the run: where the free end is expected
-        self.views = views or []  # as seen before a final connector and after its fetches
+        self.views = views  # as seen before a final connector and after its fetches
         self.next_look: int | None = None
         self.footprints = [
             _Footprint(
