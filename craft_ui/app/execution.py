@@ -40,7 +40,14 @@ from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import ARMS, Plan, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import Backend, BackendError, RobotState
+from craft_ui.robot.backend import (
+    Backend,
+    BackendError,
+    Describes,
+    Preflights,
+    RobotState,
+    SeesSettledCable,
+)
 from craft_ui.robot.supervisor import (
     EventKind,
     GraspRefiner,
@@ -139,8 +146,10 @@ def free_end_replanner(backend: Backend, board: Board) -> Replanner:
         if index != free_end_step(plan):
             return None
         # The simulator can wait for the cable to come to rest before it looks.
-        settled = getattr(backend, "settled_cable", None)
-        cable = settled() if callable(settled) else backend.state().cable_xyz_m
+        if isinstance(backend, SeesSettledCable):
+            cable = backend.settled_cable()
+        else:
+            cable = backend.state().cable_xyz_m
         if cable is None:
             return None
         return replan_free_end(board, plan, np.asarray(cable, dtype=np.float64)[:, :2])
@@ -420,8 +429,7 @@ class ExecutionSession:
             # STOP was pressed while connecting: it still counts.
             sup.stop("STOP pressed while connecting")
             self._add_log("warn", "STOP came while connecting: the robot stays stopped")
-        describe = getattr(backend, "describe", None)
-        detail = f" ({describe()})" if callable(describe) else ""
+        detail = f" ({backend.describe()})" if isinstance(backend, Describes) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")
 
     def _do_go(self, mode: str, plan: Plan | None, board: Board | None) -> None:
@@ -463,12 +471,12 @@ class ExecutionSession:
         """Where the backend can plan every remaining step without moving (the real robot's
         IK), do so before the first motion, so an unreachable step stops the run before it
         starts rather than halfway through the route."""
-        check = getattr(self._backend, "preflight", None)
-        if check is None or sup.state is not SupervisorState.PLANNED:
+        backend = self._backend
+        if not isinstance(backend, Preflights) or sup.state is not SupervisorState.PLANNED:
             return
         remaining = sup.steps[sup.snapshot().next_step :]
         self._add_log("info", f"preflight: planning the joint paths of {len(remaining)} steps…")
-        reason = check(remaining)
+        reason = backend.preflight(remaining)
         if reason is not None:
             raise ExecutionError(f"preflight: {reason}; nothing was sent")
         self._add_log("info", "preflight: every step is reachable")

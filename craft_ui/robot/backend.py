@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from collections.abc import Sequence
 from types import TracebackType
 from typing import Protocol, Self, runtime_checkable
 
@@ -120,6 +121,31 @@ class Backend(Protocol):
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None: ...
+
+
+@runtime_checkable
+class SeesSettledCable(Protocol):
+    """A backend that can wait for its cable to come to rest and read it (the simulator)."""
+
+    def settled_cable(self) -> npt.NDArray[np.float64]:
+        """The cable centreline once at rest, board frame, shape (N, 3), F0 first."""
+        ...
+
+
+@runtime_checkable
+class Preflights(Protocol):
+    """A backend that can plan every step's joint path before anything moves."""
+
+    def preflight(self, steps: Sequence[Step]) -> str | None:
+        """None where every step is reachable, else one line naming the first that is not."""
+        ...
+
+
+@runtime_checkable
+class Describes(Protocol):
+    """A backend that can say in one line where it is connected."""
+
+    def describe(self) -> str: ...
 
 
 class ConnectOnEnter:
