@@ -52,12 +52,18 @@ def polyline_length(polyline: npt.ArrayLike) -> float:
     return float(s[-1]) if len(s) else 0.0
 
 
-def point_at_arc(polyline: npt.ArrayLike, s: float) -> tuple[Array, Array]:
-    """The point at arc length ``s`` (clamped to the polyline) and the unit tangent there."""
+def point_at_arc(
+    polyline: npt.ArrayLike, s: float, *, cum_m: Array | None = None
+) -> tuple[Array, Array]:
+    """The point at arc length ``s`` (clamped to the polyline) and the unit tangent there.
+
+    ``cum_m``: the polyline's :func:`arc_lengths`, where the caller already has them (a
+    search along one polyline would otherwise recompute them for every point it tries).
+    """
     p = np.asarray(polyline, dtype=float)
     if len(p) < 2:
         raise ValueError("a polyline needs at least two points")
-    cum = arc_lengths(p)
+    cum = arc_lengths(p) if cum_m is None else cum_m
     s = min(max(s, 0.0), float(cum[-1]))
     k = int(np.searchsorted(cum, s, side="right") - 1)
     k = min(max(k, 0), len(p) - 2)
@@ -65,6 +71,23 @@ def point_at_arc(polyline: npt.ArrayLike, s: float) -> tuple[Array, Array]:
     t = 0.0 if seg_len == 0.0 else (s - cum[k]) / seg_len
     point = p[k] + t * (p[k + 1] - p[k])
     return point, unit(p[k + 1] - p[k])
+
+
+def points_at_arcs(
+    polyline: npt.ArrayLike, s: npt.ArrayLike, *, cum_m: Array | None = None
+) -> Array:
+    """:func:`point_at_arc`'s points for many arc lengths at once, (M, 2), equal to it to
+    the last bit (the same arithmetic, element by element); no tangents."""
+    p = np.asarray(polyline, dtype=float)
+    if len(p) < 2:
+        raise ValueError("a polyline needs at least two points")
+    cum = arc_lengths(p) if cum_m is None else cum_m
+    q = np.clip(np.asarray(s, dtype=float), 0.0, float(cum[-1]))
+    k = np.clip(np.searchsorted(cum, q, side="right") - 1, 0, len(p) - 2)
+    seg_len = cum[k + 1] - cum[k]
+    safe = np.where(seg_len == 0.0, 1.0, seg_len)
+    t = np.where(seg_len == 0.0, 0.0, (q - cum[k]) / safe)
+    return p[k] + t[:, None] * (p[k + 1] - p[k])
 
 
 def resample(polyline: npt.ArrayLike, spacing: float) -> Array:

@@ -45,7 +45,7 @@ import numpy.typing as npt
 
 from craft_ui.board import Z0_M, Board, FixtureType, Route
 from craft_ui.errors import PlanError
-from craft_ui.geometry import point_at_arc, polyline_length
+from craft_ui.geometry import arc_lengths, point_at_arc, points_at_arcs
 from craft_ui.planner._steps import (
     XY,
     CableGrasp,
@@ -63,6 +63,7 @@ from craft_ui.planner._steps import (
     unit_from,
 )
 from craft_ui.planner.difficulty import difficulty
+from craft_ui.planner.footprints import Footprint, FootprintGrid, board_footprints
 from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Action, Arm, Plan, PlanInputs
@@ -96,14 +97,40 @@ SWEEP_CLEAR_M = 0.008
 and around its footprint (bounding circle) in the angle the lift lasts."""
 
 
-class _Footprint(NamedTuple):
-    """A fixture as an obstacle to the cable an arc sweeps: its bounding circle on the board
-    and its height."""
+class _Wrap(NamedTuple):
+    """One unimanual wrap as eqs. 1–5 see it, board frame, metres and radians."""
 
-    fixture_id: int
-    xy: XY
+    P_i: XY
+    """Where the cable comes from (the previous fixture, or M for F1)."""
+    P_i1: XY
+    """The fixture wrapped, P_{i+1}."""
+    d_m: float
+    """d(P_i, P_{i+1})."""
+    e: XY
+    """ê = unit(P_{i+1} − P_i)."""
+    a: XY
+    """unit(P_{r+1} − P_i): the slide direction of eqs. 2 and 3."""
+    sign: int
+    """+1 clockwise, −1 counter-clockwise."""
     radius_m: float
-    height_m: float
+    """r, the fixture's radius."""
+    z_lift_m: float
+    """z of G1–G3 (z0 + ωh)."""
+    omega_rot_rad: float
+    """Eq. 5's rotation about P_{i+1}, signed (negative for '+')."""
+    last: bool
+    """The route's last item (no P_{i+2})."""
+
+
+class _Waypoint(NamedTuple):
+    """One leader waypoint of a wrap, before the step writer checks it."""
+
+    phase: str
+    action: Action
+    x_m: float
+    y_m: float
+    z_m: float
+    yaw_rad: float
 
 
 class _LiftWindow(NamedTuple):
@@ -201,16 +228,7 @@ class _Craft:
         self.cable = cable  # as traced before the run: where the free end is expected
         self.views = views  # as seen before a final connector and after its fetches
         self.next_look: int | None = None
-        self.footprints = [
-            _Footprint(
-                f.id,
-                (float(xy[0]), float(xy[1])),
-                math.hypot(g.radius_m, g.length_m / 2.0),  # pegs and C-clips: length 0
-                g.height_m,
-            )
-            for f in board.fixtures
-            for g, xy in [(board.fixture_geometry[f.type], board.grid.xy_of_hole(f.hole))]
-        ]
+        self.footprints = FootprintGrid(board_footprints(board))
         self.w.notes.append(
             f"{writer.lead} arm leads: F1 is on its side of the robot "
             f"(the right arm works the robot's -y half)"
@@ -318,30 +336,20 @@ class _Craft:
         # (c), (d) and the arc: eqs. 3–5, shortened if the overshoot leaves the reach envelope.
         # The arc aims the cable at P_{i+2}: that one is the next primitive's to route.
         skip = {stop.fixture.id} | ({nxt.fixture.id} if nxt is not None else set())
-        obstacles = [f for f in self.footprints if f.fixture_id not in skip]
-        wp = self._overshoot_waypoints(
-            P_i, P_i1, d, e, a, s, r, z1, omega_rot, obstacles, last=nxt is None
-        )
-        for phase, action, x, y, z, yaw in wp:
-            w.add(lead, phase, action, x, y, z, yaw, p.speed_m_s)
+        wrap = _Wrap(P_i, P_i1, d, e, a, s, r, z1, omega_rot, last=nxt is None)
+        for wp in self._overshoot_waypoints(wrap, skip):
+            w.add(lead, wp.phase, wp.action, wp.x_m, wp.y_m, wp.z_m, wp.yaw_rad, p.speed_m_s)
 
-    def _overshoot_waypoints(
-        self,
-        P_i: XY,
-        P_i1: XY,
-        d: float,
-        e: XY,
-        a: XY,
-        s: int,
-        r: float,
-        z3: float,
-        omega_rot: float,
-        obstacles: list[_Footprint],
-        *,
-        last: bool = False,
-    ) -> list[tuple[str, Action, float, float, float, float]]:
-        """G3, G4 and the G4→G5 arc (on the route's ``last`` item G4 in one move and a pull
-        after the arc), with the overshoot αβ shortened where it must be.
+    def _obstacles(self, around: XY, reach_m: float, skip: set[int]) -> list[Footprint]:
+        """The fixtures other than ``skip`` whose footprints come within ``reach_m`` of
+        ``around`` (and some beyond it), in the board's order."""
+        near = self.footprints.near(around, reach_m + self.footprints.max_radius_m)
+        return [f for f in near if f.fixture_id not in skip]
+
+    def _overshoot_waypoints(self, wrap: _Wrap, skip: set[int]) -> list[_Waypoint]:
+        """G3, G4 and the G4→G5 arc (on the route's last item G4 in one move and a pull
+        after the arc), with the overshoot αβ shortened where it must be; the arc lifts over
+        the fixtures not in ``skip``.
 
         DEVIATION (reach): where G3, G4 or the arc would leave the reach envelope, the orbit
         radius R4 = (αβ − 1)d is shortened towards min(R4, μr) (never closer to the peg than
@@ -350,9 +358,12 @@ class _Craft:
         shortest misses, PlanError names the fixture.
         """
         p, w = self.p, self.w
+        P_i, P_i1, d, e, a, s, r, z3, omega_rot, last = wrap
         R4_nom = (p.alpha * p.beta - 1.0) * d
         R4_min = min(R4_nom, p.mu * r)
         wrap_r = r + self.cable_r
+        # R4 ≤ R4_nom: the fixtures the nominal orbit's sweep can reach are all there are.
+        obstacles = self._obstacles(P_i1, R4_nom + SWEEP_CLEAR_M, skip)
         for j in range(SHORTEN_STEPS, -1, -1):
             R4 = R4_min + (R4_nom - R4_min) * j / SHORTEN_STEPS
             ratio = R4 / R4_nom if R4_nom > 0.0 else 1.0
@@ -370,32 +381,33 @@ class _Craft:
             # routed side, and the move across to G4 then presses it against the fixture.
             # Not on the route's last item: with no arc after G4 to wrap it, the cable
             # dragged across at board level ended on the wrong side (tier1_pegs, tier3_loop).
-            out: list[tuple[str, Action, float, float, float, float]] = [
-                ("G3", "slide", G3[0], G3[1], z3, heading(a))
-            ]
+            out = [_Waypoint("G3", "slide", G3[0], G3[1], z3, heading(a))]
             if not last:
-                out.append(("G4", "move", G3[0], G3[1], Z0_M, heading(a)))
+                out.append(_Waypoint("G4", "move", G3[0], G3[1], Z0_M, heading(a)))
             base = heading(e)
-            windows, sweep_notes = self._sweep_lifts(obstacles, P_i1, base, omega_rot, R4, r)
+            windows, sweep_notes = self._sweep_lifts(wrap, obstacles, base, R4)
             z4 = _lift_at(0.0, windows)
-            out.append(("G4", "move", G4[0], G4[1], z4, self._tangent_yaw(base, R4, s, wrap_r)))
+            out.append(
+                _Waypoint("G4", "move", G4[0], G4[1], z4, self._tangent_yaw(base, R4, s, wrap_r))
+            )
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
             # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
             # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.
             for turn, z in self._arc_samples(omega_rot, R4, p.mu * r, windows):
                 ang = base + turn
                 G = (P_i1[0] + R4 * math.cos(ang), P_i1[1] + R4 * math.sin(ang))
-                out.append(("G5", "move", G[0], G[1], z, self._tangent_yaw(ang, R4, s, wrap_r)))
+                yaw = self._tangent_yaw(ang, R4, s, wrap_r)
+                out.append(_Waypoint("G5", "move", G[0], G[1], z, yaw))
             if last:
                 # DEVIATION (last item): the arc leaves the cable kinked at the leader's cage,
                 # the stretch back to the fixture lying where G4 laid it; let go like that,
                 # the kink sprang open and took the cable 2–4 cm off the fixture (tier3_loop,
                 # every seed). Pulling out from the fixture first draws that stretch straight
                 # and tight round it.
-                _, _, x5, y5, z5, yaw5 = out[-1]
-                G = along((x5, y5), unit_from(P_i1, (x5, y5)), LAST_PULL_M)
-                out.append(("pull", "move", G[0], G[1], z5, yaw5))
-            if all(w.in_reach(x, y, z) for _, _, x, y, z, _ in out):
+                g5 = out[-1]
+                G = along((g5.x_m, g5.y_m), unit_from(P_i1, (g5.x_m, g5.y_m)), LAST_PULL_M)
+                out.append(_Waypoint("pull", "move", G[0], G[1], g5.z_m, g5.yaw_rad))
+            if all(w.in_reach(q.x_m, q.y_m, q.z_m) for q in out):
                 w.notes.extend(f"{w.stop.where}: {n}" for n in sweep_notes)
                 if j < SHORTEN_STEPS:
                     w.notes.append(
@@ -409,15 +421,10 @@ class _Craft:
         )
 
     def _sweep_lifts(
-        self,
-        obstacles: list[_Footprint],
-        P_i1: XY,
-        base: float,
-        omega_rot: float,
-        R4: float,
-        r: float,
+        self, wrap: _Wrap, obstacles: list[Footprint], base: float, R4: float
     ) -> tuple[list[_LiftWindow], list[str]]:
-        """Where the arc must lift the cable over another fixture, and notes for the plan.
+        """Where the arc of radius ``R4``, starting at polar angle ``base`` about the fixture,
+        must lift the cable over another fixture, and notes for the plan.
 
         DEVIATION (obstacles): the paper's arc sweeps the cable, a straight stretch from the
         fixture to the gripper R4 away, across everything in that sector; a fixture standing
@@ -428,17 +435,18 @@ class _Craft:
         as the fixture being wrapped cannot be cleared without lifting the cable off it: it
         is left in the way, with a note.
         """
+        P_i1, omega_rot, r = wrap.P_i1, wrap.omega_rot_rad, wrap.radius_m
         sweep = abs(omega_rot)
         h_wrap = self.w.stop.geometry.height_m
         windows: list[_LiftWindow] = []
         notes: list[str] = []
         for f in obstacles:
-            D = dist(P_i1, f.xy)
+            D = dist(P_i1, f.xy_board_m)
             if D - f.radius_m >= R4 + SWEEP_CLEAR_M:
                 continue  # beyond the swept disk
             half = math.asin(min(1.0, (f.radius_m + SWEEP_CLEAR_M) / D))
             # The obstacle's bearing from G4's, measured in the arc's direction.
-            bearing = math.copysign(1.0, omega_rot) * (heading_from(P_i1, f.xy) - base)
+            bearing = math.copysign(1.0, omega_rot) * (heading_from(P_i1, f.xy_board_m) - base)
             at = (bearing + half) % (2.0 * math.pi) - half
             if at - half > sweep:
                 continue  # outside the swept sector
@@ -578,14 +586,21 @@ class _Craft:
         comfortable reach (of ``arm``, or of either arm where None): (point, its distance
         from the end along the cable, the cable's direction there); the cable's start where
         no point is."""
-        length = polyline_length(cable)
-        back = min(from_end_m, length)
-        while True:
-            pt_a, tan = point_at_arc(cable, length - back)
-            pt = (float(pt_a[0]), float(pt_a[1]))
-            if self._comfortable(pt, arm) or back >= length:
-                return pt, back, tan
-            back = min(back + 0.01, length)
+        cum = arc_lengths(cable)
+        length = float(cum[-1])
+        backs = [min(from_end_m, length)]
+        while backs[-1] < length:
+            backs.append(min(backs[-1] + 0.01, length))
+        # Every candidate at once (a few hundred along a 1.5 m cable), then the first that
+        # is in reach; only that one's tangent is needed.
+        candidates = points_at_arcs(cable, [length - b for b in backs], cum_m=cum)
+        back = backs[-1]
+        for b, (x, y) in zip(backs, candidates.tolist(), strict=True):
+            if self._comfortable((x, y), arm):
+                back = b
+                break
+        pt_a, tan = point_at_arc(cable, length - back, cum_m=cum)
+        return (float(pt_a[0]), float(pt_a[1])), back, tan
 
     def _fetch_end(
         self, arm: Arm, toward: XY, cable: npt.NDArray[np.float64], by: Arm | None
