@@ -1,4 +1,6 @@
-"""Pure planar geometry shared by the planner, perception and the simulation.
+"""Pure planar geometry shared by the planner, perception and the simulation, and the
+grasp on the cable that they pass each other (:class:`Grasp`, with the initial stage's rule
+for where the first two grasps go, :func:`initial_grasp_arcs`).
 
 Polylines are (N, 2) arrays in metres (or pixels); angles are radians, counter-clockwise
 from +x. Nothing here does I/O.
@@ -7,13 +9,16 @@ from +x. Nothing here does I/O.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.board import Board, FixtureType
+from craft_ui.board import Z0_M, Board, FixtureType
 
 Array = npt.NDArray[np.float64]
+XY = tuple[float, float]
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -221,3 +226,126 @@ def random_cable_lay(
     raise ValueError(
         f"no untangled lay of the {board.cable.length_m:g} m cable fits board '{board.name}'"
     )
+
+
+# --------------------------------------------------------------------------------------
+# Grasps on the cable
+
+
+class Grasp(NamedTuple):
+    """A gripper's grasp on the cable, in the board frame.
+
+    Yaw convention: ``cable_yaw_rad`` is the direction of the cable at the grasp
+    (counter-clockwise from board +x), which is the yaw of the plan's
+    :class:`~craft_ui.planner.plan.Pose` there: the gripper cages or grips *across* the
+    cable, its jaws closing along :attr:`jaw_yaw_rad` = ``cable_yaw_rad`` + π/2. The jaws are
+    symmetric, so ``cable_yaw_rad`` and ``cable_yaw_rad`` + π take the cable alike; a grasp
+    on a traced cable points from F0 towards the free end, an image grasp
+    (``craft_ui.annotate.image_grasp_selector``) keeps its jaw yaw in (−π/2, π/2].
+
+    Attributes:
+        xy_board_m: the grasp point, board frame, metres.
+        cable_yaw_rad: the cable's direction there, radians.
+        arc_m: how far along the traced cable from F0 (metres), where the grasp was taken
+            on a traced cable; None for a grasp found in an image or predicted on a segment.
+    """
+
+    xy_board_m: XY
+    cable_yaw_rad: float
+    arc_m: float | None = None
+
+    @classmethod
+    def across(cls, xy_board_m: XY, jaw_yaw_rad: float, arc_m: float | None = None) -> Grasp:
+        """The grasp whose jaws close along ``jaw_yaw_rad`` (perpendicular to the cable):
+        what a line fitted to the cable gives."""
+        return cls(xy_board_m, wrap_pi(jaw_yaw_rad - math.pi / 2.0), arc_m)
+
+    @property
+    def jaw_yaw_rad(self) -> float:
+        """Direction of the jaws' closing axis, perpendicular to the cable, in (−π, π]."""
+        return wrap_pi(self.cable_yaw_rad + math.pi / 2.0)
+
+    # The app's spelling of its own grasp record (``xy_m``, the closing-axis ``yaw_rad``),
+    # until that record is this type.
+    @property
+    def xy_m(self) -> XY:
+        """:attr:`xy_board_m`."""
+        return self.xy_board_m
+
+    @property
+    def yaw_rad(self) -> float:
+        """:attr:`jaw_yaw_rad`."""
+        return self.jaw_yaw_rad
+
+    def to_json(self) -> dict[str, object]:
+        """``xy_m``, ``yaw_deg`` (the jaws' closing axis, as ``craft-ui trace`` reports it) and
+        ``arc_m``."""
+        return {
+            "xy_m": [round(self.xy_board_m[0], 6), round(self.xy_board_m[1], 6)],
+            "yaw_deg": round(math.degrees(self.jaw_yaw_rad), 3),
+            "arc_m": None if self.arc_m is None else round(self.arc_m, 6),
+        }
+
+
+def grasp_on_polyline(polyline: npt.ArrayLike, arc_m: float) -> Grasp:
+    """The grasp ``arc_m`` along a polyline (clamped to it), across the segment it lies on."""
+    p, t = point_at_arc(polyline, arc_m)
+    return Grasp((float(p[0]), float(p[1])), math.atan2(float(t[1]), float(t[0])), arc_m)
+
+
+INITIAL_SLACK_M = 0.005
+"""Cable G_F keeps in hand beyond what the straight way from F0's exit to M takes."""
+
+MIN_GRASP_GAP_M = 0.05
+"""G_L never takes the cable closer than this past G_F."""
+
+
+def initial_midpoint(f0_xy: XY, f1_xy: XY, f0_height_m: float) -> tuple[XY, float]:
+    """M, where G_F holds the cable while F1 is routed (IV-B.1): the midpoint of F0 and F1,
+    at the height of F0 (where the connector lifts the cable off the board)."""
+    return ((f0_xy[0] + f1_xy[0]) / 2.0, (f0_xy[1] + f1_xy[1]) / 2.0), Z0_M + f0_height_m
+
+
+def initial_grasp_arcs(
+    f0_xy: XY,
+    f1_xy: XY,
+    f2_xy: XY | None,
+    f0_height_m: float,
+    cable: Array,
+    reachable: Callable[[XY], bool] = lambda xy: True,
+) -> tuple[float, float]:
+    """Arc lengths along the traced ``cable`` (from F0's exit, board frame) of the initial
+    grasps, G_F's and G_L's (IV-B.1): G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2.
+    The planner grasps there and the perception layer reports (and the GUI draws) the same.
+
+    With F1 the last item there is no F2 (``f2_xy`` None); d(F1,F2) is then taken as
+    d(F0,F1) (the cable continuing straight past F1, as for the last item's virtual P_{i+2}).
+
+    DEVIATION: the cable starts at F0's exit, not its centre, and M is lifted to F0's
+    height, so where F1 lies beside or behind the connector the paper's d(F0,F1)/2 is less
+    than the straight way from the exit to M: G_F would pull the cable taut against the
+    connector (in simulation it tore the pinch). G_F then grasps that way plus
+    :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
+
+    DEVIATION: where the traced cable lies out of reach at G_L's arc length (a lay that runs
+    off the board), G_L takes the nearest arc length (in 1 cm steps) at which ``reachable``
+    holds, at least :data:`MIN_GRASP_GAP_M` past G_F; the leader's first slide (G1) takes
+    the cable from there as from anywhere. Where none is, or the cable is shorter than
+    G_L's nominal arc, the nominal arcs are returned (the caller names the problem).
+    """
+    d01 = math.hypot(f1_xy[0] - f0_xy[0], f1_xy[1] - f0_xy[1])
+    d12 = math.hypot(f2_xy[0] - f1_xy[0], f2_xy[1] - f1_xy[1]) if f2_xy is not None else d01
+    m_xy, m_z = initial_midpoint(f0_xy, f1_xy, f0_height_m)
+    start = np.asarray(cable[0], dtype=np.float64)
+    to_m = math.hypot(m_xy[0] - float(start[0]), m_xy[1] - float(start[1]), m_z)
+    arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M)
+    arc_l = arc_f + d01 / 2.0 + d12 / 2.0
+    length = polyline_length(cable)
+    if arc_l > length + 1e-9 or reachable(grasp_on_polyline(cable, arc_l).xy_board_m):
+        return arc_f, arc_l
+    for k in range(1, math.ceil(length / 0.01) + 1):
+        for arc in (arc_l - 0.01 * k, arc_l + 0.01 * k):
+            if arc_f + MIN_GRASP_GAP_M <= arc <= length:
+                if reachable(grasp_on_polyline(cable, arc).xy_board_m):
+                    return arc_f, arc
+    return arc_f, arc_l

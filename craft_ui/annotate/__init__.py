@@ -16,7 +16,6 @@ from craft_ui.annotate.errors import ImageError as ImageError
 from craft_ui.annotate.errors import PerceptionError as PerceptionError
 from craft_ui.annotate.errors import RenderError as RenderError
 from craft_ui.annotate.errors import TraceError as TraceError
-from craft_ui.annotate.grasp import FollowerGrasp as FollowerGrasp
 from craft_ui.annotate.grasp import image_grasp_selector as image_grasp_selector
 from craft_ui.annotate.render import Rendering as Rendering
 from craft_ui.annotate.render import RenderOptions as RenderOptions
@@ -26,7 +25,6 @@ from craft_ui.annotate.render import render_overhead as render_overhead
 from craft_ui.annotate.render import write_rendering as write_rendering
 from craft_ui.annotate.segment import cable_mask as cable_mask
 from craft_ui.annotate.segment import load_image as load_image
-from craft_ui.annotate.trace import CableGrasp as CableGrasp
 from craft_ui.annotate.trace import TraceOptions as TraceOptions
 from craft_ui.annotate.trace import TraceResult as TraceResult
 from craft_ui.annotate.trace import camera_for_image as camera_for_image

@@ -116,7 +116,7 @@ def run_trace(args: argparse.Namespace, print_json: PrintJson) -> int:
             print(f"  {name}: beyond the traced cable")
         else:
             print(
-                f"  {name}: x={g.xy_m[0]:+.4f} m y={g.xy_m[1]:+.4f} m yaw={math.degrees(g.yaw_rad):+.1f}° "
-                f"at {g.arc_m:.3f} m"
+                f"  {name}: x={g.xy_board_m[0]:+.4f} m y={g.xy_board_m[1]:+.4f} m "
+                f"jaw yaw={math.degrees(g.jaw_yaw_rad):+.1f}° at {g.arc_m or 0.0:.3f} m"
             )
     return 0

@@ -40,7 +40,7 @@ from craft_ui.annotate.skeleton import (
     thin,
 )
 from craft_ui.board import Board, Camera
-from craft_ui.geometry import perpendicular_yaw, wrap_pi
+from craft_ui.geometry import Grasp, perpendicular_yaw, wrap_pi
 
 Array = npt.NDArray[np.float64]
 
@@ -48,17 +48,9 @@ DEFAULT_CABLE_RADIUS_M = 0.0025
 """Cable radius assumed when no board is given (the board file's default)."""
 
 
-class FollowerGrasp(NamedTuple):
-    """Where G_F grasps: board-frame point (metres) and gripper yaw (radians, perpendicular to
-    the cable, folded into (−π/2, π/2]). Field-compatible with the planner's GraspPoint."""
-
-    xy_m: tuple[float, float]
-    yaw_rad: float
-
-
-class PixelGrasp(NamedTuple):
-    """The image-side result: the BFS cable pixel, the grasp pixel on the fitted line, the
-    line's unit direction in pixels and its RANSAC inlier fraction."""
+class PixelLineFit(NamedTuple):
+    """The image side of a follower grasp: the BFS cable pixel, the grasp pixel on the fitted
+    line, the line's unit direction in pixels and its RANSAC inlier fraction."""
 
     found_px: tuple[int, int]
     grasp_px: tuple[float, float]
@@ -155,7 +147,7 @@ def select_grasp_px(
     max_radius_px: int = 80,
     cable_width_px: float = 6.0,
     seed: int = 0,
-) -> PixelGrasp:
+) -> PixelLineFit:
     """BFS to the nearest cable pixel of ``centreline`` (the cleaned skeleton; ``mask`` if
     None), then a RANSAC line through the same pixels in a ``window_px`` square window
     around it (default :func:`auto_window_px`).
@@ -190,7 +182,7 @@ def select_grasp_px(
         point, direction, frac = ransac_line(pts, inlier_px, rng)
         # Onto the centreline: the BFS pixel projected on the fitted line.
         centre = point + float(np.dot(np.array(found, float) - point, direction)) * direction
-    return PixelGrasp(
+    return PixelLineFit(
         found_px=found,
         grasp_px=(float(centre[0]), float(centre[1])),
         direction_px=(float(direction[0]), float(direction[1])),
@@ -205,11 +197,12 @@ def image_grasp_selector(
     board: Board | None = None,
     window_px: int | None = None,
     max_search_m: float = 0.05,
-) -> Callable[[npt.NDArray[np.float64]], FollowerGrasp]:
+) -> Callable[[npt.NDArray[np.float64]], Grasp]:
     """A follower-grasp chooser for one overhead image.
 
     The image is thresholded once; the returned callable takes P̃_l (board xy, shape (2,),
-    metres) and returns the :class:`FollowerGrasp` on the cable nearest to it. With a
+    metres) and returns the :class:`~craft_ui.geometry.Grasp` on the cable nearest to it (its
+    jaw yaw folded into (−π/2, π/2], the jaws being symmetric; no ``arc_m``). With a
     ``board``, its fixtures and everything off the plate are masked out first and its cable
     radius is used.
 
@@ -243,7 +236,7 @@ def image_grasp_selector(
     centreline = graph_pixels(graph, mask.shape)
     max_px = max(4, round(max_search_m * scale))
 
-    def select(p_l_board_m: npt.NDArray[np.float64]) -> FollowerGrasp:
+    def select(p_l_board_m: npt.NDArray[np.float64]) -> Grasp:
         p = np.asarray(p_l_board_m, dtype=float).reshape(-1)
         if p.shape != (2,) or not np.all(np.isfinite(p)):
             raise GraspError("P̃_l must be a finite board point (x, y) in metres")
@@ -260,12 +253,12 @@ def image_grasp_selector(
         d = np.array(pg.direction_px)
         a, b = camera.board_from_pixel(np.stack([g - 2.0 * d, g + 2.0 * d]))
         xy = camera.board_from_pixel(g)
-        yaw = wrap_pi(perpendicular_yaw(b - a))
-        # A parallel gripper is symmetric: fold the yaw into (−π/2, π/2].
-        if yaw > math.pi / 2.0:
-            yaw -= math.pi
-        elif yaw <= -math.pi / 2.0:
-            yaw += math.pi
-        return FollowerGrasp(xy_m=(float(xy[0]), float(xy[1])), yaw_rad=float(yaw))
+        jaw = wrap_pi(perpendicular_yaw(b - a))
+        # A parallel gripper is symmetric: fold the jaws' yaw into (−π/2, π/2].
+        if jaw > math.pi / 2.0:
+            jaw -= math.pi
+        elif jaw <= -math.pi / 2.0:
+            jaw += math.pi
+        return Grasp.across((float(xy[0]), float(xy[1])), float(jaw))
 
     return select

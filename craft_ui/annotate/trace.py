@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -42,30 +42,24 @@ from craft_ui.annotate.skeleton import (
     clean_graph,
     thin,
 )
-from craft_ui.board import Board, Camera, Route
-from craft_ui.geometry import arc_lengths, perpendicular_yaw, point_at_arc, resample, unit, wrap_pi
+from craft_ui.board import Z0_M, Board, Camera, Route
+from craft_ui.errors import RouteError
+from craft_ui.geometry import (
+    Grasp,
+    arc_lengths,
+    initial_grasp_arcs,
+    perpendicular_yaw,
+    point_at_arc,
+    resample,
+    unit,
+    wrap_pi,
+)
 
 Array = npt.NDArray[np.float64]
 TraceStatus = Literal["complete", "lost", "ambiguous"]
 
 _SAVGOL = savgol_coeffs(25, 3)
 """Savitzky–Golay smoothing weights: a cubic over 25 samples (25 mm at 1 mm spacing)."""
-
-
-class CableGrasp(NamedTuple):
-    """A grasp on the traced cable: board-frame point (metres), gripper yaw (radians,
-    perpendicular to the cable) and arc length from F0 along the traced cable (metres)."""
-
-    xy_m: tuple[float, float]
-    yaw_rad: float
-    arc_m: float
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "xy_m": [round(self.xy_m[0], 6), round(self.xy_m[1], 6)],
-            "yaw_deg": round(math.degrees(self.yaw_rad), 3),
-            "arc_m": round(self.arc_m, 6),
-        }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,8 +100,9 @@ class TraceResult:
         lost_at_m: arc length where the trace was lost, or None.
         ambiguous_at_m: arc lengths of ambiguous junctions.
         gaps_bridged: how many gaps in the cable mask the walk jumped (occlusions, dropouts).
-        grasp_follow: G_F at d(F0, F1)/2, or None if the trace does not reach it.
-        grasp_lead: G_L at d(F0, F1) + d(F1, F2)/2, or None if the trace does not reach it.
+        grasp_follow: G_F's initial grasp (at the arc of :func:`grasp_arcs_m`, the planner's
+            rule), or None if the trace does not reach it.
+        grasp_lead: G_L's initial grasp, likewise.
         mask: the cable mask the trace was made on (for display).
     """
 
@@ -119,8 +114,8 @@ class TraceResult:
     lost_at_m: float | None
     ambiguous_at_m: tuple[float, ...]
     gaps_bridged: int
-    grasp_follow: CableGrasp | None
-    grasp_lead: CableGrasp | None
+    grasp_follow: Grasp | None
+    grasp_lead: Grasp | None
     mask: Mask = dataclasses.field(repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -387,37 +382,49 @@ def _smooth(poly: Array, window: float, step: float) -> Array:
 # --------------------------------------------------------------------------------------
 
 
-def grasp_arcs_m(board: Board, route: Route | None = None) -> tuple[float, float]:
-    """Arc lengths from F0 of the initial grasps (IV-B.1): G_F at d(F0, F1)/2 and G_L at
-    d(F0, F1) + d(F1, F2)/2, with F1, F2 the route's second and third items (the board's
-    default route if none is given). A route with no F2 puts G_L at 1.5 · d(F0, F1).
+def grasp_arcs_m(
+    board: Board, cable_board_m: Array, route: Route | None = None
+) -> tuple[float, float]:
+    """Arc lengths from F0 along the traced cable of the initial grasps G_F and G_L: the
+    planner's rule (:func:`craft_ui.geometry.initial_grasp_arcs`), with F1, F2 the route's
+    second and third items (the board's default route if none is given), and G_L moved
+    along the cable where the trace saw it out of the robot's reach at the board.
+
+    The planner also asks that a grasp be in reach at its travel height, which depends on
+    its parameters; a plan can only be made at all where that holds, so for any board that
+    plans these are the arcs its plan grasps at.
 
     Raises:
-        RouteError: no route given and the board has no default route.
+        RouteError: no route given and the board has no default route, or a route with
+            nothing after F0.
     """
     r = route if route is not None else board.route(None)
     ids = r.fixture_ids
     if len(ids) < 2:
-        from craft_ui.errors import RouteError
-
         raise RouteError("the route visits no fixture after F0; give at least '0, <id>'")
-    p0, p1 = board.xy_of(ids[0]), board.xy_of(ids[1])
-    d01 = float(np.linalg.norm(p1 - p0))
-    d12 = float(np.linalg.norm(board.xy_of(ids[2]) - p1)) if len(ids) >= 3 else d01
-    return d01 / 2.0, d01 + d12 / 2.0
+    xy = [(float(p[0]), float(p[1])) for p in (board.xy_of(i) for i in ids[:3])]
+    return initial_grasp_arcs(
+        xy[0],
+        xy[1],
+        xy[2] if len(xy) > 2 else None,
+        board.geometry_of(ids[0]).height_m,
+        cable_board_m,
+        lambda q: board.in_reach((q[0], q[1], Z0_M)),
+    )
 
 
-def grasp_at(points_board_m: Array, arc_m: float, half_window_m: float) -> CableGrasp | None:
-    """A grasp perpendicular to the cable at ``arc_m`` along a board-frame polyline, or None
-    past its end."""
+def grasp_at(points_board_m: Array, arc_m: float, half_window_m: float) -> Grasp | None:
+    """A grasp across the cable at ``arc_m`` along a board-frame polyline, its yaw that of
+    the chord over ±``half_window_m`` (a traced cable's vertices are a few millimetres
+    apart and noisy), or None past its end."""
     total = float(arc_lengths(points_board_m)[-1]) if len(points_board_m) >= 2 else 0.0
     if arc_m > total or arc_m < 0.0:
         return None
     p, _ = point_at_arc(points_board_m, arc_m)
     a, _ = point_at_arc(points_board_m, max(0.0, arc_m - half_window_m))
     b, _ = point_at_arc(points_board_m, min(total, arc_m + half_window_m))
-    yaw = wrap_pi(perpendicular_yaw(unit(b - a)))
-    return CableGrasp(xy_m=(float(p[0]), float(p[1])), yaw_rad=yaw, arc_m=float(arc_m))
+    jaw = wrap_pi(perpendicular_yaw(unit(b - a)))
+    return Grasp.across((float(p[0]), float(p[1])), jaw, float(arc_m))
 
 
 def trace_cable(
@@ -538,10 +545,10 @@ def trace_cable(
     else:
         status = "complete"
 
-    grasp_f: CableGrasp | None = None
-    grasp_l: CableGrasp | None = None
+    grasp_f: Grasp | None = None
+    grasp_l: Grasp | None = None
     if route is not None or "default" in board.routes:
-        s_f, s_l = grasp_arcs_m(board, route)
+        s_f, s_l = grasp_arcs_m(board, board_pts, route)
         grasp_f = grasp_at(board_pts, s_f, opt.tangent_half_window_m)
         grasp_l = grasp_at(board_pts, s_l, opt.tangent_half_window_m)
     return TraceResult(

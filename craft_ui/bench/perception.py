@@ -143,7 +143,7 @@ def score_image(
     coverage = float(np.mean(covered)) if len(covered) else 0.0
 
     errors = []
-    s_f, s_l = grasp_arcs_m(board)
+    s_f, s_l = grasp_arcs_m(board, result.points_board_m)
     for s, got in ((s_f, result.grasp_follow), (s_l, result.grasp_lead)):
         want = grasp_at(true_line, s, 0.006)
         if want is None:

@@ -14,7 +14,6 @@ from craft_ui.planner.difficulty import Difficulty as Difficulty
 from craft_ui.planner.difficulty import difficulty as difficulty
 from craft_ui.planner.difficulty import tier_of as tier_of
 from craft_ui.planner.difficulty import turning_angle_deg as turning_angle_deg
-from craft_ui.planner.grasp import GraspPoint as GraspPoint
 from craft_ui.planner.grasp import GraspSelector as GraspSelector
 from craft_ui.planner.grasp import segment_grasp as segment_grasp
 from craft_ui.planner.grasp import segment_grasp_selector as segment_grasp_selector

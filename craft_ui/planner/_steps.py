@@ -15,9 +15,10 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from craft_ui import geometry
 from craft_ui.board import Z0_M, Board, Fixture, FixtureGeometry, Route
 from craft_ui.errors import PlanError
-from craft_ui.geometry import point_at_arc, polyline_length, wrap_pi
+from craft_ui.geometry import Grasp, grasp_on_polyline, polyline_length, wrap_pi
 from craft_ui.planner.difficulty import Difficulty
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Action, Arm, Plan, Pose, Primitive, Step
@@ -196,17 +197,8 @@ def as_polyline(initial_cable: npt.ArrayLike) -> npt.NDArray[np.float64]:
     return p[:, :2]
 
 
-@dataclasses.dataclass(frozen=True)
-class CableGrasp:
-    """A grasp on the traced cable: point, cable direction there, arc length from F0."""
-
-    xy: XY
-    cable_yaw: float
-    arc_m: float
-
-
-def grasp_on_cable(cable: npt.NDArray[np.float64], arc_m: float, who: str) -> CableGrasp:
-    """The point ``arc_m`` along the traced cable from F0 (IV-B.1).
+def grasp_on_cable(cable: npt.NDArray[np.float64], arc_m: float, who: str) -> Grasp:
+    """The grasp ``arc_m`` along the traced cable from F0 (IV-B.1), across it.
 
     Raises:
         PlanError: the traced cable is shorter than ``arc_m``.
@@ -217,65 +209,33 @@ def grasp_on_cable(cable: npt.NDArray[np.float64], arc_m: float, who: str) -> Ca
             f"{who} grasps the cable {arc_m:.3f} m from F0, but the traced cable is only "
             f"{length:.3f} m long"
         )
-    p, t = point_at_arc(cable, arc_m)
-    return CableGrasp((float(p[0]), float(p[1])), math.atan2(float(t[1]), float(t[0])), arc_m)
-
-
-INITIAL_SLACK_M = 0.005
-"""Cable G_F keeps in hand beyond what the straight way from F0's exit to M takes."""
+    return grasp_on_polyline(cable, arc_m)
 
 
 def initial_midpoint(stops: list[Stop]) -> tuple[XY, float]:
-    """M, where G_F holds the cable while F1 is routed: the midpoint of F0 and F1, at the
-    height of F0 (where the connector lifts the cable off the board)."""
-    f0, f1 = stops[0].xy, stops[1].xy
-    return ((f0[0] + f1[0]) / 2.0, (f0[1] + f1[1]) / 2.0), Z0_M + stops[0].geometry.height_m
-
-
-MIN_GRASP_GAP_M = 0.05
-"""G_L never takes the cable closer than this past G_F."""
+    """M of :func:`craft_ui.geometry.initial_midpoint` for the route's F0 and F1."""
+    return geometry.initial_midpoint(stops[0].xy, stops[1].xy, stops[0].geometry.height_m)
 
 
 def initial_grasps(
     stops: list[Stop],
     cable: npt.NDArray[np.float64],
     reachable: Callable[[XY], bool] = lambda xy: True,
-) -> tuple[CableGrasp, CableGrasp]:
-    """G_F at d(F0,F1)/2 and G_L at d(F0,F1) + d(F1,F2)/2 along the traced cable (IV-B.1).
+) -> tuple[Grasp, Grasp]:
+    """G_F's and G_L's grasps on the traced cable, at the arcs of
+    :func:`craft_ui.geometry.initial_grasp_arcs` (the one rule, which the perception
+    layer's trace reports too).
 
-    With F1 the last item there is no F2; d(F1,F2) is then taken as d(F0,F1) (the cable
-    continuing straight past F1, as for the last item's virtual P_{i+2}).
-
-    DEVIATION: the cable starts at F0's exit, not its centre, and M is lifted to F0's
-    height, so where F1 lies beside or behind the connector the paper's d(F0,F1)/2 is less
-    than the straight way from the exit to M: G_F would pull the cable taut against the
-    connector (in simulation it tore the pinch). G_F then grasps that way plus
-    :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
-
-    DEVIATION: where the traced cable lies out of reach at G_L's arc length (a lay that runs
-    off the board), G_L takes the nearest arc length (in 1 cm steps) at which ``reachable``
-    holds, at least :data:`MIN_GRASP_GAP_M` past G_F; the leader's first slide (G1) takes
-    the cable from there as from anywhere.
+    Raises:
+        PlanError: the traced cable is too short for either.
     """
-    d01 = dist(stops[0].xy, stops[1].xy)
-    d12 = dist(stops[1].xy, stops[2].xy) if len(stops) > 2 else d01
-    m_xy, m_z = initial_midpoint(stops)
-    start = np.asarray(cable[0], dtype=np.float64)
-    to_m = math.hypot(m_xy[0] - float(start[0]), m_xy[1] - float(start[1]), m_z)
-    arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M)
-    arc_l = arc_f + d01 / 2.0 + d12 / 2.0
-    grasp_f = grasp_on_cable(cable, arc_f, "G_F")
-    nominal = grasp_on_cable(cable, arc_l, "G_L")
-    if reachable(nominal.xy):
-        return grasp_f, nominal
-    length = polyline_length(cable)
-    for k in range(1, math.ceil(length / 0.01) + 1):
-        for arc in (arc_l - 0.01 * k, arc_l + 0.01 * k):
-            if arc_f + MIN_GRASP_GAP_M <= arc <= length:
-                g = grasp_on_cable(cable, arc, "G_L")
-                if reachable(g.xy):
-                    return grasp_f, g
-    return grasp_f, nominal  # the step writer names the fixture and the waypoint
+    f2 = stops[2].xy if len(stops) > 2 else None
+    arc_f, arc_l = geometry.initial_grasp_arcs(
+        stops[0].xy, stops[1].xy, f2, stops[0].geometry.height_m, cable, reachable
+    )
+    # G_L past a cable that ends short of it, or one out of reach, is named by the checks
+    # that follow (here, or the step writer's for the waypoint).
+    return grasp_on_cable(cable, arc_f, "G_F"), grasp_on_cable(cable, arc_l, "G_L")
 
 
 # --------------------------------------------------------------------------------------

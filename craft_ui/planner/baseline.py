@@ -67,8 +67,8 @@ def build_baseline_plan(
     f1 = stops[1]
     w.working_on(f1, "initial")
     gf = w.follow
-    w.grasp(gf, "GF", grasp_f.xy, Z0_M, grasp_f.cable_yaw, "grip")
-    w.grasp(w.lead, "G0", grasp_l.xy, Z0_M, grasp_l.cable_yaw, "cage")
+    w.grasp(gf, "GF", grasp_f.xy_board_m, Z0_M, grasp_f.cable_yaw_rad, "grip")
+    w.grasp(w.lead, "G0", grasp_l.xy_board_m, Z0_M, grasp_l.cable_yaw_rad, "cage")
     for k in range(1, len(stops)):
         stop = stops[k]
         w.working_on(stop, "baseline")

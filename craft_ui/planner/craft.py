@@ -45,10 +45,9 @@ import numpy.typing as npt
 
 from craft_ui.board import Z0_M, Board, FixtureType, Route
 from craft_ui.errors import PlanError
-from craft_ui.geometry import arc_lengths, point_at_arc, points_at_arcs
+from craft_ui.geometry import Grasp, arc_lengths, point_at_arc, points_at_arcs
 from craft_ui.planner._steps import (
     XY,
-    CableGrasp,
     StepWriter,
     Stop,
     along,
@@ -64,7 +63,7 @@ from craft_ui.planner._steps import (
 )
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.footprints import Footprint, FootprintGrid, board_footprints
-from craft_ui.planner.grasp import GraspPoint, GraspSelector, pose_yaw_of, segment_grasp
+from craft_ui.planner.grasp import GraspSelector, segment_grasp
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Action, Arm, Plan, PlanInputs
 from craft_ui.planner.swap import hand_swaps, side_arm
@@ -236,15 +235,15 @@ class _Craft:
 
     # -- the route -------------------------------------------------------------------
 
-    def run(self, grasp_f: CableGrasp, grasp_l: CableGrasp) -> None:
+    def run(self, grasp_f: Grasp, grasp_l: Grasp) -> None:
         w, stops = self.w, self.stops
         swaps = {t.after_item: t.reason for t in hand_swaps(stops, self.p.swap_turn_deg)}
         f1 = stops[1]
         # Initial stage (IV-B.1): both grippers take the cable, G_F pins it at M.
         w.working_on(f1, "initial")
         gf = w.follow
-        w.grasp(gf, "GF", grasp_f.xy, Z0_M, grasp_f.cable_yaw, "grip")
-        w.grasp(w.lead, "G0", grasp_l.xy, Z0_M, grasp_l.cable_yaw, "cage")
+        w.grasp(gf, "GF", grasp_f.xy_board_m, Z0_M, grasp_f.cable_yaw_rad, "grip")
+        w.grasp(w.lead, "G0", grasp_l.xy_board_m, Z0_M, grasp_l.cable_yaw_rad, "cage")
         m_xy, m_z = initial_midpoint(stops)
         w.add(gf, "GF", "move", *m_xy, m_z, heading_from(stops[0].xy, f1.xy), self.p.speed_m_s)
         # P_i of F1 is M (see the module docstring), held at h(F0).
@@ -691,7 +690,7 @@ class _Craft:
 
     def _follower_grasp(
         self, a: XY, z_a: float, b: XY, z_b: float, phase: str, action: Action = "grip"
-    ) -> GraspPoint:
+    ) -> Grasp:
         """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
         straight from a (height z_a) to b (z_b); its height is read off that segment."""
         w, p = self.w, self.p
@@ -700,13 +699,13 @@ class _Craft:
             grasp = segment_grasp(P_l, a, b)
         else:
             grasp = self.selector(np.array(P_l, dtype=np.float64))
-        gx, gy = float(grasp.xy_m[0]), float(grasp.xy_m[1])
-        if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.yaw_rad)):
+        gx, gy = float(grasp.xy_board_m[0]), float(grasp.xy_board_m[1])
+        if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.cable_yaw_rad)):
             raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
         L2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
         t = ((gx - a[0]) * (b[0] - a[0]) + (gy - a[1]) * (b[1] - a[1])) / L2 if L2 > 0 else 0.0
         t = min(max(t, 0.0), 1.0)
-        w.grasp(w.follow, phase, (gx, gy), z_a + t * (z_b - z_a), pose_yaw_of(grasp), action)
+        w.grasp(w.follow, phase, (gx, gy), z_a + t * (z_b - z_a), grasp.cable_yaw_rad, action)
         return grasp
 
     # -- 2.3 hand swap ---------------------------------------------------------------

@@ -7,37 +7,27 @@ P̃_l, RANSAC line in a small window, grasp perpendicular to it). At plan time, 
 grasp with :func:`segment_grasp`: P̃_l itself, perpendicular to the straight segment the cable
 is assumed to follow.
 
-Yaw conventions: ``GraspPoint.yaw_rad`` is the direction of the jaws' closing axis, i.e.
-*perpendicular* to the cable (what :func:`craft_ui.geometry.perpendicular_yaw` and the
-``craft-ui trace`` grasps report). A plan's :class:`~craft_ui.planner.plan.Pose` yaw is the
-cable direction the gripper cages across; :func:`pose_yaw_of` converts.
+Both give a :class:`craft_ui.geometry.Grasp`, whose ``cable_yaw_rad`` is the plan's
+:class:`~craft_ui.planner.plan.Pose` yaw (the yaw convention is documented there).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.geometry import wrap_pi
+from craft_ui.geometry import Grasp, wrap_pi
 
-
-class GraspPoint(NamedTuple):
-    """A grasp on the cable: board-frame point (metres) and the closing-axis yaw (radians)."""
-
-    xy_m: tuple[float, float]
-    yaw_rad: float
-
-
-GraspSelector = Callable[[npt.NDArray[np.float64]], GraspPoint]
+GraspSelector = Callable[[npt.NDArray[np.float64]], Grasp]
 """P̃_l (board-frame xy, shape (2,)) → the follower's grasp on the cable."""
 
 
-def segment_grasp(p_tilde_l: npt.ArrayLike, start: npt.ArrayLike, end: npt.ArrayLike) -> GraspPoint:
-    """The plan-time prediction: P̃_l itself, closing axis perpendicular to ``start → end``.
+def segment_grasp(p_tilde_l: npt.ArrayLike, start: npt.ArrayLike, end: npt.ArrayLike) -> Grasp:
+    """The plan-time prediction: P̃_l itself, the jaws closing perpendicular to
+    ``start → end``.
 
     A zero-length segment gives the closing axis along +y (cable along +x).
     """
@@ -45,7 +35,7 @@ def segment_grasp(p_tilde_l: npt.ArrayLike, start: npt.ArrayLike, end: npt.Array
     a = np.asarray(start, dtype=np.float64)
     b = np.asarray(end, dtype=np.float64)
     dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
-    return GraspPoint((float(p[0]), float(p[1])), wrap_pi(math.atan2(dy, dx) + math.pi / 2.0))
+    return Grasp.across((float(p[0]), float(p[1])), wrap_pi(math.atan2(dy, dx) + math.pi / 2.0))
 
 
 def segment_grasp_selector(start: npt.ArrayLike, end: npt.ArrayLike) -> GraspSelector:
@@ -53,12 +43,19 @@ def segment_grasp_selector(start: npt.ArrayLike, end: npt.ArrayLike) -> GraspSel
     a = np.array(start, dtype=np.float64)
     b = np.array(end, dtype=np.float64)
 
-    def select(p_tilde_l: npt.NDArray[np.float64]) -> GraspPoint:
+    def select(p_tilde_l: npt.NDArray[np.float64]) -> Grasp:
         return segment_grasp(p_tilde_l, a, b)
 
     return select
 
 
-def pose_yaw_of(grasp: GraspPoint) -> float:
-    """The plan's gripper yaw (the cable direction) for a grasp: closing axis − 90°."""
-    return wrap_pi(grasp.yaw_rad - math.pi / 2.0)
+# The app's run-time grasp refiner spells the grasp as it was before the one type; these two
+# go with the app's own grasp record.
+def GraspPoint(xy_m: tuple[float, float], yaw_rad: float) -> Grasp:
+    """:meth:`Grasp.across`: a grasp from its point and its jaws' closing-axis yaw."""
+    return Grasp.across(xy_m, yaw_rad)
+
+
+def pose_yaw_of(grasp: Grasp) -> float:
+    """The plan's gripper yaw for a grasp: its ``cable_yaw_rad``."""
+    return grasp.cable_yaw_rad

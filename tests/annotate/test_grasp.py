@@ -10,7 +10,7 @@ import pytest
 from craft_ui.annotate import GraspError, Rendering, image_grasp_selector
 from craft_ui.annotate.grasp import bfs_nearest, ransac_line
 from craft_ui.board import Board
-from craft_ui.geometry import arc_lengths, point_at_arc
+from craft_ui.geometry import Grasp, arc_lengths, point_at_arc
 
 from .conftest import distance_to
 
@@ -28,10 +28,11 @@ def test_grasp_lands_on_the_cable_perpendicular(
         p, t = point_at_arc(line, float(s))
         offset = np.array([-t[1], t[0]]) * rng.choice([-1.0, 1.0]) * rng.uniform(0.004, 0.010)
         g = select(p + offset)
-        assert len(g) == 2 and isinstance(g.xy_m, tuple) and isinstance(g.yaw_rad, float)
-        assert -math.pi / 2.0 < g.yaw_rad <= math.pi / 2.0
-        errors.append(float(distance_to(np.array([g.xy_m]), line)[0]))
-        d = (g.yaw_rad - (math.atan2(t[1], t[0]) + math.pi / 2.0)) % math.pi
+        assert isinstance(g, Grasp) and isinstance(g.xy_board_m, tuple) and g.arc_m is None
+        assert isinstance(g.cable_yaw_rad, float)
+        assert -math.pi / 2.0 < g.jaw_yaw_rad <= math.pi / 2.0  # folded: the jaws are symmetric
+        errors.append(float(distance_to(np.array([g.xy_board_m]), line)[0]))
+        d = (g.jaw_yaw_rad - (math.atan2(t[1], t[0]) + math.pi / 2.0)) % math.pi
         yaw_errors.append(math.degrees(min(d, math.pi - d)))
     assert np.mean(errors) < 0.001 and max(errors) < 0.0025
     assert np.median(yaw_errors) < 5.0 and max(yaw_errors) < 20.0

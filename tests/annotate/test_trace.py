@@ -19,6 +19,8 @@ from craft_ui.annotate import (
 from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
 from craft_ui.board import Board
 from craft_ui.geometry import arc_lengths, point_at_arc, resample
+from craft_ui.planner import build_plan, default_cable_lay
+from tests.boards import make_board
 
 from .conftest import H, W, crossing_case, distance_to
 
@@ -63,7 +65,7 @@ def test_initial_grasps_match_the_truth(
 ) -> None:
     r: Rendering = request.getfixturevalue(case)
     res = trace_cable(r.image_rgb, board, r.truth.camera)
-    s_f, s_l = grasp_arcs_m(board)
+    s_f, s_l = grasp_arcs_m(board, res.points_board_m)
     d01 = float(np.linalg.norm(board.xy_of(1) - board.xy_of(0)))
     assert s_f == pytest.approx(d01 / 2.0)
     assert s_l == pytest.approx(d01 + float(np.linalg.norm(board.xy_of(2) - board.xy_of(1))) / 2.0)
@@ -71,12 +73,39 @@ def test_initial_grasps_match_the_truth(
         want = grasp_at(r.truth.centreline_board_m, s, 0.006)
         assert got is not None and want is not None
         assert got.arc_m == pytest.approx(s)
-        assert math.dist(got.xy_m, want.xy_m) < 0.003
-        d_yaw = (got.yaw_rad - want.yaw_rad) % math.pi
+        assert math.dist(got.xy_board_m, want.xy_board_m) < 0.003
+        d_yaw = (got.cable_yaw_rad - want.cable_yaw_rad) % math.pi
         assert min(d_yaw, math.pi - d_yaw) < math.radians(8.0)
-        # Perpendicular to the traced cable there.
+        # The jaws close perpendicular to the traced cable there.
         _, tangent = point_at_arc(res.points_board_m, s)
-        assert abs(math.cos(got.yaw_rad) * tangent[0] + math.sin(got.yaw_rad) * tangent[1]) < 0.15
+        jaw = got.jaw_yaw_rad
+        assert abs(math.cos(jaw) * tangent[0] + math.sin(jaw) * tangent[1]) < 0.15
+
+
+def test_initial_grasps_are_where_the_plan_grasps(board: Board, clean: Rendering) -> None:
+    """The GUI draws the trace's initial grasps: they are the ones the plan made from that
+    trace takes, wherever the planner's rule moves them from the paper's arcs."""
+    # F1 behind the connector: G_F is moved past d(F0, F1)/2 (the straight way to M + slack).
+    behind = make_board(
+        [
+            (0, "connector", (10, 20), 0.0),
+            (1, "peg", (6, 20), None),
+            (2, "c_clip", (6, 30), 0.0),
+        ],
+        routes={"default": "0, -1, +2"},
+    )
+    lay = default_cable_lay(behind)
+    s_f, s_l = grasp_arcs_m(behind, lay)
+    d01 = float(np.linalg.norm(behind.xy_of(1) - behind.xy_of(0)))
+    assert s_f > d01 / 2.0 + 0.005
+    for b, cable in ((board, clean.truth.centreline_board_m), (behind, lay)):
+        plan = build_plan(b, b.route(), cable)
+        s_f, s_l = grasp_arcs_m(b, cable)
+        for phase, action, s in (("GF", "grip", s_f), ("G0", "cage", s_l)):
+            step = next(t for t in plan.steps if t.phase == phase and t.action == action)
+            got = grasp_at(cable, s, 0.006)
+            assert got is not None
+            assert got.xy_board_m == pytest.approx((step.pose.x_m, step.pose.y_m), abs=1e-12)
 
 
 def test_goes_straight_through_a_crossing() -> None:

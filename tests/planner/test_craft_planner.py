@@ -13,9 +13,8 @@ import pytest
 
 from craft_ui.board import Board, Workspace, parse_route
 from craft_ui.errors import ParamError, PlanError
-from craft_ui.geometry import rot2, winding_angle, wrap_pi
+from craft_ui.geometry import Grasp, rot2, winding_angle, wrap_pi
 from craft_ui.planner import (
-    GraspPoint,
     GraspSelector,
     Plan,
     PlannerParams,
@@ -293,9 +292,9 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     )
     seen: list[np.ndarray] = []
 
-    def selector(p: np.ndarray) -> GraspPoint:
+    def selector(p: np.ndarray) -> Grasp:
         seen.append(p.copy())
-        return GraspPoint((float(p[0]) + 0.003, float(p[1]) - 0.002), math.radians(100.0))
+        return Grasp.across((float(p[0]) + 0.003, float(p[1]) - 0.002), math.radians(100.0))
 
     plan = plan_of(board, "0, +1, 2, -3", grasp_selector=selector)
     steps = item_steps(plan, 2, "bimanual")
