@@ -38,6 +38,8 @@ class Calibration:
         n_points: number of reference pairs used.
         rms_px: RMS reprojection error (board point → pixel vs the click), pixels.
         max_px: worst reprojection error, pixels.
+        residuals_px: the reprojection error of each point, pixels, in the order given (a
+            typo in one hole's (i, j) shows as one large residual).
         backprojection_rms_mm: RMS error of clicks mapped back onto the board, millimetres.
         backprojection_max_mm: worst back-projection error, millimetres.
         mirrored: True if the fit maps the board with a reflection. A camera above the
@@ -48,6 +50,7 @@ class Calibration:
     n_points: int
     rms_px: float
     max_px: float
+    residuals_px: tuple[float, ...]
     backprojection_rms_mm: float
     backprojection_max_mm: float
     mirrored: bool
@@ -96,8 +99,8 @@ def _check_spread(pts: Array, what: str) -> None:
     sv = np.linalg.svd(centred, compute_uv=False)
     if sv[0] == 0.0 or sv[1] / sv[0] < _COLLINEAR_TOL:
         raise CalibrationError(
-            f"the {what} are collinear; click at least 4 holes that span the board, "
-            f"not all in one row, column or line"
+            f"the {what} are collinear (on one line); click at least 4 holes that span the "
+            f"board, not all in one row, column or line"
         )
     if len(pts) == MIN_POINTS:
         for k in range(4):
@@ -205,6 +208,7 @@ def fit_homography(uv_px: npt.ArrayLike, xy_board_m: npt.ArrayLike) -> Calibrati
         n_points=len(uv),
         rms_px=float(np.sqrt(np.mean(err_px**2))),
         max_px=float(np.max(err_px)),
+        residuals_px=tuple(float(e) for e in err_px),
         backprojection_rms_mm=float(np.sqrt(np.mean(err_mm**2))),
         backprojection_max_mm=float(np.max(err_mm)),
         mirrored=bool(np.linalg.det(J) > 0.0),

@@ -19,10 +19,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from craft_ui.annotate.calibration import Calibration
+from craft_ui.annotate.calibration import fit_homography as annotate_fit_homography
 from craft_ui.board import Board, FixtureType, Route
-from craft_ui.errors import CraftError
-
-from .errors import CalibrationError
 
 Array = npt.NDArray[np.float64]
 
@@ -188,94 +187,14 @@ def raw_photo_geometry(
 # Calibration
 
 
-@dataclasses.dataclass(frozen=True)
-class HomographyFit:
-    """A fitted ``H_pixel_from_board`` and how well it explains the clicks.
-
-    Attributes:
-        H: 3×3, normalised so that H[2, 2] = 1.
-        rms_px: RMS reprojection error over the points, pixels.
-        residuals_px: reprojection error of each point, pixels (a typo in one (i, j)
-            shows as one large residual).
-        mirrored: the fit reflects the board; a camera above it never does, so the
-            columns and rows were probably swapped.
-    """
-
-    H: npt.NDArray[np.float64]
-    rms_px: float
-    residuals_px: tuple[float, ...]
-    mirrored: bool
-
-
-def fit_homography(xy_board_m: npt.ArrayLike, uv_px: npt.ArrayLike) -> HomographyFit:
-    """Fit ``H_pixel_from_board`` to ≥ 4 (board point, clicked pixel) pairs.
-
-    Uses the perception layer's fit (``craft_ui.annotate.fit_homography``: normalised DLT
-    with its degeneracy checks) where it is installed, else OpenCV's least-squares fit.
+def fit_homography(xy_board_m: npt.ArrayLike, uv_px: npt.ArrayLike) -> Calibration:
+    """:func:`craft_ui.annotate.fit_homography`, the board points given first, as the GUI's
+    calibration reducer passes them; it is to call that one directly.
 
     Raises:
         CalibrationError: fewer than 4 pairs, a hole used twice, collinear points, or no fit.
     """
-    xy = np.asarray(xy_board_m, dtype=float).reshape(-1, 2)
-    uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
-    if len(xy) != len(uv):
-        raise CalibrationError("calibration: every reference hole needs a clicked pixel")
-    if len(xy) < 4:
-        raise CalibrationError(
-            f"calibration: {len(xy)} reference point(s); click at least 4 holes, spread over the board"
-        )
-    if len({(round(x, 9), round(y, 9)) for x, y in xy}) < len(xy):
-        raise CalibrationError(
-            "calibration: one hole is referenced twice; give each point its own hole"
-        )
-    centred = xy - xy.mean(axis=0)
-    sv = np.linalg.svd(centred, compute_uv=False)
-    if sv[-1] < 1e-6 * max(sv[0], 1e-12):
-        raise CalibrationError(
-            "calibration: the reference holes lie on one line; add holes off that line"
-        )
-    H = _fit_with_perception(xy, uv)
-    if H is None:
-        H_cv, _mask = cv2.findHomography(xy, uv, 0)
-        if H_cv is None or not np.all(np.isfinite(H_cv)) or abs(np.linalg.det(H_cv)) < 1e-15:
-            raise CalibrationError(
-                "calibration: no homography fits these points; check the (i, j) entries"
-            )
-        H = np.asarray(H_cv, dtype=float)
-    H = H / H[2, 2]
-    proj = np.concatenate([xy, np.ones((len(xy), 1))], axis=1) @ H.T
-    proj = proj[:, :2] / proj[:, 2:3]
-    res = np.hypot(*(proj - uv).T)
-    # Seen from above (the camera looking down -z, image v pointing down), board → pixel
-    # reverses orientation, so det J < 0; a positive determinant is a mirror image.
-    mirrored = bool(np.linalg.det(_jacobian(H, xy.mean(axis=0))) > 0)
-    return HomographyFit(H, float(np.sqrt(np.mean(res**2))), tuple(float(r) for r in res), mirrored)
-
-
-def _jacobian(H: npt.NDArray[np.float64], xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    x, y = xy
-    w = H[2, 0] * x + H[2, 1] * y + H[2, 2]
-    u = (H[0, 0] * x + H[0, 1] * y + H[0, 2]) / w
-    v = (H[1, 0] * x + H[1, 1] * y + H[1, 2]) / w
-    return np.array(
-        [
-            [(H[0, 0] - u * H[2, 0]) / w, (H[0, 1] - u * H[2, 1]) / w],
-            [(H[1, 0] - v * H[2, 0]) / w, (H[1, 1] - v * H[2, 1]) / w],
-        ]
-    )
-
-
-def _fit_with_perception(
-    xy: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
-) -> npt.NDArray[np.float64] | None:
-    try:
-        from craft_ui.annotate import fit_homography as perception_fit
-    except ImportError:
-        return None
-    try:
-        return np.asarray(perception_fit(uv, xy).H, dtype=float)
-    except CraftError as err:
-        raise CalibrationError(f"calibration: {err}") from None
+    return annotate_fit_homography(uv_px=uv_px, xy_board_m=xy_board_m)
 
 
 # --------------------------------------------------------------------------------------

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from craft_ui.annotate.errors import CalibrationError
 from craft_ui.errors import CraftError
+
+__all__ = ["AppError", "CalibrationError", "PhotoError"]
+"""``CalibrationError`` is the perception layer's, whose fit the GUI's calibration uses."""
 
 
 class AppError(CraftError):
@@ -11,7 +15,3 @@ class AppError(CraftError):
 
 class PhotoError(AppError):
     """An overhead photo cannot be read or used."""
-
-
-class CalibrationError(AppError):
-    """The reference points cannot give a homography (too few, collinear, degenerate)."""
