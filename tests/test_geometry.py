@@ -108,7 +108,7 @@ def test_perpendicular_yaw_true_runs_and_winding() -> None:
     assert true_runs(mask) == [(0, 2), (3, 4), (6, 7)]
     assert true_runs(np.zeros(3, bool)) == []
     a = np.linspace(0.0, 1.5 * math.pi, 50)
-    arc = np.stack([np.cos(a), np.sin(a)], axis=1) + [2.0, 1.0]
+    arc = np.stack([np.cos(a), np.sin(a)], axis=1) + np.array([2.0, 1.0])
     assert winding_angle(arc, [2.0, 1.0]) == pytest.approx(1.5 * math.pi)
     assert winding_angle(arc[::-1], [2.0, 1.0]) == pytest.approx(-1.5 * math.pi)
 
