@@ -1,4 +1,4 @@
-"""Dependencies point one way (DESIGN.md): each layer, imported alone in a fresh
+"""Dependencies point one way (README, "Layout"): each layer, imported alone in a fresh
 interpreter, loads none of the layers above it nor the heavy libraries it must not need."""
 
 from __future__ import annotations

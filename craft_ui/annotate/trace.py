@@ -119,7 +119,7 @@ class TraceResult:
     mask: Mask = dataclasses.field(repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """The ``craft-ui trace --json`` object (DESIGN.md)."""
+        """The ``craft-ui trace --json`` object."""
         return {
             "status": self.status,
             "length_m": round(self.length_m, 6),

@@ -114,7 +114,7 @@ def parse_route(text: str, arrangement: Arrangement) -> Route:
 
     Raises:
         RouteError: for the first broken rule, with ``item`` and ``span`` pointing at the
-            offending item. The rules (DESIGN.md): starts at 0; every id exists; no two
+            offending item. The rules (docs/contracts.md): starts at 0; every id exists; no two
             consecutive items with the same id; pegs and C-clips need a sign, U-clips,
             Y-clips and connectors take none; a connector or Y-clip only first or last.
     """

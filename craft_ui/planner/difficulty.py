@@ -1,4 +1,4 @@
-"""Routing difficulty, the paper's eq. 8, and its four tiers (DESIGN.md "Difficulty").
+"""Routing difficulty, the paper's eq. 8, and its four tiers.
 
     S = w1·(N_u + η·N_b)/N + w2·Σθ_r/θ_max,  w1 = w2 = 0.5, η = 2, N = 10, θ_max = 1000°.
 
@@ -50,7 +50,7 @@ class Difficulty:
     turning_term: float
 
     def to_json(self) -> dict[str, float | int]:
-        """The ``craft-ui score --json`` object (DESIGN.md)."""
+        """The ``craft-ui score --json`` object."""
         return {
             "score": self.score,
             "tier": self.tier,
@@ -90,7 +90,7 @@ def turning_angle_deg(
 
 
 def difficulty(board: Board, route: Route) -> Difficulty:
-    """Eq. 8 for ``route`` on ``board`` (exactly DESIGN.md's definition)."""
+    """Eq. 8 for ``route`` on ``board`` (exactly the definition above)."""
     types = [board.fixtures.by_id(it.fixture_id).type for it in route.items]
     holes = [board.fixtures.by_id(it.fixture_id).hole for it in route.items]
     n_bi = sum(1 for t in types[1:] if t.bimanual)

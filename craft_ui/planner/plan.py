@@ -185,7 +185,7 @@ class Plan:
     inputs: PlanInputs | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """The ``craft-ui plan --json`` object (DESIGN.md)."""
+        """The ``craft-ui plan --json`` object (docs/contracts.md)."""
         return {
             "schema": PLAN_SCHEMA,
             "route": self.route,

@@ -32,7 +32,7 @@ TRACE_JSON_KEYS = {
     "grasp_follow",
     "grasp_lead",
 }
-"""The keys of ``craft-ui trace --json`` (DESIGN.md)."""
+"""The keys of ``craft-ui trace --json``."""
 
 
 def _coverage(result_pts: np.ndarray, truth: np.ndarray, tol_m: float = 0.003) -> float:

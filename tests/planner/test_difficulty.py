@@ -1,4 +1,4 @@
-"""Difficulty, eq. 8, exactly as DESIGN.md defines it (hand-computed cases and an
+"""Difficulty, eq. 8, exactly as craft_ui.planner.difficulty defines it (hand-computed cases and an
 independent float implementation)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""`craft-ui plan --json` prints one `craft_ui.plan/1` object in DESIGN.md's shape."""
+"""`craft-ui plan --json` prints one `craft_ui.plan/1` object in the shape docs/contracts.md gives."""
 
 from __future__ import annotations
 
