@@ -243,3 +243,44 @@ def test_retrace_only_when_the_first_fixtures_of_the_route_change(photo_board: B
     assert len(calls) == 1  # F0, F1, F2 unchanged: the trace still holds
     s, _ = run(s, services, st.SetRouteText("0, +2, -1"))
     assert len(calls) == 2 and s.trace is not None
+
+
+def _intent_types() -> set[type[st.Intent]]:
+    found: set[type[st.Intent]] = set()
+    todo = [st.Intent]
+    while todo:
+        for sub in todo.pop().__subclasses__():
+            if sub not in found and sub.__module__.startswith("craft_ui."):
+                found.add(sub)
+                todo.append(sub)
+    return found
+
+
+def test_every_intent_type_has_exactly_one_reducer() -> None:
+    import inspect
+
+    from craft_ui.app.state import intents
+
+    declared = {
+        obj
+        for _, obj in inspect.getmembers(intents, inspect.isclass)
+        if issubclass(obj, st.Intent) and obj is not st.Intent
+    }
+    assert len(declared) >= 30 and declared <= _intent_types()
+    missing = sorted(t.__name__ for t in declared | _intent_types() if t not in st.DISPATCH)
+    assert missing == [], f"intents without a reducer: {missing}"
+    assert set(st.DISPATCH) <= declared
+
+
+def test_an_intent_without_a_reducer_is_a_programming_error(
+    board: Board, services: Services
+) -> None:
+    import dataclasses as dc
+
+    @dc.dataclass(frozen=True)
+    class Unknown(st.Intent):
+        pass
+
+    s, _ = initial_state(board, services)
+    with pytest.raises(TypeError, match="unknown intent Unknown"):
+        reduce(s, Unknown(), services)
