@@ -1,9 +1,9 @@
 """The operator GUI: one :class:`OperatorApp` owns the viser server, the state and the loop.
 
 Threading model. viser runs sync callbacks on a thread pool, concurrently. Callbacks here
-only build an intent and call :meth:`OperatorApp.enqueue`; a single loop thread takes
-intents off the queue, applies them with :func:`craft_ui.app.state.reduce`, and then, once
-per batch, redraws the scene (``scene.py``), mirrors the state into the widgets (one
+only build an intent and call :meth:`OperatorApp.enqueue`; a single loop thread
+(:class:`~craft_ui.app.loop.SerialLoop`) takes intents off the queue, applies them with
+:func:`craft_ui.app.state.reduce`, and then, once per batch, redraws the scene (``scene.py``), mirrors the state into the widgets (one
 ``panel_*.py`` module per panel), carries out the effects (notifications, files,
 downloads), autosaves, and calls the subscribers.
 
@@ -31,25 +31,24 @@ import dataclasses
 import hashlib
 import logging
 import multiprocessing
-import queue
-import shutil
-import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 import viser
 
-from craft_ui.board import Board, board_from_text, load_board, resolve_board_path, save_board
+from craft_ui.board import Board, board_from_text, resolve_board_path
 from craft_ui.errors import CraftError
 
 from . import state as st
 from .arm_preview import ArmTrajectory
 from .autosave import AutosaveStore
+from .board_files import open_board_with_autosave, write_board_with_photo
 from .board_view import plate_extent, ray_hit_plane
+from .loop import SerialLoop
 from .panel_calibration import CalibrationPanel
 from .panel_control import ControlPanel
 from .panel_files import FilesPanel
@@ -74,13 +73,6 @@ class _Call:
     """Run a function on the loop thread."""
 
     fn: Callable[[], None]
-
-
-@dataclasses.dataclass(frozen=True)
-class _Barrier:
-    """Marks a point in the queue; set once everything before it has been drawn."""
-
-    done: threading.Event
 
 
 class OperatorApp:
@@ -111,10 +103,11 @@ class OperatorApp:
         self.services = services
         self.autosave = autosave
         self._state = state
-        self._queue: queue.Queue[st.Intent | _Call | _Barrier] = queue.Queue()
+        self._loop: SerialLoop[st.Intent | _Call] = SerialLoop(
+            "craft-ui-gui", self._run_batch, wait_s=self._wait_s, on_timeout=st.Tick
+        )
         self._subscribers: list[Subscriber] = []
         self._syncing = False
-        self._stop = threading.Event()
         self._pending_notices: list[st.Notice] = list(
             e for e in initial_effects if isinstance(e, st.Notice)
         )
@@ -154,8 +147,7 @@ class OperatorApp:
         self._redraw(state, None)
         for ext in extensions:
             ext(self)
-        self._thread = threading.Thread(target=self._loop, name="craft-ui-gui", daemon=True)
-        self._thread.start()
+        self._loop.start()
 
     # -- public surface ----------------------------------------------------------------
 
@@ -171,11 +163,11 @@ class OperatorApp:
 
     def enqueue(self, intent: st.Intent) -> None:
         """Queue an intent for the loop thread (safe from any thread)."""
-        self._queue.put(intent)
+        self._loop.put(intent)
 
     def call_in_loop(self, fn: Callable[[], None]) -> None:
         """Run ``fn`` on the loop thread, in order with the queued intents."""
-        self._queue.put(_Call(fn))
+        self._loop.put(_Call(fn))
 
     def subscribe(self, fn: Subscriber) -> None:
         """Call ``fn(previous, current)`` on the loop thread after every state change."""
@@ -189,16 +181,11 @@ class OperatorApp:
 
     def wait_idle(self, timeout_s: float = 10.0) -> None:
         """Block until every intent queued so far is applied and drawn (tests, benchmarks)."""
-        ev = threading.Event()
-        self._queue.put(_Barrier(ev))
-        if not ev.wait(timeout_s):
-            raise TimeoutError("the GUI loop did not finish its queue in time")
+        self._loop.wait_idle(timeout_s, "the GUI loop")
 
     def close(self) -> None:
         """Stop the loop thread (the server is the caller's to stop)."""
-        self._stop.set()
-        self._queue.put(_Call(lambda: None))
-        self._thread.join(timeout=5.0)
+        self._loop.close(join_s=5.0)
         if self._arm_pool is not None:
             self._arm_pool.shutdown(wait=False, cancel_futures=True)
 
@@ -218,7 +205,7 @@ class OperatorApp:
         """
 
         def cb(event: Any) -> None:
-            if self._syncing and threading.current_thread() is self._thread_or_main():
+            if self._syncing and self._loop.in_loop():
                 return
             intent = make(event.client_id)
             if intent is not None:
@@ -294,11 +281,8 @@ class OperatorApp:
     def _on_scene_click(self, event: viser.SceneClickEvent) -> None:
         self.enqueue(self.click_intent(event.ray_origin, event.ray_direction, event.client_id))
 
-    def _on_fixture_drag(self, fixture_id: int, event: Any) -> None:
-        xy = None
-        cam = getattr(event.client, "camera", None)
-        if cam is not None:
-            xy = self.drag_point(cam.position, event.end_position)
+    def _on_fixture_drag(self, fixture_id: int, event: viser.SceneNodeDragEvent[Any]) -> None:
+        xy = self.drag_point(event.client.camera.position, event.end_position)
         self.enqueue(
             st.DragFixture(fixture_id, xy, done=event.phase == "end", client_id=event.client_id)
         )
@@ -340,50 +324,33 @@ class OperatorApp:
 
     # -- the loop ---------------------------------------------------------------------
 
-    def _thread_or_main(self) -> threading.Thread:
-        return getattr(self, "_thread", threading.main_thread())
+    def _wait_s(self) -> float | None:
+        """While playing, the loop waits no longer than the next playback tick."""
+        if not self._state.playing:
+            return None
+        return max(0.0, self._next_tick - time.monotonic())
 
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            timeout = None
-            if self._state.playing:
-                timeout = max(0.0, self._next_tick - time.monotonic())
+    def _run_batch(self, batch: Sequence[st.Intent | _Call]) -> None:
+        before = self._state
+        for item in batch:
+            cid = item.client_id if isinstance(item, st.Intent) else None
             try:
-                first = self._queue.get(timeout=timeout)
-            except queue.Empty:
-                first = st.Tick()
-            batch = [first]
-            while True:
-                try:
-                    batch.append(self._queue.get_nowait())
-                except queue.Empty:
-                    break
-            before = self._state
-            barriers: list[_Barrier] = []
-            for item in batch:
-                if isinstance(item, _Barrier):
-                    barriers.append(item)
-                    continue
-                try:
-                    if isinstance(item, _Call):
-                        item.fn()
-                    else:
-                        self._apply(item)
-                except CraftError as err:
-                    cid = getattr(item, "client_id", None)
-                    self._deliver(st.Notice(cid, "Not done", str(err), "red"))
-                except Exception:
-                    log.exception("GUI request %r failed", item)
-                    cid = getattr(item, "client_id", None)
-                    self._deliver(st.Notice(cid, "Internal error", "see the server log", "red"))
-            if self._state.playing and (not before.playing or isinstance(first, st.Tick)):
-                self._next_tick = time.monotonic() + 1.0 / max(self.plan.steps_per_s, 0.1)
-            try:
-                self._redraw(self._state, before)
+                if isinstance(item, _Call):
+                    item.fn()
+                else:
+                    self._apply(item)
+            except CraftError as err:
+                self._deliver(st.Notice(cid, "Not done", str(err), "red"))
             except Exception:
-                log.exception("redraw failed")
-            for b in barriers:
-                b.done.set()
+                log.exception("GUI request %r failed", item)
+                self._deliver(st.Notice(cid, "Internal error", "see the server log", "red"))
+        ticked = bool(batch) and isinstance(batch[0], st.Tick)
+        if self._state.playing and (not before.playing or ticked):
+            self._next_tick = time.monotonic() + 1.0 / max(self.plan.steps_per_s, 0.1)
+        try:
+            self._redraw(self._state, before)
+        except Exception:
+            log.exception("redraw failed")
 
     def _apply(self, intent: st.Intent) -> None:
         out = st.reduce(self._state, intent, self.services)
@@ -547,59 +514,3 @@ def pick_fixture(board: Board, ray_origin: Any, ray_direction: Any) -> int | Non
             if s_top > 0 and float(np.hypot(*(p - c))) <= r and (best is None or s_top < best[0]):
                 best = (float(s_top), f.id)
     return None if best is None else best[1]
-
-
-@dataclasses.dataclass(frozen=True)
-class Opened:
-    """A board read for the GUI: from its file, or from the autosave of its unsaved edits."""
-
-    board: Board
-    path: Path
-    route_text: str | None = None
-    restored_at: str | None = None
-    notices: tuple[st.Notice, ...] = ()
-
-
-def open_board_with_autosave(
-    path: Path, autosave: AutosaveStore | None, *, restore: bool = True
-) -> Opened:
-    """Read a board file, or its autosave when one exists (the edits of a crashed or
-    closed session)."""
-    board = load_board(path)
-    path = resolve_board_path(path).resolve()
-    if autosave is None or not restore:
-        return Opened(board, path)
-    restored = autosave.load(path, board.name)
-    if restored is None:
-        return Opened(board, path)
-    rb = restored.board
-    if rb.image_path() is not None and rb.image_path() == board.image_path():
-        rb = rb.with_(image=board.image)  # the autosave holds the same photo by absolute path
-    if rb == board and restored.route_text == board.routes.get("default", restored.route_text):
-        return Opened(board, path)
-    note = st.Notice(
-        None,
-        "Restored unsaved edits",
-        f"from {restored.saved_at}; 'Revert to file' discards them",
-        "yellow",
-    )
-    return Opened(rb, path, restored.route_text, restored.saved_at, (note,))
-
-
-def write_board_with_photo(board: Board, path: Path) -> Path:
-    """Save a board file; its photo is copied beside it (as ``overhead<ext>``) unless it is
-    already there, so the saved folder is complete on its own."""
-    target = Path(path)
-    if target.suffix != ".json":
-        target = target / "board.json"
-    img = board.image_path()
-    if img is not None and img.is_file():
-        dest_dir = target.parent.resolve()
-        if img.resolve().parent != dest_dir:
-            dest_dir.mkdir(parents=True, exist_ok=True)
-            dest = dest_dir / f"overhead{img.suffix.lower()}"
-            shutil.copyfile(img, dest)
-            board = board.with_(image=dest.name)
-        else:
-            board = board.with_(image=img.name)
-    return save_board(board, target)

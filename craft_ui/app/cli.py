@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +16,9 @@ from craft_ui.board import load_board, resolve_board_path
 from craft_ui.errors import CraftError
 
 from .errors import AppError
-from .services import default_services, load_photo
+from .execution import execution_extension
+from .seams import ExtensionHost
+from .services import default_services, load_photo, trace_with_perception
 
 log = logging.getLogger("craft_ui.app")
 
@@ -35,7 +37,6 @@ def run_preview(args: argparse.Namespace) -> int:
     from craft_ui.planner import build_plan_for_board
 
     from .preview import render_preview
-    from .services import trace_with_perception
 
     board = load_board(args.board)
     route = board.route(args.route)
@@ -57,8 +58,8 @@ def run_preview(args: argparse.Namespace) -> int:
     plan = build_plan_for_board(
         board,
         route,
-        params=_planner_params(getattr(args, "param", []) or []),
-        planner=getattr(args, "planner", "craft"),
+        params=_planner_params(args.param or []),
+        planner=args.planner,
         initial_cable=initial,
     )
     img = render_preview(board, route, plan, photo_rgb=photo.rgb if photo else None, trace=trace)
@@ -78,24 +79,11 @@ def run_preview(args: argparse.Namespace) -> int:
     return 0
 
 
-def _execution_extension(args: argparse.Namespace) -> Any:
+def _execution_extension(args: argparse.Namespace) -> Callable[[ExtensionHost], None] | None:
     """The execution panel for ``--backend sim|real`` (``craft_ui.app.execution``)."""
     if args.backend == "none":
         return None
-    try:
-        execution = importlib.import_module("craft_ui.app.execution")
-    except ImportError as err:
-        raise AppError(
-            f"--backend {args.backend}: the execution panel is not available ({err}); "
-            "serve with --backend none to annotate and preview only"
-        ) from None
-    make = getattr(execution, "execution_extension", None)
-    if make is None:
-        raise AppError(
-            f"--backend {args.backend}: craft_ui.app.execution has no execution_extension(args); "
-            "serve with --backend none"
-        )
-    return make(args)
+    return execution_extension(args.backend, args.controller)
 
 
 def build_app(

@@ -3,12 +3,8 @@ reprojection error, apply the homography."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import PanelHost
 
 
 def calibration_md(s: st.AppState) -> str:
@@ -40,7 +36,7 @@ def calibration_md(s: st.AppState) -> str:
 
 
 class CalibrationPanel:
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Photo calibration", expand_by_default=False):

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import PanelHost
 
 
 class ControlPanel:
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Control"):

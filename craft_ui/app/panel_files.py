@@ -4,14 +4,11 @@ revert to the file."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from craft_ui.board import static_board_names, static_boards_dir
 
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import FilesHost
 
 _PHOTO_TYPES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 
@@ -29,7 +26,7 @@ def default_save_path(s: st.AppState) -> Path:
 
 
 class FilesPanel:
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: FilesHost) -> None:
         gui = app.server.gui
         self.app = app
         self._save_path_for: tuple[Path | None, str] | None = None

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import viser
 
 from craft_ui.board import FIXTURE_TYPE_NAMES, FixtureType
 
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import PanelHost
 
 CLICK_ACTIONS: dict[str, st.ClickAction] = {
     "place a new fixture": "place",
@@ -33,7 +31,7 @@ def fixture_table_md(s: st.AppState) -> str:
 class FixturesPanel:
     """Builds its widgets in the current GUI container; :meth:`sync` mirrors the state."""
 
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Click on the board"):

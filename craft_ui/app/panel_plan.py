@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import PanelHost
 
 _ACTION_WORDS = {
     "move": "moves (cable follows)",
@@ -49,7 +45,7 @@ def step_md(s: st.AppState) -> str:
 
 
 class PlanPanel:
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Plan preview"):

@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import html
-from typing import TYPE_CHECKING
 
 from . import state as st
-
-if TYPE_CHECKING:
-    from .app import OperatorApp
+from .seams import PanelHost
 
 
 def route_status_html(s: st.AppState) -> str:
@@ -54,7 +51,7 @@ def difficulty_md(s: st.AppState) -> str:
 
 
 class RoutePanel:
-    def __init__(self, app: OperatorApp) -> None:
+    def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
         with gui.add_folder("Route"):

@@ -1,18 +1,17 @@
 """The real services behind :class:`~craft_ui.app.state.Services`: the planner, photo
-reading, and the perception tracer where ``craft_ui.annotate`` provides one."""
+reading, the perception tracer (``craft_ui.annotate``) and the arms' IK."""
 
 from __future__ import annotations
 
 import logging
-import math
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
 
+from craft_ui.annotate import CableGrasp, trace_cable
 from craft_ui.board import Board, Route
-from craft_ui.planner import Plan
+from craft_ui.planner import Plan, build_plan_for_board
 
 from .errors import PhotoError
 from .state import CableTrace, Grasp, Photo, Services
@@ -44,47 +43,22 @@ def load_photo(path: Path) -> Photo:
 
 def plan_with_planner(board: Board, route: Route, trace: CableTrace | None) -> Plan:
     """The CRAFT planner for (board, route), from the traced cable when there is one."""
-    from craft_ui import planner
-
-    build = getattr(planner, "build_plan_for_board", None)
-    if build is None:
-        from .errors import AppError
-
-        raise AppError("this installation has no planner (craft_ui.planner.build_plan_for_board)")
     initial = None
     if trace is not None and trace.status == "complete" and len(trace.points_xy_m) >= 2:
         initial = np.asarray(trace.points_xy_m, dtype=float)
-    return build(board, route, initial_cable=initial)
+    return build_plan_for_board(board, route, initial_cable=initial)
 
 
-def _grasp(obj: Any) -> Grasp | None:
-    if obj is None:
+def _grasp(g: CableGrasp | None) -> Grasp | None:
+    if g is None:
         return None
-    xy = getattr(obj, "xy_m", None)
-    if xy is None:
-        return None
-    yaw = getattr(obj, "yaw_rad", None)
-    if yaw is None:
-        yaw = math.radians(float(getattr(obj, "yaw_deg", 0.0)))
-    return Grasp((float(xy[0]), float(xy[1])), float(yaw), float(getattr(obj, "arc_m", 0.0)))
+    return Grasp((float(g.xy_m[0]), float(g.xy_m[1])), float(g.yaw_rad), float(g.arc_m))
 
 
-def perception_tracer() -> Any:
-    """``craft_ui.annotate.trace_cable`` where perception provides it, else None."""
-    try:
-        from craft_ui import annotate
-    except ImportError:
-        return None
-    return getattr(annotate, "trace_cable", None)
-
-
-def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace | None:
+def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace:
     """The cable traced from F0 in the photo (``craft_ui.annotate.trace_cable``), with the
-    initial grasps for the route's F1 and F2; None where perception is not installed."""
-    trace = perception_tracer()
-    if trace is None:
-        return None
-    result = trace(photo.rgb, board, route=route)
+    initial grasps for the route's F1 and F2."""
+    result = trace_cable(photo.rgb, board, route=route)
     pts = np.asarray(result.points_board_m, dtype=float).reshape(-1, 2)
     return CableTrace(
         status=str(result.status),
@@ -95,12 +69,12 @@ def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> Ca
 
 
 def default_services() -> Services:
-    """Planner, photo reader, (where installed) the tracer, and the arms' IK."""
+    """Planner, photo reader, the tracer, and the arms' IK."""
     from .arm_preview import arm_poses
 
     return Services(
         plan=plan_with_planner,
         load_photo=load_photo,
-        trace=trace_with_perception if perception_tracer() is not None else None,
+        trace=trace_with_perception,
         arms=arm_poses,
     )

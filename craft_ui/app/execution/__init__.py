@@ -1,0 +1,31 @@
+"""Running a plan on a robot from the GUI: the execution session, its wiring into the
+supervisor, the live-robot drawing and the "Execution" panel.
+
+Modules: ``session`` (the backend and supervisor lifecycle, off the GUI's threads),
+``wiring`` (the grasp refiner and free-end replanner plugged into the supervisor),
+``live_robot`` (the run drawn under ``/execution``) and ``panel`` (the widgets, and the
+extension ``craft-ui serve --backend`` installs).
+"""
+
+from .live_robot import ExecutionScene as ExecutionScene
+from .live_robot import LiveRobot as LiveRobot
+from .panel import ExecutionPanel as ExecutionPanel
+from .panel import execution_extension as execution_extension
+from .panel import fixture_status_md as fixture_status_md
+from .panel import install_execution as install_execution
+from .panel import log_md as log_md
+from .panel import status_md as status_md
+from .session import BACKEND_KINDS as BACKEND_KINDS
+from .session import DEFAULT_FACTORIES as DEFAULT_FACTORIES
+from .session import BackendFactory as BackendFactory
+from .session import BackendKind as BackendKind
+from .session import ConnectionState as ConnectionState
+from .session import ExecutionError as ExecutionError
+from .session import ExecutionSession as ExecutionSession
+from .session import ExecutionView as ExecutionView
+from .session import LogLine as LogLine
+from .wiring import ImageCapture as ImageCapture
+from .wiring import RefinerFactory as RefinerFactory
+from .wiring import default_refiner as default_refiner
+from .wiring import free_end_replanner as free_end_replanner
+from .wiring import overhead_grasp_refiner as overhead_grasp_refiner

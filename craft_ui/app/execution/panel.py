@@ -1,0 +1,330 @@
+"""The execution panel: choose a backend, connect, step / run / pause / resume, STOP; live
+progress.
+
+:class:`ExecutionPanel` builds the widgets in the app's "Execution" tab (the extension
+point of :mod:`craft_ui.app.app`), turns clicks into session requests, and a refresh
+thread draws :meth:`ExecutionSession.view` snapshots at ``refresh_hz`` (10 Hz or more):
+the widgets, and (:class:`ExecutionScene`) the live robot, the cable and a status marker
+per route item.
+
+STOP is a big red button, always enabled, and the Escape key (a viser command hotkey) in
+every browser. Only the browser that holds control may connect or move the robot
+(:func:`craft_ui.app.state.may_drive`, the rule the board edits follow); anyone may STOP.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import threading
+import time
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from craft_ui.robot.supervisor import SupervisorState
+
+from .. import state as st
+from ..seams import ExtensionHost
+from .live_robot import ExecutionScene
+from .session import (
+    BACKEND_KINDS,
+    DEFAULT_FACTORIES,
+    BackendFactory,
+    ExecutionSession,
+    ExecutionView,
+    LogLine,
+)
+from .wiring import RefinerFactory, default_refiner
+
+if TYPE_CHECKING:
+    import viser
+
+log = logging.getLogger(__name__)
+
+
+def fixture_status_md(view: ExecutionView) -> str:
+    """Per route item: fixture and status (routed, not routed, working, pending, unchecked)."""
+    sup, plan = view.supervisor, view.plan
+    if sup is None or plan is None:
+        return "No run yet."
+    fixtures: dict[int, int] = {}
+    for s in plan.steps:
+        fixtures.setdefault(s.item, s.fixture)
+    current_item = plan.steps[sup.next_step].item if sup.next_step < len(plan.steps) else None
+    done_items = {s.item for s in plan.steps[: sup.next_step] if s.completes_item}
+    rows = ["| item | fixture | status |", "|---|---|---|"]
+    for k, routed in enumerate(sup.item_routed, start=1):
+        if routed is True:
+            status = "✓ routed"
+        elif routed is False:
+            status = "✗ NOT routed"
+        elif k in done_items:
+            status = "done, not checked (the backend cannot see the cable)"
+        elif k == current_item and sup.state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
+            status = "▶ working"
+        else:
+            status = "· pending"
+        rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
+    return "\n".join(rows)
+
+
+def status_md(view: ExecutionView) -> str:
+    """The headline: connection, supervisor state, step counter, elapsed and robot time."""
+    kind = view.backend_kind or "no backend"
+    if view.connection == "connecting":
+        head = f"**{kind}**: connecting…"
+    elif view.connection == "failed":
+        head = f"**{kind}**: not connected: {view.problem}"
+    elif view.connection == "disconnected":
+        head = "**Not connected.** Choose a backend and press **Connect**."
+    else:
+        head = f"**{kind}**: connected" + (
+            "" if view.armed else " · **STOPPED** (press Connect to re-arm)"
+        )
+    sup = view.supervisor
+    if sup is None:
+        return head
+    robot_time = view.robot.time_s if view.robot is not None else 0.0
+    clock = "simulated" if view.backend_kind == "sim" else "robot"
+    checked = any(r is not None for r in sup.item_routed)
+    completion = (
+        f"completion {100 * sup.completion_ratio:.0f} %"
+        if checked or view.backend_kind == "sim"
+        else "completion not checked (no view of the cable)"
+    )
+    lines = [
+        head,
+        f"State **{sup.state.value}** · step {min(sup.next_step, sup.n_steps)} / {sup.n_steps} done",
+        f"elapsed {sup.elapsed_s:.1f} s · {clock} time in steps {sup.robot_time_s:.1f} s "
+        f"({clock} clock {robot_time:.1f} s) · {completion}",
+    ]
+    if sup.reason and sup.state in (SupervisorState.FAILED, SupervisorState.STOPPED):
+        lines.append(f"**{sup.state.value}**: {sup.reason}")
+    return "\n\n".join(lines)
+
+
+def log_md(view: ExecutionView, lines: int = 12) -> str:
+    """The newest log lines, newest first."""
+    marks = {"info": "", "warn": "**warning** ", "error": "**error** "}
+    shown = view.log[-lines:][::-1]  # newest first: the latest line is the one wanted
+    if not shown:
+        return "Log is empty."
+    return "\n".join(f"`{ln.time_s:7.1f} s` {marks[ln.level]}{ln.text}  " for ln in shown)
+
+
+class ExecutionPanel:
+    """The "Execution" tab of the operator GUI (see the module docstring).
+
+    Args:
+        app: the running GUI.
+        backend_kind: the backend preselected in the dropdown.
+        controller: the controller address preselected (real backend).
+        factories: backend builders by kind.
+        refresh_hz: redraw rate of the panel and the live robot.
+        refiners: picks the grasp refiner for bimanual items per backend.
+    """
+
+    def __init__(
+        self,
+        app: ExtensionHost,
+        *,
+        backend_kind: str = "sim",
+        controller: str = "127.0.0.1",
+        factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
+        refresh_hz: float = 15.0,
+        refiners: RefinerFactory = default_refiner,
+    ) -> None:
+        self.app = app
+        self.session = ExecutionSession(factories, refiners=refiners)
+        self.refresh_s = 1.0 / max(refresh_hz, 10.0)
+        gui = app.server.gui
+        kinds = [k for k in BACKEND_KINDS if k == "none" or k in factories]
+        with app.extension_tab("Execution"):
+            self.stop_button = gui.add_button(
+                "STOP (Esc)",
+                color="red",
+                icon=None,
+                hint="Halt the robot now; works from every browser",
+            )
+            self.status = gui.add_markdown("")
+            self.progress = gui.add_progress_bar(0.0, color="blue")
+            with gui.add_folder("Robot"):
+                self.kind = gui.add_dropdown(
+                    "Backend",
+                    tuple(kinds),
+                    initial_value=backend_kind if backend_kind in kinds else kinds[0],
+                )
+                self.address = gui.add_text(
+                    "Controller", initial_value=controller, visible=backend_kind == "real"
+                )
+                self.connect_button = gui.add_button(
+                    "Connect", color="green", hint="Connect (or, after STOP, re-arm) the backend"
+                )
+                self.disconnect_button = gui.add_button(
+                    "Disconnect", hint="Stop any run and release the robot"
+                )
+            with gui.add_folder("Run"):
+                self.step_button = gui.add_button("Step", hint="Send the next step, then pause")
+                self.run_button = gui.add_button(
+                    "Run", color="blue", hint="Send the plan's steps one after another"
+                )
+                self.pause_button = gui.add_button(
+                    "Pause", hint="Pause after the current step (the arms hold still)"
+                )
+                self.resume_button = gui.add_button("Resume", hint="Go on with the paused run")
+            with gui.add_folder("Fixtures"):
+                self.fixtures = gui.add_markdown("No run yet.")
+            with gui.add_folder("Log"):
+                self.log = gui.add_markdown("Log is empty.")
+        # Escape triggers STOP in every browser (viser command-palette hotkey).
+        self.stop_command = gui.add_command(
+            "STOP the robot", description="Halt the robot now", hotkey="escape"
+        )
+        self.stop_command.on_trigger(lambda _e: self.session.stop("STOP (Escape key)"))
+        self.stop_button.on_click(
+            lambda e: self.session.stop(f"STOP pressed in browser #{e.client_id}")
+        )
+        self.kind.on_update(lambda _e: setattr(self.address, "visible", self.kind.value == "real"))
+        self.connect_button.on_click(self._guarded(self._connect))
+        self.disconnect_button.on_click(self._guarded(lambda _c: self.session.disconnect()))
+        self.step_button.on_click(
+            self._guarded(lambda _c: self.session.step(app.state.plan, app.state.board))
+        )
+        self.run_button.on_click(
+            self._guarded(lambda _c: self.session.run(app.state.plan, app.state.board))
+        )
+        self.pause_button.on_click(self._guarded(lambda _c: self.session.pause()))
+        self.resume_button.on_click(self._guarded(lambda _c: self.session.resume()))
+        self.session.subscribe_log(self._notify_errors)
+        self.live = ExecutionScene(app.server.scene)
+        self._last: dict[str, Any] = {}
+        self._closing = threading.Event()
+        self._thread = threading.Thread(
+            target=self._refresh_loop, name="execution-draw", daemon=True
+        )
+        self._thread.start()
+
+    # -- callbacks (viser's thread pool): check, forward, return ----------------------
+
+    def _guarded(self, fn: Callable[[int | None], None]) -> Callable[[viser.GuiEvent[Any]], None]:
+        """Only the browser holding control (or anyone while nobody does) may drive."""
+
+        def cb(event: viser.GuiEvent[Any]) -> None:
+            cid = event.client_id
+            holder = self.app.state.controller
+            if not st.may_drive(holder, cid):
+                self.app.notify(
+                    cid,
+                    "Not yours to drive",
+                    f"browser #{holder} holds control; STOP works for everyone",
+                    "yellow",
+                )
+                return
+            fn(cid)
+
+        return cb
+
+    def _connect(self, _client_id: int | None) -> None:
+        self.session.connect(str(self.kind.value), self.app.state.board, str(self.address.value))
+
+    def _notify_errors(self, line: LogLine) -> None:
+        if line.level == "error":
+            self.app.notify(None, "Execution", line.text, "red")
+
+    # -- drawing ----------------------------------------------------------------------
+
+    def _refresh_loop(self) -> None:
+        while not self._closing.is_set():
+            t = time.monotonic()
+            try:
+                self.draw(self.session.view())
+            except Exception:
+                log.exception("execution panel redraw failed")
+            self._closing.wait(max(0.0, self.refresh_s - (time.monotonic() - t)))
+
+    def _set(self, key: str, handle: Any, attr: str, value: Any) -> None:
+        if self._last.get(key) != value:
+            self._last[key] = value
+            setattr(handle, attr, value)
+
+    def draw(self, view: ExecutionView) -> None:
+        """Mirror a view into the widgets and the scene (called by the refresh thread)."""
+        sup = view.supervisor
+        connected = view.connection == "connected"
+        active = sup is not None and sup.state in (
+            SupervisorState.RUNNING,
+            SupervisorState.STEPPING,
+        )
+        self._set("status", self.status, "content", status_md(view))
+        self._set("fixtures", self.fixtures, "content", fixture_status_md(view))
+        self._set("log", self.log, "content", log_md(view))
+        pct = (
+            0.0
+            if sup is None or sup.n_steps == 0
+            else 100.0 * min(sup.next_step, sup.n_steps) / sup.n_steps
+        )
+        self._set("progress", self.progress, "value", round(pct, 1))
+        self._set("progress_anim", self.progress, "animated", active)
+        can_go = connected and view.armed and not active
+        self._set("step", self.step_button, "disabled", not can_go)
+        self._set("run", self.run_button, "disabled", not can_go)
+        self._set(
+            "pause",
+            self.pause_button,
+            "disabled",
+            not (sup is not None and sup.state is SupervisorState.RUNNING),
+        )
+        self._set(
+            "resume",
+            self.resume_button,
+            "disabled",
+            not (view.armed and sup is not None and sup.state is SupervisorState.PAUSED),
+        )
+        self._set(
+            "connect", self.connect_button, "disabled", view.connection == "connecting" or active
+        )
+        self._set("disconnect", self.disconnect_button, "disabled", view.connection != "connected")
+        self._set("kind", self.kind, "disabled", connected)
+        self._set("address", self.address, "disabled", connected)
+        with self.app.server.atomic():
+            self.live.draw(view, self.app.state.board)
+
+    def close(self) -> None:
+        """Stop redrawing, STOP a run in progress, close the backend (idempotent)."""
+        if self._closing.is_set():
+            return
+        self._closing.set()
+        self._thread.join(timeout=2.0)
+        self.session.close()
+
+
+def install_execution(
+    app: ExtensionHost,
+    *,
+    backend_kind: str = "sim",
+    controller: str = "127.0.0.1",
+    factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
+    refiners: RefinerFactory = default_refiner,
+) -> ExecutionPanel:
+    """Add the execution panel to a running app (and close it with the app's server)."""
+    panel = ExecutionPanel(
+        app,
+        backend_kind=backend_kind,
+        controller=controller,
+        factories=factories,
+        refiners=refiners,
+    )
+    # The GUI has no shutdown hook for extensions; a real robot must not be left streaming.
+    atexit.register(panel.close)
+    return panel
+
+
+def execution_extension(
+    backend_kind: str = "sim", controller: str = "127.0.0.1"
+) -> Callable[[ExtensionHost], None]:
+    """The extension ``craft-ui serve --backend sim|real [--controller ADDR]`` installs."""
+
+    def install(app: ExtensionHost) -> None:
+        install_execution(app, backend_kind=backend_kind, controller=controller)
+
+    return install
