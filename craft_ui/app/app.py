@@ -7,7 +7,7 @@ only build an intent and call :meth:`OperatorApp.enqueue`; a single loop thread
 ``panel_*.py`` module per panel), carries out the effects (notifications, files,
 downloads), autosaves, and calls the subscribers.
 
-Extension point (used by the execution panel, ``app/execution.py``)::
+Extension point (used by the execution panel, ``app/execution/``)::
 
     def install(app: OperatorApp) -> None:
         with app.extension_tab("Execution"):        # a GUI tab of its own
@@ -18,7 +18,7 @@ Extension point (used by the execution panel, ``app/execution.py``)::
 
     OperatorApp(server, ..., extensions=(install,))
 
-``app.enqueue(intent)`` accepts the intents of ``state.py``; ``app.call_in_loop(fn)`` runs
+``app.enqueue(intent)`` accepts the intents of ``state/intents.py``; ``app.call_in_loop(fn)`` runs
 any function on the loop thread (for work that must not race the state); subscribers get
 ``(previous, current)`` snapshots.
 """
