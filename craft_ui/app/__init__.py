@@ -6,9 +6,9 @@ intents, one ``panel_*`` module per panel) → ``scene`` (drawing only). ``board
 """
 
 from craft_ui.app.app import OperatorApp as OperatorApp
-from craft_ui.app.app import pick_fixture as pick_fixture
 from craft_ui.app.autosave import AutosaveStore as AutosaveStore
 from craft_ui.app.autosave import state_dir as state_dir
+from craft_ui.app.board_view import pick_fixture as pick_fixture
 from craft_ui.app.errors import AppError as AppError
 from craft_ui.app.errors import CalibrationError as CalibrationError
 from craft_ui.app.errors import PhotoError as PhotoError

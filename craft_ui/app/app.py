@@ -47,7 +47,7 @@ from . import state as st
 from .arm_preview import ArmTrajectory
 from .autosave import AutosaveStore
 from .board_files import open_board_with_autosave, write_board_with_photo
-from .board_view import plate_extent, ray_hit_plane
+from .board_view import pick_fixture, plate_extent, ray_hit_plane
 from .loop import SerialLoop
 from .panel_calibration import CalibrationPanel
 from .panel_control import ControlPanel
@@ -478,39 +478,3 @@ class OperatorApp:
         cam.position = tuple(aim + np.array([0.45, 0.0, 0.55]))
         cam.look_at = tuple(aim)
         cam.up = (0.0, 0.0, 1.0)
-
-
-def pick_fixture(board: Board, ray_origin: Any, ray_direction: Any) -> int | None:
-    """The fixture a click ray hits first (each fixture taken as its bounding cylinder), or
-    None; so a click on a tall fixture seen at an angle selects it."""
-    T = board.placement.T_robot_board
-    R, t = T[:3, :3], T[:3, 3]
-    o = R.T @ (np.asarray(ray_origin, dtype=float) - t)
-    d = R.T @ np.asarray(ray_direction, dtype=float)
-    best: tuple[float, int] | None = None
-    for f in board.fixtures:
-        g = board.fixture_geometry[f.type]
-        r = max(g.radius_m, g.length_m / 2.0)
-        c = board.grid.xy_of_hole(f.hole)
-        # Closest approach of the ray to the fixture's axis, then check the height.
-        oc = o[:2] - c
-        a = float(d[0] ** 2 + d[1] ** 2)
-        if a < 1e-12:
-            continue
-        b = float(oc @ d[:2])
-        disc = b * b - a * (float(oc @ oc) - r * r)
-        if disc < 0:
-            continue
-        for s_hit in ((-b - np.sqrt(disc)) / a, (-b + np.sqrt(disc)) / a):
-            z = o[2] + s_hit * d[2]
-            if s_hit > 0 and 0.0 <= z <= g.height_m:
-                if best is None or s_hit < best[0]:
-                    best = (float(s_hit), f.id)
-                break
-        # The top cap: the ray meets z = h inside the radius.
-        if abs(d[2]) > 1e-12:
-            s_top = (g.height_m - o[2]) / d[2]
-            p = o[:2] + s_top * d[:2]
-            if s_top > 0 and float(np.hypot(*(p - c))) <= r and (best is None or s_top < best[0]):
-                best = (float(s_top), f.id)
-    return None if best is None else best[1]

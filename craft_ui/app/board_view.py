@@ -158,6 +158,44 @@ def ray_hit_plane(
     return p[:2].copy()
 
 
+def pick_fixture(
+    board: Board, ray_origin: npt.ArrayLike, ray_direction: npt.ArrayLike
+) -> int | None:
+    """The fixture a click ray hits first (each fixture taken as its bounding cylinder), or
+    None; so a click on a tall fixture seen at an angle selects it."""
+    T = board.placement.T_robot_board
+    R, t = T[:3, :3], T[:3, 3]
+    o = R.T @ (np.asarray(ray_origin, dtype=float) - t)
+    d = R.T @ np.asarray(ray_direction, dtype=float)
+    best: tuple[float, int] | None = None
+    for f in board.fixtures:
+        g = board.fixture_geometry[f.type]
+        r = max(g.radius_m, g.length_m / 2.0)
+        c = board.grid.xy_of_hole(f.hole)
+        # Closest approach of the ray to the fixture's axis, then check the height.
+        oc = o[:2] - c
+        a = float(d[0] ** 2 + d[1] ** 2)
+        if a < 1e-12:
+            continue
+        b = float(oc @ d[:2])
+        disc = b * b - a * (float(oc @ oc) - r * r)
+        if disc < 0:
+            continue
+        for s_hit in ((-b - np.sqrt(disc)) / a, (-b + np.sqrt(disc)) / a):
+            z = o[2] + s_hit * d[2]
+            if s_hit > 0 and 0.0 <= z <= g.height_m:
+                if best is None or s_hit < best[0]:
+                    best = (float(s_hit), f.id)
+                break
+        # The top cap: the ray meets z = h inside the radius.
+        if abs(d[2]) > 1e-12:
+            s_top = (g.height_m - o[2]) / d[2]
+            p = o[:2] + s_top * d[:2]
+            if s_top > 0 and float(np.hypot(*(p - c))) <= r and (best is None or s_top < best[0]):
+                best = (float(s_top), f.id)
+    return None if best is None else best[1]
+
+
 RAW_PHOTO_WXYZ = (0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0)
 """Orientation of the raw photo's image node: columns along board +y, rows along +x
 (a half turn about the diagonal x = y), so from the default viewpoint in front of the

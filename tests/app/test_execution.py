@@ -359,3 +359,18 @@ def test_the_free_end_replanner_plans_a_final_connector_from_the_cable_the_robot
         assert got is not None and expected is not None and got.steps == expected.steps
     else:
         assert got is None  # a robot that sees no cable runs the plan as previewed
+
+
+def test_only_the_browser_holding_control_may_drive_the_robot(panel: ExecutionPanel) -> None:
+    app = panel.app
+    assert isinstance(app, OperatorApp)
+    app.enqueue(st.TakeControl(client_id=5))
+    app.wait_idle()
+    calls: list[int | None] = []
+    guarded = panel._guarded(calls.append)
+    guarded(viser.GuiEvent(client=None, client_id=6, target=panel.connect_button))
+    app.wait_idle()
+    assert calls == []
+    assert any(n.title == "Not yours to drive" and n.client_id == 6 for n in app.notices)
+    guarded(viser.GuiEvent(client=None, client_id=5, target=panel.connect_button))
+    assert calls == [5]

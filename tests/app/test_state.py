@@ -284,3 +284,10 @@ def test_an_intent_without_a_reducer_is_a_programming_error(
     s, _ = initial_state(board, services)
     with pytest.raises(TypeError, match="unknown intent Unknown"):
         reduce(s, Unknown(), services)
+
+
+def test_one_control_rule_for_every_panel() -> None:
+    assert st.may_drive(None, 3)  # nobody holds control: anyone may act
+    assert st.may_drive(3, 3)
+    assert not st.may_drive(3, 4)
+    assert st.may_drive(3, None)  # Python-side requests are always allowed
