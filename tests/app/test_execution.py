@@ -191,8 +191,10 @@ def test_a_controller_that_is_not_there_is_reported(board: Board, panel: Executi
     assert "cannot reach the controller" in (view.problem or "")
     _redrawn(panel)
     assert "not connected" in panel.status.content
-    panel.app.wait_idle()
-    assert any(n.color == "red" and "cannot reach" in n.body for n in panel.app.notices)
+    app = panel.app
+    assert isinstance(app, OperatorApp)  # the panel holds the app as its narrow ExtensionHost
+    app.wait_idle()
+    assert any(n.color == "red" and "cannot reach" in n.body for n in app.notices)
 
 
 def test_the_escape_hotkey_is_registered_for_stop(panel: ExecutionPanel) -> None:

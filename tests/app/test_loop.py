@@ -46,7 +46,11 @@ def test_a_wait_that_times_out_applies_the_timeout_item() -> None:
 
 def test_wait_idle_times_out_while_a_batch_blocks() -> None:
     release = threading.Event()
-    loop: SerialLoop[int] = SerialLoop("blocked-loop", lambda _b: release.wait(5.0))
+
+    def block(_batch: Sequence[int]) -> None:
+        release.wait(5.0)
+
+    loop: SerialLoop[int] = SerialLoop("blocked-loop", block)
     loop.start()
     loop.put(1)
     with pytest.raises(TimeoutError, match="the blocked loop did not finish its queue in time"):
