@@ -1,8 +1,11 @@
-"""The viser operator GUI: board view, annotation, calibration, route, plan preview.
+"""The viser operator GUI: board view, annotation, calibration, route, plan preview, and
+execution on a robot.
 
-Layers: ``state`` (pure snapshots, intents, the reducer) → ``app`` (the loop that applies
-intents, one ``panel_*`` module per panel) → ``scene`` (drawing only). ``board_view`` and
-``preview`` are pure geometry and image drawing, usable without a server.
+Layers: ``state/`` (pure snapshots, intents, one reducer per domain) → ``app`` (the loop
+that applies intents, ``loop.SerialLoop``; one ``panel_*`` module per panel, each taking a
+narrow ``seams.PanelHost``) → ``scene`` (drawing only). ``execution/`` is an extension: the
+robot session, its supervisor wiring, the live drawing and the Execution tab.
+``board_view`` and ``preview`` are pure geometry and image drawing, usable without a server.
 """
 
 from craft_ui.app.app import OperatorApp as OperatorApp
