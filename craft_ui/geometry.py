@@ -265,18 +265,6 @@ class Grasp(NamedTuple):
         """Direction of the jaws' closing axis, perpendicular to the cable, in (−π, π]."""
         return wrap_pi(self.cable_yaw_rad + math.pi / 2.0)
 
-    # The app's spelling of its own grasp record (``xy_m``, the closing-axis ``yaw_rad``),
-    # until that record is this type.
-    @property
-    def xy_m(self) -> XY:
-        """:attr:`xy_board_m`."""
-        return self.xy_board_m
-
-    @property
-    def yaw_rad(self) -> float:
-        """:attr:`jaw_yaw_rad`."""
-        return self.jaw_yaw_rad
-
     def to_json(self) -> dict[str, object]:
         """``xy_m``, ``yaw_deg`` (the jaws' closing axis, as ``craft-ui trace`` reports it) and
         ``arc_m``."""

@@ -9,7 +9,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from craft_ui.annotate import CableGrasp, trace_cable
+from craft_ui import geometry
+from craft_ui.annotate import trace_cable
 from craft_ui.board import Board, Route
 from craft_ui.planner import Plan, build_plan_for_board
 
@@ -49,10 +50,10 @@ def plan_with_planner(board: Board, route: Route, trace: CableTrace | None) -> P
     return build_plan_for_board(board, route, initial_cable=initial)
 
 
-def _grasp(g: CableGrasp | None) -> Grasp | None:
+def _grasp(g: geometry.Grasp | None) -> Grasp | None:
     if g is None:
         return None
-    return Grasp((float(g.xy_m[0]), float(g.xy_m[1])), float(g.yaw_rad), float(g.arc_m))
+    return Grasp(g.xy_board_m, g.jaw_yaw_rad, g.arc_m or 0.0)
 
 
 def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace:

@@ -152,7 +152,12 @@ def score_image(
             errors.append(math.inf)
             continue
         errors.append(
-            1000.0 * float(np.hypot(got.xy_m[0] - want.xy_m[0], got.xy_m[1] - want.xy_m[1]))
+            1000.0
+            * float(
+                np.hypot(
+                    got.xy_board_m[0] - want.xy_board_m[0], got.xy_board_m[1] - want.xy_board_m[1]
+                )
+            )
         )
 
     select = image_grasp_selector(rendering.image_rgb, cam, board=board)
@@ -174,14 +179,14 @@ def score_image(
         t1 = time.perf_counter()
         g = select(p_l)
         sel_times.append(time.perf_counter() - t1)
-        xy = np.array(g.xy_m)
+        xy = np.array(g.xy_board_m)
         f_err.append(1000.0 * float(_distance_to_polyline(xy[None, :], true_line)[0]))
         # The true tangent where the grasp landed.
         d = np.linalg.norm(resample(true_line, 0.001) - xy, axis=1)
         dense = resample(true_line, 0.001)
         k = int(np.argmin(d))
         tan = unit(dense[min(k + 3, len(dense) - 1)] - dense[max(k - 3, 0)])
-        f_yaw.append(_yaw_error_deg(g.yaw_rad, math.atan2(tan[1], tan[0]) + math.pi / 2.0))
+        f_yaw.append(_yaw_error_deg(g.jaw_yaw_rad, math.atan2(tan[1], tan[0]) + math.pi / 2.0))
 
     if save_dir is not None and (coverage < 0.98 or result.status != "complete"):
         save_dir.mkdir(parents=True, exist_ok=True)

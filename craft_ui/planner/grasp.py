@@ -47,15 +47,3 @@ def segment_grasp_selector(start: npt.ArrayLike, end: npt.ArrayLike) -> GraspSel
         return segment_grasp(p_tilde_l, a, b)
 
     return select
-
-
-# The app's run-time grasp refiner spells the grasp as it was before the one type; these two
-# go with the app's own grasp record.
-def GraspPoint(xy_m: tuple[float, float], yaw_rad: float) -> Grasp:
-    """:meth:`Grasp.across`: a grasp from its point and its jaws' closing-axis yaw."""
-    return Grasp.across(xy_m, yaw_rad)
-
-
-def pose_yaw_of(grasp: Grasp) -> float:
-    """The plan's gripper yaw for a grasp: its ``cable_yaw_rad``."""
-    return grasp.cable_yaw_rad

@@ -13,7 +13,6 @@ import numpy.typing as npt
 from craft_ui.annotate import image_grasp_selector
 from craft_ui.board import Board, Camera
 from craft_ui.planner import free_end_step, replan_free_end
-from craft_ui.planner.grasp import GraspPoint, pose_yaw_of
 from craft_ui.planner.plan import Plan, Pose, Step
 from craft_ui.robot.backend import Backend, SeesSettledCable
 from craft_ui.robot.supervisor import GraspRefiner, Replanner
@@ -41,10 +40,8 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
         select = image_grasp_selector(image, camera, board=board)
         first = steps[0].pose
         g = select(np.array([first.x_m, first.y_m]))
-        yaw = pose_yaw_of(GraspPoint(g.xy_m, g.yaw_rad))
-        return [
-            dataclasses.replace(s, pose=Pose(g.xy_m[0], g.xy_m[1], s.pose.z_m, yaw)) for s in steps
-        ]
+        (x, y), yaw = g.xy_board_m, g.cable_yaw_rad
+        return [dataclasses.replace(s, pose=Pose(x, y, s.pose.z_m, yaw)) for s in steps]
 
     return refine
 
