@@ -15,6 +15,7 @@ fail where CRAFT's primitives matter: U/Y-clips and large wraps.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy.typing as npt
 
@@ -72,8 +73,8 @@ def build_baseline_plan(
     for k in range(1, len(stops)):
         stop = stops[k]
         w.working_on(stop, "baseline")
-        for phase, x, y, yaw in _waypoints(stops, k, params):
-            w.add(w.lead, phase, "slide", x, y, z_b, yaw, v)
+        for q in _waypoints(stops, k, params):
+            w.add(w.lead, q.phase, "slide", q.x_m, q.y_m, z_b, q.yaw_rad, v)
         if k == 1:
             w.working_on(f1, "initial")
             w.release(gf, "GF")
@@ -82,10 +83,17 @@ def build_baseline_plan(
     return w.plan(route, "baseline", diff)
 
 
-def _waypoints(
-    stops: list[Stop], k: int, params: PlannerParams
-) -> list[tuple[str, float, float, float]]:
-    """The leader's (phase, x, y, yaw) around or through route item ``k``."""
+class _Slide(NamedTuple):
+    """One leader waypoint of the baseline, at the slide height (board frame)."""
+
+    phase: str
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+def _waypoints(stops: list[Stop], k: int, params: PlannerParams) -> list[_Slide]:
+    """The leader's waypoints around or through route item ``k``."""
     stop, prev = stops[k], stops[k - 1]
     nxt = stops[k + 1] if k + 1 < len(stops) else None
     P = stop.xy
@@ -101,7 +109,7 @@ def _waypoints(
             ang = start + sweep * q / n if n else start
             # The gripper circles clockwise for '+': its travel direction is ang − s·90°.
             out.append(
-                (
+                _Slide(
                     "wrap",
                     P[0] + rho * math.cos(ang),
                     P[1] + rho * math.sin(ang),
@@ -116,6 +124,6 @@ def _waypoints(
             e = (-e[0], -e[1])
         half = stop.geometry.length_m / 2.0 + params.gamma_m
         a, b = along(P, e, -half), along(P, e, half)
-        return [("slot", a[0], a[1], phi), ("slot", b[0], b[1], phi)]
+        return [_Slide("slot", a[0], a[1], phi), _Slide("slot", b[0], b[1], phi)]
     assert stop.fixture.type is FixtureType.CONNECTOR
-    return [("place", P[0], P[1], heading(e_in))]
+    return [_Slide("place", P[0], P[1], heading(e_in))]

@@ -141,6 +141,16 @@ class _LiftWindow(NamedTuple):
     z_m: float
 
 
+class _FetchPoint(NamedTuple):
+    """Where an arm takes the cable to fetch its free end (board frame)."""
+
+    xy: XY
+    from_end_m: float
+    """How far from the free end along the cable."""
+    tangent: npt.NDArray[np.float64]
+    """The cable's unit direction there, shape (2,)."""
+
+
 SWAP_RETREAT_M = 0.05
 """How far above the travel height a leader that has handed the cable over waits."""
 
@@ -526,7 +536,7 @@ class _Craft:
         if arm is None and views:
             # Either arm can plug it in: the one that can take the cable nearest its end.
             other: Arm = "left" if w.lead == "right" else "right"
-            arm = min((w.lead, other), key=lambda a: self._fetch_point(a, views[0])[1])
+            arm = min((w.lead, other), key=lambda a: self._fetch_point(a, views[0]).from_end_m)
             why = "it reaches the cable nearer its free end"
         arm = arm or w.lead
         if arm != w.lead:
@@ -580,7 +590,7 @@ class _Craft:
 
     def _fetch_point(
         self, arm: Arm | None, cable: npt.NDArray[np.float64], from_end_m: float = END_GRIP_M
-    ) -> tuple[XY, float, npt.NDArray[np.float64]]:
+    ) -> _FetchPoint:
         """The point of ``cable`` nearest its free end, ``from_end_m`` or further from it, in
         comfortable reach (of ``arm``, or of either arm where None): (point, its distance
         from the end along the cable, the cable's direction there); the cable's start where
@@ -599,7 +609,7 @@ class _Craft:
                 back = b
                 break
         pt_a, tan = point_at_arc(cable, length - back, cum_m=cum)
-        return (float(pt_a[0]), float(pt_a[1])), back, tan
+        return _FetchPoint((float(pt_a[0]), float(pt_a[1])), back, tan)
 
     def _fetch_end(
         self, arm: Arm, toward: XY, cable: npt.NDArray[np.float64], by: Arm | None
