@@ -64,6 +64,7 @@ class YumiModel:
         import mujoco as _mujoco
 
         from craft_ui.robot.sim import yumi
+        from craft_ui.robot.yumi.model import HOME_RAD
 
         self._mj: Any = _mujoco  # the bindings' attributes are not visible to the type checker
         mj = self._mj
@@ -83,7 +84,7 @@ class YumiModel:
                 adr.append(int(self.model.jnt_qposadr[jid]))
             self._qadr[arm] = adr
         self.home_rad: dict[str, tuple[float, ...]] = {
-            arm: tuple(yumi.abb_home_rad(arm)) for arm in frag.arms
+            arm: tuple(float(v) for v in HOME_RAD[arm]) for arm in frag.arms
         }
         self.meshes = self._body_meshes()
         self.bodies = tuple(sorted({m.body for m in self.meshes}))

@@ -1,44 +1,58 @@
 """ABB YuMi (IRB 14000) arm kinematics in pure numpy: forward kinematics and damped least-squares IK.
 
-The joint frames are those of the public URDF (OrebroUniversity/yumi, BSD-2-Clause), which
-both the simulator's model and the real backend use. Frames:
+The chain, limits, poses and frames are the one table of :mod:`craft_ui.robot.yumi.model`
+(which documents them); this solver is the one the real backend and the GUI's preview of a
+real run use. Its TCP is the real arm's: the gripper base turned a quarter turn about z
+(:data:`~craft_ui.robot.yumi.model.R_GRIPPER_TCP_FINGERS`), so that, as everywhere, the TCP's
+x axis lies along the cable the jaws hold.
 
-- **robot frame**: the YuMi base frame on the mounting surface (x forward, z up); the URDF's
-  ``yumi_base_link`` sits 0.1 m above it.
-- **TCP**: 0.13 m out along the gripper base's z axis (between the fingertips). With the
-  tool pointing down, the TCP's z axis is the robot's −z, and its y axis is the direction of
-  the cable the jaws cage across (the jaws close along the TCP's x axis). A tool-down pose
-  with yaw ψ therefore has ``R = [[-sin ψ, cos ψ, 0], [cos ψ, sin ψ, 0], [0, 0, -1]]``
-  (columns x, y, z).
-
-Joint vectors are always in ABB's **physical order** (1, 2, 7, 3, 4, 5, 6), radians: the
-7th axis (RAPID's external axis ``eax_a``) sits between joints 2 and 3.
+Joint vectors are always in ABB's **physical order** (1, 2, 7, 3, 4, 5, 6), radians.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
-ArmName = Literal["left", "right"]
+from craft_ui.planner.plan import Arm
+from craft_ui.robot.yumi.model import (
+    ARM_BASE,
+    BASE_LINK_Z_M,
+    CHAIN,
+    FLANGE_TO_GRIPPER,
+    HOME_RAD,
+    JOINT_LOWER_RAD,
+    JOINT_UPPER_RAD,
+    JOINT_VMAX_RAD_S,
+    R_GRIPPER_TCP_FINGERS,
+    READY_RAD,
+    TCP_OFFSET_M,
+    IkResult,
+    Origin,
+    tool_down_rotation,
+    tool_down_target,
+    tool_yaw_rad,
+)
 
-JOINT_NAMES: tuple[str, ...] = ("j1", "j2", "j7", "j3", "j4", "j5", "j6")
-"""The arm joints in physical order."""
-
-Z_BASE_LINK_M = 0.1
-"""Height of the URDF's ``yumi_base_link`` above the robot frame's origin."""
-
-TCP_OFFSET_M = 0.13
-"""TCP distance from the gripper base along its z axis (the fingertips are at 0.136 m)."""
-
-JOINT_LOWER_RAD = np.array([-2.9409, -2.5045, -2.9409, -2.1555, -5.0615, -1.5359, -3.9968])
-JOINT_UPPER_RAD = np.array([2.9409, 0.7592, 2.9409, 1.3963, 5.0615, 2.4086, 3.9968])
-JOINT_VMAX_RAD_S = np.array([3.1416, 3.1416, 3.1416, 3.1416, 6.9813, 6.9813, 6.9813])
-"""Joint limits and maximum joint speeds from the URDF, physical order."""
+__all__ = [
+    "HOME_RAD",
+    "JOINT_LOWER_RAD",
+    "JOINT_UPPER_RAD",
+    "JOINT_VMAX_RAD_S",
+    "READY_RAD",
+    "IkResult",
+    "NumpyToolDownSolver",
+    "fk",
+    "jacobian",
+    "joint_frames",
+    "solve_ik",
+    "solve_ik_once",
+    "tool_down_rotation",
+    "tool_down_target",
+    "tool_yaw_rad",
+]
 
 
 def _rpy(roll: float, pitch: float, yaw: float) -> npt.NDArray[np.float64]:
@@ -64,37 +78,15 @@ def _transform(
     return T
 
 
-_HALF_PI = math.pi / 2
-# Parent → child joint origins in physical order (j2, j7, j3, j4, j5, j6); every axis is local z.
-_CHAIN: tuple[npt.NDArray[np.float64], ...] = (
-    _transform((0.03, 0.0, 0.1), (_HALF_PI, 0.0, 0.0)),
-    _transform((-0.03, 0.17283, 0.0), (-_HALF_PI, 0.0, 0.0)),
-    _transform((-0.04188, 0.0, 0.07873), (_HALF_PI, -_HALF_PI, 0.0)),
-    _transform((0.0405, 0.16461, 0.0), (-_HALF_PI, 0.0, 0.0)),
-    _transform((-0.027, 0.0, 0.10039), (_HALF_PI, 0.0, 0.0)),
-    _transform((0.027, 0.029, 0.0), (-_HALF_PI, 0.0, 0.0)),
-)
-_T_BASE = {
-    "right": _transform((0.05355, -0.07250, 0.41492 + Z_BASE_LINK_M), (-0.9795, -0.5682, -2.3155)),
-    "left": _transform((0.05355, 0.07250, 0.41492 + Z_BASE_LINK_M), (0.9781, -0.5716, 2.3180)),
-}
-_T_FLANGE_TCP = _transform((0.0, 0.0, 0.007), (0.0, 0.0, math.pi)) @ _transform(
-    (0.0, 0.0, TCP_OFFSET_M), (0.0, 0.0, 0.0)
-)
+def _origin(o: Origin, dz: float = 0.0) -> npt.NDArray[np.float64]:
+    return _transform((o.xyz[0], o.xyz[1], o.xyz[2] + dz), o.rpy)
 
-HOME_RAD: dict[ArmName, npt.NDArray[np.float64]] = {
-    # ABB's calibration pose [0, -130, 30, 0, 40, 0, ∓135]° given in j1…j7 order, stored physical.
-    "right": np.radians([0.0, -130.0, -135.0, 30.0, 0.0, 40.0, 0.0]),
-    "left": np.radians([0.0, -130.0, 135.0, 30.0, 0.0, 40.0, 0.0]),
-}
-"""The calibration (home) pose per arm, physical order."""
 
-READY_RAD: dict[ArmName, npt.NDArray[np.float64]] = {
-    # Tool down 0.12 m over the board's middle, elbow out; the left arm mirrors the right
-    # (j1, j7, j4, j6 change sign). The IK's posture bias and its default seed.
-    "right": np.radians([75.0, -61.0, -102.0, 20.0, 45.0, -46.0, -22.0]),
-    "left": np.radians([-75.0, -61.0, 102.0, 20.0, -45.0, -46.0, 22.0]),
-}
+_CHAIN: tuple[npt.NDArray[np.float64], ...] = tuple(_origin(o) for o in CHAIN)
+_T_BASE = {arm: _origin(o, BASE_LINK_Z_M) for arm, o in ARM_BASE.items()}
+_T_GRIPPER_TCP = _transform((0.0, 0.0, TCP_OFFSET_M), (0.0, 0.0, 0.0))
+_T_GRIPPER_TCP[:3, :3] = R_GRIPPER_TCP_FINGERS
+_T_FLANGE_TCP = _origin(FLANGE_TO_GRIPPER) @ _T_GRIPPER_TCP
 
 
 def _rot_z(q: float) -> npt.NDArray[np.float64]:
@@ -104,7 +96,7 @@ def _rot_z(q: float) -> npt.NDArray[np.float64]:
     return T
 
 
-def joint_frames(arm: ArmName, q_rad: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
+def joint_frames(arm: Arm, q_rad: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
     """The 7 joint frames (after each joint's rotation) and the TCP frame, in the robot frame.
 
     Args:
@@ -127,12 +119,12 @@ def joint_frames(arm: ArmName, q_rad: npt.ArrayLike) -> tuple[npt.NDArray[np.flo
     return tuple(frames)
 
 
-def fk(arm: ArmName, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
+def fk(arm: Arm, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """``T_robot_tcp``: the TCP pose (4×4) of one arm for joint angles ``q_rad`` (physical order)."""
     return joint_frames(arm, q_rad)[-1]
 
 
-def jacobian(arm: ArmName, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
+def jacobian(arm: Arm, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """The TCP's geometric Jacobian (6×7): rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in the robot frame."""
     frames = joint_frames(arm, q_rad)
     p_tcp = frames[-1][:3, 3]
@@ -142,17 +134,6 @@ def jacobian(arm: ArmName, q_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
         J[:3, k] = np.cross(z, p_tcp - frames[k][:3, 3])
         J[3:, k] = z
     return J
-
-
-def tool_down_rotation(yaw_rad: float) -> npt.NDArray[np.float64]:
-    """The TCP orientation (3×3, robot frame) pointing down with the cable axis at ``yaw_rad``."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[-s, c, 0.0], [c, s, 0.0], [0.0, 0.0, -1.0]])
-
-
-def tool_yaw_rad(R_robot_tcp: npt.NDArray[np.float64]) -> float:
-    """The yaw of the TCP's cable axis (its y axis) projected on the robot's xy plane."""
-    return math.atan2(float(R_robot_tcp[1, 1]), float(R_robot_tcp[0, 1]))
 
 
 def _rotation_error(
@@ -176,33 +157,14 @@ def _rotation_error(
     return angle / (2.0 * sin_a) * v
 
 
-@dataclasses.dataclass(frozen=True)
-class IKResult:
-    """The outcome of :func:`solve_ik`.
-
-    Attributes:
-        q_rad: joint angles found (physical order), within the joint limits.
-        ok: position and orientation errors are within tolerance.
-        position_error_m: remaining TCP position error, metres.
-        rotation_error_rad: remaining TCP orientation error, radians.
-        iterations: DLS iterations used.
-    """
-
-    q_rad: npt.NDArray[np.float64]
-    ok: bool
-    position_error_m: float
-    rotation_error_rad: float
-    iterations: int
-
-
 def solve_ik(
-    arm: ArmName,
+    arm: Arm,
     T_robot_tcp_target: npt.NDArray[np.float64],
     q_seed_rad: npt.ArrayLike | None = None,
     *,
     restarts: int = 12,
     **options: float,
-) -> IKResult:
+) -> IkResult:
     """:func:`solve_ik_once`, retried from fixed perturbations of the ready pose if it fails.
 
     DLS with clamped joint limits can stall against a limit; deterministic restarts (the
@@ -243,7 +205,7 @@ def solve_ik(
 
 
 def solve_ik_once(
-    arm: ArmName,
+    arm: Arm,
     T_robot_tcp_target: npt.NDArray[np.float64],
     q_seed_rad: npt.ArrayLike | None = None,
     *,
@@ -254,7 +216,7 @@ def solve_ik_once(
     max_step_rad: float = 0.2,
     posture_gain: float = 0.05,
     posture_rad: npt.ArrayLike | None = None,
-) -> IKResult:
+) -> IkResult:
     """Damped least-squares IK for one arm's TCP pose, joint limits by clamping.
 
     The redundant (7th) degree of freedom is resolved by a null-space pull toward
@@ -294,7 +256,7 @@ def solve_ik_once(
         e_r = _rotation_error(R_target, T[:3, :3])
         err_p, err_r = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
         if err_p <= tol_m and err_r <= tol_rad:
-            return IKResult(q, True, err_p, err_r, it - 1)
+            return IkResult(q, True, err_p, err_r, it - 1, "numpy")
         J = np.empty((6, 7))
         p_tcp = T[:3, 3]
         for k in range(7):
@@ -314,12 +276,14 @@ def solve_ik_once(
     T = fk(arm, q)
     err_p = float(np.linalg.norm(p_target - T[:3, 3]))
     err_r = float(np.linalg.norm(_rotation_error(R_target, T[:3, :3])))
-    return IKResult(q, err_p <= tol_m and err_r <= tol_rad, err_p, err_r, it)
+    return IkResult(q, err_p <= tol_m and err_r <= tol_rad, err_p, err_r, it, "numpy")
 
 
-def tool_down_target(xyz_robot_m: npt.ArrayLike, yaw_rad: float) -> npt.NDArray[np.float64]:
-    """``T_robot_tcp`` for a tool-down TCP at ``xyz_robot_m`` with cable-axis yaw ``yaw_rad``."""
-    T = np.eye(4)
-    T[:3, :3] = tool_down_rotation(yaw_rad)
-    T[:3, 3] = np.asarray(xyz_robot_m, dtype=float)[:3]
-    return T
+class NumpyToolDownSolver:
+    """:func:`solve_ik` as a :class:`~craft_ui.robot.yumi.model.ToolDownSolver` (the real
+    backend's IK, for previewing a real run)."""
+
+    def solve_tool_down(
+        self, arm: Arm, xyz_robot_m: npt.ArrayLike, yaw_robot_rad: float, q_seed_rad: npt.ArrayLike
+    ) -> IkResult:
+        return solve_ik(arm, tool_down_target(xyz_robot_m, yaw_robot_rad), q_seed_rad)

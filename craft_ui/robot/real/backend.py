@@ -27,10 +27,12 @@ from craft_ui.robot.backend import (
     RobotState,
     StepResult,
 )
+from craft_ui.robot.profile import MIN_JERK_PEAK_TO_MEAN, min_jerk
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import EgmChannel, angle_error_rad
 from craft_ui.robot.real.errors import ControllerError
 from craft_ui.robot.real.rws import RwsLink
+from craft_ui.robot.yumi.model import JOINT_NUMBERS
 
 log = logging.getLogger(__name__)
 
@@ -405,10 +407,10 @@ class YuMiBackend(ConnectOnEnter):
             length_m / n / step.speed_m_s,
         )
         u_knots = np.concatenate([[0.0], np.cumsum(seg_s)])
-        T_s = 1.875 * max(float(u_knots[-1]), 0.05)
+        T_s = MIN_JERK_PEAK_TO_MEAN * max(float(u_knots[-1]), 0.05)
         ticks = max(1, math.ceil(T_s / cfg.egm_period_s))
         tau = np.arange(1, ticks + 1) / ticks
-        u = (10 * tau**3 - 15 * tau**4 + 6 * tau**5) * u_knots[-1]
+        u = min_jerk(tau) * u_knots[-1]
         return np.stack([np.interp(u, u_knots, Q[:, k]) for k in range(7)], axis=1)
 
     def _straight_path(
@@ -565,7 +567,7 @@ def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
     k = int(np.argmin(np.minimum(to_lower, to_upper)))
     limit = yk.JOINT_LOWER_RAD[k] if to_lower[k] < to_upper[k] else yk.JOINT_UPPER_RAD[k]
     return (
-        f"joint {yk.JOINT_NAMES[k][1:]} at {math.degrees(q[k]):.0f}° "
+        f"joint {JOINT_NUMBERS[k]} at {math.degrees(q[k]):.0f}° "
         f"(limit {math.degrees(limit):.0f}°)"
     )
 

@@ -23,7 +23,9 @@ from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import BackendError
 from craft_ui.robot.sim.backend import SimBackend
-from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, render_overhead
+from craft_ui.robot.sim.config import SimConfig, SimError
+from craft_ui.robot.sim.render import render_overhead
+from craft_ui.robot.sim.scene import SimScene
 
 log = logging.getLogger("craft_ui.sim")
 
@@ -106,7 +108,7 @@ def simulate_route(
     failure: str | None = None
     first_failed: int | None = None
     sc = backend.scene
-    t_start = float(sc.data.time)
+    t_start = sc.time_s
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     executed = 0
@@ -144,7 +146,7 @@ def simulate_route(
                 break
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
-    sim_t = float(sc.data.time) - t_start
+    sim_t = sc.time_s - t_start
     done = 0
     for k, ok in enumerate(routed):
         if not ok or (first_failed is not None and k + 1 >= first_failed):

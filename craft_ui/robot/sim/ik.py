@@ -6,7 +6,9 @@ limits); when mink raises (an infeasible QP near a limit) a damped-least-squares
 the simulation model: the cable's hundreds of DOFs would only slow it down (notes/mujoco.md §3).
 
 Targets are TCP poses in the model's world frame (the board frame in the simulation), the
-tool pointing down and the tunnel axis at a yaw; see :func:`tool_down_rotation`.
+tool pointing down and the tunnel axis (the TCP's x) at a yaw; see
+:func:`~craft_ui.robot.yumi.model.tool_down_rotation`. :class:`MinkToolDownSolver` offers the
+same IK in the robot frame to the GUI's preview of a simulated run.
 """
 
 # pyright: reportAttributeAccessIssue=false
@@ -14,7 +16,6 @@ tool pointing down and the tunnel axis at a yaw; see :func:`tool_down_rotation`.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 
@@ -25,6 +26,14 @@ import numpy.typing as npt
 
 from craft_ui.planner.plan import Arm
 from craft_ui.robot.sim import yumi
+from craft_ui.robot.yumi.model import (
+    HOME_RAD,
+    JOINT_LOWER_RAD,
+    JOINT_UPPER_RAD,
+    JOINT_VMAX_RAD_S,
+    IkResult,
+    tool_down_rotation,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -35,38 +44,10 @@ ROTATION_TOLERANCE_RAD = math.radians(3.0)
 """… and within this angle of the target orientation."""
 
 
-def tool_down_rotation(yaw_rad: float) -> Array:
-    """World rotation of the TCP frame for a tool pointing down (-z) with its x axis (the
-    cage's tunnel, i.e. the cable direction) at ``yaw_rad``."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    # Columns: x = (c, s, 0), y = Rz(yaw)·(0, -1, 0), z = (0, 0, -1)  (Rz(yaw)·Rx(π)).
-    return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
-
-
 def rotation_error_rad(R_a: Array, R_b: Array) -> float:
     """Angle of the rotation taking R_b to R_a."""
     cos = (float(np.trace(R_a.T @ R_b)) - 1.0) / 2.0
     return math.acos(min(max(cos, -1.0), 1.0))
-
-
-@dataclasses.dataclass(frozen=True)
-class IkResult:
-    """The outcome of :meth:`ArmIk.solve`.
-
-    Attributes:
-        q_rad: joint angles (physical order) of the best solution found.
-        ok: the solution meets :data:`POSITION_TOLERANCE_M` and :data:`ROTATION_TOLERANCE_RAD`.
-        position_error_m, rotation_error_rad: remaining error at ``q_rad``.
-        iterations: solver iterations used.
-        solver: ``"mink"`` or ``"dls"`` (the fallback), whichever produced the last step.
-    """
-
-    q_rad: tuple[float, ...]
-    ok: bool
-    position_error_m: float
-    rotation_error_rad: float
-    iterations: int
-    solver: str
 
 
 class ArmIk:
@@ -91,9 +72,9 @@ class ArmIk:
         self._site = mujoco.mj_name2id(
             self.model, mujoco.mjtObj.mjOBJ_SITE, yumi.tcp_site_name(arm)
         )
-        self.lower = np.array([lo for lo, _ in yumi.JOINT_LIMITS_RAD])
-        self.upper = np.array([hi for _, hi in yumi.JOINT_LIMITS_RAD])
-        self.vmax = np.array(yumi.JOINT_VELOCITY_LIMITS_RAD_S)
+        self.lower = JOINT_LOWER_RAD.copy()
+        self.upper = JOINT_UPPER_RAD.copy()
+        self.vmax = JOINT_VMAX_RAD_S.copy()
         self._lock = threading.Lock()
         self._cfg = mink.Configuration(self.model)
         self._frame = mink.FrameTask(
@@ -105,7 +86,7 @@ class ArmIk:
         )
         self._posture = mink.PostureTask(self.model, cost=2e-3)
         self.posture_rad = np.asarray(
-            posture_rad if posture_rad is not None else yumi.abb_home_rad(arm), dtype=float
+            posture_rad if posture_rad is not None else HOME_RAD[arm], dtype=float
         )
         self._posture.set_target(self.posture_rad)
         names = [yumi.joint_name(arm, k) for k in range(7)]
@@ -238,7 +219,7 @@ class ArmIk:
             assert best is not None
             _, q_best, e_p, e_r = best
             ok = e_p <= POSITION_TOLERANCE_M and e_r <= ROTATION_TOLERANCE_RAD
-            return IkResult(tuple(q_best.tolist()), ok, e_p, e_r, used, solver)
+            return IkResult(q_best, ok, e_p, e_r, used, solver)
 
 
 def _rotation_vector(R: Array) -> Array:
@@ -260,3 +241,20 @@ def _rotation_vector(R: Array) -> Array:
 def unit_vec(v: Array) -> Array:
     n = float(np.linalg.norm(v))
     return v / n if n > 0 else v
+
+
+class MinkToolDownSolver:
+    """:meth:`ArmIk.solve` in the robot frame, as a
+    :class:`~craft_ui.robot.yumi.model.ToolDownSolver` (the simulator's IK, for previewing a
+    simulated run). One robot-only model per arm, built on first use."""
+
+    def __init__(self) -> None:
+        self._ik: dict[Arm, ArmIk] = {}
+
+    def solve_tool_down(
+        self, arm: Arm, xyz_robot_m: npt.ArrayLike, yaw_robot_rad: float, q_seed_rad: npt.ArrayLike
+    ) -> IkResult:
+        ik = self._ik.get(arm)
+        if ik is None:
+            ik = self._ik[arm] = ArmIk(arm)
+        return ik.solve(xyz_robot_m, tool_down_rotation(yaw_robot_rad), q_seed_rad, max_iters=200)

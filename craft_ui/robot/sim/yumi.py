@@ -1,17 +1,14 @@
-"""An MJCF model of the ABB YuMi (IRB 14000) built from its public kinematics.
+"""The MJCF of the ABB YuMi (IRB 14000), generated from the one model of
+:mod:`craft_ui.robot.yumi.model`.
 
-The joint frames, axes and limits are those of the OrebroUniversity/yumi URDF (BSD-2-Clause)
-as tabulated in notes/mujoco.md §2.3; no meshes are used: every link is a capsule from its
-origin to the next joint origin, the torso is two boxes, and the grippers are box fingers.
-The arm geometry is visual only (it collides with nothing); the cable is handled by the
-caging gripper bodies of :mod:`craft_ui.robot.sim.gripper`, which follow the arm's TCP.
+No meshes are used: every link is a capsule from its origin to the next joint origin, the
+torso is two boxes, and the grippers are box fingers. The arm geometry is visual only (it
+collides with nothing); the cable is handled by the caging gripper bodies of
+:mod:`craft_ui.robot.sim.gripper`, which follow the arm's TCP.
 
-Frames: the robot frame is ABB's base frame at the robot's foot (x forward, z up); the
-URDF's ``yumi_base_link`` sits 0.1 m above it. Each arm has a TCP site ``tcp_<arm>`` 0.13 m
-out of the gripper flange, its z axis pointing out of the tool and its x axis along the
-tunnel of the caging gripper (the cable direction).
-
-Joint order everywhere is ABB's physical order along the chain: 1, 2, 7, 3, 4, 5, 6.
+Each arm has a TCP site ``tcp_<arm>``: the model's TCP with the caging gripper
+(:data:`~craft_ui.robot.yumi.model.R_GRIPPER_TCP_CAGE`), its z axis out of the tool and its x
+axis along the cage's tunnel (the cable direction).
 """
 
 from __future__ import annotations
@@ -24,71 +21,24 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from craft_ui.planner.plan import Arm
+from craft_ui.robot.yumi.model import (
+    ARM_BASE,
+    BASE_LINK_Z_M,
+    CHAIN,
+    FLANGE_TO_GRIPPER,
+    JOINT_LOWER_RAD,
+    JOINT_NUMBERS,
+    JOINT_UPPER_RAD,
+    TCP_OFFSET_M,
+)
 
 ARM_SUFFIX: dict[Arm, str] = {"right": "r", "left": "l"}
-
-JOINT_NAMES_PHYSICAL: tuple[str, ...] = ("1", "2", "7", "3", "4", "5", "6")
-"""ABB joint numbers in the order they appear along the chain."""
-
-# Joint origin (xyz, rpy) of each joint in its parent link, in physical chain order.
-_CHAIN: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = (
-    ((0.03, 0.0, 0.1), (math.pi / 2, 0.0, 0.0)),  # joint 2
-    ((-0.03, 0.17283, 0.0), (-math.pi / 2, 0.0, 0.0)),  # joint 7
-    ((-0.04188, 0.0, 0.07873), (math.pi / 2, -math.pi / 2, 0.0)),  # joint 3
-    ((0.0405, 0.16461, 0.0), (-math.pi / 2, 0.0, 0.0)),  # joint 4
-    ((-0.027, 0.0, 0.10039), (math.pi / 2, 0.0, 0.0)),  # joint 5
-    ((0.027, 0.029, 0.0), (-math.pi / 2, 0.0, 0.0)),  # joint 6
-)
-
-_ARM_BASE: dict[Arm, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "right": ((0.05355, -0.07250, 0.41492), (-0.9795, -0.5682, -2.3155)),
-    "left": ((0.05355, 0.07250, 0.41492), (0.9781, -0.5716, 2.3180)),
-}
-
-BASE_LINK_Z_M = 0.1
-"""Height of the URDF's ``yumi_base_link`` (and ``yumi_body``) above the robot's foot."""
-
-FLANGE_TO_GRIPPER = ((0.0, 0.0, 0.007), (0.0, 0.0, math.pi))
-TCP_OFFSET_M = 0.13
-"""TCP distance from the gripper base along its z axis (the fingertips are at 0.136 m)."""
-
-JOINT_LIMITS_RAD: tuple[tuple[float, float], ...] = (
-    (-2.9409, 2.9409),  # 1
-    (-2.5045, 0.7592),  # 2
-    (-2.9409, 2.9409),  # 7
-    (-2.1555, 1.3963),  # 3
-    (-5.0615, 5.0615),  # 4
-    (-1.5359, 2.4086),  # 5
-    (-3.9968, 3.9968),  # 6
-)
-"""Lower and upper limit of each joint, physical order."""
-
-JOINT_VELOCITY_LIMITS_RAD_S: tuple[float, ...] = (
-    3.1416,
-    3.1416,
-    3.1416,
-    3.1416,
-    6.9813,
-    6.9813,
-    6.9813,
-)
-"""Velocity limit of each joint, physical order."""
 
 SERVO_KP = 3000.0
 """Position gain of every arm joint's servo, N·m/rad."""
 
 SERVO_KV = 120.0
 """Damping gain of every arm joint's servo, N·m·s/rad."""
-
-_HOME_BY_ABB_NUMBER_DEG = (0.0, -130.0, 30.0, 0.0, 40.0, 0.0)  # joints 1..6; joint 7 = ∓135
-
-
-def abb_home_rad(arm: Arm) -> tuple[float, ...]:
-    """ABB's calibration home pose ([0, -130, 30, 0, 40, 0, ∓135]° for joints 1…7) in physical
-    order."""
-    j1, j2, j3, j4, j5, j6 = _HOME_BY_ABB_NUMBER_DEG
-    j7 = -135.0 if arm == "right" else 135.0
-    return tuple(math.radians(v) for v in (j1, j2, j7, j3, j4, j5, j6))
 
 
 def quat_wxyz_from_rpy(rpy: tuple[float, float, float]) -> npt.NDArray[np.float64]:
@@ -118,7 +68,7 @@ class YumiMjcf:
 
 def joint_name(arm: Arm, k: int) -> str:
     """MJCF name of the k-th joint (physical order, 0-based) of an arm."""
-    return f"yumi_joint_{JOINT_NAMES_PHYSICAL[k]}_{ARM_SUFFIX[arm]}"
+    return f"yumi_joint_{JOINT_NUMBERS[k]}_{ARM_SUFFIX[arm]}"
 
 
 def tcp_site_name(arm: Arm) -> str:
@@ -160,11 +110,10 @@ def yumi_mjcf(
     actuators: list[str] = []
     for arm in arms:
         sfx = ARM_SUFFIX[arm]
-        xyz, rpy = _ARM_BASE[arm]
         depth = 0
         # Next joint origins, so each link's capsule runs from its origin to the next joint.
-        next_origins = [o for o, _ in _CHAIN] + [(0.0, 0.0, FLANGE_TO_GRIPPER[0][2])]
-        body_xyz, body_rpy = xyz, rpy
+        next_origins = [o.xyz for o in CHAIN] + [(0.0, 0.0, FLANGE_TO_GRIPPER.xyz[2])]
+        body_xyz, body_rpy = ARM_BASE[arm].xyz, ARM_BASE[arm].rpy
         for k in range(7):
             name = joint_name(arm, k)
             out.append(
@@ -172,7 +121,7 @@ def yumi_mjcf(
                 f'quat="{_fmt(quat_wxyz_from_rpy(body_rpy))}" gravcomp="1">'
             )
             depth += 1
-            lo, hi = JOINT_LIMITS_RAD[k]
+            lo, hi = float(JOINT_LOWER_RAD[k]), float(JOINT_UPPER_RAD[k])
             out.append(
                 f'<inertial pos="0 0 0" mass="0.5" diaginertia="0.002 0.002 0.002"/>'
                 f'<joint name="{name}" type="hinge" axis="0 0 1" range="{lo} {hi}" '
@@ -190,9 +139,9 @@ def yumi_mjcf(
                 f'ctrlrange="{lo} {hi}" ctrllimited="true"/>'
             )
             if k < 6:
-                body_xyz, body_rpy = _CHAIN[k]
+                body_xyz, body_rpy = CHAIN[k].xyz, CHAIN[k].rpy
         # Gripper base and TCP.
-        gxyz, grpy = FLANGE_TO_GRIPPER
+        gxyz, grpy = FLANGE_TO_GRIPPER.xyz, FLANGE_TO_GRIPPER.rpy
         out.append(
             f'<body name="yumi_gripper_{sfx}" pos="{_fmt(gxyz)}" '
             f'quat="{_fmt(quat_wxyz_from_rpy(grpy))}" gravcomp="1">'

@@ -1,0 +1,54 @@
+"""The overhead camera: the scene rendered straight down, with the homography from the board
+plane to its pixels."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.robot.sim.config import SimError
+from craft_ui.robot.sim.scene import SimScene
+from craft_ui.robot.sim.world import BOARD_MARGIN_M, OVERHEAD_CAMERA_HEIGHT_M
+
+Array = npt.NDArray[np.float64]
+
+
+def render_overhead(
+    sim: Any, width: int = 1280, height: int = 720, *, show_robot: bool = False
+) -> tuple[npt.NDArray[np.uint8], Array]:
+    """Render the scene straight down from above the board centre.
+
+    Args:
+        sim: a :class:`SimScene`, or anything with a ``scene`` attribute holding one (the
+            :class:`~craft_ui.robot.sim.backend.SimBackend`).
+        width, height: image size in pixels (at most 1920 × 1440).
+        show_robot: draw the arms too (by default they are left out, as if the camera saw the
+            board between two arm motions, so the cable is not hidden under them).
+
+    Returns:
+        (rgb, H_pixel_from_board): the image (height × width × 3, uint8) and the 3×3
+        homography mapping board-frame metres (x, y, 1) on the board plane z = 0 to pixels
+        (u, v, 1), origin top-left.
+
+    Raises:
+        SimError: no offscreen OpenGL (set MUJOCO_GL=egl or osmesa before starting).
+    """
+    sc: SimScene = sim if isinstance(sim, SimScene) else sim.scene
+    if not (16 <= width <= 1920 and 16 <= height <= 1440):
+        raise SimError(f"render size {width}×{height} is out of range; at most 1920×1440")
+    nx, ny = sc.board.grid.size_m
+    cx, cy = nx / 2.0, ny / 2.0
+    Z = OVERHEAD_CAMERA_HEIGHT_M
+    half_x = nx / 2.0 + BOARD_MARGIN_M
+    half_y = ny / 2.0 + BOARD_MARGIN_M
+    aspect = width / height
+    half_v = max(half_y, half_x / aspect)  # vertical half-extent on the board plane
+    fovy_rad = 2.0 * math.atan(half_v / Z)
+    rgb = sc.render_overhead_camera(width, height, math.degrees(fovy_rad), show_robot=show_robot)
+    f = (height / 2.0) / math.tan(fovy_rad / 2.0)
+    u0, v0 = width / 2.0, height / 2.0
+    H = np.array([[f / Z, 0.0, u0 - f * cx / Z], [0.0, -f / Z, v0 + f * cy / Z], [0.0, 0.0, 1.0]])
+    return rgb, H
