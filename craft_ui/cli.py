@@ -151,9 +151,20 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from craft_ui.robot.sim.cli import run_sim
+    from craft_ui.robot.sim.cli import SimOptions, run_sim
 
-    return run_sim(args, print_json=_print_json)
+    options = SimOptions(
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=tuple(args.param),
+        seed=args.seed,
+        gripper=args.gripper,
+        video=args.video,
+        overhead=args.overhead,
+        json=args.json,
+    )
+    return run_sim(options, print_json=_print_json)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

@@ -106,9 +106,11 @@ def build_app(
     extensions: tuple[Any, ...] = (),
     autosave_root: Path | None = None,
     verbose: bool = False,
+    backend: str = "none",
 ) -> Any:
     """A running :class:`~craft_ui.app.app.OperatorApp` for a board (its autosave restored),
-    on a new viser server. The caller stops it (``app.close(); app.server.stop()``)."""
+    on a new viser server, its arm preview solved by the IK of ``backend`` (``sim``, ``real``
+    or ``none``). The caller stops it (``app.close(); app.server.stop()``)."""
     import viser
 
     from . import state as st
@@ -119,7 +121,7 @@ def build_app(
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
     opened = open_board_with_autosave(path, store)
-    services = default_services()
+    services = default_services(backend)
     state, effects = st.initial_state(
         opened.board,
         services,
@@ -162,7 +164,13 @@ def run_serve(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise AppError(f"--port {args.port}: give a port number from 0 to 65535")
     ext = _execution_extension(args)
-    app = build_app(args.board, host=args.host, port=args.port, extensions=(ext,) if ext else ())
+    app = build_app(
+        args.board,
+        host=args.host,
+        port=args.port,
+        extensions=(ext,) if ext else (),
+        backend=args.backend,
+    )
     port = app.server.get_port()
     shown = "127.0.0.1" if args.host in _OPEN_HOSTS else args.host
     if port != args.port:

@@ -94,13 +94,14 @@ def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> Ca
     )
 
 
-def default_services() -> Services:
-    """Planner, photo reader, (where installed) the tracer, and the arms' IK."""
-    from .arm_preview import arm_poses
+def default_services(backend: str = "none") -> Services:
+    """Planner, photo reader, (where installed) the tracer, and the arms' IK (that of
+    ``backend``, the one that will run the plan)."""
+    from .arm_preview import preview_arms
 
     return Services(
         plan=plan_with_planner,
         load_photo=load_photo,
         trace=trace_with_perception if perception_tracer() is not None else None,
-        arms=arm_poses,
+        arms=preview_arms(backend),
     )

@@ -133,7 +133,7 @@ def _board_of(name: str) -> Board:
 
 
 def _run_one(task: tuple[str, int, float, int, str, str]) -> BenchRun:
-    from craft_ui.robot.sim.cli import simulate_route
+    from craft_ui.robot.sim.harness import simulate_route
 
     name, tier, score, seed, planner, gripper = task
     board = _board_of(name)

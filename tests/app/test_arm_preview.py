@@ -42,3 +42,20 @@ def test_target_out_of_reach_is_flagged(board: Board) -> None:
     far = ("right", (2.0, -3.0, 0.05))
     tr = arm_trajectory(board, _plan(board, [far]))
     assert tr.unreached == (0,) and tr.poses[0].position_error_m > 0.5
+
+
+def test_the_preview_solves_with_the_ik_of_the_backend_that_will_run(board: Board) -> None:
+    pytest.importorskip("mujoco")
+    from craft_ui.app.arm_preview import preview_solver
+    from craft_ui.robot.sim.ik import MinkToolDownSolver
+
+    assert isinstance(preview_solver("sim"), MinkToolDownSolver)
+    assert isinstance(preview_solver("real"), yk.NumpyToolDownSolver)
+    assert isinstance(preview_solver("none"), yk.NumpyToolDownSolver)
+    targets = [("right", (0.12, 0.10, 0.05)), ("left", (0.20, 0.40, 0.05))]
+    tr = arm_trajectory(board, _plan(board, targets), "sim")
+    assert tr.unreached == ()
+    for pose, (arm, xyz) in zip(tr.poses, targets, strict=True):
+        q = pose.q_right_rad if arm == "right" else pose.q_left_rad
+        T = yk.fk(arm, q)  # the same chain: the TCP lands on the target either way
+        assert np.linalg.norm(T[:3, 3] - board.placement.robot_from_board(xyz)) <= REACH_TOL_M

@@ -14,7 +14,16 @@ import pytest
 from craft_ui.board import Board, load_board
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import Backend, BackendError, GripperState, RobotState, StepResult
+from craft_ui.robot.backend import (
+    Backend,
+    BackendError,
+    Describes,
+    GripperState,
+    Preflights,
+    RobotState,
+    SeesSettledCable,
+    StepResult,
+)
 
 # A reachable target for the right arm over the default board, board frame.
 TARGET_M = (0.20, 0.10, 0.10)
@@ -47,6 +56,28 @@ FACTORIES: dict[str, Callable[[Board], Iterator[Backend]]] = {
     "sim": _sim_factory,
     "real": _real_factory,
 }
+
+
+OPTIONAL_FEATURES: dict[str, set[type]] = {
+    # The simulator sees its cable settle (perfect perception); the real backend plans every
+    # joint path before anything moves and names the controller it is connected to.
+    "sim": {SeesSettledCable},
+    "real": {Preflights, Describes},
+}
+
+
+@pytest.mark.parametrize("kind", sorted(FACTORIES))
+def test_a_backend_offers_exactly_its_optional_features(kind: str, board: Board) -> None:
+    gen = FACTORIES[kind](board)
+    b = next(gen)
+    try:
+        assert isinstance(b, Backend)
+        for feature in (SeesSettledCable, Preflights, Describes):
+            assert isinstance(b, feature) == (feature in OPTIONAL_FEATURES[kind]), feature
+    finally:
+        b.close()
+        with contextlib.suppress(StopIteration):
+            next(gen)
 
 
 @pytest.fixture(params=sorted(FACTORIES))

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from craft_ui.planner.plan import Arm
 from craft_ui.robot import yumi_kinematics as yk
+from craft_ui.robot.yumi import model as yumi_model
 
 
 def test_home_tcp_matches_the_urdf_model() -> None:
@@ -26,7 +28,7 @@ def test_the_left_arm_mirrors_the_right() -> None:
 
 
 @pytest.mark.parametrize("arm", ["left", "right"])
-def test_jacobian_matches_finite_differences(arm: yk.ArmName) -> None:
+def test_jacobian_matches_finite_differences(arm: Arm) -> None:
     q = yk.READY_RAD[arm] + 0.1
     J = yk.jacobian(arm, q)
     eps = 1e-6
@@ -42,7 +44,7 @@ def test_jacobian_matches_finite_differences(arm: yk.ArmName) -> None:
 
 
 @pytest.mark.parametrize("arm", ["left", "right"])
-def test_ik_reaches_tool_down_targets_over_the_board(arm: yk.ArmName) -> None:
+def test_ik_reaches_tool_down_targets_over_the_board(arm: Arm) -> None:
     sign = 1 if arm == "left" else -1
     for x in (0.25, 0.4):
         for y in (0.05, 0.2):
@@ -71,8 +73,10 @@ def test_fk_rejects_a_wrong_joint_count() -> None:
 
 
 @pytest.mark.parametrize("arm", ["left", "right"])
-def test_fk_matches_the_simulators_model(arm: yk.ArmName) -> None:
-    """The real backend and the simulator must agree on every TCP pose (position and axes)."""
+def test_fk_matches_the_simulators_model(arm: Arm) -> None:
+    """The real backend and the simulator agree on every TCP position and on the gripper
+    base's axes; their TCPs turn from it as their grippers hold the cable (the YuMi's
+    fingers a quarter turn from the caging gripper's tunnel)."""
     mujoco = pytest.importorskip("mujoco")
     from craft_ui.robot.sim import yumi
 
@@ -90,4 +94,42 @@ def test_fk_matches_the_simulators_model(arm: yk.ArmName) -> None:
         mujoco.mj_kinematics(model, data)
         T = yk.fk(arm, q)
         np.testing.assert_allclose(data.site_xpos[site], T[:3, 3], atol=1e-6)
-        np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), T[:3, :3], atol=1e-6)
+        R_cage = data.site_xmat[site].reshape(3, 3)
+        R_gripper = R_cage @ yumi_model.R_GRIPPER_TCP_CAGE.T
+        np.testing.assert_allclose(
+            R_gripper @ yumi_model.R_GRIPPER_TCP_FINGERS, T[:3, :3], atol=1e-6
+        )
+
+
+@pytest.mark.parametrize("yaw", [-2.5, -0.3, 0.0, 0.7, 3.0])
+def test_tool_down_rotation_puts_the_cable_on_the_tcp_x_axis(yaw: float) -> None:
+    R = yumi_model.tool_down_rotation(yaw)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(R[:, 0], [np.cos(yaw), np.sin(yaw), 0.0], atol=1e-12)
+    np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0])
+    assert yumi_model.tool_yaw_rad(R) == pytest.approx(yaw)
+
+
+def test_both_solvers_put_the_cable_axis_at_the_asked_yaw() -> None:
+    """The numpy IK and the simulator's mink IK answer the same tool-down target with TCPs
+    whose x axis (the cable) points the same way, the real wrist a quarter turn from the
+    simulated one."""
+    pytest.importorskip("mujoco")
+    from craft_ui.robot.sim.ik import MinkToolDownSolver
+
+    xyz, yaw = (0.35, -0.15, 0.05), 0.4
+    seed = yumi_model.READY_RAD["right"]
+    q = {}
+    for name, solver in (("numpy", yk.NumpyToolDownSolver()), ("mink", MinkToolDownSolver())):
+        assert isinstance(solver, yumi_model.ToolDownSolver)
+        r = solver.solve_tool_down("right", xyz, yaw, seed)
+        assert r.ok, (name, r)
+        q[name] = r.q_rad
+    T = yk.fk("right", q["numpy"])
+    assert yk.tool_yaw_rad(T[:3, :3]) == pytest.approx(yaw, abs=3e-3)
+    np.testing.assert_allclose(T[:3, 3], xyz, atol=2e-3)
+    # The mink solution's gripper base, seen by the numpy FK, is turned a quarter turn.
+    T_mink = yk.fk("right", q["mink"])
+    R_cage = T_mink[:3, :3] @ yumi_model.R_GRIPPER_TCP_FINGERS.T
+    assert yumi_model.tool_yaw_rad(R_cage) == pytest.approx(yaw, abs=0.06)

@@ -567,8 +567,7 @@ def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
     k = int(np.argmin(np.minimum(to_lower, to_upper)))
     limit = yk.JOINT_LOWER_RAD[k] if to_lower[k] < to_upper[k] else yk.JOINT_UPPER_RAD[k]
     return (
-        f"joint {JOINT_NUMBERS[k]} at {math.degrees(q[k]):.0f}° "
-        f"(limit {math.degrees(limit):.0f}°)"
+        f"joint {JOINT_NUMBERS[k]} at {math.degrees(q[k]):.0f}° (limit {math.degrees(limit):.0f}°)"
     )
 
 

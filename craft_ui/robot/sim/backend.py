@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board
-from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Role, Step
+from craft_ui.planner.plan import ACTIONS, ARMS, Arm, Pose, Step
 from craft_ui.robot.backend import (
     ArmState,
     BackendError,
@@ -55,7 +55,7 @@ from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim.checks import RoutedCheck, check_item
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.failures import StepFailed, Stopped
-from craft_ui.robot.sim.grasp import end_grasp_point, grasp_point
+from craft_ui.robot.sim.grasp import approach
 from craft_ui.robot.sim.motion import LINE_DEVIATION_M, ArmMotion
 from craft_ui.robot.sim.scene import SimScene, build_scene
 from craft_ui.robot.sim.yaw import held_yaw_goal
@@ -71,9 +71,6 @@ LOW_APPROACH_M = 0.01
 
 JAW_TIME_S = 0.3
 """Time given to the jaw to close or open."""
-
-DESCENT_SPEED_M_S = 0.05
-"""Speed of the last vertical approach of a board-level grasp."""
 
 SETTLE_SPEED_M_S = 0.01
 """The cable counts as at rest when no vertex moves faster than this."""
@@ -255,9 +252,7 @@ class SimBackend(ConnectOnEnter):
             if step.completes_item:
                 self.last_check = self.check(step.fixture, step.sign)
                 routed = self.last_check.routed
-            return StepResult(
-                step.index, True, duration_s=sc.time_s - t_start, routed=routed
-            )
+            return StepResult(step.index, True, duration_s=sc.time_s - t_start, routed=routed)
         except Stopped:
             return StepResult(
                 step.index,
@@ -275,9 +270,7 @@ class SimBackend(ConnectOnEnter):
                 routed=False if step.completes_item else None,
             )
         except SimError as err:
-            return StepResult(
-                step.index, False, failure=str(err), duration_s=sc.time_s - t_start
-            )
+            return StepResult(step.index, False, failure=str(err), duration_s=sc.time_s - t_start)
         finally:
             self._moving = False
 
@@ -321,7 +314,7 @@ class SimBackend(ConnectOnEnter):
             if not held and target[2] <= LOW_APPROACH_M:
                 # An open gripper only goes down to the board to take the cable: it comes down
                 # over the cable as for a grasp, not onto it beside the pose.
-                self._approach(sc, arm, step)
+                approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
             else:
                 # Where the plan prescribes the yaw (a U/Y-clip's slot axis φ, eq. 6) a held
                 # tunnel turns toward it rather than with the cable.
@@ -380,68 +373,16 @@ class SimBackend(ConnectOnEnter):
 
         The open cage is an inverted U (the jaw is out), so it captures the cable by coming
         down over it: it is centred above the nearest cable point within
-        :data:`SNAP_RADIUS_M` of the pose, aligned with the cable there, lowered until the
+        :data:`~craft_ui.robot.sim.grasp.SNAP_RADIUS_M` of the pose, aligned with the cable there, lowered until the
         tunnel is centred on the cable (on the board: until the jaw is just under the board
         surface), and the jaw slides in under the cable."""
-        self._approach(sc, arm, step)
+        approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
         self._set_jaw(sc, arm, open_=False)
         self._run_for(sc, JAW_TIME_S)
 
-    def _approach(self, sc: SimScene, arm: Arm, step: Step) -> None:
-        """Bring an open cage down over the cable near the step's pose (see
-        :meth:`_approach_and_close`)."""
-        self._set_jaw(sc, arm, open_=True)
-        capture = sc.cage.capture_height_m
-
-        def look(near: Array, yaw: float) -> tuple[Array, float]:
-            if step.from_end_m is not None:
-                with sc.lock:
-                    cable = sc.cable_xyz()
-                return end_grasp_point(
-                    cable, np.array(step.pose.xyz), step.from_end_m, capture_m=capture
-                )
-            return self._grasp_point(sc, arm, near, yaw, step.role)
-
-        target, yaw = look(np.array(step.pose.xyz), step.pose.yaw_rad)
-        if float(np.linalg.norm(self.motion.cmd_pos[arm] - target)) < 0.004:
-            return  # already down over the cable (the previous step came down to it)
-        above = np.array([target[0], target[1], target[2] + 0.03])
-        self._move(arm, above, yaw, step.speed_m_s, follow=False)
-        # The cable may have moved while the gripper came: look again before going down.
-        target, yaw = look(target, yaw)
-        above = np.array([target[0], target[1], target[2] + 0.03])
-        self._move(arm, above, yaw, DESCENT_SPEED_M_S, follow=False, allow_flip=False)
-        speed = min(step.speed_m_s, DESCENT_SPEED_M_S)
-        self._move(arm, target, yaw, speed, follow=False, allow_flip=False)
-        # A lifted stretch may have fallen meanwhile (it was let go, or slid off a fixture):
-        # follow it down, over it first at this height (the cage is above the cable).
-        for _ in range(2):
-            lower, yaw_l = look(target, yaw)
-            if float(target[2] - lower[2]) < 0.004:
-                break
-            over = np.array([lower[0], lower[1], target[2]])
-            target, yaw = lower, yaw_l
-            self._move(arm, over, yaw, speed, follow=False, allow_flip=False)
-            self._move(arm, target, yaw, speed, follow=False, allow_flip=False)
-
-    def _grasp_point(
-        self, sc: SimScene, arm: Arm, target: Array, yaw: float, role: Role
-    ) -> tuple[Array, float]:
-        """:func:`~craft_ui.robot.sim.grasp.grasp_point` on the cable as it lies, the other
-        gripper's hold taken into account."""
-        with sc.lock:
-            cable = sc.cable_xyz()
-            other: Arm = "left" if arm == "right" else "right"
-            held_at = sc.cage_pose(other)[0] if self._grip[other] is not GripperState.OPEN else None
-        return grasp_point(
-            cable,
-            target,
-            yaw,
-            role,
-            held_at=held_at,
-            capture_m=sc.cage.capture_height_m,
-            cable_radius_m=self.board.cable.radius_m,
-        )
+    def _other_holds(self, arm: Arm) -> bool:
+        other: Arm = "left" if arm == "right" else "right"
+        return self._grip[other] is not GripperState.OPEN
 
     def _move(
         self,

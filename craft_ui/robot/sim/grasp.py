@@ -5,6 +5,7 @@ A board-level grasp is centred over the nearest cable point within :data:`SNAP_R
 the pose and aligned with the cable there; a grasp ``from_end_m`` takes the cable that far
 from its free end, wherever that point lies within :data:`END_SEARCH_M` of the pose (what a
 camera tracing the cable finds), its tunnel turned so that the end sticks out ahead.
+:func:`approach` brings the open cage down there, looking again as it comes.
 """
 
 from __future__ import annotations
@@ -15,13 +16,18 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.geometry import arc_lengths, point_at_arc, true_runs
-from craft_ui.planner.plan import Role
+from craft_ui.planner.plan import Arm, Role, Step
 from craft_ui.robot.sim.failures import StepFailed
+from craft_ui.robot.sim.motion import ArmMotion
+from craft_ui.robot.sim.scene import SimScene
 
 Array = npt.NDArray[np.float64]
 
 SNAP_RADIUS_M = 0.03
 """A board-level grasp is centred on the nearest cable point within this distance."""
+
+DESCENT_SPEED_M_S = 0.05
+"""Speed of the last vertical approach of a board-level grasp."""
 
 END_SEARCH_M = 0.5
 """A grasp ``from_end_m`` looks for that point of the cable this far around its pose (what an
@@ -36,7 +42,7 @@ def cage_height(cable_z: float, capture: float) -> float:
     return capture if z - capture < 0.003 else z
 
 
-def _stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -> int:
+def stretch_nearest_along(d: Array, s: Array, s_held: float, *, before: bool) -> int:
     """The vertex nearest the goal on the stretch of cable (a run of consecutive vertices
     within :data:`SNAP_RADIUS_M` of it) whose arc length is nearest ``s_held``, among the
     stretches before ``s_held`` (``before``) or after it; the nearest vertex if there is no
@@ -85,7 +91,7 @@ def grasp_point(
     k = int(np.argmin(d))
     if held_at is not None and d[k] <= SNAP_RADIUS_M:
         s_held = float(s[int(np.argmin(np.linalg.norm(cable - held_at, axis=1)))])
-        k = _stretch_nearest_along(d, s, s_held, before=role == "follow")
+        k = stretch_nearest_along(d, s, s_held, before=role == "follow")
     if d[k] <= SNAP_RADIUS_M:
         a, _ = point_at_arc(cable, float(s[k]) - 0.02)
         b, _ = point_at_arc(cable, float(s[k]) + 0.02)
@@ -125,3 +131,61 @@ def end_grasp_point(
     yaw = math.atan2(float(ahead[1]), float(ahead[0]))
     z = cage_height(float(pt[2]), capture_m)
     return np.array([pt[0], pt[1], z]), yaw
+
+
+def approach(sc: SimScene, motion: ArmMotion, arm: Arm, step: Step, *, other_holds: bool) -> None:
+    """Bring an open cage down over the cable near the step's pose.
+
+    The open cage is an inverted U (the jaw is out), so it captures the cable by coming down
+    over it: it is centred above the grasp point (:func:`grasp_point`, or
+    :func:`end_grasp_point` for a step ``from_end_m``), aligned with the cable there, and
+    lowered until the tunnel is centred on the cable (on the board: until the jaw is just
+    under the board surface). ``other_holds``: the other gripper holds the cable.
+    """
+    with sc.lock:
+        sc.set_jaw(arm, open_=True)
+    capture = sc.cage.capture_height_m
+    other: Arm = "left" if arm == "right" else "right"
+
+    def look(near: Array, yaw: float) -> tuple[Array, float]:
+        with sc.lock:
+            cable = sc.cable_xyz()
+            held_at = sc.cage_pose(other)[0] if other_holds else None
+        if step.from_end_m is not None:
+            return end_grasp_point(
+                cable, np.array(step.pose.xyz), step.from_end_m, capture_m=capture
+            )
+        return grasp_point(
+            cable,
+            near,
+            yaw,
+            step.role,
+            held_at=held_at,
+            capture_m=capture,
+            cable_radius_m=sc.board.cable.radius_m,
+        )
+
+    def move(target: Array, yaw: float, speed: float, *, allow_flip: bool = False) -> None:
+        motion.move(arm, target, yaw, speed, follow=False, allow_flip=allow_flip)
+
+    target, yaw = look(np.array(step.pose.xyz), step.pose.yaw_rad)
+    if float(np.linalg.norm(motion.cmd_pos[arm] - target)) < 0.004:
+        return  # already down over the cable (the previous step came down to it)
+    above = np.array([target[0], target[1], target[2] + 0.03])
+    move(above, yaw, step.speed_m_s, allow_flip=True)
+    # The cable may have moved while the gripper came: look again before going down.
+    target, yaw = look(target, yaw)
+    above = np.array([target[0], target[1], target[2] + 0.03])
+    move(above, yaw, DESCENT_SPEED_M_S)
+    speed = min(step.speed_m_s, DESCENT_SPEED_M_S)
+    move(target, yaw, speed)
+    # A lifted stretch may have fallen meanwhile (it was let go, or slid off a fixture):
+    # follow it down, over it first at this height (the cage is above the cable).
+    for _ in range(2):
+        lower, yaw_l = look(target, yaw)
+        if float(target[2] - lower[2]) < 0.004:
+            break
+        over = np.array([lower[0], lower[1], target[2]])
+        target, yaw = lower, yaw_l
+        move(over, yaw, speed)
+        move(target, yaw, speed)

@@ -86,9 +86,7 @@ class ArmMotion:
             cable = self.sc.cable_xyz()
         return follow_yaw(cable, p, current)
 
-    def _reachable_yaw(
-        self, arm: Arm, target: Array, yaws: list[float]
-    ) -> tuple[float, Array]:
+    def _reachable_yaw(self, arm: Arm, target: Array, yaws: list[float]) -> tuple[float, Array]:
         """The first candidate tunnel yaw whose IK solution keeps every joint at least
         :data:`JOINT_MARGIN` of its range from its limits (else the one with the most margin),
         and that solution; StepFailed when none is reachable. Candidates come nearest first,
@@ -154,7 +152,7 @@ class ArmMotion:
             yaw1, q_goal = self._reachable_yaw(arm, target, candidates)
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
-        if not follow and self._joint_path_stays_high(arm, q_goal, p0, target):
+        if not follow and self.joint_path_stays_high(arm, q_goal, p0, target):
             self._move_joints(arm, q_goal, target, yaw1, speed)
             return
         ik = self.sc.ik[arm]
@@ -253,9 +251,7 @@ class ArmMotion:
             and float(np.linalg.norm(target[:2] - p0[:2])) < LINE_DEVIATION_M
         )
 
-    def _joint_path_stays_high(
-        self, arm: Arm, q_goal: Array, p0: Array, target: Array
-    ) -> bool:
+    def joint_path_stays_high(self, arm: Arm, q_goal: Array, p0: Array, target: Array) -> bool:
         """Whether the joint-space path to ``q_goal`` keeps the TCP no lower than the lower end
         of the move, and close to the straight line wherever it is among the cable (below
         :data:`CABLE_CLEARANCE_M`): an open cage sweeping low would drag the cable along."""

@@ -351,9 +351,7 @@ def build_scene(
     _lay_cable(sc, lay)
     for arm in ARMS:
         p_board = board.placement.board_from_robot(READY_TCP_ROBOT_M[arm])
-        res = iks[arm].solve(
-            p_board, tool_down_rotation(0.0), HOME_RAD[arm], max_iters=400
-        )
+        res = iks[arm].solve(p_board, tool_down_rotation(0.0), HOME_RAD[arm], max_iters=400)
         if not res.ok:
             raise SimError(
                 f"the {arm} arm cannot reach its parking pose; check the board placement"

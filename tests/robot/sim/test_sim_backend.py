@@ -14,10 +14,12 @@ from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, 
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
-from craft_ui.robot.sim import SimBackend, SimScene, build_scene, render_overhead, yumi
+from craft_ui.robot.sim import SimBackend, SimScene, build_scene, render_overhead
 from craft_ui.robot.sim import backend as sim_backend
-from craft_ui.robot.sim.backend import _stretch_nearest_along
-from craft_ui.robot.sim.ik import ArmIk, tool_down_rotation
+from craft_ui.robot.sim.grasp import stretch_nearest_along
+from craft_ui.robot.sim.ik import ArmIk
+from craft_ui.robot.sim.yaw import within_of
+from craft_ui.robot.yumi.model import HOME_RAD, JOINT_LOWER_RAD, JOINT_UPPER_RAD, tool_down_rotation
 
 
 def _board() -> Board:
@@ -35,7 +37,7 @@ def _board() -> Board:
 
 def test_yumi_forward_kinematics_matches_the_urdf_home_tcp() -> None:
     ik = ArmIk("right")
-    p, _ = ik.fk(yumi.abb_home_rad("right"))
+    p, _ = ik.fk(HOME_RAD["right"])
     # notes/mujoco.md §2.2: home TCP of the right arm from the URDF (mesh model and ikpy).
     np.testing.assert_allclose(p, (0.1029, -0.1527, 0.2394), atol=5e-4)
 
@@ -43,7 +45,7 @@ def test_yumi_forward_kinematics_matches_the_urdf_home_tcp() -> None:
 def test_ik_reaches_a_board_target_within_limits() -> None:
     ik = ArmIk("right")
     target = np.array([0.35, -0.15, 0.03])
-    res = ik.solve(target, tool_down_rotation(0.4), yumi.abb_home_rad("right"))
+    res = ik.solve(target, tool_down_rotation(0.4), HOME_RAD["right"])
     assert res.ok, res
     q = np.asarray(res.q_rad)
     assert np.all(q >= ik.lower - 1e-9) and np.all(q <= ik.upper + 1e-9)
@@ -55,7 +57,7 @@ def test_dls_fallback_reaches_the_same_target() -> None:
     ik = ArmIk("right")
     target = np.array([0.35, -0.15, 0.03])
     R = tool_down_rotation(0.4)
-    res = ik.solve(target, R, yumi.abb_home_rad("right"), solver="dls", max_iters=400)
+    res = ik.solve(target, R, HOME_RAD["right"], solver="dls", max_iters=400)
     assert res.ok and res.solver == "dls", res
     q = np.asarray(res.q_rad)
     assert np.all(q >= ik.lower - 1e-9) and np.all(q <= ik.upper + 1e-9)
@@ -63,14 +65,14 @@ def test_dls_fallback_reaches_the_same_target() -> None:
 
 def test_ik_reports_an_unreachable_target() -> None:
     ik = ArmIk("right")
-    res = ik.solve((0.9, -0.2, 0.02), tool_down_rotation(0.0), yumi.abb_home_rad("right"))
+    res = ik.solve((0.9, -0.2, 0.02), tool_down_rotation(0.0), HOME_RAD["right"])
     assert not res.ok
     assert res.position_error_m > 0.1
 
 
 def test_ik_step_respects_velocity_limits() -> None:
     ik = ArmIk("right")
-    q0 = np.asarray(yumi.abb_home_rad("right"))
+    q0 = np.asarray(HOME_RAD["right"])
     dt = 0.01
     q1 = ik.step(q0, np.array([0.4, -0.2, 0.02]), tool_down_rotation(0.0), dt)
     assert np.all(np.abs(q1 - q0) <= ik.vmax * dt * 1.001)
@@ -313,13 +315,11 @@ def test_a_held_tunnel_follows_the_cable_no_further_than_60_degrees_from_the_pla
 
 def test_within_of_limits_the_turn_from_a_reference_modulo_pi() -> None:
     lim = math.radians(60.0)
-    assert sim_backend.within_of(0.3, 0.0, lim) == pytest.approx(0.3)
-    assert sim_backend.within_of(math.radians(80.0), 0.0, lim) == pytest.approx(lim)
+    assert within_of(0.3, 0.0, lim) == pytest.approx(0.3)
+    assert within_of(math.radians(80.0), 0.0, lim) == pytest.approx(lim)
     # 170° is 10° from the reference's other end, 180°.
-    assert sim_backend.within_of(math.radians(170.0), 0.0, lim) == pytest.approx(
-        math.radians(170.0)
-    )
-    assert sim_backend.within_of(math.radians(-100.0), math.radians(10.0), lim) == pytest.approx(
+    assert within_of(math.radians(170.0), 0.0, lim) == pytest.approx(math.radians(170.0))
+    assert within_of(math.radians(-100.0), math.radians(10.0), lim) == pytest.approx(
         math.radians(-110.0)
     )
 
@@ -334,13 +334,13 @@ def test_a_grasp_takes_the_stretch_next_to_the_held_point_along_the_cable() -> N
     d = np.linalg.norm(cable - np.array([0.30, 0.006, 0.0]), axis=1)
     assert s[int(np.argmin(d))] > 0.6  # the nearest point is on the returning stretch
     # A follower grasps between F0 and a leader held at arc 0.35 m: the outgoing stretch.
-    k = _stretch_nearest_along(d, s, 0.35, before=True)
+    k = stretch_nearest_along(d, s, 0.35, before=True)
     assert abs(cable[k, 0] - 0.30) < 0.006 and cable[k, 1] == 0.0
     # A leader grasps past a follower held at arc 0.60 m: the returning stretch.
-    k = _stretch_nearest_along(d, s, 0.60, before=False)
+    k = stretch_nearest_along(d, s, 0.60, before=False)
     assert abs(cable[k, 0] - 0.30) < 0.006 and cable[k, 1] == 0.01
     # Nothing on the asked side: the nearest point.
-    assert _stretch_nearest_along(d, s, 0.05, before=True) == int(np.argmin(d))
+    assert stretch_nearest_along(d, s, 0.05, before=True) == int(np.argmin(d))
 
 
 @pytest.mark.slow
@@ -427,7 +427,7 @@ def test_a_held_end_turned_on_and_on_unwinds_the_wrist_the_other_way_round() -> 
         lift = Pose(tcp.xyz[0], tcp.xyz[1], 0.05, tcp.yaw_rad)
         assert b.execute(Step(1, "right", "lead", "unimanual", 1, 1, "end", "move", lift, 0.1, holds_yaw=True)).ok  # fmt: skip
         goal, turns = tcp.yaw_rad, []
-        lower, upper = yumi.JOINT_LIMITS_RAD[-1]
+        lower, upper = JOINT_LOWER_RAD[-1], JOINT_UPPER_RAD[-1]
         # Each step asks the end to point 150° further round; the wrist's last joint, which
         # turns the tunnel, has 458° in all, so turning on the short way runs out by the
         # third step, and the wrist must go back round the other way instead.
@@ -569,10 +569,10 @@ def test_a_pinched_cable_folded_at_the_jaws_is_still_held() -> None:
         sc.forward()
         local = (b.cable_xyz()[pinned - 1 : pinned + 2] - c) @ R
         assert np.all(local[:, 0] > 0.0)  # nothing crosses the mid-plane here
-        assert b._holds_cable(sc, "right")
+        assert sc.holds_cable("right")
         _place_vertex(sc, pinned, c + 0.03 * y)
         sc.forward()
-        assert not b._holds_cable(sc, "right")
+        assert not sc.holds_cable("right")
 
 
 def test_a_free_joint_space_move_must_keep_to_its_line_while_it_is_among_the_cable(
@@ -589,17 +589,17 @@ def test_a_free_joint_space_move_must_keep_to_its_line_while_it_is_among_the_cab
         q1 = np.asarray(ik.solve(target, tool_down_rotation(0.0), q0, max_iters=300).q_rad)
         return q0, q1
 
-    saved = backend._q_cmd[arm].copy()
+    saved = backend.motion.q_cmd[arm].copy()
     try:
         low, up = np.array([0.12, 0.10, 0.005]), np.array([0.30, 0.18, 0.08])
         q0, q1 = joint_path(low, up)
-        backend._q_cmd[arm] = q0
+        backend.motion.q_cmd[arm] = q0
         lowest = min(ik.fk(q0 + s * (q1 - q0))[0][2] for s in np.linspace(0.05, 0.95, 19))
         assert lowest >= low[2] - 0.005  # not refused for dipping
-        assert not backend._joint_path_stays_high(backend.scene, arm, q1, low, up)
+        assert not backend.motion.joint_path_stays_high(arm, q1, low, up)
         high, higher = np.array([0.12, 0.10, 0.12]), np.array([0.30, 0.18, 0.20])
         q0, q1 = joint_path(high, higher)
-        backend._q_cmd[arm] = q0
-        assert backend._joint_path_stays_high(backend.scene, arm, q1, high, higher)
+        backend.motion.q_cmd[arm] = q0
+        assert backend.motion.joint_path_stays_high(arm, q1, high, higher)
     finally:
-        backend._q_cmd[arm] = saved  # the module's backend: leave its command as it was
+        backend.motion.q_cmd[arm] = saved  # the module's backend: leave its command as it was
