@@ -1,8 +1,9 @@
 """The YuMi as drawn in the GUI: the simulator's own MJCF, posed by MuJoCo's forward
 kinematics.
 
-The geometry comes from :func:`craft_ui.robot.sim.yumi.yumi_mjcf`, the model the
-simulation runs, so the GUI never shows a robot the simulator does not have. Each body's
+The geometry comes from :func:`craft_ui.robot.sim.yumi.yumi_mjcf`, generated from the one
+YuMi model (:mod:`craft_ui.robot.yumi.model`) that both backends' IK use, so the GUI never
+shows a robot the backends do not have. Each body's
 geoms are merged (per colour) into meshes in the body's frame, sent once; posing the
 robot then only moves the body frames.
 """

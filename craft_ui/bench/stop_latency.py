@@ -226,10 +226,9 @@ def bench_sim(board: Board, trials: int) -> LatencyFigures:
     backend.connect()
     clock = _CommandClock()
     previous: list[Any] = [None]
-    arm_act = backend.scene.arm_act["right"]
 
     def observe(scene: Any) -> None:
-        ctrl = np.array(scene.data.ctrl[arm_act])
+        ctrl = scene.arm_command("right")
         if previous[0] is None or not np.array_equal(ctrl, previous[0]):
             clock.mark(time.monotonic())
         previous[0] = ctrl

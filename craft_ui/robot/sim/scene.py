@@ -64,8 +64,8 @@ board, out of the overhead camera's view of the cable."""
 
 @dataclasses.dataclass
 class SimScene:
-    """A built simulation: the compiled model and its data, plus the indices the backend
-    needs. Mutable by design (it is the simulator state); guard it with ``lock`` when several
+    """A built simulation: the compiled model and its data, the indices into them, and the
+    named operations everything else uses instead of indexing the data. Mutable by design (it is the simulator state); guard it with ``lock`` when several
     threads touch it.
 
     Attributes:
@@ -136,6 +136,10 @@ class SimScene:
     def jaw_opening_m(self, arm: Arm) -> float:
         """How far an arm's jaw is slid out (0: closed; ``cage.jaw_travel_m``: open)."""
         return float(self.data.qpos[self.jaw_qpos_adr[arm]])
+
+    def arm_command(self, arm: Arm) -> Array:
+        """An arm's joint servo targets as last commanded (physical order, radians)."""
+        return np.array(self.data.ctrl[self.arm_act[arm]], dtype=float)
 
     def connector_latches(self) -> tuple[int, ...]:
         """The fixtures (connectors other than F0) that can latch the free end."""
