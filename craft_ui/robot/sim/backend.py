@@ -143,8 +143,9 @@ class SimBackend(ConnectOnEnter):
         """Stop anything running and release the scene."""
         self._stop.set()
         self._connected = False
+        # The motion is kept: a step still running on the released scene ends at its next
+        # control period (the stop event), as stopped; connect() builds both anew.
         self._scene = None
-        self._motion = None
 
     def stop(self) -> None:
         """Halt at once (safe from any thread); ``execute`` is refused until ``connect()``."""
