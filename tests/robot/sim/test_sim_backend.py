@@ -16,6 +16,7 @@ from craft_ui.planner.plan import Pose, Step
 from craft_ui.robot.backend import BackendError, GripperState
 from craft_ui.robot.sim import SimBackend, SimScene, build_scene, render_overhead
 from craft_ui.robot.sim import backend as sim_backend
+from craft_ui.robot.sim import grasp as sim_grasp
 from craft_ui.robot.sim.grasp import stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.sim.yaw import within_of
@@ -472,7 +473,7 @@ def test_a_grasp_from_the_end_fails_clearly_where_no_end_is_near(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # The backend looks for the end around the plan's estimate, not anywhere at all.
-    monkeypatch.setattr(sim_backend, "END_SEARCH_M", 0.1)
+    monkeypatch.setattr(sim_grasp, "END_SEARCH_M", 0.1)
     board = dataclasses.replace(_board(), cable=CableSpec(0.6))
     b = SimBackend(board, seed=2)
     with b:
