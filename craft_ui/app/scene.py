@@ -351,13 +351,13 @@ class SceneView:
         for name, grasp in (("follow", tr.grasp_follow), ("lead", tr.grasp_lead)):
             if grasp is None:
                 continue
-            gx, gy = grasp.xy_m
+            gx, gy = grasp.xy_board_m
             self.scene.add_frame(
                 f"/board/trace/grasp_{name}",
                 axes_length=0.02,
                 axes_radius=0.0015,
                 position=(gx, gy, 0.002),
-                wxyz=yaw_to_wxyz(grasp.yaw_rad),
+                wxyz=yaw_to_wxyz(grasp.jaw_yaw_rad),
             )
             self.scene.add_label(
                 f"/board/trace/grasp_{name}/label", f"grasp {name}", position=(0.0, 0.0, 0.01)

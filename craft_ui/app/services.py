@@ -9,13 +9,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from craft_ui import geometry
 from craft_ui.annotate import trace_cable
 from craft_ui.board import Board, Route
 from craft_ui.planner import Plan, build_plan_for_board
 
 from .errors import PhotoError
-from .state import CableTrace, Grasp, Photo, Services
+from .state import CableTrace, Photo, Services
 
 log = logging.getLogger(__name__)
 
@@ -50,12 +49,6 @@ def plan_with_planner(board: Board, route: Route, trace: CableTrace | None) -> P
     return build_plan_for_board(board, route, initial_cable=initial)
 
 
-def _grasp(g: geometry.Grasp | None) -> Grasp | None:
-    if g is None:
-        return None
-    return Grasp(g.xy_board_m, g.jaw_yaw_rad, g.arc_m or 0.0)
-
-
 def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace:
     """The cable traced from F0 in the photo (``craft_ui.annotate.trace_cable``), with the
     initial grasps for the route's F1 and F2."""
@@ -64,8 +57,8 @@ def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> Ca
     return CableTrace(
         status=str(result.status),
         points_xy_m=tuple((float(x), float(y)) for x, y in pts),
-        grasp_follow=_grasp(result.grasp_follow),
-        grasp_lead=_grasp(result.grasp_lead),
+        grasp_follow=result.grasp_follow,
+        grasp_lead=result.grasp_lead,
     )
 
 

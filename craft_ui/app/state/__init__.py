@@ -61,7 +61,6 @@ from .model import CableTrace as CableTrace
 from .model import CalibFit as CalibFit
 from .model import CalibPoint as CalibPoint
 from .model import ClickAction as ClickAction
-from .model import Grasp as Grasp
 from .model import Mode as Mode
 from .model import NoticeColor as NoticeColor
 from .model import Photo as Photo

@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board, Fixture, FixtureType, Route
+from craft_ui.geometry import Grasp
 from craft_ui.planner import Difficulty, Plan, Step
 
 from ..arm_preview import ArmPose, ArmTrajectory
@@ -88,15 +89,6 @@ class CalibFit:
     n_points: int
     residuals_px: tuple[float, ...] = ()
     mirrored: bool = False
-
-
-@dataclasses.dataclass(frozen=True)
-class Grasp:
-    """A grasp point chosen on the traced cable (board frame)."""
-
-    xy_m: tuple[float, float]
-    yaw_rad: float
-    arc_m: float
 
 
 @dataclasses.dataclass(frozen=True)
