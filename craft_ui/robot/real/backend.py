@@ -1,11 +1,14 @@
 """The real ABB YuMi backend: EGM joint streaming per arm, RWS for RAPID and the SmartGripper.
 
-It has no camera: a grasp with ``Step.from_end_m`` runs at the planned pose (where the trace
-saw the free end), which is only right while the end has not moved since.
+With an :class:`~craft_ui.robot.real.camera.OverheadView` it judges routed items from the
+overhead image (annotate's tracer on a fresh image after the item's last step); without one
+it runs blind (``routed`` None). A grasp with ``Step.from_end_m`` runs at the planned pose
+(where the trace saw the free end), which is only right while the end has not moved since.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import sys
@@ -27,16 +30,16 @@ from craft_ui.robot.backend import (
     RobotState,
     StepResult,
 )
+from craft_ui.robot.real.camera import OverheadView
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import EgmChannel, angle_error_rad
-from craft_ui.robot.real.errors import ControllerError
-from craft_ui.robot.real.rws import RwsLink
+from craft_ui.robot.real.errors import ControllerError, StoppedWhileConnecting
+from craft_ui.robot.real.gripper import SmartGripper
+from craft_ui.robot.real.motion import MotionPlanner, ReadyMove
+from craft_ui.robot.real.rws import CONTROLLER_STATE_TEXT, RwsLink
 
 log = logging.getLogger(__name__)
 
-_SG_MOVE_TO = 3
-_SG_GRIP_IN = 4
-_SG_GRIP_OUT = 5
 _GRIPPER_ACTIONS = {
     "cage": GripperState.CAGE,
     "grip": GripperState.GRIP,
@@ -44,33 +47,54 @@ _GRIPPER_ACTIONS = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
+class ReadyResult:
+    """The outcome of :meth:`YuMiBackend.move_to_ready`.
+
+    Attributes:
+        ok: both arms stand at the ready pose.
+        stopped: STOP interrupted the move.
+        failure: one line saying what went wrong, or None.
+        duration_s: robot time the move took (0 when the arms were already there).
+    """
+
+    ok: bool
+    stopped: bool = False
+    failure: str | None = None
+    duration_s: float = 0.0
+
+
 class YuMiBackend(ConnectOnEnter):
     """:class:`~craft_ui.robot.backend.Backend` for an ABB YuMi IRB 14000 (IRC5, RobotWare 6).
 
-    Motion: each step's Cartesian target (board frame) is solved by
-    :mod:`craft_ui.robot.yumi_kinematics` *before* anything moves (an unreachable target fails
-    the step with nothing sent), then reached along a straight TCP line whose waypoints are
-    pulled toward the goal's solution; an empty gripper may take a joint-space move instead
-    when a joint limit blocks the line and the TCP stays in the workspace. The path is
-    time-scaled with a minimum-jerk profile under the step's speed and the joint speed
-    limits and streamed over EGM one sample per controller packet; every command is also
-    clamped to the joint speed and limits. Between steps the stream holds the last setpoint,
-    so the arm stands still however long the supervisor waits.
+    Motion (:class:`~craft_ui.robot.real.motion.MotionPlanner`): each step's Cartesian
+    target (board frame) is solved before anything moves, reached along a straight TCP line
+    (or, for an empty gripper, a joint-space line that stays in the workspace), time-scaled
+    under the step's speed and the joint speed limits and streamed over EGM one sample per
+    controller packet; every command is also clamped to the joint speed and limits. Between
+    steps the stream holds the last setpoint. :meth:`move_to_ready` brings both arms from
+    wherever they stand (ABB's calibration pose included) to the ready pose, checked first.
 
-    Grippers: the SmartGripper commands over RWS IO (see
-    :class:`~craft_ui.robot.real.config.SmartGripperIO`); ``cage`` opens to the cable
-    diameter plus a clearance, ``grip`` grips in, ``release`` grips out.
+    Grippers (:class:`~craft_ui.robot.real.gripper.SmartGripper`): the StateMachine add-in's
+    ``TRobSG`` routine over RWS, calibrated on connect when it is not; ``cage`` opens to the
+    cable diameter plus a clearance, ``grip`` grips in, ``release`` grips out.
 
-    Controller failures (no EGM packets for ``watchdog_s``, motors off, emergency stop, RAPID
-    stopped, RWS not answering) end the running step with a one-line ``failure`` and refuse
-    later steps until :meth:`connect`. The robot cannot see the cable, so ``routed`` is None.
+    Faults: a fault on either arm (no EGM packets for ``watchdog_s``, motors off, RAPID or EGM
+    stopped) halts both arms' streams, ends the running step with a one-line ``failure``
+    (naming the emergency stop, guard stop or motors off when RWS can tell) and refuses later
+    steps until :meth:`connect`. :meth:`stop` cuts both streams at once and never waits on
+    RWS; STOP during :meth:`connect` holds (connect raises :class:`StoppedWhileConnecting`).
     """
 
     name = "real"
 
-    def __init__(self, board: Board, config: YuMiConfig | None = None) -> None:
+    def __init__(
+        self, board: Board, config: YuMiConfig | None = None, *, view: OverheadView | None = None
+    ) -> None:
         self.board = board
         self.config = config or YuMiConfig()
+        self.view = view
+        self.motion = MotionPlanner(board, self.config)
         self._rws = RwsLink(self.config)
         self._channels: dict[Arm, EgmChannel] = {
             arm: EgmChannel(
@@ -85,10 +109,16 @@ class YuMiBackend(ConnectOnEnter):
             for arm in ARMS
         }
         self._lock = threading.Lock()
+        # stop() and the start of streaming take this one, so a STOP is never undone by a
+        # connect that was past its last check; nothing slow ever runs under it.
+        self._stream_lock = threading.Lock()
         self._connected = False
+        self._rapid_started = False
         self._stop = threading.Event()
         self._moving = False
-        self._gripper: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
+        self._fault_text: str | None = None
+        self._gripper_state: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
+        self.gripper = SmartGripper(self.config, self._rws, self._stop)
         self._t0_s: float | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -101,9 +131,10 @@ class YuMiBackend(ConnectOnEnter):
     def describe(self) -> str:
         """One line for the operator: where RWS and the EGM ports are."""
         ports = self.egm_ports
+        camera = "" if self.view is None else ", overhead camera on"
         return (
             f"YuMi at {self.config.rws_url}, EGM on {self.config.egm_bind_host}:"
-            f"{ports['left']} (left) and :{ports['right']} (right)"
+            f"{ports['left']} (left) and :{ports['right']} (right){camera}"
         )
 
     def open_ports(self) -> dict[Arm, int]:
@@ -113,91 +144,120 @@ class YuMiBackend(ConnectOnEnter):
         return self.egm_ports
 
     def connect(self) -> None:
-        """Check the controller, switch motors on, start RAPID and take over both arms' EGM.
+        """Check the controller, switch motors on, start RAPID, take over both arms' EGM and
+        calibrate the SmartGrippers that are not.
 
         Idempotent while connected and not stopped; after :meth:`stop` or a fault it
-        reconnects.
+        reconnects (calling it is the operator's decision to re-arm).
 
         Raises:
             ControllerError: the controller is unreachable, not in AUTO, in emergency or
-                guard stop, or no EGM packets arrive.
+                guard stop, no EGM packets arrive, or a gripper does not calibrate.
+            StoppedWhileConnecting: :meth:`stop` was called meanwhile; the arms are not
+                streamed and stay where they are.
         """
         with self._lock:
             if self._connected and not self._stop.is_set() and self._fault() is None:
                 return
-            cfg = self.config
-            mode = self._rws.operation_mode()
-            if mode.upper() != "AUTO":
-                raise ControllerError(
-                    f"controller is in {mode} mode: turn the mode key to AUTO to stream EGM"
-                )
-            ctrl = self._rws.controller_state()
-            if ctrl in ("emergencystop", "emergencystopreset"):
-                raise ControllerError(
-                    "emergency stop is active on the controller: release it, press Motors On, then connect"
-                )
-            if ctrl == "guardstop":
-                raise ControllerError(
-                    "controller is in guard stop (safety circuit open): close it, then connect"
-                )
-            if ctrl != "motoron":
-                self._rws.motors_on()
-                if self._rws.controller_state() != "motoron":
-                    raise ControllerError(
-                        f"controller stays in state '{ctrl}': switch the motors on at the FlexPendant"
-                    )
-            _tighten_gil_switch_interval()
-            self.open_ports()
-            for ch in self._channels.values():
-                ch.halt()
-                ch.reset_first_packet()
-            if not self._rws.rapid_running():
-                self._rws.start_rapid(cfg.rapid_tasks)
-            for arm, ch in self._channels.items():
-                if not ch.wait_first_packet(cfg.first_packet_timeout_s):
-                    raise ControllerError(
-                        f"no EGM packet for the {arm} arm on {cfg.egm_bind_host}:{ch.port} within "
-                        f"{cfg.first_packet_timeout_s:g} s: check the controller's UdpUc device and "
-                        "that its RAPID task runs EGMRunJoint"
-                    )
-            for ch in self._channels.values():
-                ch.start_streaming()
-            self._t0_s = min(ch.state().robot_time_s for ch in self._channels.values())
+            self._connected = False
             self._stop.clear()
-            self._connected = True
-            log.info("connected to YuMi at %s (EGM ports %s)", cfg.host, self.egm_ports)
+            self._fault_text = None
+            try:
+                self._connect()
+            except BaseException:
+                self._halt_all()
+                if self._stop.is_set() and self._rapid_started:
+                    self._rws.stop_rapid_in_background()
+                raise
 
-    def close(self) -> None:
-        """Stop streaming, stop RAPID (best effort), release the sockets. Idempotent."""
-        was_connected = self._connected
+    def _connect(self) -> None:
+        cfg = self.config
+        mode = self._rws.operation_mode()
+        if mode.upper() != "AUTO":
+            raise ControllerError(
+                f"controller is in {mode} mode: turn the mode key to AUTO to stream EGM"
+            )
+        ctrl = self._rws.controller_state()
+        if ctrl in ("emergencystop", "guardstop", "sysfail", "init"):
+            raise ControllerError(CONTROLLER_STATE_TEXT[ctrl])
+        self._check_stop()
+        if ctrl != "motoron":
+            self._rws.motors_on()
+            ctrl = self._rws.controller_state()
+            if ctrl != "motoron":
+                raise ControllerError(
+                    f"controller stays in state '{ctrl}': switch the motors on at the FlexPendant"
+                )
+        _tighten_gil_switch_interval()
+        self.open_ports()
         for ch in self._channels.values():
             ch.halt()
-        if was_connected:
+            ch.reset_first_packet()
+        self._check_stop()
+        if not self._rws.rapid_running():
+            self._rapid_started = True
+            self._rws.start_rapid(cfg.rapid_tasks)
+        else:
+            self._rapid_started = True
+        for arm, ch in self._channels.items():
+            deadline = time.monotonic() + cfg.first_packet_timeout_s
+            while not ch.wait_first_packet(0.02):
+                self._check_stop()
+                if time.monotonic() > deadline:
+                    raise ControllerError(
+                        f"no EGM packet for the {arm} arm on {cfg.egm_bind_host}:{ch.port} within "
+                        f"{cfg.first_packet_timeout_s:g} s: check the controller's UdpUc device "
+                        f"ROB_{'L' if arm == 'left' else 'R'} and that {cfg.task(arm)} runs "
+                        "EGMRunJoint (rapid/CraftEGM.mod)"
+                    )
+        with self._stream_lock:
+            self._check_stop()
+            for ch in self._channels.values():
+                ch.start_streaming()
+        self._t0_s = min(ch.state().robot_time_s for ch in self._channels.values())
+        for arm in ARMS:
+            self.gripper.calibrate_if_needed(arm)
+            self._check_stop()
+        fault = self._fault()
+        if fault is not None:
+            raise ControllerError(self._name_fault(fault))
+        self._connected = True
+        log.info("connected to YuMi at %s (EGM ports %s)", cfg.host, self.egm_ports)
+
+    def _check_stop(self) -> None:
+        if self._stop.is_set():
+            raise StoppedWhileConnecting(
+                "STOP was pressed while connecting: nothing is streamed; connect again to go on"
+            )
+
+    def close(self) -> None:
+        """Stop streaming, stop RAPID (best effort), log the RWS session out, release the
+        sockets. Idempotent."""
+        self._halt_all()
+        if self._rapid_started:
             try:
                 self._rws.stop_rapid()
             except ControllerError as err:
                 log.warning("on close: %s", err)
+            self._rapid_started = False
         for ch in self._channels.values():
             ch.close()
+        self._rws.close()
         self._connected = False
 
     # -- commands -----------------------------------------------------------------------
 
     def stop(self) -> None:
-        """Halt both arms at once: no EGM command leaves after this returns; then stop RAPID.
+        """Halt both arms at once: no EGM command leaves after this returns.
 
-        Safe from any thread at any time. Later :meth:`execute` calls are refused until
-        :meth:`connect`.
+        Safe from any thread at any time (during :meth:`connect` too); never waits on the
+        controller: RAPID is stopped over RWS on a thread of its own. Later :meth:`execute`
+        calls are refused until :meth:`connect`.
         """
         self._stop.set()
-        for ch in self._channels.values():
-            ch.halt()
-        if self._connected:
-            try:
-                self._rws.stop_rapid()
-            except ControllerError as err:
-                # The stream is already cut; the controller's EGM timeout then stops it.
-                log.warning("on stop: %s", err)
+        self._halt_all()
+        if self._rapid_started:
+            self._rws.stop_rapid_in_background()
 
     def execute(self, step: Step) -> StepResult:
         """Run one step; blocks until it is done, failed or stopped.
@@ -208,8 +268,12 @@ class YuMiBackend(ConnectOnEnter):
         self._check_ready()
         self._moving = True
         t_start = self._robot_time()
+        routed: bool | None = None
         try:
             failure = self._run_step(step)
+            if failure is None and step.completes_item and self.view is not None:
+                if not self._stop.is_set():
+                    routed = self.view.routed(step.fixture, step.sign)
         except ControllerError as err:
             failure = str(err)
         finally:
@@ -217,10 +281,69 @@ class YuMiBackend(ConnectOnEnter):
         duration = self._robot_time() - t_start
         if self._stop.is_set():
             return StepResult(step.index, ok=False, stopped=True, duration_s=duration)
-        return StepResult(step.index, ok=failure is None, failure=failure, duration_s=duration)
+        return StepResult(
+            step.index, ok=failure is None, failure=failure, duration_s=duration, routed=routed
+        )
+
+    def ready_move(self) -> ReadyMove:
+        """The checked joint move of both arms from where they are to the ready pose, for a
+        preview (nothing moves).
+
+        Raises:
+            BackendError: not connected (no joints measured yet).
+            ControllerError: the move is unsafe from here (the message says why).
+        """
+        q: dict[Arm, npt.NDArray[np.float64]] = {}
+        for arm, ch in self._channels.items():
+            st = ch.state()
+            q_arm = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
+            if q_arm is None:
+                raise BackendError(
+                    "the real backend has no joint feedback yet: call connect() first"
+                )
+            q[arm] = q_arm
+        move = self.motion.ready_move(q)
+        if isinstance(move, str):
+            raise ControllerError(move)
+        return move
+
+    def move_to_ready(self, move: ReadyMove | None = None) -> ReadyResult:
+        """Move both arms to the ready pose (a no-op when they stand there).
+
+        Args:
+            move: the move previewed with :meth:`ready_move`; planned afresh when None or
+                when the arms are no longer where it starts.
+
+        Raises:
+            BackendError: not connected, stopped, or a fault before the move.
+        """
+        self._check_ready()
+        if move is None or any(
+            angle_error_rad(move.q_start_rad[a], self._joints(a)) > self.config.settle_tol_rad
+            for a in ARMS
+        ):
+            try:
+                move = self.ready_move()
+            except ControllerError as err:
+                return ReadyResult(ok=False, failure=str(err))
+        if not move.needed:
+            return ReadyResult(ok=True)
+        self._moving = True
+        t_start = self._robot_time()
+        try:
+            failure = self._play(move.samples_rad)
+        except ControllerError as err:
+            failure = str(err)
+        finally:
+            self._moving = False
+        duration = self._robot_time() - t_start
+        if self._stop.is_set():
+            return ReadyResult(ok=False, stopped=True, duration_s=duration)
+        return ReadyResult(ok=failure is None, failure=failure, duration_s=duration)
 
     def state(self) -> RobotState:
-        """Measured joints and TCP poses (board frame) of both arms; commanded gripper states."""
+        """Measured joints and TCP poses (board frame) of both arms; commanded gripper
+        states; the cable as the overhead camera last saw it (None without one)."""
         arms: dict[Arm, ArmState] = {}
         for arm, ch in self._channels.items():
             q = ch.state().q_rad
@@ -229,9 +352,15 @@ class YuMiBackend(ConnectOnEnter):
             arms[arm] = ArmState(
                 joints_rad=tuple(float(v) for v in q),
                 tcp=self._tcp_pose(arm, q),
-                gripper=self._gripper[arm],
+                gripper=self._gripper_state[arm],
             )
-        return RobotState(time_s=self._robot_time(), arms=arms, moving=self._moving)
+        sighting = None if self.view is None else self.view.last_sighting()
+        return RobotState(
+            time_s=self._robot_time(),
+            arms=arms,
+            moving=self._moving,
+            cable_xyz_m=None if sighting is None else sighting.cable_xyz_m,
+        )
 
     def preflight(self, steps: Sequence[Step]) -> str | None:
         """Plan every step's joint path from the arms' present joints, moving nothing.
@@ -244,15 +373,15 @@ class YuMiBackend(ConnectOnEnter):
         for arm, ch in self._channels.items():
             st = ch.state()
             q_arm = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
-            q[arm] = yk.HOME_RAD[arm] if q_arm is None else q_arm
-        gripper = dict(self._gripper)
+            q[arm] = yk.READY_RAD[arm] if q_arm is None else q_arm
+        gripper = dict(self._gripper_state)
         for step in steps:
             if step.speed_m_s > self.config.max_tcp_speed_m_s:
                 return (
                     f"step {step.index}: speed {step.speed_m_s:.3f} m/s exceeds the real robot's "
                     f"limit of {self.config.max_tcp_speed_m_s:.3f} m/s"
                 )
-            traj = self._trajectory(step, q[step.arm], gripper[step.arm])
+            traj = self.motion.trajectory(step, q[step.arm], gripper[step.arm])
             if isinstance(traj, str):
                 return traj
             if len(traj):
@@ -277,12 +406,41 @@ class YuMiBackend(ConnectOnEnter):
     def commands_sent(self) -> int:
         return sum(ch.state().tx_count for ch in self._channels.values())
 
+    def _halt_all(self) -> None:
+        with self._stream_lock:
+            for ch in self._channels.values():
+                ch.halt()
+
+    def _joints(self, arm: Arm) -> npt.NDArray[np.float64]:
+        st = self._channels[arm].state()
+        q = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
+        return yk.HOME_RAD[arm] if q is None else q
+
     def _fault(self) -> str | None:
+        if self._fault_text is not None:
+            return self._fault_text
         for ch in self._channels.values():
             fault = ch.state().fault
             if fault is not None:
                 return fault
         return None
+
+    def _name_fault(self, egm_fault: str) -> str:
+        """The fault as the operator should read it: the controller state when RWS names it
+        (emergency stop, guard stop, motors off), else what EGM saw."""
+        try:
+            ctrl = self._rws.controller_state()
+        except ControllerError:
+            return f"{egm_fault}; RWS does not answer either: check the controller and the network"
+        text = CONTROLLER_STATE_TEXT.get(ctrl)
+        return egm_fault if text is None else text
+
+    def _on_fault(self, egm_fault: str) -> str:
+        """Halt both arms and return the named fault (kept for later steps)."""
+        self._halt_all()
+        if self._fault_text is None:
+            self._fault_text = self._name_fault(egm_fault)
+        return self._fault_text
 
     def _check_ready(self) -> None:
         if not self._connected:
@@ -291,7 +449,7 @@ class YuMiBackend(ConnectOnEnter):
             raise BackendError("the robot was stopped: connect again before sending more steps")
         fault = self._fault()
         if fault is not None:
-            raise ControllerError(fault)
+            raise ControllerError(self._on_fault(fault))
 
     def _robot_time(self) -> float:
         if self._t0_s is None:
@@ -314,260 +472,70 @@ class YuMiBackend(ConnectOnEnter):
                 f"step {step.index}: speed {step.speed_m_s:.3f} m/s exceeds the real robot's "
                 f"limit of {cfg.max_tcp_speed_m_s:.3f} m/s"
             )
-        ch = self._channels[step.arm]
-        q_now = ch.state().q_cmd_rad
-        if q_now is None:
-            q_now = ch.state().q_rad
+        st = self._channels[step.arm].state()
+        q_now = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
         if q_now is None:
             return f"no joint feedback yet from the {step.arm} arm"
-        traj = self._trajectory(step, q_now, self._gripper[step.arm])
+        traj = self.motion.trajectory(step, q_now, self._gripper_state[step.arm])
         if isinstance(traj, str):
             return traj
         if len(traj):
-            failure = self._play(ch, traj)
+            failure = self._play({step.arm: traj})
             if failure is not None or self._stop.is_set():
                 return failure
         if step.action in _GRIPPER_ACTIONS:
-            return self._gripper_command(step.arm, _GRIPPER_ACTIONS[step.action])
+            target = _GRIPPER_ACTIONS[step.action]
+            self._gripper_state[step.arm] = target
+            failure = self.gripper.run(step.arm, target)
+            if failure is None:
+                # The arm held still meanwhile, unless its EGM failed: that fails the step.
+                fault = self._fault()
+                if fault is not None:
+                    return self._on_fault(fault)
+            return failure
         return None
 
-    def _trajectory(
-        self, step: Step, q_start: npt.NDArray[np.float64], gripper: GripperState
-    ) -> npt.NDArray[np.float64] | str:
-        """Joint samples, one per EGM period, to the step's pose (or a one-line reason why not).
-
-        The goal is solved first (with restarts); the TCP then follows a straight line whose
-        waypoints are solved with the null space pulled toward the goal's solution, so the
-        path stays on the branch that reaches it. If no straight path exists (a joint limit
-        in the way), a joint-space move is used when its TCP stays inside the workspace and
-        no lower than the lower of its two ends.
-        """
+    def _play(self, trajs: dict[Arm, npt.NDArray[np.float64]]) -> str | None:
+        """Stream each arm's trajectory (together), watching both arms: a fault on either
+        halts both at once."""
         cfg = self.config
-        arm = step.arm
-        T0 = yk.fk(arm, q_start)
-        p0 = T0[:3, 3]
-        yaw0 = yk.tool_yaw_rad(T0[:3, :3])
-        p1 = self.board.placement.robot_from_board(step.pose.xyz)
-        yaw1 = step.pose.yaw_rad + math.radians(self.board.placement.yaw_deg)
-        length_m = float(np.linalg.norm(p1 - p0))
-        tilt = float(np.linalg.norm(T0[:3, 2] - np.array([0.0, 0.0, -1.0])))
-        # Parallel jaws are symmetric: ψ and ψ + π cage the cable alike; take the shorter
-        # turn, or the other one if only it is reachable.
-        d_short = math.remainder(yaw1 - yaw0, math.pi)
-        d_long = d_short - math.copysign(math.pi, d_short) if d_short != 0 else math.pi
-        if length_m < 1e-4 and abs(d_short) < math.radians(0.2) and tilt < 1e-3:
-            return np.empty((0, 7))
-        goal = None
-        d_yaw = d_short
-        options = []
-        for d in (d_short, d_long):
-            r = yk.solve_ik(arm, yk.tool_down_target(p1, yaw0 + d), q_start)
-            if r.ok:
-                options.append((d, r))
-                if gripper is not GripperState.OPEN:
-                    break  # a held cable turns the short way
-        if options:
-            # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
-            # the most room, so a caged wrap that follows does not run it into its limit.
-            d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[6])))
-        if goal is None:
-            x, y, z = step.pose.xyz
-            return (
-                f"step {step.index}: the {arm} arm cannot reach ({x:.3f}, {y:.3f}, {z:.3f}) m "
-                f"(board frame) at yaw {step.pose.yaw_deg:.0f}°"
-            )
-        n = max(
-            1,
-            math.ceil(
-                max(length_m / cfg.waypoint_spacing_m, abs(d_yaw) / math.radians(1.0), tilt * 50)
-            ),
-        )
-        waypoints, q_failed = self._straight_path(
-            arm, q_start, T0, p1, yaw0, d_yaw, tilt, n, goal.q_rad
-        )
-        if waypoints is None and gripper is GripperState.OPEN:
-            # Only an empty gripper may leave the straight line: a held cable would be dragged.
-            waypoints = self._joint_path(arm, q_start, goal.q_rad, p0, p1)
-        if waypoints is None:
-            return (
-                f"step {step.index}: the {arm} arm has no safe path to ({step.pose.x_m:.3f}, "
-                f"{step.pose.y_m:.3f}, {step.pose.z_m:.3f}) m: the straight line leaves its reach "
-                f"on the present elbow and wrist branch (nearest limit: {_nearest_limit(q_failed)}); "
-                "a hand swap or another grasp yaw would free it"
-            )
-        n = len(waypoints) - 1
-        Q = np.array(waypoints)
-        # Time each segment by its slowest limit (TCP speed, joint speeds), then lay a
-        # minimum-jerk profile over that time-distance: its peak rate is 1.875× the mean.
-        vmax = yk.JOINT_VMAX_RAD_S * cfg.joint_speed_fraction
-        seg_s = np.maximum(
-            np.max(np.abs(np.diff(Q, axis=0)) / vmax, axis=1),
-            length_m / n / step.speed_m_s,
-        )
-        u_knots = np.concatenate([[0.0], np.cumsum(seg_s)])
-        T_s = 1.875 * max(float(u_knots[-1]), 0.05)
-        ticks = max(1, math.ceil(T_s / cfg.egm_period_s))
-        tau = np.arange(1, ticks + 1) / ticks
-        u = (10 * tau**3 - 15 * tau**4 + 6 * tau**5) * u_knots[-1]
-        return np.stack([np.interp(u, u_knots, Q[:, k]) for k in range(7)], axis=1)
-
-    def _straight_path(
-        self,
-        arm: Arm,
-        q_start: npt.NDArray[np.float64],
-        T0: npt.NDArray[np.float64],
-        p1: npt.NDArray[np.float64],
-        yaw0: float,
-        d_yaw: float,
-        tilt: float,
-        n: int,
-        q_goal: npt.NDArray[np.float64],
-    ) -> tuple[list[npt.NDArray[np.float64]] | None, npt.NDArray[np.float64]]:
-        """Joint waypoints of the straight TCP line (None where it cannot be followed), and
-        the configuration where following toward the goal broke down (for the message).
-
-        Two ways of spending the arm's redundancy are tried: pulled toward the goal's
-        solution (stays on the branch known to reach it), then, where that goal lies on
-        another branch, pulled only away from the joint limits (stays on the present
-        branch, turning the elbow away from a limit it would otherwise run into).
-        """
-        p0 = T0[:3, 3]
-        margin = np.radians(20.0)
-        q_failed = q_start
-        for pull in ("goal", "limits"):
-            waypoints = [q_start]
-            q = q_start
-            for k in range(1, n + 1):
-                s = k / n
-                T = yk.tool_down_target(p0 + s * (p1 - p0), yaw0 + s * d_yaw)
-                if k < n and tilt > 1e-3:
-                    # Bring a tilted tool down gradually along the path.
-                    T[:3, :3] = _slerp(T0[:3, :3], T[:3, :3], s)
-                last = k == n
-                posture = (
-                    q_goal
-                    if pull == "goal"
-                    else np.clip(q, yk.JOINT_LOWER_RAD + margin, yk.JOINT_UPPER_RAD - margin)
-                )
-                r = yk.solve_ik_once(
-                    arm,
-                    T,
-                    q,
-                    max_iterations=200 if last else 60,
-                    tol_m=1e-4 if last else 5e-4,
-                    tol_rad=2e-3 if last else 1e-2,
-                    posture_rad=posture,
-                    posture_gain=0.1 if pull == "goal" else 0.5,
-                )
-                if not r.ok or angle_error_rad(r.q_rad, q) > 0.35:
-                    if pull == "goal":
-                        q_failed = r.q_rad
-                    break
-                q = r.q_rad
-                waypoints.append(q)
-            else:
-                return waypoints, q_failed
-        return None, q_failed
-
-    def _joint_path(
-        self,
-        arm: Arm,
-        q_start: npt.NDArray[np.float64],
-        q_goal: npt.NDArray[np.float64],
-        p0: npt.NDArray[np.float64],
-        p1: npt.NDArray[np.float64],
-    ) -> list[npt.NDArray[np.float64]] | None:
-        """A joint-space line, if its TCP stays in the workspace and above the lower end."""
-        n = max(2, math.ceil(float(np.max(np.abs(q_goal - q_start))) / math.radians(1.0)))
-        z_min = min(float(p0[2]), float(p1[2])) - 1e-3
-        path = [q_start + (k / n) * (q_goal - q_start) for k in range(n + 1)]
-        for q in path:
-            p = yk.fk(arm, q)[:3, 3]
-            if p[2] < z_min or not self.board.workspace.contains_robot(p, tol_m=0.02):
-                return None
-        return path
-
-    def _play(self, ch: EgmChannel, traj: npt.NDArray[np.float64]) -> str | None:
-        cfg = self.config
-        done = ch.play(traj)
+        done = {arm: self._channels[arm].play(traj) for arm, traj in trajs.items()}
         # Lost packets stretch the stream; allow for a good many of them.
-        budget_s = 2.0 * len(traj) * cfg.egm_period_s + 1.0
+        longest = max(len(t) for t in trajs.values())
+        budget_s = 2.0 * longest * cfg.egm_period_s + 1.0
         deadline = time.monotonic() + budget_s
-        while not done.wait(0.01):
+        while not all(d.is_set() for d in done.values()):
+            time.sleep(0.005)
             if self._stop.is_set():
                 return None
+            fault = self._fault()
+            if fault is not None:
+                return self._on_fault(fault)
             if time.monotonic() > deadline:
-                ch.halt()
-                return f"the {ch.arm} arm's trajectory did not finish within {budget_s:.1f} s"
+                self._halt_all()
+                return f"the trajectory did not finish within {budget_s:.1f} s"
         if self._stop.is_set():
             return None
-        st = ch.state()
-        if st.fault is not None:
-            return st.fault
-        target = traj[-1]
         deadline = time.monotonic() + cfg.settle_timeout_s
         while True:
-            st = ch.state()
-            if st.fault is not None:
-                return st.fault
+            fault = self._fault()
+            if fault is not None:
+                return self._on_fault(fault)
             if self._stop.is_set():
                 return None
-            if st.q_rad is not None and angle_error_rad(st.q_rad, target) <= cfg.settle_tol_rad:
+            errors = {}
+            for arm, traj in trajs.items():
+                q = self._channels[arm].state().q_rad
+                errors[arm] = math.inf if q is None else angle_error_rad(q, traj[-1])
+            if all(e <= cfg.settle_tol_rad for e in errors.values()):
                 return None
             if time.monotonic() > deadline:
-                err = (
-                    math.degrees(angle_error_rad(st.q_rad, target))
-                    if st.q_rad is not None
-                    else math.nan
-                )
+                arm, err = max(errors.items(), key=lambda kv: kv[1])
                 return (
-                    f"the {ch.arm} arm did not reach its target within {cfg.settle_timeout_s:g} s "
-                    f"(joint error {err:.2f}°)"
+                    f"the {arm} arm did not reach its target within {cfg.settle_timeout_s:g} s "
+                    f"(joint error {math.degrees(err):.2f}°)"
                 )
             time.sleep(cfg.egm_period_s)
-
-    def _gripper_command(self, arm: Arm, target: GripperState) -> str | None:
-        cfg, io = self.config, self.config.io
-        if target is GripperState.CAGE:
-            command = _SG_MOVE_TO
-            width_mm = min(io.open_mm, 2000.0 * cfg.cable_radius_m + io.cage_clearance_mm)
-        elif target is GripperState.GRIP:
-            command, width_mm = _SG_GRIP_IN, 0.0
-        else:
-            command, width_mm = _SG_GRIP_OUT, io.open_mm
-        self._rws.set_analog(io.signal(io.state_signal, arm), command)
-        self._rws.set_analog(io.signal(io.position_signal, arm), round(width_mm, 1))
-        self._rws.set_digital(io.run_signal, True)
-        self._rws.set_digital(io.run_signal, False)
-        self._gripper[arm] = target
-        # Settled when the measured opening stops changing (a grip stops on the cable).
-        deadline = time.monotonic() + cfg.gripper_timeout_s
-        signal = io.signal(io.actual_position_signal, arm)
-        last = math.nan
-        still = 0
-        time.sleep(0.05)
-        while time.monotonic() < deadline:
-            if self._stop.is_set():
-                return None
-            pos = self._rws.get_analog(signal)
-            still = still + 1 if abs(pos - last) < 1e-6 else 0
-            last = pos
-            if still >= 3:
-                return None
-            time.sleep(0.03)
-        return f"the {arm} gripper did not settle within {cfg.gripper_timeout_s:g} s"
-
-
-def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
-    """'joint 6 at -220° (limit -229°)': the joint closest to one of its limits."""
-    to_lower = q - yk.JOINT_LOWER_RAD
-    to_upper = yk.JOINT_UPPER_RAD - q
-    k = int(np.argmin(np.minimum(to_lower, to_upper)))
-    limit = yk.JOINT_LOWER_RAD[k] if to_lower[k] < to_upper[k] else yk.JOINT_UPPER_RAD[k]
-    return (
-        f"joint {yk.JOINT_NAMES[k][1:]} at {math.degrees(q[k]):.0f}° "
-        f"(limit {math.degrees(limit):.0f}°)"
-    )
 
 
 _SWITCH_INTERVAL_S = 0.0005
@@ -582,25 +550,3 @@ def _tighten_gil_switch_interval() -> None:
     """
     if sys.getswitchinterval() > _SWITCH_INTERVAL_S:
         sys.setswitchinterval(_SWITCH_INTERVAL_S)
-
-
-def _slerp(
-    R0: npt.NDArray[np.float64], R1: npt.NDArray[np.float64], s: float
-) -> npt.NDArray[np.float64]:
-    """Rotation a fraction ``s`` of the way from ``R0`` to ``R1`` (about their relative axis)."""
-    R_rel = R1 @ R0.T
-    cos_a = float(np.clip((np.trace(R_rel) - 1.0) / 2.0, -1.0, 1.0))
-    angle = math.acos(cos_a)
-    if angle < 1e-9:
-        return R1.copy()
-    axis = np.array(
-        [R_rel[2, 1] - R_rel[1, 2], R_rel[0, 2] - R_rel[2, 0], R_rel[1, 0] - R_rel[0, 1]]
-    )
-    norm = float(np.linalg.norm(axis))
-    if norm < 1e-9:
-        return R1.copy() if s > 0.5 else R0.copy()
-    axis /= norm
-    a = s * angle
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    R_s = np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K
-    return R_s @ R0

@@ -1,8 +1,9 @@
-"""Configuration of the real YuMi backend: controller address, EGM ports, limits, SmartGripper IO."""
+"""Configuration of the real YuMi backend: controller address, EGM ports, limits, SmartGripper."""
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import socket
 from collections.abc import Mapping
@@ -29,28 +30,63 @@ def local_address_towards(host: str) -> str:
         return str(s.getsockname()[0])
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class SmartGripperIO:
-    """Where the YuMi SmartGripper commands live on the controller's IO system.
+class SGCommand(enum.IntEnum):
+    """``command_input`` codes of the StateMachine add-in's SmartGripper routine (``TRobSG``).
 
-    The signals are those exposed by the usual custom RAPID gripper module:
-    ``cmd_GripperState_{L,R}`` (3 MOVE_TO, 4 GRIP_IN, 5 GRIP_OUT), ``cmd_GripperPos_{L,R}``
-    (target opening, mm, 0–25), read back through ``hand_ActualPosition_{L,R}`` (0.1 mm
-    units), and a rising edge on ``RUN_SG_ROUTINE`` runs the command. Their network and unit
-    depend on the controller's IO configuration, hence configurable.
+    The same codes as ABB's RobotWare StateMachine add-in and its RWS clients use; the
+    routine reads ``command_input`` (and for MOVE_TO and GRIP_IN ``target_position_input``,
+    mm) when ``RUN_SG_ROUTINE`` rises, runs it, and sets ``command_input`` back to NONE.
     """
 
-    network: str = "Local"
-    unit: str = "DRV_1"
-    state_signal: str = "cmd_GripperState_{side}"
-    position_signal: str = "cmd_GripperPos_{side}"
-    actual_position_signal: str = "hand_ActualPosition_{side}"
+    NONE = 0
+    INITIALIZE = 1
+    CALIBRATE = 2
+    MOVE_TO = 3
+    GRIP_IN = 4
+    GRIP_OUT = 5
+    BLOW_ON_1 = 6
+    BLOW_ON_2 = 7
+    BLOW_OFF_1 = 8
+    BLOW_OFF_2 = 9
+    VACUUM_ON_1 = 10
+    VACUUM_ON_2 = 11
+    VACUUM_OFF_1 = 12
+    VACUUM_OFF_2 = 13
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SmartGripperConfig:
+    """Where the YuMi SmartGripper is commanded and read back (StateMachine add-in).
+
+    Commands: the RAPID variables ``command_input`` (:class:`SGCommand`) and
+    ``target_position_input`` (mm) of module ``TRobSG`` in the arm's motion task, written
+    over RWS, then a pulse on the digital input ``RUN_SG_ROUTINE``. Feedback: the gripper's
+    own IO signals, ``hand_ActualPosition_{L,R}`` (opening) and ``hand_StatusCalibrated_{L,R}``
+    (a SmartGripper moves only once calibrated). An empty ``network`` addresses a signal by
+    name alone (``/rw/iosystem/signals/NAME``), as for the add-in's virtual signals; the
+    hand signals sit on the gripper's EtherNet/IP devices, hence configurable.
+    """
+
+    module: str = "TRobSG"
+    command_var: str = "command_input"
+    target_var: str = "target_position_input"
     run_signal: str = "RUN_SG_ROUTINE"
+    run_network: str = ""
+    run_unit: str = ""
+    actual_position_signal: str = "hand_ActualPosition_{side}"
+    calibrated_signal: str = "hand_StatusCalibrated_{side}"
+    hand_network: str = ""
+    hand_unit: str = ""
     actual_position_per_m: float = 10000.0
-    """``hand_ActualPosition`` counts per metre of opening."""
+    """``hand_ActualPosition`` counts per metre of opening (0.1 mm units)."""
     open_mm: float = 25.0
     cage_clearance_mm: float = 3.0
     """Opening beyond the cable diameter when caging: the cable slides, it cannot slip out."""
+    position_tol_mm: float = 1.0
+    """A MOVE_TO or GRIP_OUT is done when the opening is this close to its target."""
+    grip_margin_mm: float = 1.5
+    """A GRIP_IN is done when the opening is at most the cable diameter plus this, and still."""
+    calibrate_timeout_s: float = 15.0
 
     def signal(self, template: str, arm: Arm) -> str:
         return template.format(side="L" if arm == "left" else "R")
@@ -83,7 +119,8 @@ class YuMiConfig:
     watchdog_s: float = 0.1
     """No EGM packet for this long while streaming is a controller failure."""
     first_packet_timeout_s: float = 3.0
-    rapid_tasks: tuple[str, ...] = ("T_ROB_L", "T_ROB_R")
+    rapid_tasks: tuple[str, str] = ("T_ROB_L", "T_ROB_R")
+    """The motion tasks of the left and right arm, in that order."""
     max_tcp_speed_m_s: float = 0.25
     """Cartesian speed ceiling; a step asking for more is refused."""
     joint_speed_fraction: float = 0.5
@@ -93,8 +130,12 @@ class YuMiConfig:
     settle_tol_rad: float = math.radians(0.5)
     settle_timeout_s: float = 1.0
     gripper_timeout_s: float = 3.0
+    """A gripper command not done by then fails the step (the message says where it stopped)."""
     cable_radius_m: float = 0.0025
-    io: SmartGripperIO = SmartGripperIO()
+    gripper: SmartGripperConfig = SmartGripperConfig()
+    ready_speed_fraction: float = 0.1
+    """Fraction of the URDF joint speed limits the move to the ready pose may use (the
+    first-run checklist in docs/real_yumi.md starts here, and with the speed ratio lowered)."""
 
     def __post_init__(self) -> None:
         if set(self.egm_ports) != {"left", "right"}:
@@ -104,10 +145,9 @@ class YuMiConfig:
         for name in ("rws_timeout_s", "egm_period_s", "watchdog_s", "first_packet_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ControllerError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not 0 < self.joint_speed_fraction <= 1:
-            raise ControllerError(
-                f"joint_speed_fraction must be in (0, 1], got {self.joint_speed_fraction}"
-            )
+        for name in ("joint_speed_fraction", "ready_speed_fraction"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ControllerError(f"{name} must be in (0, 1], got {getattr(self, name)}")
 
     @staticmethod
     def from_address(address: str, **fields: object) -> YuMiConfig:
@@ -142,3 +182,7 @@ class YuMiConfig:
     @property
     def rws_url(self) -> str:
         return f"http://{self.host}:{self.rws_port}"
+
+    def task(self, arm: Arm) -> str:
+        """The arm's RAPID motion task."""
+        return self.rapid_tasks[0 if arm == "left" else 1]

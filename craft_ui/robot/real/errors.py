@@ -12,3 +12,7 @@ class ControllerError(BackendError, CraftError):
     The message is one line that says what to do (check the address, turn motors on,
     release the emergency stop…).
     """
+
+
+class StoppedWhileConnecting(BackendError, CraftError):
+    """STOP came while the backend was connecting: nothing is streamed, the robot stays stopped."""

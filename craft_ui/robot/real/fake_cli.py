@@ -19,7 +19,7 @@ from craft_ui.robot.real.fake_controller import LOOPBACK, FakeYuMiController
 def main(argv: list[str] | None = None) -> int:
     """Run a fake controller until interrupted: ``python -m craft_ui.robot.real.fake_cli``.
 
-    Point the real backend at it with ``craft-ui serve --backend real --controller
+    Point the real backend at it with ``craft-ui run BOARD --backend real --controller
     127.0.0.1:PORT`` (PORT is ``--rws-port``); it sends EGM to the backend's default ports.
     """
     parser = argparse.ArgumentParser(
@@ -35,13 +35,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--drop", type=float, default=0.0, help="packet-loss probability, 0–1")
     parser.add_argument("--lag-ms", type=float, default=0.0, help="extra feedback delay, ms")
+    parser.add_argument(
+        "--at-ready",
+        action="store_true",
+        help="start the arms at the ready pose instead of ABB's calibration pose",
+    )
     args = parser.parse_args(argv)
     if not 0.0 <= args.drop < 1.0:
         sys.stderr.write(f"fake_controller: error: --drop {args.drop} must be in [0, 1)\n")
         return 2
     fake = FakeYuMiController(
         egm_ports={"left": args.egm_left, "right": args.egm_right},
-        initial_q_rad=yk.READY_RAD,
+        initial_q_rad=yk.READY_RAD if args.at_ready else None,
         rws_port=args.rws_port,
     )
     fake.drop_probability = args.drop

@@ -5,11 +5,21 @@ the EGM UDP *client*: once RAPID is started over RWS it sends ``EgmRobot`` packe
 protobuf messages of ``abb_robot_client``) every period to each arm's port, and integrates
 the joint commands that come back, velocity-limited by the URDF joint speeds. When no command
 arrives in a period the arm holds still (the controller's supervision of a silent sensor).
+The arms start at ABB's calibration pose (``HOME_RAD``), as a YuMi does after power-on.
+
+The SmartGrippers behave as through the StateMachine add-in: the RAPID variables
+``TRobSG/command_input`` and ``TRobSG/target_position_input`` of each task, run on a rising
+edge of ``RUN_SG_ROUTINE``; an uncalibrated gripper ignores every command but CALIBRATE
+(and INITIALIZE); ``hand_ActualPosition_{L,R}`` (0.1 mm) and ``hand_StatusCalibrated_{L,R}``
+read back. RWS sessions follow the controller's: a cookie per login, ended by ``/logout``.
 
 Fault injection: :attr:`FakeYuMiController.drop_probability` drops packets both ways,
 :attr:`~FakeYuMiController.lag_s` delays the feedback, :meth:`~FakeYuMiController.vanish` makes
-the controller go silent (EGM stops, RWS stops answering), :meth:`~FakeYuMiController.motors_off`
-and :meth:`~FakeYuMiController.emergency_stop` do what their names say.
+the controller go silent (EGM stops, RWS stops answering), :meth:`~FakeYuMiController.silence_arm`
+stops one arm's EGM only, :meth:`~FakeYuMiController.hang_rws` makes RWS stop answering while
+EGM goes on, :meth:`~FakeYuMiController.motors_off` switches the motors off, and
+:meth:`~FakeYuMiController.emergency_stop` / :meth:`~FakeYuMiController.guard_stop` stop EGM
+and report the stop over RWS.
 
 Every socket is bound to 127.0.0.1; every loop is bounded by :meth:`close`.
 """
@@ -29,6 +39,7 @@ import socket
 import threading
 import time
 from collections.abc import Mapping
+from http.cookies import SimpleCookie
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from types import TracebackType
 from typing import Any
@@ -54,7 +65,11 @@ egm_pb2: Any = _egm_pb2
 LOOPBACK = "127.0.0.1"
 _GRIPPER_SPEED_MM_S = 50.0
 _GRIPPER_OPEN_MM = 25.0
+_CALIBRATION_S = 0.2
 _SIDE: dict[str, Arm] = {"L": "left", "R": "right"}
+_TASKS: dict[str, Arm] = {"T_ROB_L": "left", "T_ROB_R": "right"}
+_SG_VARS = ("command_input", "target_position_input")
+_SESSION_COOKIE = "-http-session-"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,12 +81,24 @@ class ReceivedCommand:
 
 
 class _Gripper:
-    """A SmartGripper finger pair that moves at constant speed to its target opening."""
+    """A SmartGripper finger pair that moves at constant speed to its target opening.
 
-    def __init__(self) -> None:
+    It moves only once calibrated (CALIBRATE takes ``_CALIBRATION_S`` and ends open).
+    """
+
+    def __init__(self, calibrated: bool) -> None:
         self._pos_mm = _GRIPPER_OPEN_MM
         self._target_mm = _GRIPPER_OPEN_MM
         self._t = time.monotonic()
+        self._calibrated_at: float | None = self._t if calibrated else None
+
+    def calibrated(self) -> bool:
+        return self._calibrated_at is not None and time.monotonic() >= self._calibrated_at
+
+    def calibrate(self) -> None:
+        self.position_mm()
+        self._calibrated_at = time.monotonic() + _CALIBRATION_S
+        self._target_mm = _GRIPPER_OPEN_MM
 
     def position_mm(self) -> float:
         now = time.monotonic()
@@ -82,6 +109,8 @@ class _Gripper:
         return self._pos_mm
 
     def move_to(self, target_mm: float) -> None:
+        if not self.calibrated():
+            return  # a SmartGripper moves only once calibrated
         self.position_mm()
         self._target_mm = max(0.0, min(_GRIPPER_OPEN_MM, target_mm))
 
@@ -94,8 +123,12 @@ class FakeYuMiController:
             :meth:`set_egm_ports`, as the real controller's UdpUc configuration).
         period_s: EGM cycle.
         seed: seed of the packet-drop draws.
-        initial_q_rad: start joints per arm (physical order); the home pose by default.
+        initial_q_rad: start joints per arm (physical order); ABB's calibration pose by default.
         opmode: operating mode reported over RWS.
+        grippers_calibrated: whether the SmartGrippers start calibrated (after power-on
+            they are not).
+        statemachine: whether the tasks hold the StateMachine add-in's ``TRobSG`` module.
+        cable_mm: where a GRIP_IN stops (the diameter of the cable in the jaws).
         rws_port: the RWS port on 127.0.0.1 (0 picks a free one).
         username: the RWS user (HTTP Digest authentication, as on the controller).
         password: its password.
@@ -112,6 +145,9 @@ class FakeYuMiController:
         rws_port: int = 0,
         username: str = "Default User",
         password: str = "robotics",
+        grippers_calibrated: bool = False,
+        statemachine: bool = True,
+        cable_mm: float = 5.0,
     ) -> None:
         self.username = username
         self.password = password
@@ -137,7 +173,20 @@ class FakeYuMiController:
         self._commands: dict[Arm, collections.deque[ReceivedCommand]] = {
             arm: collections.deque(maxlen=200_000) for arm in ARMS
         }
-        self._grippers: dict[Arm, _Gripper] = {arm: _Gripper() for arm in ARMS}
+        self._grippers: dict[Arm, _Gripper] = {arm: _Gripper(grippers_calibrated) for arm in ARMS}
+        self.cable_mm = cable_mm
+        self.statemachine = statemachine
+        self.rapid_data: dict[tuple[str, str], float] = {
+            (task, var): 0.0 for task in _TASKS for var in _SG_VARS
+        }
+        """``(task, variable)`` → value of the ``TRobSG`` variables."""
+        self.sg_commands: list[tuple[Arm, int, float]] = []
+        """Every SmartGripper command run: (arm, command code, target mm)."""
+        self._silent: set[Arm] = set()
+        self._rws_hung = threading.Event()
+        self._sessions: set[str] = set()
+        self.logins = 0
+        """RWS sessions opened (a successful login without a session cookie)."""
         self._last_motion: dict[Arm, float] = {}
         self.signals: dict[str, float] = {}
         self.rws_log: collections.deque[str] = collections.deque(maxlen=1000)
@@ -241,16 +290,43 @@ class FakeYuMiController:
         """Go silent: no more EGM packets, RWS requests get no answer."""
         self._vanished.set()
 
+    def silence_arm(self, arm: Arm) -> None:
+        """Stop sending (and applying) one arm's EGM; the other arm and RWS go on."""
+        with self._lock:
+            self._silent.add(arm)
+
+    def hang_rws(self) -> None:
+        """RWS stops answering (requests hang until :meth:`release_rws` or close); EGM goes on."""
+        self._rws_hung.set()
+
+    def release_rws(self) -> None:
+        self._rws_hung.clear()
+
     def motors_off(self) -> None:
-        """Switch the motors off (as the enabling device or a guard would): the arms freeze."""
+        """Switch the motors off (as the enabling device would): the arms freeze."""
         with self._lock:
             self.ctrl_state = "motoroff"
 
     def emergency_stop(self) -> None:
-        """Emergency stop: motors off, RAPID stopped."""
+        """Emergency stop: motors off, RAPID stopped, EGM stops; RWS reports it."""
         with self._lock:
             self.ctrl_state = "emergencystop"
             self.rapid_running = False
+
+    def guard_stop(self) -> None:
+        """Guard stop (safety circuit open): motors off, EGM stops; RWS reports it."""
+        with self._lock:
+            self.ctrl_state = "guardstop"
+
+    @property
+    def open_sessions(self) -> int:
+        """RWS sessions logged in and not logged out."""
+        with self._lock:
+            return len(self._sessions)
+
+    def gripper_calibrated(self, arm: Arm) -> bool:
+        with self._lock:
+            return self._grippers[arm].calibrated()
 
     # -- observation --------------------------------------------------------------------
 
@@ -298,7 +374,7 @@ class FakeYuMiController:
                 elif delay < -5 * self.period_s:
                     next_t = time.monotonic()  # fell far behind (a loaded machine): resync
                 q_cmd = self._drain_commands(arm, sock)
-                if self._vanished.is_set():
+                if self._vanished.is_set() or arm in self._silent:
                     continue
                 with self._lock:
                     motors_on = self.ctrl_state == "motoron"
@@ -314,6 +390,8 @@ class FakeYuMiController:
                     ctrl_state = self.ctrl_state
                 if target is None or not (running or ctrl_state != "motoron"):
                     continue
+                if ctrl_state in ("emergencystop", "guardstop"):
+                    continue  # the safety stop ends the EGM session: the controller goes quiet
                 seqno += 1
                 msg = self._robot_message(seqno, q_now, motors_on, running)
                 now = time.monotonic()
@@ -449,9 +527,11 @@ class FakeYuMiController:
                 and action in ("activate", "deactivate")
             ):
                 return 204, None
-            if len(parts) == 6 and parts[:3] == ["rw", "iosystem", "signals"]:
-                signal = parts[5]
+            if parts[:3] == ["rw", "iosystem", "signals"] and len(parts) in (4, 6):
+                signal = parts[-1]
                 if method == "GET":
+                    if signal not in self._known_signals():
+                        return _error(f"no signal {signal}", status=404)
                     return 200, _state({"name": signal, "lvalue": _fmt(self._signal(signal))})
                 if action == "set":
                     try:
@@ -460,29 +540,58 @@ class FakeYuMiController:
                         return _error(f"bad lvalue for {signal}")
                     self._set_signal(signal, value)
                     return 204, None
+            if parts[:5] == ["rw", "rapid", "symbol", "data", "RAPID"] and len(parts) == 8:
+                task, module, var = parts[5:]
+                key = (task, var)
+                if module != "TRobSG" or not self.statemachine or key not in self.rapid_data:
+                    return _error(f"no RAPID symbol {task}/{module}/{var}", status=400)
+                if method == "GET":
+                    return 200, _state({"value": _fmt(self.rapid_data[key])})
+                if action == "set":
+                    try:
+                        self.rapid_data[key] = float(form.get("value", ""))
+                    except ValueError:
+                        return _error(f"bad value for {task}/{module}/{var}")
+                    return 204, None
             if parts == ["logout"]:
                 return 204, None
         return 404, {"_embedded": {"status": {"code": -1073445865, "msg": f"no resource {path}"}}}
 
+    def _known_signals(self) -> set[str]:
+        names = {"RUN_SG_ROUTINE", *self.signals}
+        for side in _SIDE:
+            names |= {f"hand_ActualPosition_{side}", f"hand_StatusCalibrated_{side}"}
+        return names
+
     def _signal(self, name: str) -> float:
         if name.startswith("hand_ActualPosition_") and name[-1] in _SIDE:
             return round(self._grippers[_SIDE[name[-1]]].position_mm() * 10.0)
+        if name.startswith("hand_StatusCalibrated_") and name[-1] in _SIDE:
+            return 1.0 if self._grippers[_SIDE[name[-1]]].calibrated() else 0.0
         return self.signals.get(name, 0.0)
 
     def _set_signal(self, name: str, value: float) -> None:
         rising = name == "RUN_SG_ROUTINE" and value and not self.signals.get(name, 0.0)
         self.signals[name] = value
-        if not rising:
+        if not rising or not self.statemachine or not self.rapid_running:
             return
-        for side, arm in _SIDE.items():
-            command = int(self.signals.get(f"cmd_GripperState_{side}", 0))
-            if command == 3:
-                self._grippers[arm].move_to(self.signals.get(f"cmd_GripperPos_{side}", 0.0))
-            elif command == 4:
-                self._grippers[arm].move_to(0.0)
-            elif command == 5:
-                self._grippers[arm].move_to(_GRIPPER_OPEN_MM)
-            self.signals[f"cmd_GripperState_{side}"] = 0
+        # The add-in's routine runs in each task; a task whose command is NONE does nothing.
+        for task, arm in _TASKS.items():
+            command = int(self.rapid_data[(task, "command_input")])
+            target = self.rapid_data[(task, "target_position_input")]
+            gripper = self._grippers[arm]
+            if command == 0:
+                continue
+            self.sg_commands.append((arm, command, target))
+            if command in (1, 2):  # INITIALIZE, CALIBRATE
+                gripper.calibrate()
+            elif command == 3:  # MOVE_TO
+                gripper.move_to(target)
+            elif command == 4:  # GRIP_IN: the fingers stop on the cable
+                gripper.move_to(self.cable_mm)
+            elif command == 5:  # GRIP_OUT
+                gripper.move_to(_GRIPPER_OPEN_MM)
+            self.rapid_data[(task, "command_input")] = 0.0
 
 
 _REALM = "validusers@robapi.abb"
@@ -517,8 +626,8 @@ def _state(obj: dict[str, Any]) -> dict[str, Any]:
     return {"_embedded": {"_state": [obj]}}
 
 
-def _error(msg: str) -> tuple[int, Any]:
-    return 400, {"_embedded": {"status": {"code": -1073445859, "msg": msg}}}
+def _error(msg: str, status: int = 400) -> tuple[int, Any]:
+    return status, {"_embedded": {"status": {"code": -1073445859, "msg": msg}}}
 
 
 def _fmt(value: float) -> str:
@@ -531,6 +640,11 @@ def _make_handler(ctrl: FakeYuMiController) -> type[BaseHTTPRequestHandler]:
             if ctrl._vanished.is_set():
                 # A controller that has gone away: say nothing (the client times out).
                 ctrl._closing.wait(2.0)
+                self.close_connection = True
+                return
+            while ctrl._rws_hung.is_set() and not ctrl._closing.is_set():
+                ctrl._closing.wait(0.02)  # a hanging RWS: the client times out
+            if ctrl._closing.is_set():
                 self.close_connection = True
                 return
             length = int(self.headers.get("Content-Length") or 0)
@@ -550,9 +664,22 @@ def _make_handler(ctrl: FakeYuMiController) -> type[BaseHTTPRequestHandler]:
             url = urlsplit(self.path)
             query = {k: v[0] for k, v in parse_qs(url.query).items()}
             form = {k: v[0] for k, v in parse_qs(body).items()}
+            cookie = SimpleCookie(self.headers.get("Cookie") or "")
+            session = cookie[_SESSION_COOKIE].value if _SESSION_COOKIE in cookie else None
+            new_session = None
+            with ctrl._lock:
+                if session not in ctrl._sessions:
+                    new_session = secrets.token_hex(8)
+                    ctrl._sessions.add(new_session)
+                    ctrl.logins += 1
+                    session = new_session
+                if url.path.strip("/") == "logout":
+                    ctrl._sessions.discard(session)
             status, payload = ctrl._rws(method, url.path, query, form)
             data = b"" if payload is None else json.dumps(payload).encode()
             self.send_response(status)
+            if new_session is not None:
+                self.send_header("Set-Cookie", f"{_SESSION_COOKIE}={new_session}; Path=/")
             if data:
                 self.send_header("Content-Type", "application/json")
             self.send_header("Content-Length", str(len(data)))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -12,6 +14,19 @@ from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.errors import ControllerError
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
+
+CONTROLLER_STATE_TEXT: dict[str, str] = {
+    "emergencystop": "the emergency stop is pressed on the controller: release it, reset it, "
+    "press Motors On, then connect",
+    "emergencystopreset": "the controller is in emergency stop reset: press Motors On, then connect",
+    "guardstop": "the controller is in guard stop (safety circuit open: a door, light curtain or "
+    "enabling device): close it, then connect",
+    "motoroff": "the controller switched the motors off: switch them on (or connect again)",
+    "sysfail": "the controller is in system failure: restart it (see the FlexPendant's event log)",
+    "init": "the controller is still starting up: wait, then connect",
+}
+"""One line per controller state that forbids motion (``/rw/panel/ctrlstate``)."""
 
 
 class _TimeoutSession(requests.Session):
@@ -26,78 +41,144 @@ class _TimeoutSession(requests.Session):
         return super().request(method, url, *args, **kwargs)
 
 
+def _signal_path(name: str, network: str, unit: str) -> str:
+    # A signal on no device (the StateMachine add-in's virtual signals) is addressed by name.
+    if network and unit:
+        return f"rw/iosystem/signals/{network}/{unit}/{name}"
+    return f"rw/iosystem/signals/{name}"
+
+
 class RwsLink:
-    """RAPID start/stop, controller and operating state, and IO signals of one controller."""
+    """RAPID start/stop, controller and operating state, IO signals and RAPID data of one controller.
+
+    Each :meth:`close` logs the RWS session out (the controller keeps a small number of
+    sessions; a client that never logs out uses them up); the next call opens a new one.
+    """
 
     def __init__(self, config: YuMiConfig) -> None:
         self._config = config
-        self._rws = RWS(config.rws_url, config.rws_user, config.rws_password)
-        self._rws._session = _TimeoutSession(config.rws_timeout_s)
+        self._rws: RWS | None = None
+        self._open_lock = threading.Lock()
 
-    def _call(self, what: str, fn: Callable[..., T], *args: Any) -> T:
-        url = self._config.rws_url
-        try:
-            return fn(*args)
-        except requests.Timeout:
-            raise ControllerError(
-                f"controller at {url} did not answer '{what}' within {self._config.rws_timeout_s:g} s: "
-                "check that it is powered and reachable"
-            ) from None
-        except requests.ConnectionError:
-            raise ControllerError(
-                f"cannot reach the controller's RWS at {url} ('{what}'): check the address and "
-                "that the controller is on"
-            ) from None
-        except ABBException as err:
-            raise ControllerError(
-                f"controller refused '{what}': {err} (RWS code {err.code})"
-            ) from None
-        except (KeyError, ValueError, TypeError) as err:
-            raise ControllerError(
-                f"unexpected RWS reply to '{what}' from {url} ({err!r}): is this an IRC5 with RobotWare 6?"
-            ) from None
-        except Exception as err:
-            if "401" in str(err):
-                raise ControllerError(
-                    f"the controller at {url} rejected the RWS login of user "
-                    f"'{self._config.rws_user}': check rws_user and rws_password"
-                ) from None
-            # abb_robot_client raises bare Exception for HTTP errors without a status body.
-            raise ControllerError(f"RWS '{what}' at {url} failed: {err}") from None
+    def _client(self) -> RWS:
+        with self._open_lock:
+            if self._rws is None:
+                self._rws = _new_client(self._config)
+            return self._rws
+
+    def _call(self, what: str, fn: Callable[[RWS], T]) -> T:
+        return _guarded(self._config, what, lambda: fn(self._client()))
 
     def controller_state(self) -> str:
         """``motoron``, ``motoroff``, ``guardstop``, ``emergencystop``, ``init``, …"""
-        return self._call("read controller state", self._rws.get_controller_state)
+        return self._call("read controller state", lambda r: r.get_controller_state())
 
     def operation_mode(self) -> str:
         """``AUTO``, ``MANR``, ``MANF``, …"""
-        return self._call("read operating mode", self._rws.get_operation_mode)
+        return self._call("read operating mode", lambda r: r.get_operation_mode())
 
     def motors_on(self) -> None:
-        self._call("motors on", self._rws.set_controller_state, "motoron")
+        self._call("motors on", lambda r: r.set_controller_state("motoron"))
 
     def rapid_running(self) -> bool:
-        state = self._call("read RAPID execution state", self._rws.get_execution_state)
+        state = self._call("read RAPID execution state", lambda r: r.get_execution_state())
         return str(state.ctrlexecstate).lower() == "running"
 
     def start_rapid(self, tasks: tuple[str, ...]) -> None:
-        self._call("reset program pointer", self._rws.resetpp)
-        self._call("start RAPID", self._rws.start, "asis", list(tasks))
+        self._call("reset program pointer", lambda r: r.resetpp())
+        self._call("start RAPID", lambda r: r.start("asis", list(tasks)))
 
     def stop_rapid(self) -> None:
-        self._call("stop RAPID", self._rws.stop)
+        self._call("stop RAPID", lambda r: r.stop())
 
-    def set_analog(self, signal: str, value: float) -> None:
-        io = self._config.io
-        self._call(f"set {signal}", self._rws.set_analog_io, signal, value, io.network, io.unit)
+    def set_digital(self, signal: str, value: bool, network: str = "", unit: str = "") -> None:
+        path = _signal_path(signal, network, unit)
+        payload = {"lvalue": "1" if value else "0"}
+        self._call(f"set {signal}", lambda r: r._do_post(f"{path}?action=set", payload))
 
-    def set_digital(self, signal: str, value: bool) -> None:
-        io = self._config.io
-        self._call(f"set {signal}", self._rws.set_digital_io, signal, value, io.network, io.unit)
+    def get_signal(self, signal: str, network: str = "", unit: str = "") -> float:
+        path = _signal_path(signal, network, unit)
+        reply = self._call(f"read {signal}", lambda r: r._do_get(path))
+        return self._parse(
+            f"read {signal}", lambda: float(reply["_embedded"]["_state"][0]["lvalue"])
+        )
 
-    def get_analog(self, signal: str) -> float:
-        io = self._config.io
-        return self._call(f"read {signal}", self._rws.get_analog_io, signal, io.network, io.unit)
+    def set_rapid_num(self, task: str, module: str, var: str, value: float) -> None:
+        text = str(int(value)) if float(value).is_integer() else f"{value:g}"
+        self._call(
+            f"set {task}/{module}/{var}",
+            lambda r: r.set_rapid_variable(f"{module}/{var}", text, task),
+        )
+
+    def get_rapid_num(self, task: str, module: str, var: str) -> float:
+        text = self._call(
+            f"read {task}/{module}/{var}", lambda r: r.get_rapid_variable(f"{module}/{var}", task)
+        )
+        return self._parse(f"read {task}/{module}/{var}", lambda: float(text))
+
+    def _parse(self, what: str, fn: Callable[[], T]) -> T:
+        return _guarded(self._config, what, fn)
 
     def close(self) -> None:
-        self._rws.close()
+        """Log the session out (best effort, within the RWS timeout) and drop it."""
+        with self._open_lock:
+            rws, self._rws = self._rws, None
+        if rws is not None:
+            rws.close()  # logs out; abb_robot_client swallows a failure
+
+    def stop_rapid_in_background(self) -> threading.Thread:
+        """Stop RAPID on a thread of its own, in a session of its own, logged out after.
+
+        For STOP: the caller never waits on the controller (a hanging RWS would hold it for
+        the whole timeout); a failure is logged, and the EGM communication timeout of the
+        RAPID loop stops the arms anyway once the stream is cut.
+        """
+
+        def run() -> None:
+            rws = _new_client(self._config)
+            try:
+                _guarded(self._config, "stop RAPID", rws.stop)
+            except ControllerError as err:
+                log.warning("on stop: %s", err)
+            finally:
+                rws.close()
+
+        t = threading.Thread(target=run, name="rws-stop", daemon=True)
+        t.start()
+        return t
+
+
+def _new_client(config: YuMiConfig) -> RWS:
+    rws = RWS(config.rws_url, config.rws_user, config.rws_password)
+    rws._session = _TimeoutSession(config.rws_timeout_s)
+    return rws
+
+
+def _guarded(config: YuMiConfig, what: str, fn: Callable[[], T]) -> T:
+    url = config.rws_url
+    try:
+        return fn()
+    except requests.Timeout:
+        raise ControllerError(
+            f"controller at {url} did not answer '{what}' within {config.rws_timeout_s:g} s: "
+            "check that it is powered and reachable"
+        ) from None
+    except requests.ConnectionError:
+        raise ControllerError(
+            f"cannot reach the controller's RWS at {url} ('{what}'): check the address and "
+            "that the controller is on"
+        ) from None
+    except ABBException as err:
+        raise ControllerError(f"controller refused '{what}': {err} (RWS code {err.code})") from None
+    except (KeyError, IndexError, ValueError, TypeError) as err:
+        raise ControllerError(
+            f"unexpected RWS reply to '{what}' from {url} ({err!r}): is this an IRC5 with RobotWare 6?"
+        ) from None
+    except Exception as err:
+        if "401" in str(err):
+            raise ControllerError(
+                f"the controller at {url} rejected the RWS login of user "
+                f"'{config.rws_user}': check rws_user and rws_password"
+            ) from None
+        # abb_robot_client raises bare Exception for HTTP errors without a status body.
+        raise ControllerError(f"RWS '{what}' at {url} failed: {err}") from None
