@@ -156,6 +156,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return run_sim(args, print_json=_print_json)
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from craft_ui.robot.run_cli import run_run
+
+    return run_run(args, print_json=_print_json)
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from craft_ui.app.cli import run_serve
 
@@ -238,6 +244,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="write an overhead render of the final state",
     )
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser(
+        "run", help="execute a route through the supervisor on the sim or the real robot"
+    )
+    _add_board(p)
+    _add_route(p)
+    _add_planner(p)
+    from craft_ui.robot.run_cli import add_run_arguments
+
+    add_run_arguments(p)
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("render", help="render a synthetic overhead image of the board")
     _add_board(p)

@@ -1,4 +1,5 @@
-"""The real YuMi backend against the fake controller on 127.0.0.1: streaming, STOP, faults, RWS errors."""
+"""The real YuMi backend against the fake controller on 127.0.0.1: streaming, the SmartGripper,
+the move to ready, STOP, faults on one arm or the controller, RWS errors and sessions."""
 
 from __future__ import annotations
 
@@ -15,7 +16,14 @@ from craft_ui.board import Board, load_board
 from craft_ui.planner.plan import Action, Arm, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import BackendError, GripperState, StepResult
-from craft_ui.robot.real import ControllerError, FakeYuMiController, YuMiBackend, YuMiConfig
+from craft_ui.robot.real import (
+    ControllerError,
+    FakeYuMiController,
+    SGCommand,
+    StoppedWhileConnecting,
+    YuMiBackend,
+    YuMiConfig,
+)
 from craft_ui.robot.real.egm import joints_from_egm, joints_to_egm
 
 PERIOD_S = 0.004
@@ -28,7 +36,7 @@ def board() -> Board:
 
 @pytest.fixture
 def fake() -> Iterator[FakeYuMiController]:
-    with FakeYuMiController(seed=1, initial_q_rad=yk.READY_RAD) as f:
+    with FakeYuMiController(seed=1, initial_q_rad=yk.READY_RAD, grippers_calibrated=True) as f:
         yield f
 
 
@@ -117,17 +125,55 @@ def test_a_short_plan_streams_to_its_targets(fake: FakeYuMiController, robot: Yu
     assert np.max(np.abs(np.diff(q, axis=0))) < 3.2 * PERIOD_S * 1.01
 
 
-def test_cage_and_release_drive_the_smartgripper(
+def test_cage_grip_and_release_drive_the_smartgripper_through_trobsg(
     fake: FakeYuMiController, robot: YuMiBackend
 ) -> None:
+    cage_mm = 2000 * robot.config.cable_radius_m + 3.0
     r = robot.execute(_move(0, 0.25, 0.12, 0.08, action="cage"))
     assert r.ok, r.failure
-    assert fake.gripper_mm("right") == pytest.approx(
-        2000 * robot.config.cable_radius_m + 3.0, abs=0.2
-    )
+    # Done means the fingers are there, not that the command was accepted.
+    assert fake.gripper_mm("right") == pytest.approx(cage_mm, abs=1.0)
     assert robot.state().arms["right"].gripper is GripperState.CAGE
-    r = robot.execute(_move(1, 0.25, 0.12, 0.08, action="release"))
-    assert r.ok and fake.gripper_mm("right") == pytest.approx(25.0, abs=0.2)
+    r = robot.execute(_move(1, 0.25, 0.12, 0.08, action="grip"))
+    assert r.ok, r.failure
+    assert fake.gripper_mm("right") == pytest.approx(fake.cable_mm, abs=0.1)
+    r = robot.execute(_move(2, 0.25, 0.12, 0.08, action="release"))
+    assert r.ok and fake.gripper_mm("right") == pytest.approx(25.0, abs=1.0)
+    assert fake.sg_commands == [
+        ("right", SGCommand.MOVE_TO, pytest.approx(cage_mm)),
+        ("right", SGCommand.GRIP_IN, 0.0),
+        ("right", SGCommand.GRIP_OUT, 25.0),
+    ]
+    # The routine consumed each command; the invented IO signals are gone.
+    assert fake.rapid_data[("T_ROB_R", "command_input")] == 0
+    assert not any(name.startswith("cmd_Gripper") for name in fake.signals)
+
+
+def test_a_gripper_that_does_not_move_fails_the_step_saying_where_it_stayed(
+    fake: FakeYuMiController, board: Board
+) -> None:
+    robot = fake.backend(board, rws_timeout_s=0.3, gripper_timeout_s=0.3)
+    robot.connect()
+    try:
+        fake.jam_gripper("left")
+        r = robot.execute(_move(0, 0.25, 0.3, 0.08, arm="left", action="cage"))
+        assert not r.ok
+        assert "left gripper's MOVE_TO did not finish" in (r.failure or "")
+        assert "25.0 mm" in (r.failure or "")
+        r = robot.execute(_move(1, 0.25, 0.3, 0.08, arm="left", action="grip"))
+        assert not r.ok and "GRIP_IN" in (r.failure or "")
+    finally:
+        robot.close()
+
+
+def test_a_controller_without_the_statemachine_gripper_routine_is_a_clear_error(
+    board: Board,
+) -> None:
+    with FakeYuMiController(initial_q_rad=yk.READY_RAD, statemachine=False) as f:
+        b = f.backend(board, rws_timeout_s=0.3)
+        with pytest.raises(ControllerError, match="TRobSG/target_position_input"):
+            b.connect()
+        b.close()
 
 
 def test_stop_mid_motion_sends_nothing_more_and_halts_within_a_period(
@@ -161,7 +207,7 @@ def test_stop_mid_motion_sends_nothing_more_and_halts_within_a_period(
     last_motion = fake.last_motion_time("right")
     assert last_motion is not None and last_motion <= last_cmd + fake.period_s
     assert results and results[0].stopped and not results[0].ok
-    assert not fake.rapid_running
+    _until(lambda: not fake.rapid_running)  # RAPID is stopped on a thread of its own
     assert t_return - t_call < robot.config.rws_timeout_s + 0.1
     with pytest.raises(BackendError, match="stopped"):
         robot.execute(_move(1, 0.25, 0.1, 0.06))
@@ -190,6 +236,14 @@ def test_a_controller_that_vanishes_mid_step_fails_it_with_a_clear_reason(
         robot.connect()
 
 
+def _until(condition: Callable[[], bool], bound_s: float = 10.0) -> None:
+    """Wait for ``condition``; the bound only ends a test that would otherwise hang."""
+    deadline = time.monotonic() + bound_s
+    while not condition():
+        assert time.monotonic() < deadline, "the condition never came"
+        time.sleep(0.005)
+
+
 def test_motors_off_mid_step_fails_it_and_reconnect_switches_them_on(
     fake: FakeYuMiController, robot: YuMiBackend
 ) -> None:
@@ -206,8 +260,17 @@ def test_emergency_stop_fails_the_step_and_blocks_connect(
 ) -> None:
     result = _fault_mid_step(robot, fake.emergency_stop)
     assert not result.ok
+    # EGM only falls silent; RWS names the cause.
+    assert "emergency stop is pressed" in (result.failure or "")
+    with pytest.raises(ControllerError, match="emergency stop"):
+        robot.execute(_move(1, 0.25, 0.1, 0.06))
     with pytest.raises(ControllerError, match="emergency stop"):
         robot.connect()
+
+
+def test_a_guard_stop_is_named_as_such(fake: FakeYuMiController, robot: YuMiBackend) -> None:
+    result = _fault_mid_step(robot, fake.guard_stop)
+    assert not result.ok and "guard stop" in (result.failure or "")
 
 
 def test_an_unreachable_target_fails_before_anything_moves(
@@ -263,7 +326,7 @@ def test_execute_before_connect_is_refused(board: Board) -> None:
 
 
 def test_a_wrong_rws_password_is_a_clear_error(board: Board) -> None:
-    with FakeYuMiController(password="secret") as f:
+    with FakeYuMiController(password="secret", grippers_calibrated=True) as f:
         b = f.backend(board, rws_timeout_s=0.3)
         with pytest.raises(ControllerError, match="rejected the RWS login"):
             b.connect()

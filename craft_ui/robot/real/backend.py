@@ -137,6 +137,11 @@ class YuMiBackend(ConnectOnEnter):
             f"{ports['left']} (left) and :{ports['right']} (right){camera}"
         )
 
+    @property
+    def fault(self) -> str | None:
+        """The controller fault that ended streaming (named where RWS could tell), or None."""
+        return self._fault_text or self._fault()
+
     def open_ports(self) -> dict[Arm, int]:
         """Bind the EGM sockets now (``connect`` does it too) and return their ports."""
         for ch in self._channels.values():

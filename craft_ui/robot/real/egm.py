@@ -162,6 +162,8 @@ class EgmChannel:
                 f"cannot bind the {self.arm} arm's EGM port {self._host}:{self._requested_port} "
                 f"({err.strerror}): is another program using it?"
             ) from None
+        # A port picked by the OS stays this channel's port: the controller keeps sending there.
+        self._requested_port = int(self._egm.socket.getsockname()[1])
         self._closing.clear()
         self._thread = threading.Thread(target=self._run, name=f"egm-{self.arm}", daemon=True)
         self._thread.start()

@@ -91,6 +91,7 @@ class _Gripper:
         self._target_mm = _GRIPPER_OPEN_MM
         self._t = time.monotonic()
         self._calibrated_at: float | None = self._t if calibrated else None
+        self.jammed = False
 
     def calibrated(self) -> bool:
         return self._calibrated_at is not None and time.monotonic() >= self._calibrated_at
@@ -109,7 +110,7 @@ class _Gripper:
         return self._pos_mm
 
     def move_to(self, target_mm: float) -> None:
-        if not self.calibrated():
+        if not self.calibrated() or self.jammed:
             return  # a SmartGripper moves only once calibrated
         self.position_mm()
         self._target_mm = max(0.0, min(_GRIPPER_OPEN_MM, target_mm))
@@ -183,6 +184,8 @@ class FakeYuMiController:
         self.sg_commands: list[tuple[Arm, int, float]] = []
         """Every SmartGripper command run: (arm, command code, target mm)."""
         self._silent: set[Arm] = set()
+        self.jam_calibration = False
+        """A CALIBRATE command is taken but never completes."""
         self._rws_hung = threading.Event()
         self._sessions: set[str] = set()
         self.logins = 0
@@ -301,6 +304,13 @@ class FakeYuMiController:
 
     def release_rws(self) -> None:
         self._rws_hung.clear()
+
+    def jam_gripper(self, arm: Arm) -> None:
+        """The arm's gripper accepts commands but its fingers no longer move."""
+        with self._lock:
+            g = self._grippers[arm]
+            g.position_mm()
+            g.jammed = True
 
     def motors_off(self) -> None:
         """Switch the motors off (as the enabling device would): the arms freeze."""
@@ -583,7 +593,7 @@ class FakeYuMiController:
             if command == 0:
                 continue
             self.sg_commands.append((arm, command, target))
-            if command in (1, 2):  # INITIALIZE, CALIBRATE
+            if command in (1, 2) and not self.jam_calibration:  # INITIALIZE, CALIBRATE
                 gripper.calibrate()
             elif command == 3:  # MOVE_TO
                 gripper.move_to(target)

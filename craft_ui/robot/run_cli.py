@@ -1,0 +1,210 @@
+"""``craft-ui run``: plan a route and execute it through the supervisor on the sim or the real robot.
+
+The same path as the GUI's execution panel (:mod:`craft_ui.robot.runner`): connect, look at
+the cable where the backend can (the simulator's cable; the real robot's overhead camera),
+plan, move to the ready pose, preflight, run, and print the result (``--json``: the object
+``craft-ui sim --json`` prints plus ``steps_done`` and ``steps_total``). Bad input and
+controller faults exit 2 with one line; Ctrl+C stops the robot and exits 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from craft_ui.board import Board, load_board
+from craft_ui.errors import CraftError
+from craft_ui.planner.params import PlannerParams, parse_param_overrides
+from craft_ui.robot.backend import Backend, BackendError
+from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, sim_perception
+
+log = logging.getLogger("craft_ui.run")
+
+EXIT_FAULT = 2
+
+
+class RunCliError(CraftError):
+    """Bad input to ``craft-ui run`` or a controller that cannot run it (one line)."""
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``craft-ui run`` (BOARD and --route are added by the caller)."""
+    p.add_argument("--backend", choices=("sim", "real"), required=True)
+    p.add_argument(
+        "--controller",
+        default="192.168.125.1",
+        metavar="HOST[:PORT]",
+        help="YuMi controller's RWS address (real backend; default 192.168.125.1:80)",
+    )
+    p.add_argument(
+        "--camera",
+        default=None,
+        metavar="DEVICE|FOLDER",
+        help="real backend: overhead camera, an OpenCV device index or URL, or a folder of "
+        "images (read with their truth files or the board's calibration); default: none",
+    )
+    p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
+    p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only the plan's first N steps (a first run on a real robot)",
+    )
+    p.add_argument("--json", action="store_true")
+
+
+def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
+    from craft_ui.robot.real import YuMiBackend, YuMiConfig
+    from craft_ui.robot.real.camera import (
+        FolderImageSource,
+        ImageSource,
+        OverheadView,
+        VideoCaptureSource,
+    )
+
+    view = None
+    if args.camera is not None:
+        source: ImageSource
+        if Path(args.camera).is_dir():
+            source = FolderImageSource(args.camera, board)
+        else:
+            if board.camera is None:
+                raise RunCliError(
+                    f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
+                    "holes in the app) before running with --camera"
+                )
+            device: int | str = int(args.camera) if args.camera.isdigit() else args.camera
+            source = VideoCaptureSource(device, board.camera)
+        view = OverheadView(board, source)
+    backend = YuMiBackend(board, YuMiConfig.from_address(args.controller), view=view)
+    return backend, (Perception() if view is None else camera_perception(view))
+
+
+def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
+    from craft_ui.robot.sim import SimBackend
+
+    if args.camera is not None:
+        raise RunCliError("--camera is for the real backend; the simulator renders its own view")
+    backend = SimBackend(board, seed=args.seed)
+    return backend, sim_perception(backend)
+
+
+def execute_route(
+    board: Board,
+    route_text: str | None,
+    backend: Backend,
+    perception: Perception,
+    *,
+    planner: str = "craft",
+    params: PlannerParams | None = None,
+    initial_cable: Any = None,
+    timeout_s: float = 3600.0,
+    max_steps: int | None = None,
+    on_runner: Callable[[Runner], None] | None = None,
+) -> RunResult:
+    """Plan the route and run it (or its first ``max_steps`` steps) on a connected backend
+    (see the module docstring)."""
+    import dataclasses
+
+    from craft_ui.planner import build_plan_for_board
+
+    route = board.route(route_text)
+    plan = build_plan_for_board(
+        board, route, params=params or PlannerParams(), planner=planner, initial_cable=initial_cable
+    )
+    if max_steps is not None:
+        plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
+    runner = Runner(board, backend, perception=perception)
+    if on_runner is not None:
+        on_runner(runner)
+    runner.subscribe(_log_event)
+    try:
+        return runner.run(plan, timeout_s=timeout_s)
+    finally:
+        runner.close()
+
+
+def _log_event(e: Any) -> None:
+    if e.reason:
+        where = f"step {e.step_index}: " if e.step_index is not None else ""
+        log.info("%s: %s%s", e.kind.value, where, e.reason)
+
+
+def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
+    """``craft-ui run``: see the module docstring."""
+    board = load_board(args.board)
+    board.route(args.route)  # a bad route is bad input before anything connects
+    overrides = parse_param_overrides(getattr(args, "param", []) or [])
+    params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
+    if not args.timeout_s > 0:
+        raise RunCliError(f"--timeout-s must be > 0, got {args.timeout_s}")
+    if args.steps is not None and args.steps < 1:
+        raise RunCliError(f"--steps must be ≥ 1, got {args.steps}")
+    make = _real_backend if args.backend == "real" else _sim_backend
+    backend, perception = make(board, args)
+    runners: list[Runner] = []
+    try:
+        try:
+            backend.connect()
+        except BackendError as err:
+            raise RunCliError(f"{args.backend} backend not connected: {err}") from None
+        initial = _initial_cable(backend, perception)
+        try:
+            result = execute_route(
+                board,
+                args.route,
+                backend,
+                perception,
+                planner=args.planner,
+                params=params,
+                initial_cable=initial,
+                timeout_s=args.timeout_s,
+                max_steps=args.steps,
+                on_runner=runners.append,
+            )
+        except KeyboardInterrupt:
+            for r in runners:
+                r.stop("interrupted (Ctrl+C)")
+            raise
+        except BackendError as err:
+            raise RunCliError(str(err)) from None
+    finally:
+        backend.close()
+    if args.json:
+        print_json(result.to_json())
+    else:
+        _print_text(board, args, result)
+    if result.fault is not None:
+        sys.stderr.write(f"craft-ui run: error: {' '.join(result.fault.split())}\n")
+        return EXIT_FAULT
+    return 0
+
+
+def _initial_cable(backend: Backend, perception: Perception) -> Any:
+    """The cable to plan on: as the backend sees it, else the board's annotated one."""
+    if perception.cable is None:
+        return None
+    try:
+        return perception.cable()[:, :2]
+    except CraftError as err:
+        log.warning("planning on the board's cable: nothing to look at it with (%s)", err)
+        return None
+
+
+def _print_text(board: Board, args: argparse.Namespace, r: RunResult) -> None:
+    marks = " ".join("?" if ok is None else ("✓" if ok else "✗") for ok in r.routed)
+    print(f"board {board.name}   backend {args.backend}   state {r.state.value}")
+    print(f"routed: {marks}   (? nothing could look)")
+    print(
+        f"completion ratio {'?' if r.completion_ratio is None else f'{r.completion_ratio:.2f}'}   steps {r.steps_done}/{r.steps_total}   "
+        f"execution {r.execution_time_s:.1f} s   wall {r.wall_time_s:.1f} s"
+        + (f"   move to ready {r.ready_s:.1f} s" if r.ready_s else "")
+    )
+    if r.failure:
+        print(f"failure: {r.failure}")
