@@ -41,6 +41,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="YuMi controller's RWS address (real backend; default 192.168.125.1:80)",
     )
     p.add_argument(
+        "--egm-ports",
+        default="6511,6512",
+        metavar="LEFT,RIGHT",
+        help="real backend: local UDP ports the UdpUc devices ROB_L and ROB_R send to",
+    )
+    p.add_argument(
         "--camera",
         default=None,
         metavar="DEVICE|FOLDER",
@@ -82,8 +88,19 @@ def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perc
             device: int | str = int(args.camera) if args.camera.isdigit() else args.camera
             source = VideoCaptureSource(device, board.camera)
         view = OverheadView(board, source)
-    backend = YuMiBackend(board, YuMiConfig.from_address(args.controller), view=view)
+    backend = YuMiBackend(
+        board,
+        YuMiConfig.from_address(args.controller, egm_ports=_egm_ports(args.egm_ports)),
+        view=view,
+    )
     return backend, (Perception() if view is None else camera_perception(view))
+
+
+def _egm_ports(text: str) -> dict[str, int]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2 or not all(p.isdigit() and 1 <= int(p) <= 65535 for p in parts):
+        raise RunCliError(f"--egm-ports {text!r}: give two ports, left then right, e.g. 6511,6512")
+    return {"left": int(parts[0]), "right": int(parts[1])}
 
 
 def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:

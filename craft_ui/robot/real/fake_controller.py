@@ -54,6 +54,7 @@ from craft_ui.board import Board
 from craft_ui.planner.plan import ARMS, Arm
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.real.backend import YuMiBackend, _tighten_gil_switch_interval
+from craft_ui.robot.real.camera import OverheadView
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import joints_from_egm, joints_to_egm
 from craft_ui.robot.real.errors import ControllerError
@@ -257,7 +258,9 @@ class FakeYuMiController:
             raise RuntimeError("the fake controller is not started")
         return int(self._http.server_address[1])
 
-    def backend(self, board: Board, **config: Any) -> YuMiBackend:
+    def backend(
+        self, board: Board, *, view: OverheadView | None = None, **config: Any
+    ) -> YuMiBackend:
         """A real backend wired to this fake: its RWS port, and EGM on free local ports.
 
         The watchdog defaults to 0.5 s rather than 0.1 s: the fake shares the backend's
@@ -266,6 +269,7 @@ class FakeYuMiController:
 
         Args:
             board: the board the backend works on.
+            view: the backend's overhead camera, if any.
             **config: further :class:`~craft_ui.robot.real.config.YuMiConfig` fields.
         """
         cfg = YuMiConfig(
@@ -278,7 +282,7 @@ class FakeYuMiController:
                 **config,
             }
         )
-        backend = YuMiBackend(board, cfg)
+        backend = YuMiBackend(board, cfg, view=view)
         self.set_egm_ports(backend.open_ports())
         return backend
 
