@@ -20,7 +20,6 @@ from craft_ui.robot.real import (
     ControllerError,
     FakeYuMiController,
     SGCommand,
-    StoppedWhileConnecting,
     YuMiBackend,
     YuMiConfig,
 )

@@ -37,6 +37,7 @@ def _run(*args: str, timeout_s: float = 240.0) -> subprocess.CompletedProcess[st
     return subprocess.run(
         [sys.executable, "-m", "craft_ui.cli", "run", *args],
         capture_output=True,
+        check=False,
         text=True,
         timeout=timeout_s,
     )
