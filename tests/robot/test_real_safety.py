@@ -14,12 +14,14 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from craft_ui.board import Board, load_board
-from craft_ui.planner.plan import Arm, Pose, Step
+from craft_ui.planner.plan import ARMS, Arm, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import BackendError, StepResult
 from craft_ui.robot.real import (
@@ -31,7 +33,7 @@ from craft_ui.robot.real import (
 )
 from craft_ui.robot.runner import MovesToReady, ReportsFault, Runner
 
-FAST_READY = {"ready_speed_fraction": 0.5}
+FAST_READY: dict[str, Any] = {"ready_speed_fraction": 0.5}
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +99,7 @@ def test_connect_at_abb_home_calibrates_both_grippers_and_the_move_to_ready_gets
 def test_a_move_to_ready_that_would_bring_the_arms_together_is_refused_before_it_moves(
     board: Board,
 ) -> None:
-    start = {arm: yk.READY_RAD[arm].copy() for arm in ("left", "right")}
+    start: dict[Arm, npt.NDArray[np.float64]] = {arm: yk.READY_RAD[arm].copy() for arm in ARMS}
     for q in start.values():
         q[3] += math.radians(45.0)  # both TCPs a centimetre from the midline
     with FakeYuMiController(initial_q_rad=start, grippers_calibrated=True) as fake:
@@ -176,7 +178,7 @@ def _catch(fn: Callable[[], None], errors: list[BaseException]) -> None:
         errors.append(err)
 
 
-def _ready_robot(board: Board, **config: object) -> tuple[FakeYuMiController, YuMiBackend]:
+def _ready_robot(board: Board, **config: Any) -> tuple[FakeYuMiController, YuMiBackend]:
     fake = FakeYuMiController(initial_q_rad=yk.READY_RAD, grippers_calibrated=True).start()
     robot = fake.backend(board, rws_timeout_s=0.5, **config)
     robot.connect()

@@ -147,7 +147,10 @@ class VideoCaptureSource:
             )
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
         return OverheadImage(
-            np.ascontiguousarray(rgb), self.camera, time.monotonic(), str(self.device)
+            np.ascontiguousarray(rgb, dtype=np.uint8),
+            self.camera,
+            time.monotonic(),
+            str(self.device),
         )
 
     def close(self) -> None:

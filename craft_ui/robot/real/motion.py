@@ -228,7 +228,7 @@ class MotionPlanner:
         start = {arm: np.asarray(q_start[arm], dtype=float) for arm in ARMS}
         span_s = max(float(np.max(np.abs(goal[a] - start[a]) / vmax)) for a in ARMS)
         if span_s < math.radians(0.1) / float(np.min(vmax)):
-            empty = {arm: np.empty((0, 7)) for arm in ARMS}
+            empty: dict[Arm, npt.NDArray[np.float64]] = {arm: np.empty((0, 7)) for arm in ARMS}
             return ReadyMove(
                 {a: tuple(start[a].tolist()) for a in ARMS},
                 {a: tuple(goal[a].tolist()) for a in ARMS},
@@ -240,7 +240,9 @@ class MotionPlanner:
         ticks = max(1, math.ceil(T_s / cfg.egm_period_s))
         tau = np.arange(1, ticks + 1) / ticks
         s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-        samples = {a: start[a] + s[:, None] * (goal[a] - start[a]) for a in ARMS}
+        samples: dict[Arm, npt.NDArray[np.float64]] = {
+            a: start[a] + s[:, None] * (goal[a] - start[a]) for a in ARMS
+        }
         board_top_z = float(self.board.placement.xyz_m[2])
         tcp: dict[Arm, list[npt.NDArray[np.float64]]] = {a: [] for a in ARMS}
         check_every = max(1, ticks // 200)

@@ -98,7 +98,7 @@ class RwsLink:
 
     def get_signal(self, signal: str, network: str = "", unit: str = "") -> float:
         path = _signal_path(signal, network, unit)
-        reply = self._call(f"read {signal}", lambda r: r._do_get(path))
+        reply: Any = self._call(f"read {signal}", lambda r: r._do_get(path))
         return self._parse(
             f"read {signal}", lambda: float(reply["_embedded"]["_state"][0]["lvalue"])
         )
