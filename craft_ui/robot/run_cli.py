@@ -56,6 +56,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
     p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
     p.add_argument(
+        "--speed-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="scale every step's speed and the real robot's joint speeds by F in (0, 1] "
+        "(a first run: 0.25)",
+    )
+    p.add_argument(
         "--steps",
         type=int,
         default=None,
@@ -90,7 +98,12 @@ def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perc
         view = OverheadView(board, source)
     backend = YuMiBackend(
         board,
-        YuMiConfig.from_address(args.controller, egm_ports=_egm_ports(args.egm_ports)),
+        YuMiConfig.from_address(
+            args.controller,
+            egm_ports=_egm_ports(args.egm_ports),
+            joint_speed_fraction=YuMiConfig.joint_speed_fraction * args.speed_scale,
+            ready_speed_fraction=YuMiConfig.ready_speed_fraction * args.speed_scale,
+        ),
         view=view,
     )
     return backend, (Perception() if view is None else camera_perception(view))
@@ -123,6 +136,7 @@ def execute_route(
     initial_cable: Any = None,
     timeout_s: float = 3600.0,
     max_steps: int | None = None,
+    speed_scale: float = 1.0,
     on_runner: Callable[[Runner], None] | None = None,
 ) -> RunResult:
     """Plan the route and run it (or its first ``max_steps`` steps) on a connected backend
@@ -137,6 +151,11 @@ def execute_route(
     )
     if max_steps is not None:
         plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
+    if speed_scale != 1.0:
+        slower = tuple(
+            dataclasses.replace(s, speed_m_s=s.speed_m_s * speed_scale) for s in plan.steps
+        )
+        plan = dataclasses.replace(plan, steps=slower)
     runner = Runner(board, backend, perception=perception)
     if on_runner is not None:
         on_runner(runner)
@@ -161,6 +180,8 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     if not args.timeout_s > 0:
         raise RunCliError(f"--timeout-s must be > 0, got {args.timeout_s}")
+    if not 0 < args.speed_scale <= 1:
+        raise RunCliError(f"--speed-scale must be in (0, 1], got {args.speed_scale}")
     if args.steps is not None and args.steps < 1:
         raise RunCliError(f"--steps must be ≥ 1, got {args.steps}")
     make = _real_backend if args.backend == "real" else _sim_backend
@@ -183,6 +204,7 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
                 initial_cable=initial,
                 timeout_s=args.timeout_s,
                 max_steps=args.steps,
+                speed_scale=args.speed_scale,
                 on_runner=runners.append,
             )
         except KeyboardInterrupt:

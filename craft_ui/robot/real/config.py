@@ -77,6 +77,8 @@ class SmartGripperConfig:
     calibrated_signal: str = "hand_StatusCalibrated_{side}"
     hand_network: str = ""
     hand_unit: str = ""
+    """The hand signals' device, ``{side}`` standing for L or R (e.g. network ``EtherNetIP``,
+    unit ``Hand_{side}``); empty: addressed by name."""
     actual_position_per_m: float = 10000.0
     """``hand_ActualPosition`` counts per metre of opening (0.1 mm units)."""
     open_mm: float = 25.0

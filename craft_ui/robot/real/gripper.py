@@ -52,14 +52,14 @@ class SmartGripper:
     def opening_mm(self, arm: Arm) -> float:
         sg = self._config.gripper
         counts = self._rws.get_signal(
-            sg.signal(sg.actual_position_signal, arm), sg.hand_network, sg.hand_unit
+            sg.signal(sg.actual_position_signal, arm), sg.hand_network, sg.signal(sg.hand_unit, arm)
         )
         return 1000.0 * counts / sg.actual_position_per_m
 
     def calibrated(self, arm: Arm) -> bool:
         sg = self._config.gripper
         value = self._rws.get_signal(
-            sg.signal(sg.calibrated_signal, arm), sg.hand_network, sg.hand_unit
+            sg.signal(sg.calibrated_signal, arm), sg.hand_network, sg.signal(sg.hand_unit, arm)
         )
         return value >= 0.5
 
