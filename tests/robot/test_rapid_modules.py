@@ -46,9 +46,8 @@ def test_craftegm_streams_joints_from_the_tasks_udpuc_device_with_a_timeout_and_
     assert act is not None
     for arg in ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "SampleRate", "MaxPosDeviation", "MaxSpeedDeviation"):  # fmt: skip
         assert f"\\{arg}" in act.group(1), arg
-    assert re.search(r"CONST num egm_sample_ms := (\d+);", code)[1] == str(
-        round(1000 * cfg.egm_period_s)
-    )  # type: ignore[index]
+    sample = re.search(r"CONST num egm_sample_ms := (\d+);", code)
+    assert sample is not None and int(sample[1]) == round(1000 * cfg.egm_period_s)
     assert re.search(r"EGMRunJoint egm_id, EGM_STOP_HOLD", code)
     assert re.search(r"IF ERRNO = ERR_UDPUC_COMM THEN", code)
     assert re.search(r"WHILE TRUE DO\s+EgmSession;", code)
