@@ -108,3 +108,14 @@ def test_bad_input_exits_2_with_one_line(
         assert main(["run", *args]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.slow  # builds and steps the MuJoCo scene
+def test_run_sim_goes_through_the_supervisor_and_reports_the_first_steps() -> None:
+    p = _run("tier1_pegs", "--backend", "sim", "--steps", "6", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert (out["steps_done"], out["steps_total"]) == (6, 6)
+    assert out["failure"] is None and out["execution_time_s"] > 0
+    assert len(out["routed"]) == 3 and all(isinstance(r, bool) for r in out["routed"])
+    assert "plan_loaded" in p.stderr  # the supervisor's events are logged

@@ -199,11 +199,10 @@ class YuMiBackend(ConnectOnEnter):
             ch.halt()
             ch.reset_first_packet()
         self._check_stop()
+        # From here on RAPID is ours to stop (on STOP and on close), started now or not.
+        self._rapid_started = True
         if not self._rws.rapid_running():
-            self._rapid_started = True
             self._rws.start_rapid(cfg.rapid_tasks)
-        else:
-            self._rapid_started = True
         for arm, ch in self._channels.items():
             deadline = time.monotonic() + cfg.first_packet_timeout_s
             while not ch.wait_first_packet(0.02):
