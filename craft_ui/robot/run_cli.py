@@ -47,6 +47,13 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="real backend: local UDP ports the UdpUc devices ROB_L and ROB_R send to",
     )
     p.add_argument(
+        "--egm-watchdog-ms",
+        type=float,
+        default=500.0,
+        metavar="MS",
+        help="real backend: no EGM packet for this long is a controller fault (halts both arms)",
+    )
+    p.add_argument(
         "--camera",
         default=None,
         metavar="DEVICE|FOLDER",
@@ -101,6 +108,7 @@ def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perc
         YuMiConfig.from_address(
             args.controller,
             egm_ports=_egm_ports(args.egm_ports),
+            watchdog_s=args.egm_watchdog_ms / 1000.0,
             joint_speed_fraction=YuMiConfig.joint_speed_fraction * args.speed_scale,
             ready_speed_fraction=YuMiConfig.ready_speed_fraction * args.speed_scale,
         ),
@@ -180,6 +188,8 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     if not args.timeout_s > 0:
         raise RunCliError(f"--timeout-s must be > 0, got {args.timeout_s}")
+    if not args.egm_watchdog_ms > 0:
+        raise RunCliError(f"--egm-watchdog-ms must be > 0, got {args.egm_watchdog_ms}")
     if not 0 < args.speed_scale <= 1:
         raise RunCliError(f"--speed-scale must be in (0, 1], got {args.speed_scale}")
     if args.steps is not None and args.steps < 1:

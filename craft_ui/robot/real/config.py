@@ -118,10 +118,11 @@ class YuMiConfig:
     """Local UDP port per arm (the UdpUc devices ROB_L → 6511, ROB_R → 6512); 0 picks a free one."""
     egm_period_s: float = 0.004
     """The controller's EGM cycle (250 Hz); the stream is clocked by its packets."""
-    watchdog_s: float = 0.25
-    """No EGM packet for this long while streaming is a controller failure. The controller
-    supervises the stream itself (``\\CommTimeout`` of ``EGMRunJoint``) and stops the arm; this
-    watchdog only has to notice it, so it is set above what a loaded PC's scheduling delays."""
+    watchdog_s: float = 0.5
+    """No EGM packet for this long while streaming is a controller failure (and halts both
+    arms). The controller supervises the stream itself (``\\CommTimeout`` of ``EGMSetupUC``)
+    and stops an arm whose PC falls silent; this watchdog only has to notice that the
+    controller did, so it sits above the scheduling stalls of a busy PC."""
     first_packet_timeout_s: float = 3.0
     rapid_tasks: tuple[str, str] = ("T_ROB_L", "T_ROB_R")
     """The motion tasks of the left and right arm, in that order."""

@@ -263,9 +263,9 @@ class FakeYuMiController:
     ) -> YuMiBackend:
         """A real backend wired to this fake: its RWS port, and EGM on free local ports.
 
-        The watchdog defaults to 0.5 s rather than 0.1 s: the fake shares the backend's
-        process (and GIL), and on a loaded machine its packets can be late by more than a
-        real controller's ever are.
+        The watchdog is 0.5 s (the backend's default) unless given: the fake shares the
+        backend's process (and GIL), and on a loaded machine its packets can be late by
+        more than a real controller's ever are.
 
         Args:
             board: the board the backend works on.
