@@ -148,6 +148,21 @@ def test_cage_grip_and_release_drive_the_smartgripper_through_trobsg(
     assert not any(name.startswith("cmd_Gripper") for name in fake.signals)
 
 
+@pytest.mark.parametrize("paths", ["name", "device"])
+def test_the_gripper_signals_are_found_by_name_or_on_their_device(
+    fake: FakeYuMiController, board: Board, paths: str
+) -> None:
+    fake.signal_paths = paths
+    robot = fake.backend(board, rws_timeout_s=0.3)
+    robot.connect()
+    try:
+        r = robot.execute(_move(0, 0.25, 0.12, 0.08, action="cage"))
+        assert r.ok, r.failure
+        assert fake.sg_commands[-1][:2] == ("right", SGCommand.MOVE_TO)
+    finally:
+        robot.close()
+
+
 def test_a_gripper_that_does_not_move_fails_the_step_saying_where_it_stayed(
     fake: FakeYuMiController, board: Board
 ) -> None:

@@ -185,6 +185,9 @@ class FakeYuMiController:
         self.sg_commands: list[tuple[Arm, int, float]] = []
         """Every SmartGripper command run: (arm, command code, target mm)."""
         self._silent: set[Arm] = set()
+        self.signal_paths = "any"
+        """Which signal paths RWS answers: ``any``, ``name`` (``signals/NAME`` only) or
+        ``device`` (``signals/NETWORK/DEVICE/NAME`` only)."""
         self.jam_calibration = False
         """A CALIBRATE command is taken but never completes."""
         self._rws_hung = threading.Event()
@@ -543,6 +546,8 @@ class FakeYuMiController:
                 return 204, None
             if parts[:3] == ["rw", "iosystem", "signals"] and len(parts) in (4, 6):
                 signal = parts[-1]
+                if (self.signal_paths, len(parts)) in (("name", 6), ("device", 4)):
+                    return _error(f"no resource {path}", status=404)
                 if method == "GET":
                     if signal not in self._known_signals():
                         return _error(f"no signal {signal}", status=404)

@@ -41,11 +41,17 @@ class _TimeoutSession(requests.Session):
         return super().request(method, url, *args, **kwargs)
 
 
-def _signal_path(name: str, network: str, unit: str) -> str:
-    # A signal on no device (the StateMachine add-in's virtual signals) is addressed by name.
-    if network and unit:
-        return f"rw/iosystem/signals/{network}/{unit}/{name}"
-    return f"rw/iosystem/signals/{name}"
+class RwsRefused(ControllerError):
+    """The controller answered, and said no (an unknown resource, a refused request)."""
+
+
+def _signal_paths(name: str, network: str, unit: str) -> list[str]:
+    """Where a signal may be: on the configured device, else by name alone (a signal on no
+    device, as the StateMachine add-in's), else on ``Local/DRV_1`` (where RobotWare 6 lists
+    many of those)."""
+    paths = [f"rw/iosystem/signals/{network}/{unit}/{name}"] if network and unit else []
+    paths += [f"rw/iosystem/signals/{name}", f"rw/iosystem/signals/Local/DRV_1/{name}"]
+    return list(dict.fromkeys(paths))
 
 
 class RwsLink:
@@ -59,6 +65,7 @@ class RwsLink:
         self._config = config
         self._rws: RWS | None = None
         self._open_lock = threading.Lock()
+        self._signal_path: dict[str, str] = {}  # the path that answered, per signal
 
     def _client(self) -> RWS:
         with self._open_lock:
@@ -91,14 +98,40 @@ class RwsLink:
     def stop_rapid(self) -> None:
         self._call("stop RAPID", lambda r: r.stop())
 
+    def _on_signal(
+        self, what: str, signal: str, network: str, unit: str, fn: Callable[[RWS, str], T]
+    ) -> T:
+        known = self._signal_path.get(signal)
+        paths = [known] if known else _signal_paths(signal, network, unit)
+        refused: RwsRefused | None = None
+        for path in paths:
+            try:
+                result = self._call(what, lambda r, p=path: fn(r, p))
+            except RwsRefused as err:
+                refused = refused or err
+                continue
+            self._signal_path[signal] = path
+            return result
+        assert refused is not None
+        raise RwsRefused(
+            f"{refused} (tried {', '.join('/' + p for p in paths)}: is signal {signal} defined, "
+            "with access level All?)"
+        )
+
     def set_digital(self, signal: str, value: bool, network: str = "", unit: str = "") -> None:
-        path = _signal_path(signal, network, unit)
         payload = {"lvalue": "1" if value else "0"}
-        self._call(f"set {signal}", lambda r: r._do_post(f"{path}?action=set", payload))
+        self._on_signal(
+            f"set {signal}",
+            signal,
+            network,
+            unit,
+            lambda r, path: r._do_post(f"{path}?action=set", payload),
+        )
 
     def get_signal(self, signal: str, network: str = "", unit: str = "") -> float:
-        path = _signal_path(signal, network, unit)
-        reply: Any = self._call(f"read {signal}", lambda r: r._do_get(path))
+        reply: Any = self._on_signal(
+            f"read {signal}", signal, network, unit, lambda r, path: r._do_get(path)
+        )
         return self._parse(
             f"read {signal}", lambda: float(reply["_embedded"]["_state"][0]["lvalue"])
         )
@@ -169,7 +202,7 @@ def _guarded(config: YuMiConfig, what: str, fn: Callable[[], T]) -> T:
             "that the controller is on"
         ) from None
     except ABBException as err:
-        raise ControllerError(f"controller refused '{what}': {err} (RWS code {err.code})") from None
+        raise RwsRefused(f"controller refused '{what}': {err} (RWS code {err.code})") from None
     except (KeyError, IndexError, ValueError, TypeError) as err:
         raise ControllerError(
             f"unexpected RWS reply to '{what}' from {url} ({err!r}): is this an IRC5 with RobotWare 6?"
@@ -181,4 +214,6 @@ def _guarded(config: YuMiConfig, what: str, fn: Callable[[], T]) -> T:
                 f"'{config.rws_user}': check rws_user and rws_password"
             ) from None
         # abb_robot_client raises bare Exception for HTTP errors without a status body.
+        if "HTTP error 4" in str(err):
+            raise RwsRefused(f"controller refused '{what}' at {url}: {err}") from None
         raise ControllerError(f"RWS '{what}' at {url} failed: {err}") from None
