@@ -96,6 +96,21 @@ def test_connect_at_abb_home_calibrates_both_grippers_and_the_move_to_ready_gets
         robot.close()
 
 
+def test_without_a_calibration_status_signal_connect_calibrates_and_waits_for_the_routine(
+    fake: FakeYuMiController, board: Board
+) -> None:
+    fake.calibration_status = False
+    robot = fake.backend(board, rws_timeout_s=0.5)
+    try:
+        robot.connect()
+        assert [c[:2] for c in fake.sg_commands] == [
+            ("left", SGCommand.CALIBRATE),
+            ("right", SGCommand.CALIBRATE),
+        ]
+    finally:
+        robot.close()
+
+
 def test_a_move_to_ready_that_would_bring_the_arms_together_is_refused_before_it_moves(
     board: Board,
 ) -> None:

@@ -188,7 +188,10 @@ class FakeYuMiController:
         self.signal_paths = "any"
         """Which signal paths RWS answers: ``any``, ``name`` (``signals/NAME`` only) or
         ``device`` (``signals/NETWORK/DEVICE/NAME`` only)."""
+        self.calibration_status = True
+        """Whether the hand_StatusCalibrated signals exist."""
         self.jam_calibration = False
+        self._sg_busy_until: dict[str, float] = {}
         """A CALIBRATE command is taken but never completes."""
         self._rws_hung = threading.Event()
         self._sessions: set[str] = set()
@@ -565,6 +568,7 @@ class FakeYuMiController:
                 if module != "TRobSG" or not self.statemachine or key not in self.rapid_data:
                     return _error(f"no RAPID symbol {task}/{module}/{var}", status=400)
                 if method == "GET":
+                    self._busy(task)  # a finished command reads NONE
                     return 200, _state({"value": _fmt(self.rapid_data[key])})
                 if action == "set":
                     try:
@@ -576,10 +580,23 @@ class FakeYuMiController:
                 return 204, None
         return 404, {"_embedded": {"status": {"code": -1073445865, "msg": f"no resource {path}"}}}
 
+    def _busy(self, task: str) -> bool:
+        """Whether the task's routine still runs a command (a calibration takes a while);
+        once it is done, its command_input is NONE again."""
+        until = self._sg_busy_until.get(task)
+        if until is not None and time.monotonic() < until:
+            return True
+        if until is not None:
+            del self._sg_busy_until[task]
+            self.rapid_data[(task, "command_input")] = 0.0
+        return False
+
     def _known_signals(self) -> set[str]:
         names = {"RUN_SG_ROUTINE", *self.signals}
         for side in _SIDE:
-            names |= {f"hand_ActualPosition_{side}", f"hand_StatusCalibrated_{side}"}
+            names.add(f"hand_ActualPosition_{side}")
+            if self.calibration_status:
+                names.add(f"hand_StatusCalibrated_{side}")
         return names
 
     def _signal(self, name: str) -> float:
@@ -596,15 +613,22 @@ class FakeYuMiController:
             return
         # The add-in's routine runs in each task; a task whose command is NONE does nothing.
         for task, arm in _TASKS.items():
+            if self._busy(task):
+                continue  # the routine is still on its last command
             command = int(self.rapid_data[(task, "command_input")])
             target = self.rapid_data[(task, "target_position_input")]
             gripper = self._grippers[arm]
             if command == 0:
                 continue
             self.sg_commands.append((arm, command, target))
-            if command in (1, 2) and not self.jam_calibration:  # INITIALIZE, CALIBRATE
-                gripper.calibrate()
-            elif command == 3:  # MOVE_TO
+            if command in (1, 2):  # INITIALIZE, CALIBRATE: NONE again once calibrated
+                if self.jam_calibration:
+                    self._sg_busy_until[task] = float("inf")
+                else:
+                    gripper.calibrate()
+                    self._sg_busy_until[task] = time.monotonic() + _CALIBRATION_S
+                continue
+            if command == 3:  # MOVE_TO
                 gripper.move_to(target)
             elif command == 4:  # GRIP_IN: the fingers stop on the cable
                 gripper.move_to(self.cable_mm)

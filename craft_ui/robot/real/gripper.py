@@ -11,6 +11,7 @@ gripper that does not move fails with where it stayed.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import threading
 import time
 
@@ -18,7 +19,9 @@ from craft_ui.planner.plan import Arm
 from craft_ui.robot.backend import GripperState
 from craft_ui.robot.real.config import SGCommand, YuMiConfig
 from craft_ui.robot.real.errors import ControllerError
-from craft_ui.robot.real.rws import RwsLink
+from craft_ui.robot.real.rws import RwsLink, RwsRefused
+
+log = logging.getLogger(__name__)
 
 _POLL_S = 0.03
 _STILL_READS = 3
@@ -76,15 +79,30 @@ class SmartGripper:
     def calibrate_if_needed(self, arm: Arm) -> None:
         """Calibrate the arm's gripper unless it reports calibrated; wait until it does.
 
+        Where the controller has no calibration status signal, the gripper is calibrated
+        on every connect, done when the routine has set ``command_input`` back to NONE
+        (the routine waits for the calibration before it does).
+
         Raises:
             ControllerError: still not calibrated after ``calibrate_timeout_s``.
         """
-        if self.calibrated(arm):
-            return
-        sg = self._config.gripper
+        sg, task = self._config.gripper, self._config.task(arm)
+        try:
+            status_known = True
+            if self.calibrated(arm):
+                return
+        except RwsRefused as err:
+            status_known = False
+            log.warning("%s: calibrating the %s gripper on every connect", err, arm)
         self.send(arm, SGCommand.CALIBRATE)
         deadline = time.monotonic() + sg.calibrate_timeout_s
-        while not self.calibrated(arm):
+
+        def done() -> bool:
+            if status_known:
+                return self.calibrated(arm)
+            return self._rws.get_rapid_num(task, sg.module, sg.command_var) == SGCommand.NONE
+
+        while not done():
             if self._stop.is_set():
                 return
             if time.monotonic() > deadline:
