@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
-from craft_ui.planner.plan import Plan, Pose, Step
+from craft_ui.planner.plan import Arm, Plan, Pose, Step
 from craft_ui.robot.backend import Backend, BackendError, Preflights
 from craft_ui.robot.supervisor import (
     EventKind,
@@ -80,6 +80,12 @@ class MovesToReady(Protocol):
         ...
 
     def move_to_ready(self, move: ReadyMove | None = None) -> ReadyResult: ...
+
+    def preflight(
+        self, steps: Sequence[Step], *, start_rad: Mapping[Arm, Sequence[float]] | None = None
+    ) -> str | None:
+        """As :meth:`Preflights.preflight`, from ``start_rad`` (the ready pose) if given."""
+        ...
 
 
 @runtime_checkable
@@ -235,11 +241,13 @@ class Runner:
         return self.supervisor.subscribe(callback)
 
     def prepare(self, plan: Plan) -> None:
-        """Load the plan; bring the arms to the ready pose; plan every step's joint path.
+        """Load the plan; check the move to the ready pose and plan every step's joint path
+        from there; then bring the arms to the ready pose. Nothing moves unless all of it
+        can run.
 
         Raises:
             RunError: the move to ready is unsafe or fails, or a step is infeasible from
-                there (nothing of the plan was sent).
+                the ready pose (nothing of the plan was sent).
             BackendError: the backend is not connected or was stopped.
         """
         self.supervisor.load_plan(plan)
@@ -249,6 +257,9 @@ class Runner:
                 move = backend.ready_move()
             except CraftError as err:
                 raise RunError(str(err)) from None
+            reason = backend.preflight(self.supervisor.steps, start_rad=move.q_goal_rad)
+            if reason is not None:
+                raise RunError(f"preflight: {reason}; nothing was sent")
             if move.needed:
                 log.info("moving both arms to the ready pose (%.1f s)", move.duration_s)
             result = backend.move_to_ready(move)
@@ -257,7 +268,7 @@ class Runner:
                 raise RunError("STOP pressed during the move to the ready pose")
             if not result.ok:
                 raise RunError(f"move to ready: {result.failure}")
-        if isinstance(backend, Preflights):
+        elif isinstance(backend, Preflights):
             reason = backend.preflight(self.supervisor.steps)
             if reason is not None:
                 raise RunError(f"preflight: {reason}; nothing was sent")

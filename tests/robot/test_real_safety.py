@@ -295,3 +295,28 @@ def test_the_runner_moves_to_ready_then_runs_a_plans_first_steps_from_abb_home(
         np.testing.assert_allclose(tcp.xyz, plan.steps[2].pose.xyz, atol=1e-3)
     finally:
         robot.close()
+
+
+def test_a_plan_infeasible_from_the_ready_pose_is_refused_before_the_arms_move(
+    fake: FakeYuMiController, board: Board
+) -> None:
+    from craft_ui.planner import build_plan_for_board
+    from craft_ui.robot.runner import RunError
+
+    robot = fake.backend(board, rws_timeout_s=0.5)
+    robot.connect()
+    try:
+        plan = build_plan_for_board(board, board.route(None))
+        bad = dataclasses.replace(plan.steps[1], pose=Pose(0.45, 0.45, 0.05, 0.0))
+        first = dataclasses.replace(plan, steps=(plan.steps[0], bad))
+        runner = Runner(board, robot)
+        with pytest.raises(RunError, match=r"preflight: step 1: .*nothing was sent"):
+            runner.run(first, timeout_s=60)
+        runner.close()
+        for arm in ARMS:
+            np.testing.assert_allclose(fake.joints(arm), yk.HOME_RAD[arm], atol=1e-9)
+        assert robot.commands_sent == 0 or all(
+            np.allclose(c.q_rad, yk.HOME_RAD["right"], atol=1e-6) for c in fake.commands("right")
+        )
+    finally:
+        robot.close()

@@ -14,7 +14,7 @@ import math
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -366,8 +366,15 @@ class YuMiBackend(ConnectOnEnter):
             cable_xyz_m=None if sighting is None else sighting.cable_xyz_m,
         )
 
-    def preflight(self, steps: Sequence[Step]) -> str | None:
-        """Plan every step's joint path from the arms' present joints, moving nothing.
+    def preflight(
+        self, steps: Sequence[Step], *, start_rad: Mapping[Arm, Sequence[float]] | None = None
+    ) -> str | None:
+        """Plan every step's joint path, moving nothing.
+
+        Args:
+            steps: the steps, in order.
+            start_rad: where the arms will stand when the first step starts (the ready
+                pose before :meth:`move_to_ready`); default: where they stand now.
 
         Returns:
             Why the first infeasible step cannot run (unreachable target, no safe path,
@@ -377,6 +384,8 @@ class YuMiBackend(ConnectOnEnter):
         for arm, ch in self._channels.items():
             st = ch.state()
             q_arm = st.q_cmd_rad if st.q_cmd_rad is not None else st.q_rad
+            if start_rad is not None:
+                q_arm = np.asarray(start_rad[arm], dtype=float)
             q[arm] = yk.READY_RAD[arm] if q_arm is None else q_arm
         gripper = dict(self._gripper_state)
         for step in steps:
