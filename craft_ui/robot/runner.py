@@ -151,16 +151,13 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
 
     def refine(steps: Sequence[Step]) -> Sequence[Step]:
         from craft_ui.annotate import image_grasp_selector
-        from craft_ui.planner.grasp import GraspPoint, pose_yaw_of
 
         image, camera = capture()
         select = image_grasp_selector(image, camera, board=board)
         first = steps[0].pose
         g = select(np.array([first.x_m, first.y_m]))
-        yaw = pose_yaw_of(GraspPoint(g.xy_m, g.yaw_rad))
-        return [
-            dataclasses.replace(s, pose=Pose(g.xy_m[0], g.xy_m[1], s.pose.z_m, yaw)) for s in steps
-        ]
+        (x, y), yaw = g.xy_board_m, g.cable_yaw_rad
+        return [dataclasses.replace(s, pose=Pose(x, y, s.pose.z_m, yaw)) for s in steps]
 
     return refine
 

@@ -231,7 +231,7 @@ def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: 
     import numpy as np
 
     from craft_ui.annotate import render_overhead
-    from craft_ui.app.execution import overhead_grasp_refiner
+    from craft_ui.robot.runner import overhead_grasp_refiner
 
     r = render_overhead(board)
     line = r.truth.centreline_board_m

@@ -24,8 +24,6 @@ from .session import ExecutionError as ExecutionError
 from .session import ExecutionSession as ExecutionSession
 from .session import ExecutionView as ExecutionView
 from .session import LogLine as LogLine
-from .wiring import ImageCapture as ImageCapture
 from .wiring import RefinerFactory as RefinerFactory
 from .wiring import default_refiner as default_refiner
 from .wiring import free_end_replanner as free_end_replanner
-from .wiring import overhead_grasp_refiner as overhead_grasp_refiner
