@@ -19,8 +19,6 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.annotate.calibration import Calibration
-from craft_ui.annotate.calibration import fit_homography as annotate_fit_homography
 from craft_ui.board import Board, FixtureType, Route
 
 Array = npt.NDArray[np.float64]
@@ -223,16 +221,6 @@ def raw_photo_geometry(
 
 # --------------------------------------------------------------------------------------
 # Calibration
-
-
-def fit_homography(xy_board_m: npt.ArrayLike, uv_px: npt.ArrayLike) -> Calibration:
-    """:func:`craft_ui.annotate.fit_homography`, the board points given first, as the GUI's
-    calibration reducer passes them; it is to call that one directly.
-
-    Raises:
-        CalibrationError: fewer than 4 pairs, a hole used twice, collinear points, or no fit.
-    """
-    return annotate_fit_homography(uv_px=uv_px, xy_board_m=xy_board_m)
 
 
 # --------------------------------------------------------------------------------------

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from craft_ui.annotate.calibration import fit_homography
 from craft_ui.app import pick_fixture
 from craft_ui.app.board_view import (
     T_board_from_texture,
-    fit_homography,
     plate_extent,
     raw_photo_geometry,
     ray_hit_plane,
@@ -123,20 +123,20 @@ def test_fit_homography_recovers_h_and_reports_error() -> None:
     xy = np.array([[0, 0], [0.3, 0], [0.3, 0.4], [0, 0.4], [0.15, 0.2]])
     uv = np.concatenate([xy, np.ones((5, 1))], axis=1) @ H_TEST.T
     uv = uv[:, :2] / uv[:, 2:3]
-    fit = fit_homography(xy, uv)
+    fit = fit_homography(uv_px=uv, xy_board_m=xy)
     assert fit.rms_px < 1e-3 and np.allclose(fit.H, H_TEST, rtol=1e-4, atol=1e-2)
     assert not fit.mirrored and len(fit.residuals_px) == 5
     # A typo in one hole shows as that point's large residual.
     bad = xy.copy()
     bad[4] = (0.15 + 0.0125, 0.2)
-    fit = fit_homography(bad, uv)
+    fit = fit_homography(uv_px=uv, xy_board_m=bad)
     assert int(np.argmax(fit.residuals_px)) == 4 and fit.residuals_px[4] > 5.0
     # Swapped columns and rows mirror the board.
-    assert fit_homography(xy[:, ::-1], uv).mirrored
+    assert fit_homography(uv_px=uv, xy_board_m=xy[:, ::-1]).mirrored
     with pytest.raises(CalibrationError, match="at least 4"):
-        fit_homography(xy[:3], uv[:3])
+        fit_homography(uv_px=uv[:3], xy_board_m=xy[:3])
     with pytest.raises(CalibrationError, match="one line"):
-        fit_homography([[0, 0], [0.1, 0], [0.2, 0], [0.3, 0]], uv[:4])
+        fit_homography(uv_px=uv[:4], xy_board_m=[[0, 0], [0.1, 0], [0.2, 0], [0.3, 0]])
 
 
 def test_raw_photo_fits_inside_plate_and_matches_its_image_node(board: Board) -> None:

@@ -8,9 +8,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from craft_ui.annotate.calibration import fit_homography
 from craft_ui.board import Camera
 
-from ..board_view import fit_homography
 from ..errors import CalibrationError
 from .derive import after_board_change, camera_for_photo, check_on_grid, mat3, push_undo
 from .effects import Effect, Notice, Outcome, Reducer, refuse
@@ -49,7 +49,7 @@ def _with_calib_points(s: AppState, pts: tuple[CalibPoint, ...]) -> AppState:
         xy = np.array([s.board.grid.xy_of_hole(p.hole) for p in pts])
         uv = np.array([p.uv_px for p in pts])
         try:
-            f = fit_homography(xy, uv)
+            f = fit_homography(uv_px=uv, xy_board_m=xy)
             fit = CalibFit(
                 tuple(tuple(float(v) for v in row) for row in f.H),
                 f.rms_px,
