@@ -261,22 +261,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="PNG")
     p.set_defaults(func=cmd_preview)
 
-    p = sub.add_parser("bench", help="the simulated benchmark (Table II / III)")
-    p.add_argument("--tiers", default="1,2,3,4")
-    p.add_argument("--configs", type=int, default=2, metavar="K", help="configurations per tier")
-    p.add_argument(
-        "--random",
-        type=int,
-        default=0,
-        metavar="K",
-        help="K boards per tier drawn at random (not in the repository) instead of the static ones",
-    )
-    p.add_argument("--trials", type=int, default=1, metavar="T", help="trials per configuration")
-    p.add_argument("--planner", default="craft,baseline", help="comma-separated: craft, baseline")
-    p.add_argument("--gripper", default="craft", help="comma-separated: craft, caging")
-    p.add_argument("--out", default="bench-results", metavar="DIR")
-    p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--json", action="store_true")
+    p = sub.add_parser("bench", help="the simulated benchmark (Table II / III); `bench report DIR`")
+    from craft_ui.bench.args import add_arguments as add_bench_arguments
+
+    add_bench_arguments(p)
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the board file")

@@ -62,7 +62,8 @@ def test_the_command_writes_a_board_the_simulator_can_load(tmp_path: Path) -> No
 
 
 def test_the_bench_names_drawn_boards_so_a_worker_can_draw_them_again() -> None:
-    from craft_ui.bench.cli import _board_of, random_boards
+    from craft_ui.bench.sweep import random_boards
+    from craft_ui.bench.trial import board_of
 
     picked = random_boards([1, 3], 2)
     assert [(n, t) for n, t, _ in picked] == [
@@ -72,7 +73,7 @@ def test_the_bench_names_drawn_boards_so_a_worker_can_draw_them_again() -> None:
         ("random_t3_s1", 3),
     ]
     for name, tier, score in picked:
-        board = _board_of(name)
+        board = board_of(name)
         assert board_to_json(board) == board_to_json(random_board(tier, int(name[-1])))
         assert difficulty(board, board.route()).score == score
-    assert _board_of("demo_tier2").name == "demo_tier2"
+    assert board_of("demo_tier2").name == "demo_tier2"

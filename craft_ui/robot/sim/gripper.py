@@ -58,17 +58,17 @@ class CageSpec:
         return self.inner_m / 2.0 - 0.0015
 
 
-def cage_spec(kind: str) -> CageSpec:
+def cage_spec(kind: str, friction_scale: float = 1.0) -> CageSpec:
     """The cage of a gripper kind: ``craft`` (rollers, friction 0.05) or ``caging`` (plain
-    jaws, friction 0.8).
+    jaws, friction 0.8), its friction times ``friction_scale`` (a benchmark trial varies it).
 
     Raises:
         ParamError: an unknown kind.
     """
     if kind == "craft":
-        return CageSpec(friction=0.05)
+        return CageSpec(friction=0.05 * friction_scale)
     if kind == "caging":
-        return CageSpec(friction=0.8)
+        return CageSpec(friction=0.8 * friction_scale)
     raise ParamError(f"gripper {kind!r} is not known; valid options: {', '.join(GRIPPER_KINDS)}")
 
 

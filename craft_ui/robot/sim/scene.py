@@ -66,6 +66,7 @@ class SimConfig:
         friction: cable–board and cable–fixture sliding friction.
         settle_s: simulated time the laid cable is left to settle when the scene is built.
         control_period_s: how often IK and the motion profile update the arm targets.
+        gripper_friction_scale: factor on the gripper kind's jaw friction.
     """
 
     timestep_s: float = 0.002
@@ -75,6 +76,7 @@ class SimConfig:
     friction: float = 0.5
     settle_s: float = 0.8
     control_period_s: float = 0.01
+    gripper_friction_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.timestep_s <= 0.005:
@@ -84,6 +86,11 @@ class SimConfig:
         if not 0.005 <= self.segment_m <= 0.05:
             raise ParamError(
                 f"segment_m = {self.segment_m:g} is out of range; valid range [0.005, 0.05]"
+            )
+        if not 0.1 <= self.gripper_friction_scale <= 10.0:
+            raise ParamError(
+                f"gripper_friction_scale = {self.gripper_friction_scale:g} is out of range; "
+                "valid range [0.1, 10]"
             )
         ratio = self.control_period_s / self.timestep_s
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
@@ -409,7 +416,7 @@ def scene_xml(
     """The MJCF text of a board's scene, and the number of cable vertices; ``texture_path``
     is a PNG of :func:`board_texture`."""
     config = config or SimConfig()
-    spec = grip.cage_spec(gripper)
+    spec = grip.cage_spec(gripper, config.gripper_friction_scale)
     ts = config.timestep_s
     solref = f"{2.0 * ts:.6g} 1"
     fr = config.friction
@@ -533,7 +540,7 @@ def build_scene(
         ParamError: an unknown gripper kind or a bad setting.
     """
     config = config or SimConfig()
-    spec = grip.cage_spec(gripper)
+    spec = grip.cage_spec(gripper, config.gripper_friction_scale)
     from PIL import Image
 
     with tempfile.TemporaryDirectory(prefix="craft_ui_scene_") as tmp:

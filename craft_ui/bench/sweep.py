@@ -1,0 +1,144 @@
+"""A sweep: which configurations, planners, grippers and trials a bench run holds.
+
+Configurations are the ``static_boards/`` boards whose default route falls in each asked
+tier (eq. 8), the first ``configs`` of them per tier, or ``random`` boards per tier drawn by
+:func:`craft_ui.bench.boards.random_board` (boards not in the repository, as the paper
+samples its configurations). Every configuration runs ``trials`` trials with every planner
+and gripper; trial k of a configuration meets the same perturbation whichever planner and
+gripper run it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+from craft_ui.bench.trial import TrialSpec
+from craft_ui.errors import ParamError
+
+PLANNERS = ("craft", "baseline")
+GRIPPERS = ("craft", "caging")
+CONFIG_SCHEMA = "craft_ui.bench/1"
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """What a sweep runs (``config.json``; a results folder holds one)."""
+
+    tiers: tuple[int, ...]
+    configs: int
+    random: int
+    trials: int
+    planners: tuple[str, ...]
+    grippers: tuple[str, ...]
+    seed: int
+    perturb: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.tiers or any(t not in (1, 2, 3, 4) for t in self.tiers):
+            raise ParamError("--tiers: give tiers from 1, 2, 3, 4 (e.g. --tiers 1,2)")
+        if self.configs < 1 or self.trials < 1:
+            raise ParamError("--configs and --trials must be at least 1")
+        if self.random < 0:
+            raise ParamError("--random must be at least 1 (or left out for the static boards)")
+        if not self.planners or any(p not in PLANNERS for p in self.planners):
+            raise ParamError(f"--planner: valid options: {', '.join(PLANNERS)}")
+        if not self.grippers or any(g not in GRIPPERS for g in self.grippers):
+            raise ParamError(f"--gripper: valid options: {', '.join(GRIPPERS)}")
+        if self.seed < 0:
+            raise ParamError(f"--seed: {self.seed} is negative; give 0 or more")
+
+    def to_json(self) -> dict[str, Any]:
+        # What the trials depend on, nothing about how they are run (workers, executor).
+        d = dataclasses.asdict(self)
+        return {
+            "schema": CONFIG_SCHEMA,
+            **{k: list(v) if isinstance(v, tuple) else v for k, v in d.items()},
+        }
+
+
+def split_names(text: str, valid: Sequence[str], what: str) -> tuple[str, ...]:
+    """Comma-separated names, each one of ``valid``, in the order given, without repeats."""
+    items: list[str] = []
+    for t in (t.strip() for t in text.split(",")):
+        if not t:
+            continue
+        if t not in valid:
+            raise ParamError(f"--{what}: {t!r} is not valid; valid options: {', '.join(valid)}")
+        if t not in items:
+            items.append(t)
+    if not items:
+        raise ParamError(f"--{what}: give at least one of {', '.join(valid)}")
+    return tuple(items)
+
+
+def parse_tiers(text: str) -> tuple[int, ...]:
+    out: set[int] = set()
+    for t in (t.strip() for t in text.split(",")):
+        if not t:
+            continue
+        if t not in ("1", "2", "3", "4"):
+            raise ParamError(f"--tiers: {t!r} is not a tier; valid: 1, 2, 3, 4 (e.g. --tiers 1,2)")
+        out.add(int(t))
+    if not out:
+        raise ParamError("--tiers: give at least one tier, e.g. --tiers 1,2,3,4")
+    return tuple(sorted(out))
+
+
+def select_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, float]]:
+    """(board name, tier, score) of the first ``configs`` static boards in each tier."""
+    from craft_ui.board import load_board, static_board_names
+    from craft_ui.planner import difficulty
+
+    by_tier: dict[int, list[tuple[str, int, float]]] = {t: [] for t in tiers}
+    for name in static_board_names():
+        board = load_board(name)
+        if "default" not in board.routes:
+            continue
+        d = difficulty(board, board.route())
+        if d.tier in by_tier and len(by_tier[d.tier]) < configs:
+            by_tier[d.tier].append((name, d.tier, d.score))
+    return [b for t in tiers for b in by_tier[t]]
+
+
+def random_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, float]]:
+    """(board name, tier, score) of ``configs`` drawn boards per tier."""
+    from craft_ui.bench.boards import random_board
+    from craft_ui.planner import difficulty
+
+    out: list[tuple[str, int, float]] = []
+    for t in tiers:
+        for k in range(configs):
+            board = random_board(t, k)
+            out.append((board.name, t, difficulty(board, board.route()).score))
+    return out
+
+
+def trial_specs(config: SweepConfig) -> list[TrialSpec]:
+    """Every trial of the sweep, configuration by configuration.
+
+    Raises:
+        ParamError: no static board in the asked tiers.
+    """
+    boards = (
+        random_boards(config.tiers, config.random)
+        if config.random
+        else select_boards(config.tiers, config.configs)
+    )
+    if not boards:
+        tiers = ",".join(map(str, config.tiers))
+        raise ParamError(f"no static board has a default route in tiers {tiers}; try --random 2")
+    return [
+        TrialSpec(name, None, tier, score, planner, gripper, k, config.seed, config.perturb)
+        for name, tier, score in boards
+        for k in range(config.trials)
+        for planner in config.planners
+        for gripper in config.grippers
+    ]
+
+
+def longest_first(specs: Sequence[TrialSpec]) -> list[TrialSpec]:
+    """The specs in the order to hand them out: higher tiers and CRAFT (which routes
+    further, so runs longer) first, so no long trial is left alone at the end of a sweep."""
+    return sorted(specs, key=lambda s: (-s.tier, s.planner != "craft", s.gripper != "craft"))
