@@ -8,6 +8,7 @@ importable by the workers (a module-level function: it is pickled by reference).
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -49,7 +50,13 @@ class ProcessExecutor:
             for spec in specs:
                 yield trial_fn(spec)
             return
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)))
+        # Spawned, not forked: a forked worker would hold this process's open files (the
+        # results folder's lock among them) and threads' locks in whatever state they were.
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.workers, len(specs)),
+            mp_context=multiprocessing.get_context("spawn"),
+        )
+        finished_all = False
         try:
             # Only ``workers`` trials are handed out at a time: the rest stay here, so an
             # interrupted sweep leaves nothing queued in the pool.
@@ -61,8 +68,11 @@ class ProcessExecutor:
                 finished, running = wait(running, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     yield fut.result()
+            finished_all = True
         finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+            # Interrupted: do not wait for the trials still running (they are run again on
+            # resume).
+            pool.shutdown(wait=finished_all, cancel_futures=True)
 
 
 class RayExecutor:
