@@ -129,7 +129,7 @@ def test_another_configuration_in_the_same_folder_is_refused(tmp_path: Path) -> 
         run_sweep(dataclasses.replace(small, seed=8), tmp_path, progress=False, trial_fn=fake_trial)
     assert (tmp_path / RESULTS).read_bytes() == before
     (tmp_path / CONFIG).unlink()
-    with pytest.raises(ParamError, match="has no config.json"):
+    with pytest.raises(ParamError, match=r"has no config\.json"):
         run_sweep(small, tmp_path, progress=False, trial_fn=fake_trial)
 
 
