@@ -18,7 +18,8 @@ import logging
 import statistics
 import sys
 import time
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +36,7 @@ from craft_ui.bench.sweep import (
     split_names,
     trial_specs,
 )
-from craft_ui.bench.trial import TrialFn, TrialResult, run_trial
+from craft_ui.bench.trial import TrialFn, TrialResult, code_version, run_trial
 from craft_ui.errors import ParamError
 
 log = logging.getLogger("craft_ui.bench")
@@ -44,10 +45,17 @@ log = logging.getLogger("craft_ui.bench")
 def sweep_config(args: argparse.Namespace) -> SweepConfig:
     """The sweep the arguments ask for (``--quick`` fills what was not given)."""
     base = QUICK if args.quick else DEFAULTS
+    given = {
+        "tiers": args.tiers,
+        "configs": args.configs,
+        "random": args.random,
+        "trials": args.trials,
+        "planner": args.planner,
+        "gripper": args.gripper,
+    }
 
     def pick(name: str) -> Any:
-        v = getattr(args, name)
-        return base[name] if v is None else v
+        return base[name] if given[name] is None else given[name]
 
     random_k = pick("random")
     if random_k < 0:
@@ -89,6 +97,7 @@ def run_sweep(
     with ResultsStore.open(out, config.to_json()) as store:
         pending = longest_first([s for s in specs if s.key not in store.done])
         resumed = len(specs) - len(pending)
+        _warn_other_code(store.done.values())
         if resumed:
             log.info(
                 "%s: %d of %d trials already done; running the %d left",
@@ -107,6 +116,22 @@ def run_sweep(
                 bar.add(result)
         results = [store.done[s.key] for s in specs if s.key in store.done]
     return results, ran
+
+
+def _warn_other_code(done: Iterable[TrialResult]) -> None:
+    """Resuming over trials that other code ran mixes them in one report: say so (each line
+    keeps the version that ran it)."""
+    now = code_version()
+    other = Counter((r.version, r.commit) for r in done if (r.version, r.commit) != now)
+    for (version, commit), n in sorted(other.items(), key=str):
+        log.warning(
+            "%d recorded trials ran on craft_ui %s, commit %s (this is %s, commit %s)",
+            n,
+            version,
+            commit,
+            now[0],
+            now[1],
+        )
 
 
 class _Progress:

@@ -202,12 +202,14 @@ def run_trial(spec: TrialSpec) -> TrialResult:
 
     version, commit = code_version()
     wall0 = time.perf_counter()
-    nominal = board_of(spec.board)
-    n_items = len(nominal.route(spec.route)) - 1
-    p = draw_perturbation(
-        nominal, spec.route, seed=spec.seed, trial=spec.trial, perturb=spec.perturb
-    )
+    n_items = 0
+    p = Perturbation(lay_seed=spec.seed + spec.trial)
     try:
+        nominal = board_of(spec.board)
+        n_items = len(nominal.route(spec.route)) - 1
+        p = draw_perturbation(
+            nominal, spec.route, seed=spec.seed, trial=spec.trial, perturb=spec.perturb
+        )
         board = perturbed_board(nominal, p)
         run = simulate_route(
             board,
