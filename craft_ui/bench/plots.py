@@ -69,7 +69,8 @@ def _err(stat: Stat | None, scale: float) -> tuple[float, float]:
 def _save(fig: Any, path: Path) -> Path:
     fig.tight_layout()
     # No timestamp in the file: the same results draw the same bytes.
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
+    # "tight": the canvas grows to hold the legends drawn below the axes.
+    fig.savefig(path, dpi=DPI, metadata={"Software": None}, bbox_inches="tight", pad_inches=0.15)
     import matplotlib.pyplot as plt
 
     plt.close(fig)
@@ -114,21 +115,17 @@ def _per_tier(s: Summary, path: Path, what: str) -> Path:
                 zorder=4,
             )
         for x, st, cell in zip(xs, stats, cells, strict=True):
-            if cell is None:
-                continue
-            # Above the bar and its interval: how many trials it stands for.
-            text = f"n={cell.trials}" if what == "completion" else f"{cell.complete}/{cell.trials}"
-            top = 0.0 if st is None else max(st.mean, st.hi if st.hi is not None else 0.0) * scale
-            ax.annotate(
-                "n/a" if st is None else text,
-                (x + off, top),
-                xytext=(0, 2),
-                textcoords="offset points",
-                ha="center",
-                va="bottom",
-                fontsize=7,
-                color="#333333",
-            )
+            if cell is not None and st is None:  # no complete trial to time
+                ax.annotate(
+                    "n/a",
+                    (x + off, 0),
+                    xytext=(0, 2),
+                    textcoords="offset points",
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                    color="#333333",
+                )
         paper = [PAPER_TABLE2[paper_key][t][0 if what == "completion" else 1] for t in s.tiers]
         px = [x + off for x, p in zip(xs, paper, strict=True) if p is not None]
         py = [p * scale for p in paper if p is not None]
@@ -145,7 +142,23 @@ def _per_tier(s: Summary, path: Path, what: str) -> Path:
                 label=f"{label}, paper (physical)",
             )
             paper_drawn = True
-    ax.set_xticks(xs, [f"tier {t}" for t in s.tiers])
+    # How many trials each bar stands for, under its tier (clear of bars and markers).
+    counts: list[str] = []
+    for t in s.tiers:
+        cells = [s.by_tier.get((t, c)) for _, _, c in rows]
+        if what == "completion":
+            counts.append("n = " + ", ".join(str(x.trials) if x else "0" for x in cells))
+        else:
+            counts.append(", ".join(f"{x.complete}/{x.trials}" if x else "0/0" for x in cells))
+    ax.set_xticks(xs, [f"tier {t}\n{n}" for t, n in zip(s.tiers, counts, strict=True)])
+    names = ", ".join(label for label, _, _ in rows)
+    ax.set_xlabel(
+        f"trials per bar ({names})"
+        if what == "completion"
+        else f"complete / trials per bar ({names})",
+        fontsize=8,
+        color="#444444",
+    )
     if what == "completion":
         ax.set_ylim(0, 112)
         ax.set_yticks(range(0, 101, 20))
@@ -156,7 +169,7 @@ def _per_tier(s: Summary, path: Path, what: str) -> Path:
         ax.set_title("Execution time per tier, complete trials (mean, 95 % CI)")
         ax.set_ylim(bottom=0)
     if rows or paper_drawn:
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=8, frameon=False)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8, frameon=False)
     return _save(fig, path)
 
 
