@@ -94,7 +94,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="HOST:PORT",
         help="Ray cluster to send the trials to (--executor ray; default: start a local one)",
     )
-    p.add_argument("--out", default="bench-results", metavar="DIR")
+    p.add_argument(
+        "--out",
+        default="bench-results",
+        metavar="DIR",
+        help="results folder (default bench-results); the same command again resumes it",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout, no progress bar")
     sub = p.add_subparsers(dest="bench_command", metavar="{report}")
     r = sub.add_parser("report", help="write DIR/report.md and its plots from DIR/results.jsonl")

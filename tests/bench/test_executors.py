@@ -136,3 +136,11 @@ def test_ray_gives_the_results_the_process_pool_gives(
     ]
     keys = [d["key"] for d in _lines(tmp_path / "pool_half")]
     assert len(keys) == len(set(keys)) == 16
+
+
+def test_ray_missing_is_one_line_that_says_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if it were not installed
+    with pytest.raises(ParamError, match=r"pip install 'craft_ui\[ray\]'"):
+        make_executor("ray", 2, None)
