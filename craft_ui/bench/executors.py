@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import socket
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Protocol, runtime_checkable
@@ -100,7 +101,15 @@ class RayExecutor:
         started = not ray.is_initialized()
         if started:
             if self.address:
-                ray.init(address=self.address, log_to_driver=False)
+                _check_reachable(self.address)
+                try:
+                    ray.init(address=self.address, log_to_driver=False)
+                except (ConnectionError, RuntimeError, ValueError) as err:
+                    msg = " ".join(str(err).split())[:200]
+                    raise ParamError(
+                        f"--address {self.address}: no Ray cluster answers there ({msg}); "
+                        "check the address, or leave it out for a local instance"
+                    ) from None
             else:
                 ray.init(
                     num_cpus=self.workers,
@@ -120,6 +129,25 @@ class RayExecutor:
                 ray.cancel(ref, force=True)
             if started:
                 ray.shutdown()
+
+
+def _check_reachable(address: str) -> None:
+    """Fail in one line when nothing listens at a Ray address (``ray.init`` would retry for
+    minutes); ``auto`` and addresses without a port are left to Ray.
+
+    Raises:
+        ParamError: no connection within 5 s.
+    """
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=5.0).close()
+    except OSError as err:
+        raise ParamError(
+            f"--address {address}: nothing answers there ({err.strerror or err}); check the "
+            "address, or leave it out for a local Ray instance"
+        ) from None
 
 
 def make_executor(kind: str, workers: int, address: str | None) -> Executor:

@@ -144,3 +144,21 @@ def test_ray_missing_is_one_line_that_says_what_to_install(monkeypatch: pytest.M
     monkeypatch.setitem(sys.modules, "ray", None)  # as if it were not installed
     with pytest.raises(ParamError, match=r"pip install 'craft_ui\[ray\]'"):
         make_executor("ray", 2, None)
+
+
+def test_a_ray_address_where_nothing_listens_is_one_line(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free once closed: nothing listens there
+    with pytest.raises(ParamError, match=rf"--address 127.0.0.1:{port}: nothing answers there"):
+        run_sweep(
+            TINY,
+            tmp_path,
+            executor="ray",
+            address=f"127.0.0.1:{port}",
+            progress=False,
+            trial_fn=fake_trial,
+        )
