@@ -197,8 +197,8 @@ def run_trial(spec: TrialSpec) -> TrialResult:
     A board, route or plan the trial cannot run is a failed trial (category ``other``), not
     an error: a sweep of hundreds of trials goes on past one that cannot start.
     """
-    from craft_ui.robot.sim.cli import simulate_route
-    from craft_ui.robot.sim.scene import SimConfig
+    from craft_ui.robot.sim.config import SimConfig
+    from craft_ui.robot.sim.harness import simulate_route
 
     version, commit = code_version()
     wall0 = time.perf_counter()

@@ -79,8 +79,9 @@ def test_a_shift_the_board_does_not_allow_is_refused() -> None:
 
 
 def test_the_gripper_friction_reaches_the_simulated_jaws() -> None:
+    from craft_ui.robot.sim.config import SimConfig
     from craft_ui.robot.sim.gripper import cage_spec
-    from craft_ui.robot.sim.scene import SimConfig, scene_xml
+    from craft_ui.robot.sim.world import scene_xml
 
     assert cage_spec("craft", 1.2).friction == pytest.approx(0.06)
     assert cage_spec("caging", 0.8).friction == pytest.approx(0.64)
