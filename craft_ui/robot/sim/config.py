@@ -23,6 +23,7 @@ class SimConfig:
         friction: cable–board and cable–fixture sliding friction.
         settle_s: simulated time the laid cable is left to settle when the scene is built.
         control_period_s: how often IK and the motion profile update the arm targets.
+        gripper_friction_scale: factor on the gripper kind's jaw friction.
     """
 
     timestep_s: float = 0.002
@@ -32,6 +33,7 @@ class SimConfig:
     friction: float = 0.5
     settle_s: float = 0.8
     control_period_s: float = 0.01
+    gripper_friction_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.timestep_s <= 0.005:
@@ -41,6 +43,11 @@ class SimConfig:
         if not 0.005 <= self.segment_m <= 0.05:
             raise ParamError(
                 f"segment_m = {self.segment_m:g} is out of range; valid range [0.005, 0.05]"
+            )
+        if not 0.1 <= self.gripper_friction_scale <= 10.0:
+            raise ParamError(
+                f"gripper_friction_scale = {self.gripper_friction_scale:g} is out of range; "
+                "valid range [0.1, 10]"
             )
         ratio = self.control_period_s / self.timestep_s
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:

@@ -321,7 +321,7 @@ def build_scene(
         ParamError: an unknown gripper kind or a bad setting.
     """
     config = config or SimConfig()
-    spec = grip.cage_spec(gripper)
+    spec = grip.cage_spec(gripper, config.gripper_friction_scale)
     from PIL import Image
 
     with tempfile.TemporaryDirectory(prefix="craft_ui_scene_") as tmp:
