@@ -22,6 +22,7 @@ from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import BackendError
+from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.sim.backend import SimBackend
 from craft_ui.robot.sim.scene import SimConfig, SimError, SimScene, render_overhead
 
@@ -41,6 +42,7 @@ class SimRun:
         execution_time_s: simulated robot time from the first motion to the last step.
         wall_time_s: wall-clock time of the execution (scene building and planning excluded).
         failure: why the run stopped early, or None.
+        failure_category: the kind of that failure (:mod:`craft_ui.robot.failure`), or None.
         steps_executed: steps run (including a failed one).
         sim_time_s: simulated time stepped (for the real-time factor).
         physics_steps: MuJoCo steps taken during execution.
@@ -53,6 +55,7 @@ class SimRun:
     execution_time_s: float
     wall_time_s: float
     failure: str | None
+    failure_category: FailureCategory | None = None
     steps_executed: int = 0
     sim_time_s: float = 0.0
     physics_steps: int = 0
@@ -65,6 +68,7 @@ class SimRun:
             "execution_time_s": self.execution_time_s,
             "wall_time_s": self.wall_time_s,
             "failure": self.failure,
+            "failure_category": self.failure_category,
         }
 
 
@@ -103,7 +107,7 @@ def simulate_route(
         board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable[:, :2]
     )
     routed = [False] * n_items
-    failure: str | None = None
+    failure: FailureFacts | None = None
     first_failed: int | None = None
     sc = backend.scene
     t_start = float(sc.data.time)
@@ -121,7 +125,10 @@ def simulate_route(
             try:
                 seen = replan_free_end(board, revised, backend.settled_cable()[:, :2])
             except CraftError as err:
-                failure = f"item {n_items}: planning the free end from the cable as it lies: {err}"
+                failure = FailureFacts(
+                    FailureStage.PLAN,
+                    f"item {n_items}: planning the free end from the cable as it lies: {err}",
+                )
                 break
             if seen is not None:
                 steps[i:] = seen.steps[i:]
@@ -131,7 +138,9 @@ def simulate_route(
         res = backend.execute(step)
         executed += 1
         if not res.ok:
-            failure = res.failure or "the step failed"
+            failure = FailureFacts(
+                FailureStage.STEP, res.failure or "the step failed", stopped=res.stopped
+            )
             break
         if res.routed is not None and 1 <= step.item <= n_items:
             routed[step.item - 1] = res.routed
@@ -139,7 +148,9 @@ def simulate_route(
                 check = backend.last_check
                 fid = step.fixture
                 why = check.detail if check else "not routed"
-                failure = f"item {step.item} (fixture {fid}) not routed: {why}"
+                failure = FailureFacts(
+                    FailureStage.CHECK, f"item {step.item} (fixture {fid}) not routed: {why}"
+                )
                 first_failed = step.item
                 break
     wall = time.perf_counter() - wall0
@@ -158,7 +169,8 @@ def simulate_route(
         completion_ratio=ratio,
         execution_time_s=sim_t,
         wall_time_s=wall,
-        failure=failure,
+        failure=failure.reason if failure else None,
+        failure_category=classify_failure(failure) if failure else None,
         steps_executed=executed,
         sim_time_s=sim_t,
         physics_steps=round(sim_t / backend.config.timestep_s),
@@ -252,5 +264,5 @@ def run_sim(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         f"real-time factor {run.sim_time_s / max(run.wall_time_s, 1e-9):.2f}"
     )
     if run.failure:
-        print(f"failure: {run.failure}")
+        print(f"failure ({run.failure_category}): {run.failure}")
     return 0

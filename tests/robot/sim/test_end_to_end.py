@@ -90,5 +90,29 @@ def test_sim_command_prints_the_design_json(capsys: pytest.CaptureFixture[str]) 
     code = main(["sim", "tier1_clip", "--route", "0, +1", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"routed", "completion_ratio", "execution_time_s", "wall_time_s", "failure"}
+    assert set(out) == {
+        "routed",
+        "completion_ratio",
+        "execution_time_s",
+        "wall_time_s",
+        "failure",
+        "failure_category",
+    }
+    assert out["failure_category"] is None if out["failure"] is None else out["failure_category"]
     assert len(out["routed"]) == 1 and isinstance(out["routed"][0], bool)
+
+
+def test_sim_json_names_the_failure_category() -> None:
+    from craft_ui.robot.failure import FailureCategory
+    from craft_ui.robot.sim.cli import SimRun
+
+    run = SimRun(
+        (False,),
+        0.0,
+        3.0,
+        4.0,
+        "step 6 (left arm, GF): the left gripper dropped the cable",
+        FailureCategory.DROPPED,
+    )
+    out = json.loads(json.dumps(run.to_json()))
+    assert out["failure_category"] == "dropped"
