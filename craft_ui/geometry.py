@@ -111,6 +111,14 @@ def winding_angle(polyline: npt.ArrayLike, center: npt.ArrayLike) -> float:
     return float(np.sum(d))
 
 
+_MAX_LAY_CURVATURE = 25.0
+"""The tightest bend of a random lay, 1/m (a 4 cm radius)."""
+
+_TIGHT_LAY_CURVATURE = 50.0
+"""The tightest bend of a lay pushed against something (``tight_bends``), 1/m: a 2 cm
+radius, which a 5 mm cable takes lying on a board without kinking."""
+
+
 def random_cable_lay(
     board: Board,
     seed: int,
@@ -119,6 +127,7 @@ def random_cable_lay(
     margin_m: float = 0.06,
     clearance_m: float = 0.012,
     max_tries: int = 200,
+    tight_bends: bool = False,
 ) -> Array:
     """A smooth, untangled random lay of the whole cable from the connector F0.
 
@@ -127,6 +136,12 @@ def random_cable_lay(
     from every fixture's footprint (F0's housing included, once the cable has left its
     exit) and never comes closer to itself than four cable radii.
     The same (board, seed) always gives the same lay.
+
+    ``tight_bends``: where every random bend of a step runs into something, try a tight
+    bend (:data:`_TIGHT_LAY_CURVATURE`) each way too (the way the lay is already turning
+    first), as a real cable pushed against a fixture bends round it. The random bend alone turns gradually, so a
+    fixture a few holes straight ahead of F0's exit blocked every try. Off by default: with
+    it, a lay that fitted without it may come out different.
 
     Returns:
         (N, 2) board-frame points, ``spacing_m`` apart, F0's exit first; the polyline's
@@ -164,10 +179,14 @@ def random_cable_lay(
         ok = True
         for k in range(n_steps):
             placed = False
-            for _attempt in range(12):
-                # Curvature follows a mean-reverting random walk, so the lay bends smoothly.
-                c = 0.85 * curvature + rng.normal(0.0, 4.0)
-                c = float(np.clip(c, -25.0, 25.0))
+            for attempt in range(14 if tight_bends else 12):
+                if attempt < 12:
+                    # Curvature follows a mean-reverting random walk, so the lay bends smoothly.
+                    c = 0.85 * curvature + rng.normal(0.0, 4.0)
+                    c = float(np.clip(c, -_MAX_LAY_CURVATURE, _MAX_LAY_CURVATURE))
+                else:
+                    way = math.copysign(1.0, curvature) * (1.0 if attempt == 12 else -1.0)
+                    c = way * _TIGHT_LAY_CURVATURE
                 h = heading + c * spacing_m
                 p = pts[-1]
                 to_centre = centre - p

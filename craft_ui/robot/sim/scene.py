@@ -586,13 +586,20 @@ def build_scene(
 
 def _cable_lay(board: Board, seed: int) -> Array:
     """The seeded random lay; a long cable on a crowded board may not fit within the default
-    margin, so it is then allowed to spill further onto the table around the board."""
+    margin, so it is then allowed to spill further onto the table around the board, as a
+    real one does; and where even that fails (a fixture a few holes straight ahead of F0's
+    exit blocks every gradual bend), the lay may bend round what it runs into tightly
+    (``tight_bends``) and lie against the fixtures, as a real cable does. The lays that
+    fitted before are kept as they were."""
     last: ValueError | None = None
-    for margin in (0.06, 0.12, 0.2):
-        try:
-            return random_cable_lay(board, seed, margin_m=margin)
-        except ValueError as err:
-            last = err
+    loose: dict[str, Any] = {}
+    tight: dict[str, Any] = {"tight_bends": True, "clearance_m": board.cable.radius_m}
+    for kind in (loose, tight):
+        for margin in (0.06, 0.12, 0.2):
+            try:
+                return random_cable_lay(board, seed, margin_m=margin, **kind)
+            except ValueError as err:
+                last = err
     raise SimError(f"{last}; use a shorter cable or fewer fixtures")
 
 
