@@ -104,7 +104,7 @@ def test_sim_command_prints_the_design_json(capsys: pytest.CaptureFixture[str]) 
 
 def test_sim_json_names_the_failure_category() -> None:
     from craft_ui.robot.failure import FailureCategory
-    from craft_ui.robot.sim.cli import SimRun
+    from craft_ui.robot.sim.harness import SimRun
 
     run = SimRun(
         (False,),

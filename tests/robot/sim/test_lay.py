@@ -8,7 +8,8 @@ import pytest
 
 from craft_ui.board import Board
 from craft_ui.geometry import polyline_length, random_cable_lay
-from craft_ui.robot.sim.scene import _cable_lay, f0_exit
+from craft_ui.robot.sim.scene import _cable_lay
+from craft_ui.robot.sim.world import f0_exit
 from tests.boards import make_board
 
 
