@@ -8,7 +8,6 @@ import importlib.util
 from pathlib import Path
 from typing import Any
 
-from craft_ui.bench.failures import FailureCategory
 from craft_ui.bench.report import (
     PAPER_TABLE2,
     Cell,
@@ -17,6 +16,7 @@ from craft_ui.bench.report import (
     Summary,
     condition_name,
 )
+from craft_ui.robot.failure import FailureCategory
 
 COLOURS = {"craft": "#1f6fb4", "baseline": "#e07b1a"}
 """One colour per planner; the caging gripper is drawn hatched."""

@@ -17,9 +17,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from craft_ui.bench.failures import PAPER_FIG8, FailureCategory
+from craft_ui.bench.failures import PAPER_FIG8
 from craft_ui.bench.perturb import FRICTION_SCALE_RANGE
 from craft_ui.bench.trial import TrialResult
+from craft_ui.robot.failure import FailureCategory
 
 REPORT = "report.md"
 

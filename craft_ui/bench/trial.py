@@ -17,10 +17,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from craft_ui.bench.failures import FailureCategory, classify_failure
 from craft_ui.bench.perturb import Perturbation, draw_perturbation, perturbed_board
 from craft_ui.board import Board
 from craft_ui.errors import CraftError
+from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
 
 RANDOM_PREFIX = "random_t"
 """Names of drawn boards: ``random_t{tier}_s{seed}`` (what ``random_board`` names them)."""
@@ -75,8 +75,8 @@ class TrialResult:
         completion_ratio: routed items up to the first failure over the items after F0.
         routed: per item after F0, whether it was routed (the paper's protocol: none after
             the first failure).
-        failure_category: why it stopped, or None; read from the reason by
-            :func:`classify_failure` (the bench's reading of the simulator's text).
+        failure_category: why it stopped, or None (the run's own category,
+            :mod:`craft_ui.robot.failure`).
         failure_reason: the failure text, or None.
         execution_time_s: simulated robot time of the execution.
         wall_time_s: wall-clock time of the whole trial (scene, planning and execution).
@@ -226,22 +226,22 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             p,
             0.0,
             (False,) * n_items,
-            classify_failure(reason),
+            classify_failure(FailureFacts(FailureStage.PLAN, reason)),
             reason,
             0.0,
             time.perf_counter() - wall0,
             version=version,
             commit=commit,
         )
-    reason = run.failure
+    reason, category = run.failure, run.failure_category
     if reason is None and run.completion_ratio < 1.0:
-        reason = "the route ended with items not routed"
+        reason, category = "the route ended with items not routed", FailureCategory.NOT_ROUTED
     return TrialResult(
         spec,
         p,
         run.completion_ratio,
         run.routed,
-        classify_failure(reason),
+        category,
         reason,
         run.execution_time_s,
         time.perf_counter() - wall0,

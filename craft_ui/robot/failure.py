@@ -37,6 +37,11 @@ class FailureCategory(enum.StrEnum):
     OTHER = "other"
     """Anything else (stopped by the operator, an internal error, an unknown reason)."""
 
+    @property
+    def label(self) -> str:
+        """The category in words, as a report or the operator reads it."""
+        return self.value.replace("_", " ").replace("on fixture", "on a fixture")
+
 
 class FailureStage(enum.StrEnum):
     """Where in a run the failure happened."""

@@ -10,10 +10,10 @@ import time
 import zlib
 from pathlib import Path
 
-from craft_ui.bench.failures import FailureCategory, classify_failure
 from craft_ui.bench.perturb import Perturbation
 from craft_ui.bench.sweep import SweepConfig
 from craft_ui.bench.trial import TrialResult, TrialSpec
+from craft_ui.robot.failure import FailureCategory, classify_reason
 
 SLEEP_ENV = "CRAFT_UI_FAKE_TRIAL_SLEEP_S"
 """Seconds each fake trial sleeps (so that a test can kill a sweep in the middle)."""
@@ -36,7 +36,7 @@ def fake_trial(spec: TrialSpec) -> TrialResult:
     better = 2 if spec.planner == "craft" else 0
     done = min(n_items, (h % (n_items + 1)) + better)
     reason = None if done == n_items else REASONS[h % len(REASONS)]
-    category: FailureCategory | None = classify_failure(reason)
+    category: FailureCategory | None = None if reason is None else classify_reason(reason)
     return TrialResult(
         spec=spec,
         perturbation=Perturbation(lay_seed=h % 1000, gripper_friction_scale=0.8 + (h % 45) / 100),

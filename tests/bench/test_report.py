@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from craft_ui.bench.cli import run_sweep
-from craft_ui.bench.failures import FailureCategory
 from craft_ui.bench.report import REPORT, summarize, write_report
 from craft_ui.bench.results import RESULTS, read_results
 from craft_ui.cli import main
+from craft_ui.robot.failure import FailureCategory
 from tests.bench.fake_trial import SWEEP, fake_trial
 
 PLOTS = ("completion_per_tier.png", "time_per_tier.png", "failure_categories.png")
