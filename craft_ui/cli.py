@@ -190,6 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
     p.add_argument(
+        "--token",
+        default=None,
+        help="secret a browser must give to take control (required beyond loopback); "
+        "'auto' generates one and prints it with the address",
+    )
+    p.add_argument(
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
     )
     p.set_defaults(func=cmd_serve)

@@ -49,6 +49,7 @@ from .autosave import AutosaveStore
 from .board_files import open_board_with_autosave, write_board_with_photo
 from .board_view import pick_fixture, plate_extent, ray_hit_plane
 from .loop import SerialLoop
+from .page_script import TOKEN_LABEL, install_page_script
 from .panel_calibration import CalibrationPanel
 from .panel_control import ControlPanel
 from .panel_files import FilesPanel
@@ -120,6 +121,7 @@ class OperatorApp:
         self._arm_job: concurrent.futures.Future[Any] | None = None
 
         server.scene.set_up_direction("+z")
+        install_page_script(server)
         self.scene = SceneView(server, robot=robot, on_fixture_drag=self._on_fixture_drag)
         self._set_initial_camera(state.board)
         tabs = server.gui.add_tab_group()
@@ -272,8 +274,18 @@ class OperatorApp:
     # -- viser callbacks (thread pool): translate, enqueue, return ----------------------
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        client.gui.add_markdown(f"You are browser **#{client.client_id}**", order=-1000)
-        self.enqueue(st.ClientJoined(client_id=client.client_id))
+        cid = client.client_id
+        client.gui.add_markdown(f"You are **{st.client_name(cid)}**", order=-1000)
+        if self._state.token_required:
+            # Per browser: a field on server.gui would show one browser's token to all.
+            field = client.gui.add_text(
+                TOKEN_LABEL,
+                "",
+                order=-999,
+                hint="the secret printed by 'craft-ui serve'; without it this browser watches",
+            )
+            field.on_update(lambda _e: self.enqueue(st.GiveToken(field.value, client_id=cid)))
+        self.enqueue(st.ClientJoined(client_id=cid))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self.enqueue(st.ClientLeft(client_id=client.client_id))

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import secrets
 import sys
 import threading
 from collections.abc import Callable
@@ -94,9 +96,11 @@ def build_app(
     extensions: tuple[Any, ...] = (),
     autosave_root: Path | None = None,
     verbose: bool = False,
+    access_token: str | None = None,
 ) -> Any:
     """A running :class:`~craft_ui.app.app.OperatorApp` for a board (its autosave restored),
-    on a new viser server. The caller stops it (``app.close(); app.server.stop()``)."""
+    on a new viser server. The caller stops it (``app.close(); app.server.stop()``).
+    With ``access_token``, a browser must give it before it may take control."""
     import viser
 
     from . import state as st
@@ -107,7 +111,7 @@ def build_app(
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
     opened = open_board_with_autosave(path, store)
-    services = default_services()
+    services = dataclasses.replace(default_services(), access_token=access_token)
     state, effects = st.initial_state(
         opened.board,
         services,
@@ -130,35 +134,57 @@ def build_app(
     )
 
 
-def host_warning(host: str) -> str | None:
-    """The warning for a host other than loopback: the GUI then drives the robot for anyone
-    on the network."""
-    if host not in _OPEN_HOSTS and host.startswith(("127.", "localhost", "::1")):
-        return None
-    return (
-        f"WARNING: serving on {host or 'every interface'}: anyone who can reach this machine "
-        "on the network can drive the robot from their browser. Use the default --host "
-        "127.0.0.1 unless the network is trusted."
-    )
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` serves this machine only."""
+    return host not in _OPEN_HOSTS and host.startswith(("127.", "localhost", "::1"))
+
+
+def access_token(host: str, token: str | None) -> str | None:
+    """The secret a browser must give before it may take control: ``token`` as given
+    (``auto``: a fresh random one), None on loopback without one.
+
+    Raises AppError when the GUI would be served beyond loopback without a secret: anyone
+    on the network could then drive the robot.
+    """
+    if token is None:
+        if is_loopback(host):
+            return None
+        raise AppError(
+            f"--host {host or 'every interface'} serves the GUI beyond this machine: give "
+            "--token SECRET (or --token auto) so that only holders of the secret can drive"
+        )
+    if token == "auto":
+        return secrets.token_urlsafe(16)
+    if len(token) < 8 or any(c.isspace() for c in token):
+        raise AppError("--token: give a secret of 8 or more characters without spaces (or auto)")
+    return token
 
 
 def run_serve(args: argparse.Namespace) -> int:
     """Serve the operator GUI until interrupted."""
-    warning = host_warning(args.host)
-    if warning:
-        sys.stderr.write(warning + "\n")
+    token = access_token(args.host, args.token)
     if not 0 <= args.port <= 65535:
         raise AppError(f"--port {args.port}: give a port number from 0 to 65535")
     ext = _execution_extension(args)
-    app = build_app(args.board, host=args.host, port=args.port, extensions=(ext,) if ext else ())
+    app = build_app(
+        args.board,
+        host=args.host,
+        port=args.port,
+        extensions=(ext,) if ext else (),
+        access_token=token,
+    )
     port = app.server.get_port()
     shown = "127.0.0.1" if args.host in _OPEN_HOSTS else args.host
     if port != args.port:
         sys.stderr.write(f"port {args.port} is busy; using {port}\n")
+    query = f"?token={token}" if token is not None else ""
     print(
-        f"craft-ui: open http://{shown}:{port}/  (board {app.state.board.name}; Ctrl+C stops)",
+        f"craft-ui: open http://{shown}:{port}/{query}  (board {app.state.board.name}; "
+        "Ctrl+C stops)",
         flush=True,
     )
+    if token is not None:
+        print("craft-ui: browsers without the token watch but cannot take control", flush=True)
     if app.last_autosave is None and app.autosave is not None:
         log.info("edits autosave to %s", app.autosave.root)
     stop = threading.Event()

@@ -4,14 +4,7 @@ from __future__ import annotations
 
 from . import state as st
 from .seams import PanelHost
-
-_ACTION_WORDS = {
-    "move": "moves (cable follows)",
-    "cage": "closes loosely (cable slides)",
-    "grip": "grips the cable",
-    "release": "opens",
-    "slide": "slides along the cable",
-}
+from .step_words import ACTION_WORDS, phase_words, step_number
 
 
 def step_md(s: st.AppState) -> str:
@@ -36,9 +29,10 @@ def step_md(s: st.AppState) -> str:
     elif s.plan is not None:
         reach = "\n\narms: solving the IK along the plan…"
     return (
-        f"**Step {stp.index + 1} / {len(s.plan.steps)}** · {stp.phase} · {stp.primitive}\n\n"
-        f"**{stp.arm}** arm ({stp.role}) at **F{stp.fixture}** (route item {stp.item}) "
-        f"{_ACTION_WORDS.get(stp.action, stp.action)}\n\n"
+        f"**{step_number(stp, len(s.plan.steps))}** · {phase_words(stp)}\n\n"
+        f"**{stp.arm}** arm ({'leads' if stp.role == 'lead' else 'follows'}) at "
+        f"**F{stp.fixture}** (route item {stp.item}) {ACTION_WORDS.get(stp.action, stp.action)}"
+        "\n\n"
         f"target x = {p.x_m * 1000:.0f} mm, y = {p.y_m * 1000:.0f} mm, z = {p.z_m * 1000:.0f} mm, "
         f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s{reach}"
     )
@@ -97,7 +91,7 @@ class PlanPanel:
                     "\n\nEvery target is within the arms' reach."
                     if not bad
                     else f"\n\n**⚠ {len(bad)} step(s) out of reach**: "
-                    + ", ".join(str(k + 1) for k in bad[:12])
+                    + ", ".join(str(k) for k in bad[:12])
                     + ("…" if len(bad) > 12 else "")
                 )
             self.summary.content = (

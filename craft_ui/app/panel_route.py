@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import html
+import threading
+from collections import deque
 
 from . import state as st
 from .seams import PanelHost
@@ -50,7 +52,21 @@ def difficulty_md(s: st.AppState) -> str:
     return "\n".join(lines)
 
 
+ROUTE_LEGEND_HTML = (
+    '<div style="font-size:0.8em;color:#555">'
+    "<b>0</b> the connector F0 first, then fixture ids in order · "
+    "<b>+k</b> the cable goes round F<i>k</i> clockwise (seen from above) · "
+    "<b>−k</b> counter-clockwise · a bare id (C-clip, U-clip) passes through it</div>"
+)
+
+
 class RoutePanel:
+    """The route field. While a person types, the loop applies the texts their browser
+    sent one after another; mirroring each applied text back into the field would
+    overwrite the keys typed since (the field would lose keystrokes). So a text the
+    browser itself sent is never echoed: the field is set only when the route changes
+    for another reason (a board opened, another browser, an undo)."""
+
     def __init__(self, app: PanelHost) -> None:
         gui = app.server.gui
         self.app = app
@@ -60,11 +76,49 @@ class RoutePanel:
                 app.state.route_text,
                 hint="fixture ids from 0 (F0); + clockwise, - counter-clockwise, e.g. 0, -1, +2, 3",
             )
+            self.legend = gui.add_html(ROUTE_LEGEND_HTML)
             self.status = gui.add_html("")
             self.score = gui.add_markdown("")
-        app.on_gui(self.text, lambda e: st.SetRouteText(self.text.value, client_id=e))
+        self._lock = threading.Lock()
+        self._sent: deque[str] = deque(maxlen=256)
+        """Texts the browsers sent that the state has not yet caught up with, oldest first."""
+        self._shown = app.state.route_text
+        self._refused = False
+        app.on_gui(self.text, self._typed)
+
+    def _typed(self, client_id: int | None) -> st.SetRouteText:
+        text = str(self.text.value)
+        with self._lock:
+            s = self.app.state
+            refused = st.why_not_drive(
+                s.controller, client_id, token_required=s.token_required, trusted=s.trusted
+            )
+            if refused is None:
+                self._sent.append(text)
+            else:
+                self._refused = True  # the field must go back to the state's text
+        return st.SetRouteText(text, client_id=client_id)
+
+    def _must_set_field(self, text: str) -> bool:
+        """Whether the field must be set to the state's ``text``: not while the state is
+        catching up with what the browser typed, only when the route changed otherwise."""
+        with self._lock:
+            refused, self._refused = self._refused, False
+            if refused:
+                self._sent.clear()
+                return True
+            if text == self._shown:
+                return False  # the state did not change: pending keys stay in the field
+            if text in self._sent:
+                while self._sent.popleft() != text:
+                    pass
+                return False
+            self._sent.clear()
+            return True
 
     def sync(self, s: st.AppState) -> None:
-        self.app.set_widget(self.text, s.route_text)
+        if self._must_set_field(s.route_text):
+            self.app.set_widget(self.text, s.route_text)
+        self._shown = s.route_text
         self.status.content = route_status_html(s)
         self.score.content = difficulty_md(s)

@@ -15,7 +15,7 @@ Scene tree (world = robot frame, metres)::
       /selection           ring round the selected fixture
       /route/flat, /route/3d   the desired route over the photo and at cable height
       /trace               the traced cable and the chosen grasp points
-      /plan/<arm>/...      waypoints per arm, pose frames, phase labels; /plan/current
+      /plan/<arm>/...      waypoints per arm, pose frames; /plan_current (the one label)
       /calib               calibration references and the pending click
     /execution             reserved for the execution panel
 """
@@ -48,6 +48,7 @@ from .board_view import (
 )
 from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
 from .robot_model import YumiModel
+from .step_words import step_label
 from .state import AppState
 
 ARM_RGB: dict[str, tuple[int, int, int]] = {"left": (40, 110, 235), "right": (235, 70, 50)}
@@ -384,15 +385,8 @@ class SceneView:
             self.scene.add_point_cloud(
                 f"/board/plan/{arm}/points", pos, colors=rgb, point_size=0.004, point_shape="circle"
             )
-            for st in steps:
-                if st.phase.startswith("G") or st.action in ("grip", "release"):
-                    self.scene.add_label(
-                        f"/board/plan/{arm}/labels/s{st.index}",
-                        st.phase,
-                        position=(st.pose.x_m, st.pose.y_m, st.pose.z_m + 0.004),
-                        font_screen_scale=0.7,
-                        anchor="bottom-left",
-                    )
+            # Every step is a small marker; only the current one is labelled (about 45
+            # overlapping labels made the board unreadable).
 
     def _draw_current_step(self, s: AppState) -> None:
         st = s.current_step
@@ -419,7 +413,7 @@ class SceneView:
             )
         self.scene.add_label(
             f"{name}/label",
-            f"{st.index}: {st.phase} {st.action}",
+            step_label(st),
             position=(0.0, 0.0, 0.035),
             anchor="bottom-center",
         )

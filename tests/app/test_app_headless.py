@@ -17,7 +17,7 @@ import viser
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
 from craft_ui.app.autosave import AutosaveStore
-from craft_ui.app.cli import build_app, host_warning, run_preview, run_serve
+from craft_ui.app.cli import build_app, run_preview, run_serve
 from craft_ui.app.errors import AppError
 from craft_ui.board import Board, FixtureType, board_to_json, load_board
 
@@ -115,7 +115,7 @@ def test_plan_button_timeline_and_step_description(app: OperatorApp) -> None:
     assert app.plan.slider.max == len(plan.steps) - 1 and not app.plan.slider.disabled
     app.plan.slider.value = 3
     app.wait_idle()
-    assert app.state.step_index == 3 and "Step 4 /" in app.plan.current.content
+    assert app.state.step_index == 3 and "Step 3 of 0–" in app.plan.current.content
     app.plan.next.value = True
     app.wait_idle()
     assert app.state.step_index == 4 and app.plan.slider.value == 4
@@ -259,15 +259,8 @@ def test_preview_command_writes_png(photo_board: Board, tmp_path: Path) -> None:
         run_preview(args)
 
 
-def test_serve_warns_when_not_on_loopback() -> None:
-    assert host_warning("127.0.0.1") is None and host_warning("localhost") is None
-    for host in ("0.0.0.0", "192.168.1.20", "::"):
-        w = host_warning(host)
-        assert w is not None and "anyone who can reach this machine" in w
-
-
 def test_serve_rejects_bad_port() -> None:
-    args = argparse.Namespace(board=None, backend="none", host="127.0.0.1", port=70000)
+    args = argparse.Namespace(board=None, backend="none", host="127.0.0.1", port=70000, token=None)
     with pytest.raises(AppError, match="--port 70000"):
         run_serve(args)
 
@@ -388,3 +381,47 @@ def test_files_panel_follows_the_opened_board(app: OperatorApp) -> None:
     app.request_open_static("demo_tier2", None)
     app.wait_idle()
     assert "demo_tier2" in app.files.save_path.value
+
+
+def test_serve_beyond_loopback_needs_a_token() -> None:
+    from craft_ui.app.cli import access_token
+
+    assert access_token("127.0.0.1", None) is None
+    with pytest.raises(AppError, match="--token"):
+        access_token("0.0.0.0", None)
+    auto = access_token("0.0.0.0", "auto")
+    assert auto is not None and len(auto) >= 16 and auto != access_token("0.0.0.0", "auto")
+    assert access_token("192.168.1.20", "a-long-secret") == "a-long-secret"
+    with pytest.raises(AppError, match="8 or more"):
+        access_token("0.0.0.0", "short")
+
+
+def test_serve_on_an_open_host_without_token_exits_2_with_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from craft_ui.cli import main
+
+    assert main(["serve", "--host", "0.0.0.0", "--port", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--token" in err
+
+
+def test_one_step_number_on_the_slider_the_label_and_the_panel(app: OperatorApp) -> None:
+    """The plan's own index (the one the execution log and the plan JSON give) is the
+    number the slider, the 3D label and the panel show; phases read as words."""
+    app.enqueue(st.RequestPlan())
+    app.wait_idle()
+    plan = app.state.plan
+    assert plan is not None
+    app.enqueue(st.SetStep(2))
+    app.wait_idle()
+    step = plan.steps[2]
+    assert step.index == 2 and plan.to_json()["steps"][2]["index"] == 2
+    assert app.plan.slider.value == 2
+    label = app.server.scene.get_handle_by_name("/board/plan_current/label")
+    assert label is not None and label.text.startswith("2: ")
+    assert f"Step 2 of 0–{len(plan.steps) - 1}" in app.plan.current.content
+    assert step.phase not in app.plan.current.content.split("·")[1]  # words, not "G1"
+    # Only the current step carries a label.
+    for arm in ("left", "right"):
+        assert node(app, f"/board/plan/{arm}/labels") is None

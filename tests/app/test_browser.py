@@ -125,13 +125,13 @@ def test_route_typed_shows_score_plan_and_timeline(app: OperatorApp, page: bt.Of
     bt.wait_node(p, "/board/plan_current")
     assert app.state.plan is not None
     p.get_by_role("button", name="Step forward ▶").click()
-    p.get_by_text("Step 2 /", exact=False).wait_for(timeout=10_000)
+    p.get_by_text("Step 1 of 0–", exact=False).wait_for(timeout=10_000)
     assert app.state.step_index == 1
     slider = p.get_by_role("slider").first
     slider.focus()
     for _ in range(3):
         slider.press("ArrowRight")
-    p.get_by_text("Step 5 /", exact=False).wait_for(timeout=10_000)
+    p.get_by_text("Step 4 of 0–", exact=False).wait_for(timeout=10_000)
     assert app.state.step_index == 4
     shot(p, "gui_plan_timeline.png")
 

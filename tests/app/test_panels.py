@@ -80,3 +80,30 @@ def _no_plan(*_a: Any) -> Any:
 
 def _no_photo(*_a: Any) -> Any:
     raise AssertionError("the route panel never reads a photo")
+
+
+def test_the_route_field_keeps_keys_typed_while_the_state_catches_up(
+    server: viser.ViserServer, board: Board, services: st.Services
+) -> None:
+    s, _ = st.initial_state(board, services)
+    host = BareHost(server, s)
+    panel = RoutePanel(host)
+    ((_, make),) = host.wired
+    typed = "0, -1, +2"
+    sent: list[st.Intent] = []
+    for k in range(1, len(typed) + 1):
+        panel.text._impl.value = typed[:k]  # what viser does when the browser's key arrives
+        intent = make(3)
+        assert intent is not None
+        sent.append(intent)
+    # The loop applies the texts one by one, each followed by a sync, while the browser
+    # has long typed the whole text: the field never goes back to an older one.
+    state = s
+    for intent in sent:
+        state = st.reduce(state, intent, services).state
+        panel.sync(state)
+        assert panel.text.value == typed
+    # A route changed otherwise (an undo, another board) is shown.
+    other = with_route(state, "0, +1, 3")
+    panel.sync(other)
+    assert panel.text.value == "0, +1, 3"

@@ -291,3 +291,34 @@ def test_one_control_rule_for_every_panel() -> None:
     assert st.may_drive(3, 3)
     assert not st.may_drive(3, 4)
     assert st.may_drive(3, None)  # Python-side requests are always allowed
+
+
+def test_with_an_access_token_a_browser_watches_until_it_gives_the_token(
+    board: Board, services: Services
+) -> None:
+    secured = dataclasses.replace(services, access_token="s3cret-token")
+    s, _ = initial_state(board, secured)
+    assert s.token_required
+    s, _ = run(s, secured, st.ClientJoined(client_id=1))
+    before = s.route_text
+    # Without the token: neither an edit nor Take control, and the refusal says why.
+    s, eff = run(s, secured, st.SetRouteText("0, -1", client_id=1), st.TakeControl(client_id=1))
+    assert s.route_text == before and s.controller is None
+    assert len(notes(eff)) == 2 and all("access token" in n.body for n in notes(eff))
+    s, eff = run(s, secured, st.GiveToken("wrong-token", client_id=1))
+    assert 1 not in s.trusted and notes(eff)[0].color == "red"
+    s, eff = run(s, secured, st.GiveToken("s3cret-token", client_id=1), st.TakeControl(client_id=1))
+    assert s.controller == 1 and 1 in s.trusted
+    assert st.why_not_drive(s.controller, 1, token_required=True, trusted=s.trusted) is None
+    # Python-side requests (no client) are always allowed; a reload must give it again.
+    s, _ = run(s, secured, st.SetRouteText("0, -1"), st.ClientLeft(client_id=1))
+    assert s.route_text == "0, -1" and s.trusted == frozenset()
+
+
+def test_one_name_for_a_client(board: Board, services: Services) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.SetRouteText("0, -1", client_id=1))
+    _, eff = run(s, services, st.SetRouteText("0, +1", client_id=2), st.TakeControl(client_id=2))
+    for n in notes(eff):
+        assert "Client" not in n.body and "client " not in n.body, n.body
+    assert "browser #1" in notes(eff)[0].body

@@ -9,7 +9,7 @@ per route item.
 
 STOP is a big red button, always enabled, and the Escape key (a viser command hotkey) in
 every browser. Only the browser that holds control may connect or move the robot
-(:func:`craft_ui.app.state.may_drive`, the rule the board edits follow); anyone may STOP.
+(:func:`craft_ui.app.state.why_not_drive`, the rule the board edits follow); anyone may STOP.
 """
 
 from __future__ import annotations
@@ -182,7 +182,7 @@ class ExecutionPanel:
         )
         self.stop_command.on_trigger(lambda _e: self.session.stop("STOP (Escape key)"))
         self.stop_button.on_click(
-            lambda e: self.session.stop(f"STOP pressed in browser #{e.client_id}")
+            lambda e: self.session.stop(f"STOP pressed in {st.client_name(e.client_id)}")
         )
         self.kind.on_update(lambda _e: setattr(self.address, "visible", self.kind.value == "real"))
         self.connect_button.on_click(self._guarded(self._connect))
@@ -211,13 +211,13 @@ class ExecutionPanel:
 
         def cb(event: viser.GuiEvent[Any]) -> None:
             cid = event.client_id
-            holder = self.app.state.controller
-            if not st.may_drive(holder, cid):
+            s = self.app.state
+            why = st.why_not_drive(
+                s.controller, cid, token_required=s.token_required, trusted=s.trusted
+            )
+            if why is not None:
                 self.app.notify(
-                    cid,
-                    "Not yours to drive",
-                    f"browser #{holder} holds control; STOP works for everyone",
-                    "yellow",
+                    cid, "Not yours to drive", f"{why}; STOP works for everyone", "yellow"
                 )
                 return
             fn(cid)

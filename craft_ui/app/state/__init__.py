@@ -14,7 +14,9 @@ table from intent type to domain reducer).
 """
 
 from .control import NO_CONTROL_NEEDED as NO_CONTROL_NEEDED
+from .control import client_name as client_name
 from .control import may_drive as may_drive
+from .control import why_not_drive as why_not_drive
 from .derive import board_for_file as board_for_file
 from .derive import camera_for_photo as camera_for_photo
 from .effects import Effect as Effect
@@ -31,6 +33,7 @@ from .intents import ClientLeft as ClientLeft
 from .intents import DeleteFixture as DeleteFixture
 from .intents import DownloadBoard as DownloadBoard
 from .intents import DragFixture as DragFixture
+from .intents import GiveToken as GiveToken
 from .intents import Intent as Intent
 from .intents import LoadBoard as LoadBoard
 from .intents import MoveFixture as MoveFixture

@@ -185,6 +185,14 @@ class ReleaseControl(Intent):
 
 
 @dataclasses.dataclass(frozen=True)
+class GiveToken(Intent):
+    """A browser gives the server's access token (typed, or from ``?token=`` in its
+    address)."""
+
+    token: str
+
+
+@dataclasses.dataclass(frozen=True)
 class ClientJoined(Intent):
     pass
 

@@ -152,6 +152,9 @@ class AppState:
         undo / redo: previous and undone boards.
         controller: the client id that holds control, or None.
         clients: connected client ids.
+        token_required: the server was started with an access token; only the browsers
+            in ``trusted`` (they gave it) may take control.
+        trusted: the browsers that gave the access token.
         edits: counts changes worth saving (board or route); autosave watches it.
     """
 
@@ -185,6 +188,8 @@ class AppState:
     redo: tuple[Board, ...] = ()
     controller: int | None = None
     clients: frozenset[int] = frozenset()
+    token_required: bool = False
+    trusted: frozenset[int] = frozenset()
     edits: int = 0
 
     @property
@@ -230,9 +235,11 @@ class Services:
     """plan: the planner; load_photo: read an image (raises CraftError); trace: the
     perception tracer, or None where it is not available; arms: the arms' IK along a
     plan (a picklable module-level function: the app runs it in a worker process), or
-    None."""
+    None; access_token: the secret a browser must give before it may take control (None:
+    served on loopback, no secret)."""
 
     plan: PlanFn
     load_photo: PhotoFn
     trace: TraceFn | None = None
     arms: ArmFn | None = None
+    access_token: str | None = None

@@ -10,7 +10,7 @@ from craft_ui.errors import BoardError, RouteError
 
 from ..errors import CalibrationError
 from . import calibration, fixtures, route_plan, session
-from .control import needs_control, watching_message
+from .control import needs_control, why_not_drive
 from .effects import Outcome, Reducer, refuse
 from .intents import Intent
 from .model import AppState, Services
@@ -38,10 +38,13 @@ def reduce(state: AppState, intent: Intent, services: Services) -> Outcome:
     it was and returns a :class:`Notice` saying why, for the client that asked."""
     cid = intent.client_id
     if needs_control(intent):
+        why = why_not_drive(
+            state.controller, cid, token_required=state.token_required, trusted=state.trusted
+        )
+        if why is not None:
+            return refuse(state, cid, "You are watching", why)
         if state.controller is None:
             state = dataclasses.replace(state, controller=cid)
-        elif state.controller != cid:
-            return refuse(state, cid, "You are watching", watching_message(state.controller))
     rule = DISPATCH.get(type(intent))
     if rule is None:
         raise TypeError(f"unknown intent {type(intent).__name__}")

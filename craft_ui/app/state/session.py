@@ -4,18 +4,21 @@ traced), saving and downloading it, who holds control, and the browsers connecte
 from __future__ import annotations
 
 import dataclasses
+import hmac
 from collections.abc import Mapping
 from pathlib import Path
 
 from craft_ui.board import Board, board_to_json
 from craft_ui.errors import CraftError
 
+from .control import TOKEN_MISSING, client_name
 from .derive import board_for_file, camera_for_photo, with_route_text, with_trace
-from .effects import Effect, Notice, Outcome, Reducer, SendDownload, WriteBoard
+from .effects import Effect, Notice, Outcome, Reducer, SendDownload, WriteBoard, refuse
 from .intents import (
     ClientJoined,
     ClientLeft,
     DownloadBoard,
+    GiveToken,
     Intent,
     LoadBoard,
     ReleaseControl,
@@ -35,7 +38,8 @@ def initial_state(
 ) -> tuple[AppState, tuple[Effect, ...]]:
     """The state for a freshly opened board (photo read, route parsed, trace run);
     ``restored_at`` says the board comes from an autosave written then."""
-    out = _load(AppState(board=board), board, source_path, route_text, services, None)
+    first = AppState(board=board, token_required=services.access_token is not None)
+    out = _load(first, board, source_path, route_text, services, None)
     return dataclasses.replace(out.state, restored_at=restored_at), out.effects
 
 
@@ -69,6 +73,8 @@ def _load(
         photo=photo,
         controller=state.controller,
         clients=state.clients,
+        token_required=state.token_required,
+        trusted=state.trusted,
         edits=state.edits + 1,
         new_type=state.new_type,
         new_yaw_deg=state.new_yaw_deg,
@@ -106,13 +112,15 @@ def _take_control(s: AppState, it: TakeControl, _services: Services) -> Outcome:
     cid = it.client_id
     if cid is None or s.controller == cid:
         return Outcome(s)
+    if s.token_required and cid not in s.trusted:
+        return refuse(s, cid, "Control not given", TOKEN_MISSING)
     notes = [Notice(cid, "You hold control", "other browsers now watch", "green")]
     if s.controller is not None:
         notes.append(
             Notice(
                 s.controller,
                 "Control taken",
-                f"client {cid} took control; you now watch",
+                f"{client_name(cid)} took control; you now watch",
                 "orange",
             )
         )
@@ -123,6 +131,23 @@ def _release_control(s: AppState, it: ReleaseControl, _services: Services) -> Ou
     if it.client_id is not None and s.controller != it.client_id:
         return Outcome(s)
     return Outcome(dataclasses.replace(s, controller=None))
+
+
+def _give_token(s: AppState, it: GiveToken, services: Services) -> Outcome:
+    cid = it.client_id
+    if cid is None or not s.token_required or not it.token:
+        return Outcome(s)
+    # Compared in constant time: the token guards the robot.
+    if services.access_token is None or not hmac.compare_digest(
+        it.token.encode(), services.access_token.encode()
+    ):
+        return refuse(s, cid, "Wrong access token", "check the token printed by 'craft-ui serve'")
+    if cid in s.trusted:
+        return Outcome(s)
+    return Outcome(
+        dataclasses.replace(s, trusted=s.trusted | {cid}),
+        (Notice(cid, "Access token accepted", "this browser may now take control", "green"),),
+    )
 
 
 def _client_joined(s: AppState, it: ClientJoined, _services: Services) -> Outcome:
@@ -136,7 +161,11 @@ def _client_left(s: AppState, it: ClientLeft, _services: Services) -> Outcome:
     if cid is None:
         return Outcome(s)
     ctrl = None if s.controller == cid else s.controller
-    return Outcome(dataclasses.replace(s, clients=s.clients - {cid}, controller=ctrl))
+    return Outcome(
+        dataclasses.replace(
+            s, clients=s.clients - {cid}, controller=ctrl, trusted=s.trusted - {cid}
+        )
+    )
 
 
 REDUCERS: Mapping[type[Intent], Reducer] = {
@@ -145,6 +174,7 @@ REDUCERS: Mapping[type[Intent], Reducer] = {
     DownloadBoard: _download,
     TakeControl: _take_control,
     ReleaseControl: _release_control,
+    GiveToken: _give_token,
     ClientJoined: _client_joined,
     ClientLeft: _client_left,
 }

@@ -1,0 +1,76 @@
+"""What the GUI adds to viser's page in the browser: a few behaviours viser's client does
+not have, sent once as a script that every browser (late joiners too) runs.
+
+* Arrow keys on a slider (the timeline) move the slider only: viser's camera controls
+  listen on the document and would also orbit the 3D view.
+* A loud banner across the page while the connection to the server is lost (viser shows
+  only a small icon), gone again once it is back.
+* ``?token=…`` in the page's address fills the per-browser "Access token" field, so a
+  link printed by ``craft-ui serve --token`` lets its holder take control.
+"""
+
+from __future__ import annotations
+
+import viser
+from viser import _messages
+
+BANNER_ID = "craft-ui-connection-lost"
+"""The element id of the lost-connection banner (tests look for it)."""
+
+TOKEN_LABEL = "Access token"
+"""The label of the per-browser field the token goes into."""
+
+PAGE_SCRIPT = r"""
+(() => {
+  if (window.__craftUiPage) return;  // run once per page, even after a reconnect
+  window.__craftUiPage = true;
+  const ARROWS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown"]);
+  // React handles the key on #root first; stopping it there keeps it from the
+  // document, where the camera controls listen.
+  const root = document.getElementById("root") || document.body;
+  root.addEventListener("keydown", (ev) => {
+    const t = ev.target;
+    if (ARROWS.has(ev.code) && t && t.closest && t.closest('[role="slider"]')) {
+      ev.stopPropagation();
+    }
+  });
+  const banner = document.createElement("div");
+  banner.id = "@BANNER@";
+  banner.textContent =
+    "Connection to the craft-ui server lost: nothing you do here reaches the robot. " +
+    "Reconnecting…";
+  banner.style.cssText =
+    "position:fixed;top:0;left:0;right:0;z-index:100000;padding:14px;" +
+    "background:#c92a2a;color:#fff;font:bold 18px sans-serif;text-align:center;" +
+    "display:none;pointer-events:none";
+  document.body.appendChild(banner);
+  const lost = () => {
+    const m = window.__viserMutable;
+    return !m || String(m.sendMessage).includes("not connected");
+  };
+  setInterval(() => { banner.style.display = lost() ? "block" : "none"; }, 250);
+  const token = new URLSearchParams(window.location.search).get("token");
+  if (token) {
+    const fill = () => {
+      const labels = Array.from(document.querySelectorAll("label"));
+      const label = labels.find((l) => l.textContent.trim() === "@TOKEN_LABEL@");
+      const box = label && label.closest("[class*=\"Flex-root\"]");
+      const input = box && box.querySelector("input");
+      if (!input) { setTimeout(fill, 200); return; }
+      const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+      set.call(input, token);
+      input.dispatchEvent(new Event("input", { bubbles: true }));
+    };
+    fill();
+  }
+})();
+""".replace("@BANNER@", BANNER_ID).replace("@TOKEN_LABEL@", TOKEN_LABEL)
+
+
+def install_page_script(server: viser.ViserServer) -> None:
+    """Send :data:`PAGE_SCRIPT` to every browser, now and on every later connect (viser
+    replays it with the scene)."""
+    # viser runs such scripts (it sends plotly.js this way) but has no public call for it.
+    server.gui._websock_interface.queue_message(  # pyright: ignore[reportPrivateUsage]
+        _messages.RunJavascriptMessage(source=PAGE_SCRIPT)
+    )
