@@ -48,8 +48,8 @@ from .board_view import (
 )
 from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
 from .robot_model import YumiModel
-from .step_words import step_label
 from .state import AppState
+from .step_words import step_label
 
 ARM_RGB: dict[str, tuple[int, int, int]] = {"left": (40, 110, 235), "right": (235, 70, 50)}
 ROUTE_RGB = (250, 200, 0)
