@@ -419,7 +419,7 @@ def test_one_step_number_on_the_slider_the_label_and_the_panel(app: OperatorApp)
     assert step.index == 2 and plan.to_json()["steps"][2]["index"] == 2
     assert app.plan.slider.value == 2
     label = app.server.scene.get_handle_by_name("/board/plan_current/label")
-    assert label is not None and label.text.startswith("2: ")
+    assert isinstance(label, viser.LabelHandle) and label.text.startswith("2: ")
     assert f"Step 2 of 0–{len(plan.steps) - 1}" in app.plan.current.content
     assert step.phase not in app.plan.current.content.split("·")[1]  # words, not "G1"
     # Only the current step carries a label.
