@@ -71,10 +71,11 @@ class OfflinePage:
 
         self.page.route("**/*", route)
 
-    def open(self, timeout_ms: int = 60_000) -> float:
-        """Load the page; returns seconds until the board plate is in the 3D scene."""
+    def open(self, timeout_ms: int = 60_000, query: str = "") -> float:
+        """Load the page (``query``: e.g. ``?token=…``); returns seconds until the board
+        plate is in the 3D scene."""
         t0 = time.perf_counter()
-        self.page.goto(f"http://127.0.0.1:{self.port}/")
+        self.page.goto(f"http://127.0.0.1:{self.port}/{query}")
         self.page.wait_for_function(
             "() => !document.body.innerText.includes('Connecting...')", timeout=timeout_ms
         )

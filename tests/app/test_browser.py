@@ -16,6 +16,7 @@ import pytest
 from craft_ui.app import testing as bt
 from craft_ui.app.app import OperatorApp
 from craft_ui.app.cli import build_app
+from craft_ui.app.page_script import BANNER_ID
 from craft_ui.board import Board
 from tests.app.browser import ARTIFACTS, BROWSER_MARKS
 
@@ -127,12 +128,22 @@ def test_route_typed_shows_score_plan_and_timeline(app: OperatorApp, page: bt.Of
     p.get_by_role("button", name="Step forward ▶").click()
     p.get_by_text("Step 1 of 0–", exact=False).wait_for(timeout=10_000)
     assert app.state.step_index == 1
+    client = only_client(app)
+    time.sleep(0.5)
+    camera_before = np.array(client.camera.position)
     slider = p.get_by_role("slider").first
     slider.focus()
     for _ in range(3):
         slider.press("ArrowRight")
     p.get_by_text("Step 4 of 0–", exact=False).wait_for(timeout=10_000)
     assert app.state.step_index == 4
+    # The keys moved the timeline only, not the 3D camera.
+    time.sleep(0.8)
+    moved_m = float(np.linalg.norm(np.array(client.camera.position) - camera_before))
+    assert moved_m < 1e-3, f"the camera moved {moved_m:.3f} m"
+    # The slider, the 3D label and the panel give the one step number.
+    assert slider.get_attribute("aria-valuenow") == "4"
+    p.get_by_text("Step 4 of 0–", exact=False).wait_for()
     shot(p, "gui_plan_timeline.png")
 
 
@@ -230,3 +241,80 @@ def test_drag_a_fixture_to_another_hole(app: OperatorApp, page: bt.OfflinePage) 
     got = app.state.board.fixtures.by_id(1).hole
     assert got == target, (got, target)
     assert app.state.drag is None
+
+
+def test_route_typed_at_30_ms_per_key_loses_nothing(app: OperatorApp, page: bt.OfflinePage) -> None:
+    p = page.page
+    p.get_by_role("tab", name="Route & plan").click()
+    field = bt.gui_input(p, "Route")
+    field.fill("")
+    time.sleep(0.5)
+    typed = "0, -1, +2, -1, 3"
+    field.press_sequentially(typed, delay=30)
+    time.sleep(1.5)  # every echo the server would send has arrived
+    assert field.input_value() == typed
+    app.wait_idle()
+    assert app.state.route_text == typed
+
+
+def test_lost_connection_shows_a_banner(
+    browser: Any, photo_board: Board, tmp_path: Path
+) -> None:
+    assert photo_board.source_dir is not None
+    app = build_app(
+        str(photo_board.source_dir / "board.json"), port=0, autosave_root=tmp_path / "s"
+    )
+    page = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        page.open()
+        p = page.page
+        banner = p.locator(f"#{BANNER_ID}")
+        banner.wait_for(state="attached", timeout=10_000)
+        assert not banner.is_visible()
+        app.close()
+        app.server.stop()
+        banner.wait_for(state="visible", timeout=15_000)
+        assert "lost" in banner.inner_text()
+        shot(p, "gui_connection_lost.png")
+    finally:
+        page.close()
+
+
+def test_without_the_token_a_browser_watches_and_is_told_why(
+    browser: Any, photo_board: Board, tmp_path: Path
+) -> None:
+    assert photo_board.source_dir is not None
+    app = build_app(
+        str(photo_board.source_dir / "board.json"),
+        port=0,
+        autosave_root=tmp_path / "s",
+        access_token="s3cret-token",
+    )
+    stranger = bt.OfflinePage(browser, app.server.get_port())
+    holder = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        stranger.open()
+        first = only_client(app)
+        p = stranger.page
+        p.get_by_role("tab", name="Control").click()
+        p.get_by_role("button", name="Take control").click()
+        p.get_by_text("access token", exact=False).first.wait_for(timeout=10_000)
+        app.wait_idle()
+        assert app.state.controller is None
+        shot(p, "gui_token_refused.png")
+        holder.open(query="?token=s3cret-token")
+        second = only_client(app, known={first.client_id})
+        deadline = time.monotonic() + 10
+        while second.client_id not in app.state.trusted and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert app.state.trusted == frozenset({second.client_id})
+        holder.page.get_by_role("tab", name="Control").click()
+        holder.page.get_by_role("button", name="Take control").click()
+        while app.state.controller is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert app.state.controller == second.client_id
+    finally:
+        stranger.close()
+        holder.close()
+        app.close()
+        app.server.stop()
