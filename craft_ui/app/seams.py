@@ -55,13 +55,15 @@ class FilesHost(PanelHost, Protocol):
 
 class ExtensionHost(Protocol):
     """What an extension panel (the execution panel) takes: a tab of its own, the server
-    to draw on, the state to read, and notifications."""
+    to draw on, the state to read, intents to send, and notifications."""
 
     @property
     def server(self) -> viser.ViserServer: ...
 
     @property
     def state(self) -> st.AppState: ...
+
+    def enqueue(self, intent: st.Intent) -> None: ...
 
     def extension_tab(self, label: str) -> contextlib.AbstractContextManager[None]: ...
 

@@ -257,9 +257,7 @@ def test_route_typed_at_30_ms_per_key_loses_nothing(app: OperatorApp, page: bt.O
     assert app.state.route_text == typed
 
 
-def test_lost_connection_shows_a_banner(
-    browser: Any, photo_board: Board, tmp_path: Path
-) -> None:
+def test_lost_connection_shows_a_banner(browser: Any, photo_board: Board, tmp_path: Path) -> None:
     assert photo_board.source_dir is not None
     app = build_app(
         str(photo_board.source_dir / "board.json"), port=0, autosave_root=tmp_path / "s"

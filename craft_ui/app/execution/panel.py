@@ -16,10 +16,14 @@ from __future__ import annotations
 
 import atexit
 import logging
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import cv2
 
 from craft_ui.robot.supervisor import SupervisorState
 
@@ -30,6 +34,7 @@ from .session import (
     BACKEND_KINDS,
     DEFAULT_FACTORIES,
     BackendFactory,
+    BackendView,
     ExecutionSession,
     ExecutionView,
     LogLine,
@@ -187,15 +192,15 @@ class ExecutionPanel:
         self.kind.on_update(lambda _e: setattr(self.address, "visible", self.kind.value == "real"))
         self.connect_button.on_click(self._guarded(self._connect))
         self.disconnect_button.on_click(self._guarded(lambda _c: self.session.disconnect()))
-        self.step_button.on_click(
-            self._guarded(lambda _c: self.session.step(app.state.plan, app.state.board))
-        )
-        self.run_button.on_click(
-            self._guarded(lambda _c: self.session.run(app.state.plan, app.state.board))
-        )
+        self.step_button.on_click(self._guarded(self._go(self.session.step)))
+        self.run_button.on_click(self._guarded(self._go(self.session.run)))
         self.pause_button.on_click(self._guarded(lambda _c: self.session.pause()))
         self.resume_button.on_click(self._guarded(lambda _c: self.session.resume()))
         self.session.subscribe_log(self._notify_errors)
+        self._views = 0
+        self._view_dir: Path | None = None
+        self._view_awaited: Path | None = None
+        self.session.subscribe_view(self._use_view)
         self.live = ExecutionScene(app.server.scene)
         self._last: dict[str, Any] = {}
         self._closing = threading.Event()
@@ -224,8 +229,40 @@ class ExecutionPanel:
 
         return cb
 
+    def _go(self, send: Callable[[Any, Any], None]) -> Callable[[int | None], None]:
+        """Run or Step with the GUI's plan, once it is made from the backend's view."""
+
+        def go(client_id: int | None) -> None:
+            awaited, photo = self._view_awaited, self.app.state.photo
+            if awaited is not None and (photo is None or photo.path != awaited):
+                self.app.notify(
+                    client_id,
+                    "Not yet",
+                    "the plan is being made again from the simulator's view; press again "
+                    "once the view shows",
+                    "yellow",
+                )
+                return
+            send(self.app.state.plan, self.app.state.board)
+
+        return go
+
     def _connect(self, _client_id: int | None) -> None:
         self.session.connect(str(self.kind.value), self.app.state.board, str(self.address.value))
+
+    def _use_view(self, view: BackendView) -> None:
+        """Show the backend's overhead view in place of the photo (session thread): the
+        GUI then traces and plans from what the backend runs."""
+        if self._view_dir is None:
+            self._view_dir = Path(tempfile.mkdtemp(prefix="craft-ui-view-"))
+        self._views += 1
+        path = self._view_dir / f"{view.kind}_overhead_{self._views}.png"
+        if not cv2.imwrite(str(path), cv2.cvtColor(view.rgb, cv2.COLOR_RGB2BGR)):
+            log.warning("could not write the %s view to %s", view.kind, path)
+            return
+        source = "simulator" if view.kind == "sim" else f"{view.kind} backend"
+        self._view_awaited = path.resolve()
+        self.app.enqueue(st.UseBackendView(path, view.camera, source))
 
     def _notify_errors(self, line: LogLine) -> None:
         if line.level == "error":

@@ -18,7 +18,10 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import Literal
 
-from craft_ui.board import Board
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, BackendError, Describes, Preflights, RobotState
@@ -31,7 +34,13 @@ from craft_ui.robot.supervisor import (
 )
 
 from ..loop import SerialLoop
-from .wiring import RefinerFactory, default_refiner, free_end_replanner
+from .wiring import (
+    OverheadFactory,
+    RefinerFactory,
+    default_refiner,
+    free_end_replanner,
+    overhead_camera,
+)
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +105,24 @@ class ExecutionView:
     armed: bool
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class BackendView:
+    """What the connected backend's overhead camera saw when it connected: the image (RGB)
+    and the camera that took it (its homography from the board)."""
+
+    kind: str
+    rgb: npt.NDArray[np.uint8]
+    camera: Camera
+
+
+def same_layout(a: Board, b: Board) -> bool:
+    """Whether two boards put the same fixtures at the same places (their photos, cameras
+    and saved routes aside): a backend connected for one can run plans made on the other."""
+    return a.with_(image=None, camera=None, routes={}) == b.with_(
+        image=None, camera=None, routes={}
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class _Connect:
     kind: str
@@ -133,11 +160,13 @@ class ExecutionSession:
         factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
         *,
         refiners: RefinerFactory = default_refiner,
+        overheads: OverheadFactory = overhead_camera,
         poll_hz: float = 20.0,
         log_lines: int = 200,
     ) -> None:
         self.factories = dict(factories)
         self.refiners = refiners
+        self.overheads = overheads
         self.poll_s = 1.0 / poll_hz
         self._t0 = time.monotonic()
         self._lock = threading.Lock()
@@ -155,6 +184,7 @@ class ExecutionSession:
         self._stops = 0
         self._closing = threading.Event()
         self._listeners: list[Callable[[LogLine], None]] = []
+        self._view_listeners: list[Callable[[BackendView], None]] = []
         self._queue.start()
         self._poller = threading.Thread(target=self._poll, name="execution-state", daemon=True)
         self._poller.start()
@@ -197,6 +227,11 @@ class ExecutionSession:
     def subscribe_log(self, fn: Callable[[LogLine], None]) -> None:
         """Call ``fn`` with every new log line (on the thread that logged it)."""
         self._listeners.append(fn)
+
+    def subscribe_view(self, fn: Callable[[BackendView], None]) -> None:
+        """Call ``fn`` with the backend's overhead view each time one connects (on the
+        session's thread), where the backend has a camera."""
+        self._view_listeners.append(fn)
 
     def wait_idle(self, timeout_s: float = 30.0) -> None:
         """Block until every intent queued so far has been applied (tests)."""
@@ -319,11 +354,35 @@ class ExecutionSession:
             self._add_log("warn", "STOP came while connecting: the robot stays stopped")
         detail = f" ({backend.describe()})" if isinstance(backend, Describes) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")
+        self._look(kind, backend)
+
+    def _look(self, kind: str, backend: Backend) -> None:
+        """Hand the backend's overhead view to the listeners: the simulator's cable lies
+        where the simulator settled it, not where the board's photo shows a cable, so the
+        GUI must see, trace and plan from this view for the run to find the cable."""
+        capture = self.overheads(kind, backend)
+        if capture is None or not self._view_listeners:
+            return
+        try:
+            rgb, camera = capture()
+        except (CraftError, BackendError) as err:
+            self._add_log(
+                "warn",
+                f"no overhead view from the {kind} backend ({err}): the plan stays made from "
+                "the photo, whose cable may not lie where the backend's does",
+            )
+            return
+        view = BackendView(kind, rgb, camera)
+        for fn in list(self._view_listeners):
+            try:
+                fn(view)
+            except Exception:
+                log.exception("backend view listener failed")
 
     def _do_go(self, mode: str, plan: Plan | None, board: Board | None) -> None:
         sup = self._require_supervisor()
         self._require_armed()
-        if board is not None and board != self._board:
+        if board is not None and (self._board is None or not same_layout(board, self._board)):
             raise ExecutionError("the board changed since connecting: connect again to use it")
         state = sup.state
         fresh = state in (

@@ -49,9 +49,13 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
     return refine
 
 
-def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
-    """The simulator refines grasps from its own overhead render; the real robot has no
-    camera interface in this project, so its follower grasps stay as planned."""
+OverheadFactory = Callable[[str, Backend], ImageCapture | None]
+"""The overhead camera of a connected backend (kind, backend), or None where it has none."""
+
+
+def overhead_camera(kind: str, backend: Backend) -> ImageCapture | None:
+    """The simulator's straight-down render (what its camera would see, arms left out);
+    the real robot has no camera interface in this project."""
     if kind != "sim":
         return None
 
@@ -63,7 +67,14 @@ def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner |
         rows = tuple(tuple(float(v) for v in row) for row in H)
         return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
 
-    return overhead_grasp_refiner(board, capture)
+    return capture
+
+
+def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
+    """The simulator refines grasps from its own overhead render; the real robot has no
+    camera interface in this project, so its follower grasps stay as planned."""
+    capture = overhead_camera(kind, backend)
+    return None if capture is None else overhead_grasp_refiner(board, capture)
 
 
 def free_end_replanner(backend: Backend, board: Board) -> Replanner:

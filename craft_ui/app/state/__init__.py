@@ -57,6 +57,7 @@ from .intents import StepBy as StepBy
 from .intents import TakeControl as TakeControl
 from .intents import Tick as Tick
 from .intents import Undo as Undo
+from .intents import UseBackendView as UseBackendView
 from .model import UNDO_DEPTH as UNDO_DEPTH
 from .model import AppState as AppState
 from .model import ArmFn as ArmFn

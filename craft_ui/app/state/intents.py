@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from craft_ui.board import Board, FixtureType
+from craft_ui.board import Board, Camera, FixtureType
 
 from ..arm_preview import ArmTrajectory
 from .model import ClickAction, Mode
@@ -140,6 +140,17 @@ class SetPhoto(Intent):
     """Use the image file at ``path`` as the board's overhead photo."""
 
     path: Path
+
+
+@dataclasses.dataclass(frozen=True)
+class UseBackendView(Intent):
+    """Show, trace and plan from the connected backend's own overhead view (the image file
+    at ``path``, taken by ``camera``) instead of the board's photo; ``source`` names the
+    backend in the operator's words."""
+
+    path: Path
+    camera: Camera
+    source: str = "simulator"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,6 +24,7 @@ from .intents import (
     ReleaseControl,
     SaveBoard,
     TakeControl,
+    UseBackendView,
 )
 from .model import AppState, Photo, Services
 
@@ -150,6 +151,51 @@ def _give_token(s: AppState, it: GiveToken, services: Services) -> Outcome:
     )
 
 
+def _use_backend_view(s: AppState, it: UseBackendView, services: Services) -> Outcome:
+    try:
+        photo = services.load_photo(it.path)
+    except CraftError as err:
+        return refuse(s, it.client_id, f"The {it.source}'s view is not shown", str(err))
+    board = s.board.with_(image=str(it.path), camera=it.camera)
+    t = dataclasses.replace(
+        s,
+        board=board,
+        photo=photo,
+        mode="annotate",
+        calib_points=(),
+        calib_pending_uv=None,
+        calib_fit=None,
+        calib_problem=None,
+        plan=None,
+        plan_problem=None,
+        step_index=0,
+        playing=False,
+        arm_trajectory=None,
+    )
+    t = with_trace(t, services)
+    said = (
+        f"The photo is now the {it.source}'s overhead view: the {it.source}'s cable lies "
+        "where it settled, not where your photo showed it, so the traced cable and the plan "
+        f"now come from this view. Edit the board and the {it.source} must connect again."
+    )
+    if t.trace is None or t.trace.status != "complete":
+        why = t.trace_problem or (t.trace.status if t.trace is not None else "no tracer")
+        said += f" The cable could not be traced in it ({why}): the plan assumes the default lay."
+    if t.route is None:
+        return Outcome(t, (Notice(None, f"Showing the {it.source}'s view", said, "yellow"),))
+    try:
+        plan = services.plan(t.board, t.route, t.trace)
+    except CraftError as err:
+        t = dataclasses.replace(t, plan_problem=str(err))
+        return Outcome(
+            t,
+            (Notice(None, f"Showing the {it.source}'s view", f"{said} No plan: {err}", "red"),),
+        )
+    t = dataclasses.replace(t, plan=plan)
+    said += f" Planned again: {len(plan.steps)} steps."
+    return Outcome(t, (Notice(None, f"Showing the {it.source}'s view", said, "yellow"),))
+
+
 def _client_joined(s: AppState, it: ClientJoined, _services: Services) -> Outcome:
     if it.client_id is None:
         return Outcome(s)
@@ -175,6 +221,7 @@ REDUCERS: Mapping[type[Intent], Reducer] = {
     TakeControl: _take_control,
     ReleaseControl: _release_control,
     GiveToken: _give_token,
+    UseBackendView: _use_backend_view,
     ClientJoined: _client_joined,
     ClientLeft: _client_left,
 }
