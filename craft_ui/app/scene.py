@@ -22,6 +22,7 @@ Scene tree (world = robot frame, metres)::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -75,6 +76,16 @@ def _plate_key(s: AppState) -> tuple[object, ...]:
     return (s.board.grid, s.photo, s.board.camera, s.mode)
 
 
+@dataclasses.dataclass
+class _CurrentStep:
+    """The current step's marker nodes, moved in place as the timeline moves."""
+
+    rgb: tuple[int, int, int]
+    frame: viser.FrameHandle
+    jaws: tuple[viser.BoxHandle, ...]
+    label: viser.LabelHandle
+
+
 class SceneView:
     """Draws snapshots into a viser scene (the server's, so every browser sees the same)."""
 
@@ -98,6 +109,8 @@ class SceneView:
         self._on_fixture_drag = on_fixture_drag
         self._robot_frames: dict[str, Any] = {}
         self._robot_pose_key: object = None
+        self._current: _CurrentStep | None = None
+        self._robot_body_pose: dict[str, tuple[object, object]] = {}
         self.extent: PlateExtent | None = None
         self.T_board_from_raw_photo: np.ndarray | None = None
         """While calibrating: the 3×3 map from raw photo pixels to board (x, y, 1)."""
@@ -167,6 +180,7 @@ class SceneView:
         ):
             self.scene.remove_by_name(name)
         self._fixtures_drawn.clear()
+        self._current = None
 
     def _draw_robot(self) -> None:
         self.scene.add_frame("/robot", show_axes=False)
@@ -186,9 +200,12 @@ class SceneView:
         q = None if pose is None else {"left": pose.q_left_rad, "right": pose.q_right_rad}
         for body, bp in self._robot.pose(q).items():
             h = self._robot_frames.get(body)
-            if h is not None:
+            key = (tuple(bp.position), tuple(bp.wxyz))
+            # Only the bodies that moved are sent (the base and the still arm are not).
+            if h is not None and self._robot_body_pose.get(body) != key:
                 h.position = bp.position
                 h.wxyz = bp.wxyz
+                self._robot_body_pose[body] = key
 
     def _draw_plate(self, s: AppState) -> None:
         ext = plate_extent(s.board)
@@ -390,33 +407,42 @@ class SceneView:
 
     def _draw_current_step(self, s: AppState) -> None:
         st = s.current_step
-        if st is None:
-            self.scene.remove_by_name("/board/plan_current")
-            return
-        rgb = ARM_RGB[st.arm]
         name = "/board/plan_current"
-        self.scene.add_frame(
-            name,
-            axes_length=0.03,
-            axes_radius=0.0018,
-            position=st.pose.xyz,
-            wxyz=yaw_to_wxyz(st.pose.yaw_rad),
-        )
-        # Two jaws across the gripper's x axis: open, caging (loose) or gripping (shut).
+        if st is None:
+            self.scene.remove_by_name(name)
+            self._current = None
+            return
+        # While the timeline plays this runs ten times a second: the marker's nodes are
+        # made once and then only moved (no geometry sent again), so the browser keeps
+        # up and STOP is not queued behind redraws.
         gap = {"release": 0.03, "cage": 0.012, "grip": 0.006}.get(st.action, 0.02)
-        for side in (1, -1):
-            self.scene.add_box(
-                f"{name}/jaw{'p' if side > 0 else 'n'}",
-                color=rgb,
-                dimensions=(0.008, 0.004, 0.025),
-                position=(0.0, side * gap / 2.0, 0.0125),
+        rgb = ARM_RGB[st.arm]
+        cur = self._current
+        if cur is None or cur.rgb != rgb:
+            frame = self.scene.add_frame(
+                name, axes_length=0.03, axes_radius=0.0018, position=st.pose.xyz
             )
-        self.scene.add_label(
-            f"{name}/label",
-            step_label(st),
-            position=(0.0, 0.0, 0.035),
-            anchor="bottom-center",
-        )
+            # Two jaws across the gripper's x axis: open, caging (loose) or gripping (shut).
+            jaws = tuple(
+                self.scene.add_box(
+                    f"{name}/jaw{'p' if side > 0 else 'n'}",
+                    color=rgb,
+                    dimensions=(0.008, 0.004, 0.025),
+                    position=(0.0, side * gap / 2.0, 0.0125),
+                )
+                for side in (1, -1)
+            )
+            label = self.scene.add_label(
+                f"{name}/label", step_label(st), position=(0.0, 0.0, 0.035), anchor="bottom-center"
+            )
+            cur = self._current = _CurrentStep(rgb, frame, jaws, label)
+        cur.frame.position = st.pose.xyz
+        cur.frame.wxyz = yaw_to_wxyz(st.pose.yaw_rad)
+        for side, jaw in zip((1, -1), cur.jaws, strict=True):
+            jaw.position = (0.0, side * gap / 2.0, 0.0125)
+        text = step_label(st)
+        if cur.label.text != text:
+            cur.label.text = text
 
     def _draw_calibration(self, s: AppState) -> None:
         self.scene.remove_by_name("/board/calib")

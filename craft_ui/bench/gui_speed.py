@@ -8,7 +8,10 @@ drives it from Debian's headless Chromium (Playwright), timing what an operator 
   exists in the browser (target < 150 ms);
 * route edit to preview: a keystroke that makes the route valid until the route is drawn
   in the browser (target < 100 ms);
-* plan to preview: a press of Plan until the waypoints are drawn (target < 300 ms).
+* plan to preview: a press of Plan until the waypoints are drawn (target < 300 ms);
+* STOP click / Escape to STOP registered: while the timeline plays at 10 steps per second
+  (the preview arm and the current step redrawn ten times a second), a click on the STOP
+  button, or the Escape key, until the server has called STOP (target < 250 ms).
 
 Each figure is the median of several runs; the same steps are also timed in-process
 (intent queued → state applied and scene sent), which excludes the browser. Software
@@ -35,6 +38,8 @@ TARGETS_S = {
     "click to fixture drawn": 0.150,
     "route edit to preview": 0.100,
     "plan to preview": 0.300,
+    "STOP click to STOP": 0.250,
+    "Escape to STOP": 0.250,
 }
 
 
@@ -95,7 +100,7 @@ def _new_client(app: Any, before: set[int], timeout_s: float = 10.0) -> Any:
     raise RuntimeError("the browser did not connect")
 
 
-def _browser(app: Any, runs: int, page_loads: int) -> dict[str, list[float]]:
+def _browser(app: Any, panel: Any, runs: int, page_loads: int) -> dict[str, list[float]]:
     from craft_ui.app import testing as bt
 
     out: dict[str, list[float]] = {k: [] for k in TARGETS_S}
@@ -147,8 +152,42 @@ def _browser(app: Any, runs: int, page_loads: int) -> dict[str, list[float]]:
             bt.wait_node(page, "/board/plan/right/path")
             out["plan to preview"].append(time.perf_counter() - t0)
             time.sleep(0.2)
+        _stop_under_load(app, panel, page, out, runs)
         pg.close()
     return out
+
+
+def _stop_under_load(
+    app: Any, panel: Any, page: Any, out: dict[str, list[float]], runs: int
+) -> None:
+    """STOP latency while the scene is busy: the plan's timeline plays at 10 steps/s."""
+    from craft_ui.app import state as st
+
+    stamps: list[float] = []
+    panel.session.subscribe_log(
+        lambda line: stamps.append(time.perf_counter()) if line.text.startswith("STOP") else None
+    )
+    app.plan.rate.value = 10.0
+    page.get_by_role("tab", name="Execution").click()
+    stop_button = page.get_by_role("button", name="STOP (Esc)")
+    stop_button.wait_for()
+    for name in ("STOP click to STOP", "Escape to STOP"):
+        for _ in range(runs):
+            app.enqueue(st.SetPlaying(True))
+            time.sleep(1.0)  # the timeline is playing: the scene changes every 100 ms
+            n = len(stamps)
+            t0 = time.perf_counter()
+            if name.startswith("Escape"):
+                page.keyboard.press("Escape")
+            else:
+                stop_button.click()
+            deadline = time.monotonic() + 15.0
+            while len(stamps) == n and time.monotonic() < deadline:
+                time.sleep(0.002)
+            if len(stamps) > n:
+                out[name].append(stamps[n] - t0)
+            app.enqueue(st.SetPlaying(False))
+            time.sleep(0.3)
 
 
 def _viser_floor(runs: int) -> dict[str, list[float]]:
@@ -203,11 +242,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from craft_ui.app import testing as bt
     from craft_ui.app.cli import build_app
+    from craft_ui.app.execution import ExecutionPanel, install_execution
     from craft_ui.errors import CraftError
 
     state = Path(tempfile.mkdtemp(prefix="craft_ui_gui_speed_"))
+    panels: list[ExecutionPanel] = []
+
+    def ext(a: Any) -> None:
+        # The execution panel without a backend: STOP is registered all the same.
+        panels.append(install_execution(a, backend_kind="none", factories={}))
+
     try:
-        app = build_app(args.board, port=0, autosave_root=state)
+        app = build_app(args.board, port=0, autosave_root=state, extensions=(ext,))
     except CraftError as err:
         sys.stderr.write(f"gui_speed: error: {err}\n")
         return 2
@@ -227,7 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 rows.append(
                     (
                         "headless Chromium, software WebGL (input -> drawn in the page)",
-                        lambda: _browser(app, args.runs, args.page_loads),
+                        lambda: _browser(app, panels[0], args.runs, args.page_loads),
                     )
                 )
                 rows.append(
@@ -250,6 +296,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"  {label:24s} {_median_ms(xs)}   target < {target * 1000:.0f} ms: {verdict}"
                 )
     finally:
+        for p in panels:
+            p.close()
         app.close()
         app.server.stop()
     return 0
