@@ -6,7 +6,7 @@ from typing import Any
 
 import viser
 
-from craft_ui.board import FIXTURE_TYPE_NAMES, FixtureType
+from craft_ui.board import FixtureType
 
 from . import state as st
 from .seams import PanelHost
@@ -16,6 +16,9 @@ CLICK_ACTIONS: dict[str, st.ClickAction] = {
     "move the selected fixture": "move",
 }
 _NONE = "(none)"
+TYPE_BY_LABEL: dict[str, FixtureType] = {t.label: t for t in FixtureType}
+"""The dropdowns list the types as the table names them ("C-clip", not ``c_clip``)."""
+TYPE_LABELS: tuple[str, ...] = tuple(TYPE_BY_LABEL)
 
 
 def fixture_table_md(s: st.AppState) -> str:
@@ -43,7 +46,7 @@ class FixturesPanel:
                 "A click on a free hole", tuple(CLICK_ACTIONS), initial_value="place a new fixture"
             )
             self.new_type = gui.add_dropdown(
-                "New fixture type", FIXTURE_TYPE_NAMES, initial_value="peg"
+                "New fixture type", TYPE_LABELS, initial_value=FixtureType.PEG.label
             )
             self.new_yaw = gui.add_number(
                 "New fixture yaw (°)",
@@ -58,7 +61,7 @@ class FixturesPanel:
                 "Fixture", [str(_NONE)], initial_value=str(_NONE)
             )
             self.sel_type = gui.add_dropdown(
-                "Type", FIXTURE_TYPE_NAMES, initial_value="peg", disabled=True
+                "Type", TYPE_LABELS, initial_value=FixtureType.PEG.label, disabled=True
             )
             self.sel_yaw = gui.add_number(
                 "Yaw (°)", 0.0, min=0.0, max=359.0, step=15.0, disabled=True
@@ -79,13 +82,13 @@ class FixturesPanel:
         on(
             self.new_type,
             lambda e: st.SetNewFixture(
-                FixtureType(self.new_type.value), float(self.new_yaw.value), client_id=e
+                TYPE_BY_LABEL[self.new_type.value], float(self.new_yaw.value), client_id=e
             ),
         )
         on(
             self.new_yaw,
             lambda e: st.SetNewFixture(
-                FixtureType(self.new_type.value), float(self.new_yaw.value), client_id=e
+                TYPE_BY_LABEL[self.new_type.value], float(self.new_yaw.value), client_id=e
             ),
         )
         on(self.selected, lambda e: st.SelectFixture(_parse_id(self.selected.value), client_id=e))
@@ -105,7 +108,7 @@ class FixturesPanel:
         return (
             None
             if fid is None
-            else st.SetFixtureType(fid, FixtureType(self.sel_type.value), client_id=cid)
+            else st.SetFixtureType(fid, TYPE_BY_LABEL[self.sel_type.value], client_id=cid)
         )
 
     def _reyaw(self, cid: int | None) -> st.Intent | None:
@@ -122,7 +125,7 @@ class FixturesPanel:
         set_ = self.app.set_widget
         action = next(k for k, v in CLICK_ACTIONS.items() if v == s.click_action)
         set_(self.click_action, action)
-        set_(self.new_type, s.new_type.value)
+        set_(self.new_type, s.new_type.label)
         set_(self.new_yaw, s.new_yaw_deg)
         options = (_NONE, *(f"F{f.id} {f.type.label}" for f in s.board.fixtures))
         if tuple(self.selected.options) != options:
@@ -133,7 +136,7 @@ class FixturesPanel:
         self.sel_yaw.disabled = f is None or not f.type.has_yaw
         self.delete.disabled = f is None or f.id == 0
         if f is not None:
-            set_(self.sel_type, f.type.value)
+            set_(self.sel_type, f.type.label)
             set_(self.sel_yaw, f.yaw_deg or 0.0)
             self.sel_hole.content = f"Hole: **({f.hole[0]}, {f.hole[1]})**"
         else:

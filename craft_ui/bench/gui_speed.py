@@ -171,6 +171,11 @@ def _stop_under_load(
     page.get_by_role("tab", name="Execution").click()
     stop_button = page.get_by_role("button", name="STOP (Esc)")
     stop_button.wait_for()
+    # A plain mouse click where the button is (Playwright's own click would first wait
+    # for the page's animation frames to check the button is still, timing those too).
+    box = stop_button.bounding_box()
+    assert box is not None
+    x, y = box["x"] + box["width"] / 2.0, box["y"] + box["height"] / 2.0
     for name in ("STOP click to STOP", "Escape to STOP"):
         for _ in range(runs):
             app.enqueue(st.SetPlaying(True))
@@ -180,7 +185,7 @@ def _stop_under_load(
             if name.startswith("Escape"):
                 page.keyboard.press("Escape")
             else:
-                stop_button.click()
+                page.mouse.click(x, y)
             deadline = time.monotonic() + 15.0
             while len(stamps) == n and time.monotonic() < deadline:
                 time.sleep(0.002)

@@ -47,7 +47,7 @@ def node(app: OperatorApp, name: str) -> object | None:
 
 def test_click_ray_places_fixture_and_draws_it(app: OperatorApp) -> None:
     b = app.state.board
-    app.fixtures.new_type.value = "u_clip"
+    app.fixtures.new_type.value = "U-clip"
     app.fixtures.new_yaw.value = 90.0
     app.enqueue(app.click_intent(*ray_to_hole(b, (6, 9))))
     app.wait_idle()

@@ -376,3 +376,22 @@ def test_only_the_browser_holding_control_may_drive_the_robot(panel: ExecutionPa
     assert any(n.title == "Not yours to drive" and n.client_id == 6 for n in app.notices)
     guarded(viser.GuiEvent(client=None, client_id=5, target=panel.connect_button))
     assert calls == [5]
+
+
+def test_one_toast_per_failure(panel: ExecutionPanel) -> None:
+    from craft_ui.app.execution import LogLine
+
+    app = panel.app
+    assert isinstance(app, OperatorApp)
+    # A failed step is logged as the step's failure, then as the run's transition.
+    panel._notify_errors(LogLine(1.0, "error", "step 2 failed: the gripper closed on nothing"))
+    panel._notify_errors(
+        LogLine(1.1, "error", "running → failed: step 2 failed: the gripper closed on nothing")
+    )
+    panel._notify_errors(LogLine(1.2, "error", "another failure"))
+    app.wait_idle()
+    toasts = [n for n in app.notices if n.title == "Execution"]
+    assert [n.body for n in toasts] == [
+        "step 2 failed: the gripper closed on nothing",
+        "another failure",
+    ]

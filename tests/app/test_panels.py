@@ -3,6 +3,7 @@ viser server, it mirrors a snapshot and turns a widget change into an intent."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -107,3 +108,20 @@ def test_the_route_field_keeps_keys_typed_while_the_state_catches_up(
     other = with_route(state, "0, +1, 3")
     panel.sync(other)
     assert panel.text.value == "0, +1, 3"
+
+
+def test_fixture_types_read_as_words_in_the_dropdowns(
+    server: viser.ViserServer, board: Board, services: st.Services
+) -> None:
+    from craft_ui.app.panel_fixtures import FixturesPanel
+    from craft_ui.board import FixtureType
+
+    s, _ = st.initial_state(board, services)
+    host = BareHost(server, s)
+    panel = FixturesPanel(host)
+    assert "C-clip" in panel.new_type.options and "c_clip" not in panel.new_type.options
+    panel.new_type._impl.value = "C-clip"
+    made = [make(1) for handle, make in host.wired if handle is panel.new_type]
+    assert made and isinstance(made[0], st.SetNewFixture) and made[0].type is FixtureType.C_CLIP
+    panel.sync(dataclasses.replace(s, new_type=FixtureType.U_CLIP))
+    assert panel.new_type.value == "U-clip"

@@ -19,6 +19,7 @@ import logging
 import tempfile
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -196,6 +197,7 @@ class ExecutionPanel:
         self.run_button.on_click(self._guarded(self._go(self.session.run)))
         self.pause_button.on_click(self._guarded(lambda _c: self.session.pause()))
         self.resume_button.on_click(self._guarded(lambda _c: self.session.resume()))
+        self._toasted: deque[tuple[float, str]] = deque(maxlen=8)
         self.session.subscribe_log(self._notify_errors)
         self._views = 0
         self._view_dir: Path | None = None
@@ -265,8 +267,15 @@ class ExecutionPanel:
         self.app.enqueue(st.UseBackendView(path, view.camera, source))
 
     def _notify_errors(self, line: LogLine) -> None:
-        if line.level == "error":
-            self.app.notify(None, "Execution", line.text, "red")
+        """One toast per failure: a failed step is logged twice (the step, then the run's
+        transition to failed, which repeats its reason); the repeat is not toasted."""
+        if line.level != "error":
+            return
+        recent = [text for t, text in self._toasted if line.time_s - t < 10.0]
+        if any(text in line.text for text in recent):
+            return
+        self._toasted.append((line.time_s, line.text))
+        self.app.notify(None, "Execution", line.text, "red")
 
     # -- drawing ----------------------------------------------------------------------
 
