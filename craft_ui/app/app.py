@@ -56,6 +56,7 @@ from .panel_files import FilesPanel
 from .panel_fixtures import FixturesPanel
 from .panel_plan import PlanPanel
 from .panel_route import RoutePanel
+from .panel_view import ViewPanel, initial_camera
 from .robot_model import YumiModel
 from .scene import SceneView
 
@@ -135,6 +136,7 @@ class OperatorApp:
             self.plan = PlanPanel(self)
         with tabs.add_tab("Control"):
             self.control = ControlPanel(self)
+            self.view = ViewPanel(self)
         self._panels: list[_Panel] = [
             self.files,
             self.fixtures,
@@ -480,13 +482,8 @@ class OperatorApp:
         self._set_initial_camera(opened.board)
 
     def _set_initial_camera(self, board: Board) -> None:
-        ext = plate_extent(board)
-        cx, cy = ext.centre_xy_m
-        centre = board.placement.robot_from_board((cx, cy, 0.0))
+        position, look_at = initial_camera(board)
         cam = self.server.initial_camera
-        # Look down at the board from above and in front of it, robot behind; aim a little
-        # to the robot's left (+y) so the board is not hidden under the control panel.
-        aim = centre + np.array([0.0, 0.09, 0.0])
-        cam.position = tuple(aim + np.array([0.45, 0.0, 0.55]))
-        cam.look_at = tuple(aim)
+        cam.position = tuple(position)
+        cam.look_at = tuple(look_at)
         cam.up = (0.0, 0.0, 1.0)

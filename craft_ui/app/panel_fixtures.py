@@ -9,6 +9,7 @@ import viser
 from craft_ui.board import FixtureType
 
 from . import state as st
+from .reach import out_of_reach
 from .seams import PanelHost
 
 CLICK_ACTIONS: dict[str, st.ClickAction] = {
@@ -24,9 +25,10 @@ TYPE_LABELS: tuple[str, ...] = tuple(TYPE_BY_LABEL)
 def fixture_table_md(s: st.AppState) -> str:
     """The fixture table as Markdown (id, type, hole, yaw)."""
     rows = ["| id | type | hole (i, j) | yaw (°) |", "|---:|---|---|---:|"]
+    far = set(out_of_reach(s.board))
     for f in s.board.fixtures:
         yaw = "" if f.yaw_deg is None else f"{f.yaw_deg:.0f}"
-        mark = " ◀" if f.id == s.selected else ""
+        mark = (" ◀" if f.id == s.selected else "") + (" ⚠ out of reach" if f.id in far else "")
         rows.append(f"| F{f.id}{mark} | {f.type.label} | ({f.hole[0]}, {f.hole[1]}) | {yaw} |")
     return "\n".join(rows)
 

@@ -48,6 +48,7 @@ from .board_view import (
     yaw_to_wxyz,
 )
 from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
+from .reach import reach_outline
 from .robot_model import YumiModel
 from .state import AppState
 from .step_words import step_label
@@ -70,6 +71,10 @@ def _display_size(rgb: np.ndarray) -> np.ndarray:
     if k >= 1.0:
         return rgb
     return cv2.resize(rgb, (round(w * k), round(h * k)), interpolation=cv2.INTER_AREA)
+
+
+def _reach_key(s: AppState) -> tuple[object, ...]:
+    return (s.board.grid, s.board.placement, s.board.workspace)
 
 
 def _plate_key(s: AppState) -> tuple[object, ...]:
@@ -136,6 +141,8 @@ class SceneView:
                 )
             if last is None or _plate_key(last) != _plate_key(s):
                 self._draw_plate(s)
+            if last is None or _reach_key(last) != _reach_key(s):
+                self._draw_reach(s.board)
             # While calibrating, the board's overlays would sit on an unaligned photo:
             # they are taken away, and all drawn afresh once the photo is calibrated.
             overlays = s.mode != "calibrate"
@@ -206,6 +213,24 @@ class SceneView:
                 h.position = bp.position
                 h.wxyz = bp.wxyz
                 self._robot_body_pose[body] = key
+
+    def _draw_reach(self, board: Board) -> None:
+        """Each arm's reach on the board plane, outlined in its colour (the planner's
+        reach model: what lies outside both cannot be planned)."""
+        ext = plate_extent(board)
+        box = (ext.x_min_m, ext.y_min_m, ext.x_max_m, ext.y_max_m)
+        self.scene.remove_by_name("/board/reach")
+        for arm in ("left", "right"):
+            segs = reach_outline(board, arm, box)
+            if len(segs) == 0:
+                continue
+            pts = np.concatenate([segs, np.full((*segs.shape[:2], 1), 0.0015)], axis=2)
+            self.scene.add_line_segments(
+                f"/board/reach/{arm}",
+                pts.astype(np.float32),
+                colors=ARM_RGB[arm],
+                thickness=0.0012,
+            )
 
     def _draw_plate(self, s: AppState) -> None:
         ext = plate_extent(s.board)

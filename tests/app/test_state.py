@@ -322,3 +322,24 @@ def test_one_name_for_a_client(board: Board, services: Services) -> None:
     for n in notes(eff):
         assert "Client" not in n.body and "client " not in n.body, n.body
     assert "browser #1" in notes(eff)[0].body
+
+
+def test_a_fixture_placed_out_of_reach_is_flagged_at_once(board: Board, services: Services) -> None:
+    from craft_ui.app.panel_fixtures import fixture_table_md
+    from craft_ui.app.reach import out_of_reach
+    from craft_ui.planner._steps import Reach
+
+    s, _ = initial_state(board, services)
+    assert out_of_reach(s.board) == ()
+    reach = Reach(board)
+    far = next(
+        h
+        for h in ((i, j) for i in range(1, 31) for j in range(1, 41))
+        if not any(reach.arm_contains(a, *hole_xy(board, *h), 0.0) for a in ("left", "right"))
+        and s.board.fixtures.at_hole(h) is None
+    )
+    s, eff = run(s, services, st.SetNewFixture(FixtureType.PEG), st.Click(hole_xy(board, *far)))
+    fid = s.board.fixtures.at_hole(far).id  # type: ignore[union-attr]
+    assert out_of_reach(s.board) == (fid,)
+    assert any(n.title == "Out of the arms' reach" and f"F{fid}" in n.body for n in notes(eff))
+    assert "out of reach" in fixture_table_md(s)

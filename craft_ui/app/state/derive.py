@@ -13,6 +13,7 @@ from craft_ui.board import Arrangement, Board, Camera, Route, parse_route
 from craft_ui.errors import BoardError, CraftError, RouteError
 from craft_ui.planner import difficulty
 
+from ..reach import out_of_reach
 from .effects import Effect, Notice, Outcome
 from .model import UNDO_DEPTH, AppState, RouteProblem, Services
 
@@ -77,17 +78,29 @@ def edit_fixtures(s: AppState, arr: Arrangement, services: Services | None) -> O
     dropped = sorted(set(s.board.routes) - set(routes))
     board = s.board.with_(fixtures=arr, routes=routes)
     t = after_board_change(push_undo(s), board, services)
-    effects: tuple[Effect, ...] = ()
+    effects: list[Effect] = []
     if dropped:
-        effects = (
+        effects.append(
             Notice(
                 s.controller,
                 "Route set aside",
                 f"route(s) {', '.join(dropped)} no longer fit the fixtures; undo brings them back",
                 "orange",
-            ),
+            )
         )
-    return Outcome(t, effects)
+    newly = sorted(set(out_of_reach(board)) - set(out_of_reach(s.board)))
+    if newly:
+        names = ", ".join(f"F{k} at hole {board.fixtures.by_id(k).hole}" for k in newly)
+        effects.append(
+            Notice(
+                s.controller,
+                "Out of the arms' reach",
+                f"{names}: neither arm reaches it (the outlines on the board show each arm's "
+                "reach); a route through it cannot be planned",
+                "orange",
+            )
+        )
+    return Outcome(t, tuple(effects))
 
 
 def push_undo(s: AppState) -> AppState:
