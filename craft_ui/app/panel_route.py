@@ -56,7 +56,8 @@ ROUTE_LEGEND_HTML = (
     '<div style="font-size:0.8em;color:#555">'
     "<b>0</b> the connector F0 first, then fixture ids in order · "
     "<b>+k</b> the cable goes round F<i>k</i> clockwise (seen from above) · "
-    "<b>−k</b> counter-clockwise · a bare id (C-clip, U-clip) passes through it</div>"
+    "<b>−k</b> counter-clockwise (pegs and C-clips need a sign) · a bare <b>k</b>: the "
+    "cable is pressed into the U-clip or Y-clip F<i>k</i></div>"
 )
 
 
