@@ -151,9 +151,26 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from craft_ui.robot.sim.cli import run_sim
+    from craft_ui.robot.sim.cli import SimOptions, run_sim
 
-    return run_sim(args, print_json=_print_json)
+    options = SimOptions(
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=tuple(args.param),
+        seed=args.seed,
+        gripper=args.gripper,
+        video=args.video,
+        overhead=args.overhead,
+        json=args.json,
+    )
+    return run_sim(options, print_json=_print_json)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from craft_ui.robot.run_cli import run_run
+
+    return run_run(args, print_json=_print_json)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -244,6 +261,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="write an overhead render of the final state",
     )
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser(
+        "run", help="execute a route through the supervisor on the sim or the real robot"
+    )
+    _add_board(p)
+    _add_route(p)
+    _add_planner(p)
+    from craft_ui.robot.run_cli import add_run_arguments
+
+    add_run_arguments(p)
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("render", help="render a synthetic overhead image of the board")
     _add_board(p)

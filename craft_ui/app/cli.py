@@ -96,11 +96,13 @@ def build_app(
     extensions: tuple[Any, ...] = (),
     autosave_root: Path | None = None,
     verbose: bool = False,
+    backend: str = "none",
     access_token: str | None = None,
 ) -> Any:
     """A running :class:`~craft_ui.app.app.OperatorApp` for a board (its autosave restored),
-    on a new viser server. The caller stops it (``app.close(); app.server.stop()``).
-    With ``access_token``, a browser must give it before it may take control."""
+    on a new viser server, its arm preview solved by the IK of ``backend`` (``sim``, ``real``
+    or ``none``). The caller stops it (``app.close(); app.server.stop()``). With
+    ``access_token``, a browser must give it before it may take control."""
     import viser
 
     from . import state as st
@@ -111,7 +113,7 @@ def build_app(
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
     opened = open_board_with_autosave(path, store)
-    services = dataclasses.replace(default_services(), access_token=access_token)
+    services = dataclasses.replace(default_services(backend), access_token=access_token)
     state, effects = st.initial_state(
         opened.board,
         services,
@@ -171,6 +173,7 @@ def run_serve(args: argparse.Namespace) -> int:
         host=args.host,
         port=args.port,
         extensions=(ext,) if ext else (),
+        backend=args.backend,
         access_token=token,
     )
     port = app.server.get_port()

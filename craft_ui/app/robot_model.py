@@ -1,8 +1,9 @@
 """The YuMi as drawn in the GUI: the simulator's own MJCF, posed by MuJoCo's forward
 kinematics.
 
-The geometry comes from :func:`craft_ui.robot.sim.yumi.yumi_mjcf`, the model the
-simulation runs, so the GUI never shows a robot the simulator does not have. Each body's
+The geometry comes from :func:`craft_ui.robot.sim.yumi.yumi_mjcf`, generated from the one
+YuMi model (:mod:`craft_ui.robot.yumi.model`) that both backends' IK use, so the GUI never
+shows a robot the backends do not have. Each body's
 geoms are merged (per colour) into meshes in the body's frame, sent once; posing the
 robot then only moves the body frames.
 """
@@ -64,6 +65,7 @@ class YumiModel:
         import mujoco as _mujoco
 
         from craft_ui.robot.sim import yumi
+        from craft_ui.robot.yumi.model import HOME_RAD
 
         self._mj: Any = _mujoco  # the bindings' attributes are not visible to the type checker
         mj = self._mj
@@ -83,7 +85,7 @@ class YumiModel:
                 adr.append(int(self.model.jnt_qposadr[jid]))
             self._qadr[arm] = adr
         self.home_rad: dict[str, tuple[float, ...]] = {
-            arm: tuple(yumi.abb_home_rad(arm)) for arm in frag.arms
+            arm: tuple(float(v) for v in HOME_RAD[arm]) for arm in frag.arms
         }
         self.meshes = self._body_meshes()
         self.bodies = tuple(sorted({m.body for m in self.meshes}))
