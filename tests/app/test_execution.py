@@ -212,6 +212,9 @@ def test_with_the_simulator_the_routed_checks_and_the_cable_show(
     panel.connect_button.value = True
     panel.session.wait_idle()
     assert panel.session.view().connection == "connected", panel.session.view().problem
+    app = panel.app
+    assert isinstance(app, OperatorApp)
+    app.wait_idle(60)  # the plan made again from the simulator's view
     panel.run_button.value = True
     panel.session.wait_idle()
     sup = panel.session.supervisor
