@@ -51,7 +51,7 @@ from .board_view import pick_fixture, plate_extent, ray_hit_plane
 from .loop import SerialLoop
 from .page_script import TOKEN_LABEL, install_page_script
 from .panel_calibration import CalibrationPanel
-from .panel_control import ControlPanel
+from .panel_control import ClientBar, ControlPanel
 from .panel_files import FilesPanel
 from .panel_fixtures import FixturesPanel
 from .panel_plan import PlanPanel
@@ -109,6 +109,7 @@ class OperatorApp:
             "craft-ui-gui", self._run_batch, wait_s=self._wait_s, on_timeout=st.Tick
         )
         self._subscribers: list[Subscriber] = []
+        self._client_bars: dict[int, ClientBar] = {}
         self._syncing = False
         self._pending_notices: list[st.Notice] = list(
             e for e in initial_effects if isinstance(e, st.Notice)
@@ -277,7 +278,13 @@ class OperatorApp:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
-        client.gui.add_markdown(f"You are **{st.client_name(cid)}**", order=-1000)
+        bar = ClientBar(client, self)
+
+        def register() -> None:  # the bars are the loop thread's, like the other widgets
+            self._client_bars[cid] = bar
+            bar.sync(self._state)
+
+        self.call_in_loop(register)
         if self._state.token_required:
             # Per browser: a field on server.gui would show one browser's token to all.
             field = client.gui.add_text(
@@ -290,7 +297,12 @@ class OperatorApp:
         self.enqueue(st.ClientJoined(client_id=cid))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        cid = client.client_id
+        self.call_in_loop(lambda: self._drop_bar(cid))
         self.enqueue(st.ClientLeft(client_id=client.client_id))
+
+    def _drop_bar(self, client_id: int) -> None:
+        self._client_bars.pop(client_id, None)
 
     def _on_scene_click(self, event: viser.SceneClickEvent) -> None:
         self.enqueue(self.click_intent(event.ray_origin, event.ray_direction, event.client_id))
@@ -413,6 +425,8 @@ class OperatorApp:
         try:
             for p in self._panels:
                 p.sync(s)
+            for bar in self._client_bars.values():
+                bar.sync(s)
         finally:
             self._syncing = False
         # Notices from opening the board (restored edits, a missing photo) wait for the

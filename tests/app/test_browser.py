@@ -164,6 +164,12 @@ def test_second_browser_watches_and_is_refused(
         click_hole(app, second_page.page, second, (20, 30))
         second_page.page.get_by_text("You are watching").wait_for(timeout=10_000)
         assert app.state.board.fixtures.at_hole((20, 30)) is None
+        # The watcher sees it is read-only and cannot release what it does not hold.
+        second_page.page.get_by_text("watching (read-only)", exact=False).wait_for()
+        release = second_page.page.get_by_role("button", name="Release control")
+        assert release.is_disabled()
+        page.page.get_by_text("you hold control", exact=False).wait_for()
+        assert page.page.get_by_role("button", name="Release control").is_enabled()
         shot(second_page.page, "gui_second_browser_refused.png")
     finally:
         second_page.close()

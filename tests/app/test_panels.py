@@ -125,3 +125,14 @@ def test_fixture_types_read_as_words_in_the_dropdowns(
     assert made and isinstance(made[0], st.SetNewFixture) and made[0].type is FixtureType.C_CLIP
     panel.sync(dataclasses.replace(s, new_type=FixtureType.U_CLIP))
     assert panel.new_type.value == "U-clip"
+
+
+def test_a_watching_browser_is_told_it_is_read_only(board: Board, services: st.Services) -> None:
+    from craft_ui.app.panel_control import client_bar_md
+
+    s, _ = st.initial_state(board, services)
+    held = dataclasses.replace(s, controller=1, clients=frozenset({1, 2}))
+    assert "you hold control" in client_bar_md(held, 1)
+    assert "read-only" in client_bar_md(held, 2) and "browser #1" in client_bar_md(held, 2)
+    secured = dataclasses.replace(s, token_required=True)
+    assert "access token" in client_bar_md(secured, 3)
