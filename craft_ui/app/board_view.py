@@ -55,9 +55,16 @@ class PlateExtent:
         return bool(self.x_min_m <= x <= self.x_max_m and self.y_min_m <= y <= self.y_max_m)
 
 
+PHOTO_MARGIN_PITCHES = 5.0
+"""How far beyond the outer holes a calibrated photo is shown: the cable often loops out
+past the hole pattern, and cutting the photo there hid it."""
+
+
 def plate_extent(board: Board) -> PlateExtent:
-    """The plate around the hole pattern: 1.5 pitches beyond the outer holes."""
-    margin = 1.5 * board.grid.pitch_m
+    """The plate around the hole pattern: 1.5 pitches beyond the outer holes, or
+    :data:`PHOTO_MARGIN_PITCHES` where a calibrated photo is drawn on it."""
+    pitches = PHOTO_MARGIN_PITCHES if board.image is not None and board.camera else 1.5
+    margin = pitches * board.grid.pitch_m
     w, h = board.grid.size_m
     return PlateExtent(-margin, -margin, w + margin, h + margin)
 

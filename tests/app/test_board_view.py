@@ -197,3 +197,13 @@ def test_route_arrows_point_from_each_item_to_the_next(board: Board) -> None:
     for (a, b), (i, j) in zip(marks, [(0, 1), (1, 2), (2, 3)], strict=True):
         leg = board.xy_of(route.items[j].fixture_id) - board.xy_of(route.items[i].fixture_id)
         assert float(np.dot(b - a, leg)) > 0.95 * np.linalg.norm(b - a) * np.linalg.norm(leg)
+
+
+def test_a_calibrated_photo_is_shown_beyond_the_hole_pattern(photo_board: Board) -> None:
+    bare = plate_extent(photo_board.with_(image=None, camera=None))
+    shown = plate_extent(photo_board)
+    pitch = photo_board.grid.pitch_m
+    assert bare.x_min_m == pytest.approx(-1.5 * pitch)
+    assert (
+        shown.x_min_m <= -4.9 * pitch and shown.y_max_m >= photo_board.grid.size_m[1] + 4.9 * pitch
+    )
