@@ -194,7 +194,7 @@ def scene_xml(
     """The MJCF text of a board's scene, and the number of cable vertices; ``texture_path``
     is a PNG of :func:`board_texture`."""
     config = config or SimConfig()
-    spec = grip.cage_spec(gripper)
+    spec = grip.cage_spec(gripper, config.gripper_friction_scale)
     ts = config.timestep_s
     solref = f"{2.0 * ts:.6g} 1"
     fr = config.friction
