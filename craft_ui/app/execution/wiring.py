@@ -9,8 +9,8 @@ from collections.abc import Callable
 from craft_ui.board import Board
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, SeesSettledCable
-from craft_ui.robot.runner import free_end_replanner as runner_free_end_replanner
 from craft_ui.robot.runner import ImageCapture, overhead_grasp_refiner, sim_perception
+from craft_ui.robot.runner import free_end_replanner as runner_free_end_replanner
 from craft_ui.robot.supervisor import GraspRefiner, Replanner
 
 RefinerFactory = Callable[[str, Backend, Board], GraspRefiner | None]
