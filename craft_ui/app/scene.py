@@ -15,13 +15,14 @@ Scene tree (world = robot frame, metres)::
       /selection           ring round the selected fixture
       /route/flat, /route/3d   the desired route over the photo and at cable height
       /trace               the traced cable and the chosen grasp points
-      /plan/<arm>/...      waypoints per arm, pose frames, phase labels; /plan/current
+      /plan/<arm>/...      waypoints per arm, pose frames; /plan_current (the one label)
       /calib               calibration references and the pending click
     /execution             reserved for the execution panel
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -47,8 +48,10 @@ from .board_view import (
     yaw_to_wxyz,
 )
 from .meshes import FIXTURE_RGB, fixture_mesh, ring_mesh
+from .reach import reach_outline
 from .robot_model import YumiModel
 from .state import AppState
+from .step_words import step_label
 
 ARM_RGB: dict[str, tuple[int, int, int]] = {"left": (40, 110, 235), "right": (235, 70, 50)}
 ROUTE_RGB = (250, 200, 0)
@@ -70,8 +73,22 @@ def _display_size(rgb: np.ndarray) -> np.ndarray:
     return cv2.resize(rgb, (round(w * k), round(h * k)), interpolation=cv2.INTER_AREA)
 
 
+def _reach_key(s: AppState) -> tuple[object, ...]:
+    return (s.board.grid, s.board.placement, s.board.workspace)
+
+
 def _plate_key(s: AppState) -> tuple[object, ...]:
     return (s.board.grid, s.photo, s.board.camera, s.mode)
+
+
+@dataclasses.dataclass
+class _CurrentStep:
+    """The current step's marker nodes, moved in place as the timeline moves."""
+
+    rgb: tuple[int, int, int]
+    frame: viser.FrameHandle
+    jaws: tuple[viser.BoxHandle, ...]
+    label: viser.LabelHandle
 
 
 class SceneView:
@@ -97,6 +114,8 @@ class SceneView:
         self._on_fixture_drag = on_fixture_drag
         self._robot_frames: dict[str, Any] = {}
         self._robot_pose_key: object = None
+        self._current: _CurrentStep | None = None
+        self._robot_body_pose: dict[str, tuple[object, object]] = {}
         self.extent: PlateExtent | None = None
         self.T_board_from_raw_photo: np.ndarray | None = None
         """While calibrating: the 3×3 map from raw photo pixels to board (x, y, 1)."""
@@ -122,6 +141,8 @@ class SceneView:
                 )
             if last is None or _plate_key(last) != _plate_key(s):
                 self._draw_plate(s)
+            if last is None or _reach_key(last) != _reach_key(s):
+                self._draw_reach(s.board)
             # While calibrating, the board's overlays would sit on an unaligned photo:
             # they are taken away, and all drawn afresh once the photo is calibrated.
             overlays = s.mode != "calibrate"
@@ -166,6 +187,7 @@ class SceneView:
         ):
             self.scene.remove_by_name(name)
         self._fixtures_drawn.clear()
+        self._current = None
 
     def _draw_robot(self) -> None:
         self.scene.add_frame("/robot", show_axes=False)
@@ -185,9 +207,30 @@ class SceneView:
         q = None if pose is None else {"left": pose.q_left_rad, "right": pose.q_right_rad}
         for body, bp in self._robot.pose(q).items():
             h = self._robot_frames.get(body)
-            if h is not None:
+            key = (tuple(bp.position), tuple(bp.wxyz))
+            # Only the bodies that moved are sent (the base and the still arm are not).
+            if h is not None and self._robot_body_pose.get(body) != key:
                 h.position = bp.position
                 h.wxyz = bp.wxyz
+                self._robot_body_pose[body] = key
+
+    def _draw_reach(self, board: Board) -> None:
+        """Each arm's reach on the board plane, outlined in its colour (the planner's
+        reach model: what lies outside both cannot be planned)."""
+        ext = plate_extent(board)
+        box = (ext.x_min_m, ext.y_min_m, ext.x_max_m, ext.y_max_m)
+        self.scene.remove_by_name("/board/reach")
+        for arm in ("left", "right"):
+            segs = reach_outline(board, arm, box)
+            if len(segs) == 0:
+                continue
+            pts = np.concatenate([segs, np.full((*segs.shape[:2], 1), 0.0015)], axis=2)
+            self.scene.add_line_segments(
+                f"/board/reach/{arm}",
+                pts.astype(np.float32),
+                colors=ARM_RGB[arm],
+                thickness=0.0012,
+            )
 
     def _draw_plate(self, s: AppState) -> None:
         ext = plate_extent(s.board)
@@ -384,45 +427,47 @@ class SceneView:
             self.scene.add_point_cloud(
                 f"/board/plan/{arm}/points", pos, colors=rgb, point_size=0.004, point_shape="circle"
             )
-            for st in steps:
-                if st.phase.startswith("G") or st.action in ("grip", "release"):
-                    self.scene.add_label(
-                        f"/board/plan/{arm}/labels/s{st.index}",
-                        st.phase,
-                        position=(st.pose.x_m, st.pose.y_m, st.pose.z_m + 0.004),
-                        font_screen_scale=0.7,
-                        anchor="bottom-left",
-                    )
+            # Every step is a small marker; only the current one is labelled (about 45
+            # overlapping labels made the board unreadable).
 
     def _draw_current_step(self, s: AppState) -> None:
         st = s.current_step
-        if st is None:
-            self.scene.remove_by_name("/board/plan_current")
-            return
-        rgb = ARM_RGB[st.arm]
         name = "/board/plan_current"
-        self.scene.add_frame(
-            name,
-            axes_length=0.03,
-            axes_radius=0.0018,
-            position=st.pose.xyz,
-            wxyz=yaw_to_wxyz(st.pose.yaw_rad),
-        )
-        # Two jaws across the gripper's x axis: open, caging (loose) or gripping (shut).
+        if st is None:
+            self.scene.remove_by_name(name)
+            self._current = None
+            return
+        # While the timeline plays this runs ten times a second: the marker's nodes are
+        # made once and then only moved (no geometry sent again), so the browser keeps
+        # up and STOP is not queued behind redraws.
         gap = {"release": 0.03, "cage": 0.012, "grip": 0.006}.get(st.action, 0.02)
-        for side in (1, -1):
-            self.scene.add_box(
-                f"{name}/jaw{'p' if side > 0 else 'n'}",
-                color=rgb,
-                dimensions=(0.008, 0.004, 0.025),
-                position=(0.0, side * gap / 2.0, 0.0125),
+        rgb = ARM_RGB[st.arm]
+        cur = self._current
+        if cur is None or cur.rgb != rgb:
+            frame = self.scene.add_frame(
+                name, axes_length=0.03, axes_radius=0.0018, position=st.pose.xyz
             )
-        self.scene.add_label(
-            f"{name}/label",
-            f"{st.index}: {st.phase} {st.action}",
-            position=(0.0, 0.0, 0.035),
-            anchor="bottom-center",
-        )
+            # Two jaws across the gripper's x axis: open, caging (loose) or gripping (shut).
+            jaws = tuple(
+                self.scene.add_box(
+                    f"{name}/jaw{'p' if side > 0 else 'n'}",
+                    color=rgb,
+                    dimensions=(0.008, 0.004, 0.025),
+                    position=(0.0, side * gap / 2.0, 0.0125),
+                )
+                for side in (1, -1)
+            )
+            label = self.scene.add_label(
+                f"{name}/label", step_label(st), position=(0.0, 0.0, 0.035), anchor="bottom-center"
+            )
+            cur = self._current = _CurrentStep(rgb, frame, jaws, label)
+        cur.frame.position = st.pose.xyz
+        cur.frame.wxyz = yaw_to_wxyz(st.pose.yaw_rad)
+        for side, jaw in zip((1, -1), cur.jaws, strict=True):
+            jaw.position = (0.0, side * gap / 2.0, 0.0125)
+        text = step_label(st)
+        if cur.label.text != text:
+            cur.label.text = text
 
     def _draw_calibration(self, s: AppState) -> None:
         self.scene.remove_by_name("/board/calib")

@@ -212,6 +212,9 @@ def test_with_the_simulator_the_routed_checks_and_the_cable_show(
     panel.connect_button.value = True
     panel.session.wait_idle()
     assert panel.session.view().connection == "connected", panel.session.view().problem
+    app = panel.app
+    assert isinstance(app, OperatorApp)
+    app.wait_idle(60)  # the plan made again from the simulator's view
     panel.run_button.value = True
     panel.session.wait_idle()
     sup = panel.session.supervisor
@@ -376,3 +379,22 @@ def test_only_the_browser_holding_control_may_drive_the_robot(panel: ExecutionPa
     assert any(n.title == "Not yours to drive" and n.client_id == 6 for n in app.notices)
     guarded(viser.GuiEvent(client=None, client_id=5, target=panel.connect_button))
     assert calls == [5]
+
+
+def test_one_toast_per_failure(panel: ExecutionPanel) -> None:
+    from craft_ui.app.execution import LogLine
+
+    app = panel.app
+    assert isinstance(app, OperatorApp)
+    # A failed step is logged as the step's failure, then as the run's transition.
+    panel._notify_errors(LogLine(1.0, "error", "step 2 failed: the gripper closed on nothing"))
+    panel._notify_errors(
+        LogLine(1.1, "error", "running → failed: step 2 failed: the gripper closed on nothing")
+    )
+    panel._notify_errors(LogLine(1.2, "error", "another failure"))
+    app.wait_idle()
+    toasts = [n for n in app.notices if n.title == "Execution"]
+    assert [n.body for n in toasts] == [
+        "step 2 failed: the gripper closed on nothing",
+        "another failure",
+    ]

@@ -9,21 +9,30 @@ from collections.abc import Callable
 from craft_ui.board import Board
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, SeesSettledCable
+from craft_ui.robot.runner import ImageCapture, overhead_grasp_refiner, sim_perception
 from craft_ui.robot.runner import free_end_replanner as runner_free_end_replanner
-from craft_ui.robot.runner import overhead_grasp_refiner, sim_perception
 from craft_ui.robot.supervisor import GraspRefiner, Replanner
 
 RefinerFactory = Callable[[str, Backend, Board], GraspRefiner | None]
 """The grasp refiner for a connected backend (kind, backend, board), or None."""
 
 
+OverheadFactory = Callable[[str, Backend], ImageCapture | None]
+"""The overhead camera of a connected backend (kind, backend), or None where it has none."""
+
+
+def overhead_camera(kind: str, backend: Backend) -> ImageCapture | None:
+    """The simulator's straight-down render (what its camera would see, arms left out);
+    the real robot has no camera interface in this project."""
+    if kind != "sim":
+        return None
+    return sim_perception(backend).capture
+
+
 def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
     """The simulator refines grasps from its own overhead render; the real robot has no
     camera interface in this project, so its follower grasps stay as planned."""
-    if kind != "sim":
-        return None
-
-    capture = sim_perception(backend).capture
+    capture = overhead_camera(kind, backend)
     return None if capture is None else overhead_grasp_refiner(board, capture)
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from craft_ui.board import Board, FixtureType
+from craft_ui.board import Board, Camera, FixtureType
 
 from ..arm_preview import ArmTrajectory
 from .model import ClickAction, Mode
@@ -143,6 +143,17 @@ class SetPhoto(Intent):
 
 
 @dataclasses.dataclass(frozen=True)
+class UseBackendView(Intent):
+    """Show, trace and plan from the connected backend's own overhead view (the image file
+    at ``path``, taken by ``camera``) instead of the board's photo; ``source`` names the
+    backend in the operator's words."""
+
+    path: Path
+    camera: Camera
+    source: str = "simulator"
+
+
+@dataclasses.dataclass(frozen=True)
 class SetMode(Intent):
     mode: Mode
 
@@ -182,6 +193,14 @@ class TakeControl(Intent):
 @dataclasses.dataclass(frozen=True)
 class ReleaseControl(Intent):
     pass
+
+
+@dataclasses.dataclass(frozen=True)
+class GiveToken(Intent):
+    """A browser gives the server's access token (typed, or from ``?token=`` in its
+    address)."""
+
+    token: str
 
 
 @dataclasses.dataclass(frozen=True)
