@@ -140,6 +140,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
     return run_trace(args, print_json=_print_json)
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from craft_ui.annotate.cli import run_calibrate
+
+    return run_calibrate(args, print_json=_print_json)
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from craft_ui.annotate.cli import run_render
 
@@ -210,8 +216,26 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trace", help="trace the cable from F0 in the overhead image")
     _add_board(p)
     p.add_argument("--image", default=None, help="PNG to trace (default: the board's image)")
+    p.add_argument(
+        "--tracer",
+        choices=("auto", "learned", "classical"),
+        default="auto",
+        help="learned network (needs the 'learned' extra), classical threshold, or auto "
+        "(learned where torch is installed)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_trace)
+
+    p = sub.add_parser(
+        "calibrate", help="fit the camera from the board's hole grid in an image (no clicks)"
+    )
+    _add_board(p)
+    p.add_argument("--image", required=True, help="PNG or JPEG of the board from the camera")
+    p.add_argument(
+        "-o", "--output", default=None, metavar="BOARD_JSON", help="write the board file with the camera"
+    )
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("sim", help="run a route in the MuJoCo simulation")
     _add_board(p)

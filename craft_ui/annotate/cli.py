@@ -1,4 +1,5 @@
-"""``craft-ui render`` and ``craft-ui trace``: the command-line layer of the perception code."""
+"""``craft-ui render``, ``craft-ui trace`` and ``craft-ui calibrate``: the command-line layer
+of the perception code."""
 
 from __future__ import annotations
 
@@ -19,8 +20,9 @@ from craft_ui.annotate.render import (
     write_rendering,
 )
 from craft_ui.annotate.segment import check_image, load_image
-from craft_ui.annotate.trace import camera_for_image, trace_cable
-from craft_ui.board import Board, load_board
+from craft_ui.annotate.trace import camera_for_image
+from craft_ui.annotate.tracers import make_tracer
+from craft_ui.board import Board, load_board, save_board
 
 log = logging.getLogger("craft_ui.annotate")
 
@@ -97,12 +99,13 @@ def run_trace(args: argparse.Namespace, print_json: PrintJson) -> int:
     image = load_image(image_path)
     camera = camera_for_image(board, image_path)
     check_image(image, camera.image_size_px, origin=f"image {str(image_path)!r}")
-    result = trace_cable(image, board, camera)
+    tracer = make_tracer(getattr(args, "tracer", "auto"))
+    result = tracer.trace(image, board, camera)
     if args.json:
-        print_json(result.to_json())
+        print_json({**result.to_json(), "tracer": tracer.name})
         return 0
     print(
-        f"board {board.name}   image {image_path}   status {result.status}   traced "
+        f"board {board.name}   image {image_path}   tracer {tracer.name}   status {result.status}   traced "
         f"{result.length_m:.3f} m of {result.expected_length_m:.3f} m"
     )
     if result.lost_at_m is not None:
@@ -119,4 +122,37 @@ def run_trace(args: argparse.Namespace, print_json: PrintJson) -> int:
                 f"  {name}: x={g.xy_m[0]:+.4f} m y={g.xy_m[1]:+.4f} m yaw={math.degrees(g.yaw_rad):+.1f}° "
                 f"at {g.arc_m:.3f} m"
             )
+    return 0
+
+
+def run_calibrate(args: argparse.Namespace, print_json: PrintJson) -> int:
+    """Find BOARD's hole grid in ``args.image``, fit the camera, print it (or write the board
+    file with it to ``args.output``)."""
+    from craft_ui.annotate.grid import detect_grid
+
+    board = load_board(args.board)
+    out_path = Path(args.output) if args.output else None
+    if out_path is not None and not out_path.parent.is_dir():
+        raise ImageError(f"output folder {str(out_path.parent)!r} does not exist; create it first")
+    image = load_image(args.image)
+    fit = detect_grid(image, board)
+    if out_path is not None:
+        save_board(board.with_(camera=fit.camera()), out_path)
+    if args.json:
+        out = fit.to_json()
+        if out_path is not None:
+            out["board_file"] = str(out_path)
+        print_json(out)
+        return 0
+    w, h = fit.image_size_px
+    print(
+        f"board {board.name}   image {args.image} ({w}×{h})   {len(fit.holes)} holes matched "
+        f"of {fit.blobs} blobs   reprojection error {fit.reprojection_error_px:.3f} px RMS, "
+        f"{fit.calibration.max_px:.3f} px worst"
+    )
+    print("H_pixel_from_board:")
+    for row in fit.H_pixel_from_board:
+        print("  " + "  ".join(f"{v:+.6e}" for v in row))
+    if out_path is not None:
+        print(f"wrote {out_path} with the camera")
     return 0

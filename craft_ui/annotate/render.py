@@ -81,6 +81,16 @@ class RenderOptions:
         blur_px: Gaussian blur sigma, pixels (defocus).
         distractor: put a dark tool (a screwdriver) on the board, clear of the cable.
         supersample: texture and warp oversampling factor (anti-aliasing).
+        cable_rgb: the cable's colour (RGB, 0–1); None is the default near-black cable.
+        plate_rgb: the plate's colour; None is the default light aluminium.
+        table_rgb: the colour of the table around the plate; None is the default green-grey.
+        loose_cables: how many loose pieces of cable (not plugged in anywhere) lie on the
+            board, clear of the cable and the fixtures.
+        loose_cable_rgb: their colour; None draws them in the cable's colour.
+        objects: how many other objects (boxes, rolls of tape) lie on the board, clear of
+            the cable.
+        shadow: strength (0–1) of a large soft shadow cast across the board (a person or an
+            arm between the light and the board); 0 is none.
     """
 
     seed: int = 0
@@ -92,6 +102,13 @@ class RenderOptions:
     blur_px: float = 0.0
     distractor: bool = False
     supersample: int = 2
+    cable_rgb: tuple[float, float, float] | None = None
+    plate_rgb: tuple[float, float, float] | None = None
+    table_rgb: tuple[float, float, float] | None = None
+    loose_cables: int = 0
+    loose_cable_rgb: tuple[float, float, float] | None = None
+    objects: int = 0
+    shadow: float = 0.0
 
     def __post_init__(self) -> None:
         if not (64 <= self.width_px <= 4096 and 64 <= self.height_px <= 4096):
@@ -108,6 +125,14 @@ class RenderOptions:
             raise RenderError(f"blur sigma {self.blur_px:g} px is out of range; use 0…20 px")
         if not (1 <= self.supersample <= 4):
             raise RenderError(f"supersample {self.supersample} is out of range; use 1…4")
+        for name in ("cable_rgb", "plate_rgb", "table_rgb", "loose_cable_rgb"):
+            c = getattr(self, name)
+            if c is not None and (len(c) != 3 or not all(0.0 <= float(v) <= 1.0 for v in c)):
+                raise RenderError(f"{name} must be three values in 0…1 (RGB)")
+        if not (0 <= self.loose_cables <= 8 and 0 <= self.objects <= 8):
+            raise RenderError("loose_cables and objects must each be 0…8")
+        if not (0.0 <= self.shadow <= 1.0):
+            raise RenderError(f"shadow {self.shadow:g} is out of range; use 0…1")
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -162,10 +187,14 @@ class RenderTruth:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Rendering:
-    """A rendered image (H×W×3 RGB uint8) and its ground truth."""
+    """A rendered image (H×W×3 RGB uint8) and its ground truth.
+
+    ``cable_px`` (H×W uint8, 0–255, anti-aliased) is where cable is seen: the cable and any
+    loose pieces, less what fixtures hide; None where the renderer does not know it."""
 
     image_rgb: npt.NDArray[np.uint8]
     truth: RenderTruth
+    cable_px: npt.NDArray[np.uint8] | None = None
 
 
 # --------------------------------------------------------------------------------------
@@ -267,13 +296,15 @@ def render_camera(board: Board, options: RenderOptions) -> Camera:
 class _Texture:
     """A float RGB canvas over a board-frame rectangle at ``ppm`` pixels per metre."""
 
-    def __init__(self, lo: Array, hi: Array, ppm: float) -> None:
+    def __init__(self, lo: Array, hi: Array, ppm: float, table: Array = _TABLE) -> None:
         self.lo = lo
         self.ppm = ppm
         self.w = math.ceil((hi[0] - lo[0]) * ppm) + 1
         self.h = math.ceil((hi[1] - lo[1]) * ppm) + 1
         self.img = np.empty((self.h, self.w, 3), np.float32)
-        self.img[:] = _TABLE
+        self.img[:] = table
+        # Where cable is seen (0–1): drawn with the cable, cleared by what covers it.
+        self.label = np.zeros((self.h, self.w), np.float32)
 
     def px(self, pts_m: npt.ArrayLike) -> npt.NDArray[np.int32]:
         """Board points → fixed-point texture pixels (``shift`` = 4 fractional bits)."""
@@ -289,6 +320,12 @@ class _Texture:
 
     def fill(self, poly_m: npt.ArrayLike, colour: npt.ArrayLike) -> None:
         cv2.fillPoly(self.img, [self.px(poly_m)], _c(colour), cv2.LINE_AA, shift=4)
+        cv2.fillPoly(self.label, [self.px(poly_m)], (0.0,), cv2.LINE_AA, shift=4)
+
+    def cable(self, line_m: npt.ArrayLike, width_m: float) -> None:
+        """Mark a cable's visible extent in the label (its colours are drawn separately)."""
+        t = max(1, round(width_m * self.ppm))
+        cv2.polylines(self.label, [self.px(line_m)], False, (1.0,), t, cv2.LINE_AA, shift=4)
 
     def outline(self, poly_m: npt.ArrayLike, colour: npt.ArrayLike, width_m: float) -> None:
         t = max(1, round(width_m * self.ppm))
@@ -454,11 +491,27 @@ def apply_imaging(
         vignette = (uu**2 + vv**2) / 2.0
         gain = 1.0 - options.lighting * (0.5 * ramp + 0.25 * vignette) + 0.15 * options.lighting
         out *= gain[:, :, None]
+    if options.shadow > 0.0:
+        out *= (1.0 - options.shadow * _cast_shadow(w, h, rng))[:, :, None]
     if options.blur_px > 0.0:
         out = cv2.GaussianBlur(out, (0, 0), options.blur_px)
     if options.noise > 0.0:
         out += rng.normal(0.0, options.noise, out.shape).astype(np.float32)
     return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def _cast_shadow(w: int, h: int, rng: np.random.Generator) -> npt.NDArray[np.float32]:
+    """A large soft shadow (0–1) of something between the light and the board: a blurred
+    random polygon over a third to a half of the image."""
+    m = np.zeros((h, w), np.uint8)
+    c = rng.uniform([0.2 * w, 0.2 * h], [0.8 * w, 0.8 * h])
+    n = int(rng.integers(5, 9))
+    ang = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+    rad = rng.uniform(0.25, 0.55, n) * min(w, h)
+    pts = c + np.stack([np.cos(ang), np.sin(ang)], axis=1) * rad[:, None] * [1.5, 1.0]
+    cv2.fillPoly(m, [np.round(pts).astype(np.int32)], (255,))
+    soft = float(rng.uniform(0.01, 0.05)) * max(w, h)
+    return (cv2.GaussianBlur(m, (0, 0), soft).astype(np.float32) / 255.0).astype(np.float32)
 
 
 SIM_LAY_MARGINS_M = (0.06, 0.12, 0.2)
@@ -568,7 +621,9 @@ def render_overhead(
         q = cam.pixel_from_board(np.stack([p, p + np.array([eps, 0.0]), p + np.array([0.0, eps])]))
         scale = max(scale, np.linalg.norm(q[1] - q[0]) / eps, np.linalg.norm(q[2] - q[0]) / eps)
     ppm = float(min(ss * 1.15 * scale, 12000.0))
-    tex = _Texture(lo, hi, ppm)
+    plate_rgb = np.asarray(opt.plate_rgb, dtype=float) if opt.plate_rgb is not None else _PLATE
+    table_rgb = np.asarray(opt.table_rgb, dtype=float) if opt.table_rgb is not None else _TABLE
+    tex = _Texture(lo, hi, ppm, table_rgb)
     del H_board_from_px
 
     # Plate: brushed aluminium with a bevelled edge.
@@ -580,10 +635,10 @@ def render_overhead(
             [lo_plate[0], hi_plate[1]],
         ]
     )
-    tex.fill(plate, _PLATE * 0.86)
+    tex.fill(plate, plate_rgb * 0.86)
     tex.fill(
         plate + np.array([[0.002, 0.002], [-0.002, 0.002], [-0.002, -0.002], [0.002, -0.002]]),
-        _PLATE,
+        plate_rgb,
     )
     plate_mask = tex.mask()
     _mask_poly(tex, plate_mask, plate)
@@ -596,10 +651,12 @@ def render_overhead(
     holes = board.grid.holes_xy()
     rim_r = max(1, round(HOLE_RADIUS_M * 1.25 * ppm))
     bore_r = max(1, round(HOLE_RADIUS_M * ppm))
+    rim = _HOLE_RIM if opt.plate_rgb is None else plate_rgb * 0.7
+    bore = _HOLE if opt.plate_rgb is None else plate_rgb * 0.33
     for p in tex.px(holes):
         centre = (int(p[0]), int(p[1]))
-        cv2.circle(tex.img, centre, rim_r * 16, _c(_HOLE_RIM), -1, cv2.LINE_AA, shift=4)
-        cv2.circle(tex.img, centre, bore_r * 16, _c(_HOLE), -1, cv2.LINE_AA, shift=4)
+        cv2.circle(tex.img, centre, rim_r * 16, _c(rim), -1, cv2.LINE_AA, shift=4)
+        cv2.circle(tex.img, centre, bore_r * 16, _c(bore), -1, cv2.LINE_AA, shift=4)
 
     # Soft shadows of the fixtures and the cable, cast away from the key light.
     shadow = tex.mask()
@@ -634,19 +691,14 @@ def render_overhead(
             tex.fill(shaft, _DISTRACTOR_METAL)
             tex.fill(handle, _DISTRACTOR)
             distractor = handle
+    if opt.objects or opt.loose_cables:
+        from craft_ui.annotate.clutter import draw_clutter
 
-    # Cable: dark tube with a sheen and a highlight toward the light.
-    pc = tex.px(cable if has_cable else np.zeros((1, 2)))
-    w_px = 2.0 * r * ppm if has_cable else 0.0
+        draw_clutter(tex, board, cable, opt, rng)
+
+    # Cable: a tube with a sheen and a highlight toward the light.
     if has_cable:
-        cv2.polylines(tex.img, [pc], False, _c(_CABLE), max(1, round(w_px)), cv2.LINE_AA, shift=4)
-    for frac, colour, width in ((0.25, _CABLE_SHEEN, 0.5), (0.45, _CABLE_HIGHLIGHT, 0.16)):
-        if not has_cable:
-            break
-        toward = tex.px(cable - frac * r * _LIGHT_DIR / np.linalg.norm(_LIGHT_DIR))
-        cv2.polylines(
-            tex.img, [toward], False, _c(colour), max(1, round(width * w_px)), cv2.LINE_AA, shift=4
-        )
+        draw_cable_tube(tex, cable, r, opt.cable_rgb)
 
     # Fixtures last: their tops hide what is under them in perspective.
     for f in board.fixtures:
@@ -654,7 +706,8 @@ def render_overhead(
     # The connector's boot where the cable enters it.
     exit_xy, exit_u = connector_exit_m(board)
     boot = box_m(exit_xy, math.atan2(exit_u[1], exit_u[0]), 0.004, 1.5 * r, offset_u_m=0.002)
-    tex.fill(boot, _CABLE * 1.5)
+    boot_rgb = _CABLE * 1.5 if opt.cable_rgb is None else np.asarray(opt.cable_rgb) * 0.8
+    tex.fill(boot, boot_rgb)
 
     # Warp the texture into the (supersampled) camera image, then filter down.
     S = np.array([[ss, 0.0, 0.5 * (ss - 1)], [0.0, ss, 0.5 * (ss - 1)], [0.0, 0.0, 1.0]])
@@ -666,9 +719,18 @@ def render_overhead(
         (W * ss, Hh * ss),
         flags=cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_CONSTANT,
-        borderValue=_c(_TABLE * 255.0),
+        borderValue=_c(table_rgb * 255.0),
     )
     img = cv2.resize(big, (W, Hh), interpolation=cv2.INTER_AREA) if ss > 1 else big
+    label_big = cv2.warpPerspective(
+        np.clip(tex.label * 255.0, 0, 255).astype(np.uint8),
+        M,
+        (W * ss, Hh * ss),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(0,),
+    )
+    label = cv2.resize(label_big, (W, Hh), interpolation=cv2.INTER_AREA) if ss > 1 else label_big
     image = apply_imaging(np.asarray(img, dtype=np.uint8), opt, rng)
 
     truth = RenderTruth(
@@ -681,7 +743,29 @@ def render_overhead(
         distractor_board_m=distractor,
         options=opt,
     )
-    return Rendering(image_rgb=image, truth=truth)
+    return Rendering(image_rgb=image, truth=truth, cable_px=np.asarray(label, dtype=np.uint8))
+
+
+def draw_cable_tube(
+    tex: _Texture, line_m: Array, radius_m: float, rgb: tuple[float, float, float] | None
+) -> None:
+    """A cable as a shaded tube: its colour, a sheen and a highlight toward the light (the
+    default cable is near-black with a grey sheen)."""
+    if rgb is None:
+        base, sheen, high = _CABLE, _CABLE_SHEEN, _CABLE_HIGHLIGHT
+    else:
+        c = np.asarray(rgb, dtype=float)
+        # A lighter cable's edges turn away from the light: darker rim, brighter crown.
+        base, sheen, high = c * 0.78, c, np.minimum(1.0, c * 0.7 + 0.35)
+    w_px = 2.0 * radius_m * tex.ppm
+    pc = tex.px(line_m)
+    cv2.polylines(tex.img, [pc], False, _c(base), max(1, round(w_px)), cv2.LINE_AA, shift=4)
+    for frac, colour, width in ((0.25, sheen, 0.5), (0.45, high, 0.16)):
+        toward = tex.px(line_m - frac * radius_m * _LIGHT_DIR / np.linalg.norm(_LIGHT_DIR))
+        cv2.polylines(
+            tex.img, [toward], False, _c(colour), max(1, round(width * w_px)), cv2.LINE_AA, shift=4
+        )
+    tex.cable(line_m, 2.0 * radius_m)
 
 
 # --------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -145,6 +146,21 @@ def _separate_holes(
     mask[in_hole & ~near_core] = 0
 
 
+class Segmenter(Protocol):
+    """Finds the cable's pixels in (a crop of) an overhead image: the signature of
+    :func:`cable_mask`, which the tracer calls through it."""
+
+    def __call__(
+        self,
+        image: npt.NDArray[np.uint8],
+        cable_width_px: float,
+        *,
+        roi: Mask | None = None,
+        suppress: Mask | None = None,
+        holes: Mask | None = None,
+    ) -> Mask: ...
+
+
 def cable_mask(
     image: npt.NDArray[np.uint8],
     cable_width_px: float,
@@ -199,6 +215,12 @@ def cable_mask(
         mask[fat > 0] = 0
 
     # Part 2: blobs smaller than a few cable widths of cable (holes, specks).
+    return drop_specks(mask, cable_width_px)
+
+
+def drop_specks(mask: Mask, cable_width_px: float) -> Mask:
+    """``mask`` without the blobs too small to be a piece of cable (under 5 squared cable
+    widths, or under 4 cable widths across): holes, specks."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     min_area = 5.0 * cable_width_px**2
     min_extent = 4.0 * cable_width_px

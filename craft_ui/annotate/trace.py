@@ -32,7 +32,7 @@ from scipy.signal import savgol_coeffs
 from craft_ui.annotate.calibration import check_camera_sees_board, pixel_scale_px_per_m
 from craft_ui.annotate.errors import CalibrationError, TraceError
 from craft_ui.annotate.render import read_truth_camera
-from craft_ui.annotate.segment import Mask, cable_mask, check_image
+from craft_ui.annotate.segment import Mask, Segmenter, cable_mask, check_image
 from craft_ui.annotate.shapes import board_masks, connector_exit_m, holes_mask, top_offset_m
 from craft_ui.annotate.skeleton import (
     MERGE_WIDTHS,
@@ -427,6 +427,7 @@ def trace_cable(
     *,
     route: Route | None = None,
     options: TraceOptions | None = None,
+    segmenter: Segmenter = cable_mask,
 ) -> TraceResult:
     """Trace the cable from F0 in an overhead image.
 
@@ -437,6 +438,9 @@ def trace_cable(
         route: the route whose F1, F2 place the initial grasps; default the board's default
             route (no grasps if the board has none).
         options: tracer tuning.
+        segmenter: what finds the cable's pixels (default the grayscale threshold
+            :func:`~craft_ui.annotate.segment.cable_mask`; the learned tracer passes its
+            network's).
 
     Raises:
         CalibrationError: no camera, or one that does not frame the board.
@@ -462,7 +466,7 @@ def trace_cable(
     # Everything off the plate is masked out anyway: work on the plate's bounding box.
     x0, y0, x1, y1 = _bbox(roi, pad=int(4 * width_px))
     crop = (slice(y0, y1), slice(x0, x1))
-    mask_crop = cable_mask(
+    mask_crop = segmenter(
         image[crop], width_px, roi=roi[crop], suppress=suppress[crop], holes=holes[crop]
     )
     mask = np.zeros((h, w), np.uint8)

@@ -1,0 +1,129 @@
+"""Clutter for the synthetic renderer: loose pieces of cable and other objects lying on the
+board, clear of the cable and the fixtures (what a real bench has on it)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.annotate.shapes import box_m, footprint_m, plate_rect_m
+from craft_ui.board import Board
+
+if TYPE_CHECKING:
+    from craft_ui.annotate.render import RenderOptions, _Texture
+
+Array = npt.NDArray[np.float64]
+
+LOOSE_CLEARANCE_M = 0.006
+"""Closest a loose piece of cable comes to the cable (edge to edge)."""
+
+OBJECT_CLEARANCE_M = 0.01
+"""Closest an object comes to the cable or a fixture."""
+
+_LIGHT_DIR = np.array([-0.55, -0.35])
+
+
+def _min_distance(a: Array, b: Array) -> float:
+    if len(a) == 0 or len(b) == 0:
+        return math.inf
+    return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))
+
+
+def _obstacles(board: Board) -> Array:
+    return (
+        np.concatenate([footprint_m(board, f) for f in board.fixtures])
+        if len(board.fixtures)
+        else np.zeros((0, 2))
+    )
+
+
+def loose_cable_m(
+    board: Board, rng: np.random.Generator, avoid_m: Array, clearance_m: float
+) -> Array | None:
+    """A loose piece of cable: a smooth random curve 8–40 cm long on the plate, at least
+    ``clearance_m`` from every point of ``avoid_m`` and from the fixtures (None if no such
+    curve was found)."""
+    lo, hi = plate_rect_m(board)
+    fixtures = _obstacles(board)
+    for _ in range(60):
+        length = float(rng.uniform(0.08, 0.4))
+        n = max(4, int(length / 0.004))
+        heading = float(rng.uniform(-math.pi, math.pi))
+        curvature = np.cumsum(rng.normal(0.0, 6.0, n)) * 0.004
+        curvature = np.clip(curvature, -40.0, 40.0)
+        ang = heading + np.cumsum(curvature * 0.004)
+        steps = 0.004 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        start = rng.uniform(lo + 0.02, hi - 0.02)
+        line = start + np.concatenate([[np.zeros(2)], np.cumsum(steps, axis=0)])
+        if np.any(line < lo + 0.01) or np.any(line > hi - 0.01):
+            continue
+        if _min_distance(line, avoid_m) < clearance_m:
+            continue
+        if _min_distance(line, fixtures) < 0.008:
+            continue
+        return line
+    return None
+
+
+def _object_outline(rng: np.random.Generator, centre: Array) -> Array:
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    if rng.random() < 0.5:
+        return box_m(centre, yaw, float(rng.uniform(0.01, 0.04)), float(rng.uniform(0.008, 0.03)))
+    a, b = float(rng.uniform(0.01, 0.035)), float(rng.uniform(0.01, 0.035))
+    t = np.linspace(0.0, 2.0 * math.pi, 40, endpoint=False)
+    c, s = math.cos(yaw), math.sin(yaw)
+    pts = np.stack([a * np.cos(t), b * np.sin(t)], axis=1) @ np.array([[c, s], [-s, c]])
+    return centre + pts
+
+
+def draw_clutter(
+    tex: _Texture, board: Board, cable_m: Array, opt: RenderOptions, rng: np.random.Generator
+) -> None:
+    """Draw ``opt.objects`` objects and ``opt.loose_cables`` loose cables into the texture
+    (before the cable, which lies clear of them)."""
+    from craft_ui.annotate.render import draw_cable_tube, smooth_lay
+
+    lo, hi = plate_rect_m(board)
+    r = board.cable.radius_m
+    placed: list[Array] = [cable_m]
+    fixtures = _obstacles(board)
+    for _ in range(opt.objects):
+        for _ in range(60):
+            centre = rng.uniform(lo + 0.04, hi - 0.04)
+            poly = _object_outline(rng, centre)
+            if np.any(poly < lo + 0.005) or np.any(poly > hi - 0.005):
+                continue
+            if _min_distance(poly, np.concatenate(placed)) < OBJECT_CLEARANCE_M + r:
+                continue
+            if _min_distance(poly, fixtures) < OBJECT_CLEARANCE_M:
+                continue
+            shadow = tex.mask()
+            cv2.fillPoly(shadow, [tex.px(poly + 0.006 * _LIGHT_DIR)], (255,), cv2.LINE_AA, shift=4)
+            tex.shade(shadow, 0.3, 0.004)
+            tex.fill(poly, rng.uniform(0.05, 0.95, 3))
+            placed.append(poly)
+            break
+    for _ in range(opt.loose_cables):
+        line = loose_cable_m(board, rng, np.concatenate(placed), 2.0 * r + LOOSE_CLEARANCE_M)
+        if line is None:
+            continue
+        line = smooth_lay(line, 0.002)
+        rr = r * float(rng.uniform(0.8, 1.2))
+        shadow = tex.mask()
+        cv2.polylines(
+            shadow,
+            [tex.px(line + 0.5 * rr * _LIGHT_DIR)],
+            False,
+            (255,),
+            max(1, round(2 * rr * tex.ppm)),
+            cv2.LINE_AA,
+            shift=4,
+        )
+        tex.shade(shadow, 0.22, 0.0025)
+        rgb = opt.loose_cable_rgb if opt.loose_cable_rgb is not None else opt.cable_rgb
+        draw_cable_tube(tex, line, rr, rgb)
+        placed.append(line)
