@@ -232,7 +232,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_board(p)
     p.add_argument("--image", required=True, help="PNG or JPEG of the board from the camera")
     p.add_argument(
-        "-o", "--output", default=None, metavar="BOARD_JSON", help="write the board file with the camera"
+        "-o",
+        "--output",
+        default=None,
+        metavar="BOARD_JSON",
+        help="write the board file with the camera",
     )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_calibrate)

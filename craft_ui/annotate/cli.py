@@ -102,7 +102,7 @@ def run_trace(args: argparse.Namespace, print_json: PrintJson) -> int:
     tracer = make_tracer(getattr(args, "tracer", "auto"))
     result = tracer.trace(image, board, camera)
     if args.json:
-        print_json({**result.to_json(), "tracer": tracer.name})
+        print_json(result.to_json())
         return 0
     print(
         f"board {board.name}   image {image_path}   tracer {tracer.name}   status {result.status}   traced "

@@ -27,7 +27,7 @@ from collections import deque
 import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
 from craft_ui.annotate.calibration import Calibration, fit_homography
 from craft_ui.annotate.errors import CalibrationError
@@ -108,7 +108,7 @@ def _keys(ij: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
 def hole_blobs(image: npt.NDArray[np.uint8]) -> tuple[Array, float]:
     """Centres (N, 2) of the dark round blobs of the common size, and that size (px)."""
     gray = to_gray(image)
-    params = cv2.SimpleBlobDetector_Params()
+    params = cv2.SimpleBlobDetector_Params()  # pyright: ignore[reportAttributeAccessIssue]
     params.filterByColor = True
     params.blobColor = 0
     params.minThreshold = 10.0
@@ -124,7 +124,8 @@ def hole_blobs(image: npt.NDArray[np.uint8]) -> tuple[Array, float]:
     params.minConvexity = 0.85
     params.filterByInertia = True
     params.minInertiaRatio = 0.4
-    kps = cv2.SimpleBlobDetector_create(params).detect(gray)
+    detector = cv2.SimpleBlobDetector_create(params)  # pyright: ignore[reportAttributeAccessIssue]
+    kps = detector.detect(gray)
     if len(kps) < MIN_HOLES:
         raise CalibrationError(
             f"only {len(kps)} hole-like blobs found in the image; is the board's hole grid in "
@@ -141,14 +142,14 @@ def hole_blobs(image: npt.NDArray[np.uint8]) -> tuple[Array, float]:
     return pts[keep], mode
 
 
-def _basis(pts: Array, tree: cKDTree) -> tuple[Array, Array]:
+def _basis(pts: Array, tree: KDTree) -> tuple[Array, Array]:
     """The two lattice step vectors (pixels) near the middle of the points."""
     centre = np.median(pts, axis=0)
     _, near = tree.query(centre, k=min(len(pts), 60))
     vecs = []
     for i in np.atleast_1d(near):
         _, nn = tree.query(pts[i], k=5)
-        for j in nn[1:]:
+        for j in np.atleast_1d(nn)[1:]:
             v = pts[j] - pts[i]
             if v[1] < 0 or (v[1] == 0 and v[0] < 0):
                 v = -v
@@ -177,7 +178,7 @@ def _basis(pts: Array, tree: cKDTree) -> tuple[Array, Array]:
     return mean_dir(first), mean_dir(second)
 
 
-def _grow(pts: Array, tree: cKDTree, a: Array, b: Array) -> dict[int, tuple[int, int]]:
+def _grow(pts: Array, tree: KDTree, a: Array, b: Array) -> dict[int, tuple[int, int]]:
     """Lattice indices of the points reachable from the middle one by single pitch steps."""
     pitch = min(float(np.linalg.norm(a)), float(np.linalg.norm(b)))
     tol = _MATCH_FRACTION * pitch
@@ -208,7 +209,7 @@ def _grow(pts: Array, tree: cKDTree, a: Array, b: Array) -> dict[int, tuple[int,
 
 
 def _lattice_fit(
-    pts: Array, tree: cKDTree, coords: dict[int, tuple[int, int]]
+    pts: Array, tree: KDTree, coords: dict[int, tuple[int, int]]
 ) -> tuple[Array, dict[int, tuple[int, int]]]:
     """A robust homography from lattice indices to pixels, and every point at a predicted
     lattice site (its indices), refined a few times."""
@@ -216,16 +217,20 @@ def _lattice_fit(
     for _ in range(3):
         idx = np.array(list(coords.keys()))
         ij = np.array([coords[k] for k in idx], dtype=float)
-        H, _ = cv2.findHomography(ij, pts[idx], cv2.RANSAC, 2.0)
-        if H is None:
-            raise CalibrationError("the hole grid could not be fitted; click ≥ 4 holes to calibrate")
+        found, _ = cv2.findHomography(ij, pts[idx], cv2.RANSAC, 2.0)
+        if found is None:
+            raise CalibrationError(
+                "the hole grid could not be fitted; click ≥ 4 holes to calibrate"
+            )
+        H = np.asarray(found, dtype=float)
         lo = ij.min(axis=0) - 3
         hi = ij.max(axis=0) + 3
         gi, gj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1))
         sites = np.stack([gi.ravel(), gj.ravel()], axis=1)
         uv = _project(H, sites)
-        step = np.linalg.norm(_project(H, sites + [1.0, 0.0]) - uv, axis=1)
+        step = np.linalg.norm(_project(H, sites + np.array([1.0, 0.0])) - uv, axis=1)
         dist, q = tree.query(uv)
+        dist, q = np.atleast_1d(dist), np.atleast_1d(q)
         good = np.isfinite(dist) & (dist < _MATCH_FRACTION * step)
         new: dict[int, tuple[int, int]] = {}
         for site, qq in zip(sites[good], q[good], strict=True):
@@ -259,7 +264,10 @@ def _fixture_holes(board: Board) -> npt.NDArray[np.bool_]:
     for f in board.fixtures:
         poly = grown_footprint_m(board, f.id, 0.002).astype(np.float32).reshape(-1, 1, 2)
         for k, p in enumerate(xy):
-            if not covered[k] and cv2.pointPolygonTest(poly, (float(p[0]), float(p[1])), False) >= 0:
+            if (
+                not covered[k]
+                and cv2.pointPolygonTest(poly, (float(p[0]), float(p[1])), False) >= 0
+            ):
                 covered[k] = True
     out = np.zeros((g.nx, g.ny), dtype=bool)
     ii = np.rint(xy[:, 0] / g.pitch_m).astype(int)
@@ -278,7 +286,7 @@ def detect_grid(image: npt.NDArray[np.uint8], board: Board) -> GridFit:
     check_image(image)
     h, w = image.shape[:2]
     pts, _ = hole_blobs(image)
-    tree = cKDTree(pts)
+    tree = KDTree(pts)
     a, b = _basis(pts, tree)
     coords = _grow(pts, tree, a, b)
     if len(coords) < MIN_HOLES:
@@ -300,7 +308,9 @@ def detect_grid(image: npt.NDArray[np.uint8], board: Board) -> GridFit:
     # A view from above does not mirror the board: keep the placements whose map from the
     # board to pixels turns the way fit_homography's ``mirrored`` check wants.
     c = ij.mean(axis=0)
-    J = np.stack([_project(H_lat, (c + d)[None])[0] - _project(H_lat, c[None])[0] for d in np.eye(2)], axis=1)
+    J = np.stack(
+        [_project(H_lat, (c + d)[None])[0] - _project(H_lat, c[None])[0] for d in np.eye(2)], axis=1
+    )
     lat_sign = float(np.sign(np.linalg.det(J)))
     results: list[tuple[int, int, Array]] = []
     for k, R in enumerate(_DIHEDRAL):
@@ -329,9 +339,19 @@ def detect_grid(image: npt.NDArray[np.uint8], board: Board) -> GridFit:
     runner = results[1][0] if len(results) > 1 else None
     holes = (ij @ _DIHEDRAL[k].T + off + 1).astype(np.int64)
     # An even spread of at most _FIT_POINTS holes pins the homography as well as all of them.
-    pick = np.linspace(0, len(holes) - 1, min(len(holes), _FIT_POINTS)).round().astype(int)
-    xy = holes[pick].astype(float) - 1.0
-    cal = fit_homography(pts[idx][pick], xy * g.pitch_m)
+    # A hole the cable or a fixture half covers gives an off-centre blob: drop the blobs far
+    # off a first fit (beyond 3 median residuals and 1 px), then fit the rest.
+    uv_all = pts[idx]
+    xy_all = (holes.astype(float) - 1.0) * g.pitch_m
+    keep = np.arange(len(holes))
+    cal = fit_homography(uv_all, xy_all) if len(holes) <= _FIT_POINTS else None
+    for _ in range(2):
+        pick = keep[np.linspace(0, len(keep) - 1, min(len(keep), _FIT_POINTS)).round().astype(int)]
+        cal = fit_homography(uv_all[pick], xy_all[pick])
+        res = np.linalg.norm(_project(cal.H, xy_all) - uv_all, axis=1)
+        keep = np.flatnonzero(res <= max(1.0, 3.0 * float(np.median(res))))
+    holes, idx = holes[keep], idx[keep]
+    assert cal is not None
     if cal.mirrored:
         raise CalibrationError("the hole grid only fits the board mirrored; check the board file")
     return GridFit(

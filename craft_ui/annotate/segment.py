@@ -215,7 +215,7 @@ def cable_mask(
         mask[fat > 0] = 0
 
     # Part 2: blobs smaller than a few cable widths of cable (holes, specks).
-    return drop_specks(mask, cable_width_px)
+    return drop_specks(np.asarray(mask, dtype=np.uint8), cable_width_px)
 
 
 def drop_specks(mask: Mask, cable_width_px: float) -> Mask:

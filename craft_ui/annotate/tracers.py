@@ -89,9 +89,7 @@ def make_tracer(name: str = "auto", *, weights: str | Path | None = None) -> Tra
         PerceptionError: an unknown name, or "learned" without torch, or unreadable weights.
     """
     if name not in TRACER_NAMES:
-        raise PerceptionError(
-            f"unknown tracer {name!r}; use one of {', '.join(TRACER_NAMES)}"
-        )
+        raise PerceptionError(f"unknown tracer {name!r}; use one of {', '.join(TRACER_NAMES)}")
     if name == "classical" or (name == "auto" and not learned_available()):
         return SegmentingTracer("classical", cable_mask)
     if not learned_available():

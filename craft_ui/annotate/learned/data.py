@@ -69,9 +69,10 @@ def plate_colour(cable: RGB, rng: np.random.Generator) -> RGB:
             plate = _hsv(rng, (0.1, 0.6), (0.5, 0.95))
         else:
             plate = _grey(float(rng.uniform(0.15, 0.45)), rng)
-        if np.linalg.norm(np.subtract(plate, cable)) > 0.22 and abs(
-            _luma(plate) - _luma(cable)
-        ) > 0.08:
+        if (
+            np.linalg.norm(np.subtract(plate, cable)) > 0.22
+            and abs(_luma(plate) - _luma(cable)) > 0.08
+        ):
             return plate
     return (0.8, 0.8, 0.8) if _luma(cable) < 0.5 else (0.3, 0.3, 0.3)
 
@@ -98,7 +99,9 @@ def random_look(seed: int, width_px: int, height_px: int) -> RenderOptions:
         plate_rgb=plate_colour(cable, rng),
         table_rgb=_hsv(rng, (0.0, 0.7), (0.1, 0.9)),
         loose_cables=loose,
-        loose_cable_rgb=None if rng.random() < 0.5 else cable_colour(CABLE_KINDS[int(rng.integers(4))], rng),
+        loose_cable_rgb=None
+        if rng.random() < 0.5
+        else cable_colour(CABLE_KINDS[int(rng.integers(4))], rng),
         objects=int(rng.integers(1, 5)) if rng.random() < 0.4 else 0,
         shadow=float(rng.uniform(0.2, 0.6)) if rng.random() < 0.4 else 0.0,
     )
@@ -162,7 +165,9 @@ def make_samples(
     return out
 
 
-def crop_centres(label: npt.NDArray[np.uint8], rng: np.random.Generator, n: int) -> list[tuple[int, int]]:
+def crop_centres(
+    label: npt.NDArray[np.uint8], rng: np.random.Generator, n: int
+) -> list[tuple[int, int]]:
     """Crop centres: two in three on the cable (where the work is), the rest anywhere."""
     h, w = label.shape
     ys, xs = np.nonzero(label > 127)

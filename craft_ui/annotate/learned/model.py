@@ -15,8 +15,6 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from craft_ui.annotate.learned import NET_CABLE_WIDTH_PX as NET_CABLE_WIDTH_PX
-
 IN_CHANNELS = 3
 
 

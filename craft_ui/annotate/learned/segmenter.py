@@ -9,6 +9,7 @@ to the plate and off the fixtures like the classical mask.
 from __future__ import annotations
 
 import dataclasses
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -57,8 +58,9 @@ def load_net(path: str | Path | None = None) -> LoadedNet:
         meta = dict(ckpt["meta"])
         net = CableNet(tuple(meta["widths"]))
         net.load_state_dict(ckpt["state_dict"])
-    except (KeyError, TypeError, RuntimeError, ValueError) as err:
-        raise PerceptionError(f"{str(p)!r} is not a cable-net weights file ({err})") from None
+    except (KeyError, TypeError, RuntimeError, ValueError, pickle.UnpicklingError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise PerceptionError(f"{str(p)!r} is not a cable-net weights file ({first})") from None
     net.eval()
     return LoadedNet(net=net, meta=meta)
 
@@ -86,9 +88,7 @@ class LearnedSegmenter:
         x = torch.from_numpy(small.transpose(2, 0, 1).astype(np.float32))[None]
         with torch.inference_mode():
             out = self.loaded.net(normalise(x))[0, 0, :sh, :sw].numpy()
-        return np.asarray(
-            cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32
-        )
+        return np.asarray(cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32)
 
     def __call__(
         self,

@@ -55,15 +55,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m craft_ui.annotate.learned.train",
         description=(__doc__ or "").split("\n\n")[0],
     )
-    p.add_argument("--images", type=int, default=200, help="training images to render")
-    p.add_argument("--epochs", type=float, default=5.0)
-    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--images", type=int, default=400, help="training images to render")
+    p.add_argument("--epochs", type=float, default=6.0)
+    p.add_argument("--batch", type=int, default=12)
     p.add_argument("--lr", type=float, default=3e-3)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--widths", default="8,16,24", help="channels at the three scales")
     p.add_argument("--workers", type=int, default=2, help="processes that render the images")
     p.add_argument("--threads", type=int, default=2, help="torch threads")
     p.add_argument("-o", "--output", default=None, help="weights file (default: the shipped one)")
+    p.add_argument(
+        "--cache",
+        default=None,
+        metavar="NPZ",
+        help="keep the rendered images in this file and reuse them when it exists",
+    )
+    p.add_argument(
+        "--stop-after",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="stop after this many steps of the schedule (the weights record it)",
+    )
     p.add_argument(
         "--board", action="append", default=[], help="board (repeatable; default: static boards)"
     )
@@ -83,7 +96,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Path(args.output) if args.output else Path(__file__).with_name(WEIGHTS_FILE)
 
     t0 = time.perf_counter()
-    data = render_dataset(boards, args.images, args.seed, max(1, args.workers))
+    cache = Path(args.cache) if args.cache else None
+    if cache is not None and cache.is_file():
+        with np.load(cache) as z:
+            n = int(z["n"])
+            data = [(z[f"image{i}"], z[f"label{i}"]) for i in range(n)]
+        print(f"loaded {len(data)} rendered images from {cache}", flush=True)
+    else:
+        data = render_dataset(boards, args.images, args.seed, max(1, args.workers))
+        if cache is not None:
+            arrays = {f"image{i}": im for i, (im, _) in enumerate(data)}
+            arrays.update({f"label{i}": lb for i, (_, lb) in enumerate(data)})
+            np.savez(cache, n=np.array(len(data)), **arrays)  # pyright: ignore[reportArgumentType]
     t_render = time.perf_counter() - t0
     print(f"rendered {len(data)} images in {t_render:.0f} s", flush=True)
     pad = CROP_PX // 2
@@ -102,7 +126,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     t1 = time.perf_counter()
     net.train()
     running = 0.0
-    for step in range(steps):
+    last = min(steps, args.stop_after) if args.stop_after else steps
+
+    def save(done: int) -> None:
+        meta = {
+            "seed": args.seed,
+            "images": len(data),
+            "epochs": float(args.epochs),
+            "steps": steps,
+            "steps_run": done,
+            "batch": args.batch,
+            "crop_px": CROP_PX,
+            "lr": float(args.lr),
+            "widths": list(widths),
+            "boards": list(boards),
+            "render_s": round(t_render, 1),
+            "train_s": round(time.perf_counter() - t1, 1),
+            "threads": args.threads,
+            "final_loss": round(running, 5),
+            "torch": str(torch.__version__),
+        }
+        state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        was_training = net.training
+        torch.save({"meta": meta, "state_dict": state}, out)
+        net.train(was_training)
+        print(f"wrote {out} ({os.path.getsize(out) / 1e6:.3f} MB): {meta}", flush=True)
+
+    for step in range(last):
         xs, ys = [], []
         for _ in range(args.batch):
             i = int(rng.integers(len(data)))
@@ -132,35 +182,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         opt.step()
         sched.step()
         running = 0.98 * running + 0.02 * float(loss.detach()) if step else float(loss.detach())
-        if step % 100 == 0 or step == steps - 1:
+        if step % 50 == 0 or step == last - 1:
             el = time.perf_counter() - t1
             print(
                 f"step {step + 1}/{steps}  loss {running:.4f}  {el:.0f} s "
-                f"(~{el / (step + 1) * (steps - step - 1):.0f} s left)",
+                f"(~{el / (step + 1) * (last - step - 1):.0f} s left)",
                 flush=True,
             )
-    t_train = time.perf_counter() - t1
+        if (step + 1) % 100 == 0 and step + 1 < last:
+            save(step + 1)  # a usable file even if the run is cut short
     net.eval()
-    meta = {
-        "seed": args.seed,
-        "images": len(data),
-        "epochs": float(args.epochs),
-        "steps": steps,
-        "batch": args.batch,
-        "crop_px": CROP_PX,
-        "lr": float(args.lr),
-        "widths": list(widths),
-        "boards": list(boards),
-        "render_s": round(t_render, 1),
-        "train_s": round(t_train, 1),
-        "threads": args.threads,
-        "final_loss": round(running, 5),
-        "torch": torch.__version__,
-    }
-    state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-    torch.save({"meta": meta, "state_dict": state}, out)
-    size = os.path.getsize(out)
-    print(f"wrote {out} ({size / 1e6:.3f} MB) in {t_render + t_train:.0f} s: {meta}")
+    save(last)
     return 0
 
 
