@@ -18,6 +18,8 @@ from craft_ui.annotate.errors import RenderError as RenderError
 from craft_ui.annotate.errors import TraceError as TraceError
 from craft_ui.annotate.grasp import FollowerGrasp as FollowerGrasp
 from craft_ui.annotate.grasp import image_grasp_selector as image_grasp_selector
+from craft_ui.annotate.grid import GridFit as GridFit
+from craft_ui.annotate.grid import detect_grid as detect_grid
 from craft_ui.annotate.render import Rendering as Rendering
 from craft_ui.annotate.render import RenderOptions as RenderOptions
 from craft_ui.annotate.render import RenderTruth as RenderTruth
@@ -31,3 +33,6 @@ from craft_ui.annotate.trace import TraceOptions as TraceOptions
 from craft_ui.annotate.trace import TraceResult as TraceResult
 from craft_ui.annotate.trace import camera_for_image as camera_for_image
 from craft_ui.annotate.trace import trace_cable as trace_cable
+from craft_ui.annotate.tracers import Tracer as Tracer
+from craft_ui.annotate.tracers import learned_available as learned_available
+from craft_ui.annotate.tracers import make_tracer as make_tracer

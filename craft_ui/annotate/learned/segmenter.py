@@ -2,8 +2,8 @@
 
 The image is resized so the cable is :data:`~craft_ui.annotate.learned.NET_CABLE_WIDTH_PX`
 wide, the network's logits are resized back (bilinear, so the mask's edges and hence the
-skeleton stay sub-pixel where the network is sure), thresholded at even odds, and kept
-to the plate and off the fixtures like the classical mask.
+skeleton stay sub-pixel where the network is sure), thresholded at even odds with
+hysteresis, and kept to the plate and off the fixtures like the classical mask.
 """
 
 from __future__ import annotations
@@ -25,6 +25,9 @@ from craft_ui.annotate.segment import Mask, drop_specks
 
 _MULTIPLE = 4
 """Network input sides are padded to a multiple of this (two poolings)."""
+
+WEAK_LOGIT = -2.0
+"""Pixels above this logit (p ≈ 0.12) count as cable where they touch pixels above even odds."""
 
 
 def shipped_weights() -> Path:
@@ -102,7 +105,16 @@ class LearnedSegmenter:
         """Binary cable mask (0/255) of ``image``; ``holes`` is not needed (the network
         tells a hole from the cable by itself)."""
         del holes
-        mask = np.where(self.logits(image, cable_width_px) > 0.0, 255, 0).astype(np.uint8)
+        logits = self.logits(image, cable_width_px)
+        # Hysteresis: where the network is unsure (a stretch along a row of holes, in deep
+        # shadow) the cable stays whole if it touches pixels the network is sure of.
+        weak = (logits > WEAK_LOGIT).astype(np.uint8)
+        n, labels = cv2.connectedComponents(weak, connectivity=8)
+        lab = np.asarray(labels, dtype=np.intp)
+        sure = np.zeros(n, dtype=bool)
+        sure[np.unique(lab[logits > 0.0])] = True
+        sure[0] = False
+        mask = np.where(sure[lab], 255, 0).astype(np.uint8)
         if roi is not None:
             mask &= roi
         if suppress is not None:
