@@ -9,7 +9,8 @@ traces each with both tracers and prints, per condition and tracer:
   ``--tol-mm``; an image with no trace counts 0), as in :mod:`craft_ui.bench.perception`;
 - grasp error: mean and worst distance of G_F and G_L from the true grasps at the same arc
   lengths, mm (a grasp the trace does not reach counts as infinite);
-- time: median of the fastest of ``--repeat`` traces of each 1280×720 image, ms.
+- time: median over the images of the fastest of ``--repeat`` traces of each 1280×720
+  image, wall and CPU (all threads) ms.
 
 Conditions: dark (the default cable), grey (cable ≈ 135/255 on a ≈ 205/255 plate), white,
 colour (saturated), distractors (a loose piece of the same cable, a screwdriver and two
@@ -74,6 +75,7 @@ class Score:
     coverage: float
     grasp_errors_mm: tuple[float, ...]
     trace_s: float
+    trace_cpu_s: float
 
 
 def score_trace(
@@ -107,17 +109,20 @@ def score_trace(
 
 def _trace(
     tracer: Tracer, rendering: Rendering, board: Board, repeat: int
-) -> tuple[TraceResult | None, float]:
-    best = math.inf
+) -> tuple[TraceResult | None, float, float]:
+    """The trace (None where the tracer found no cable), and the fastest wall and CPU
+    times of ``repeat`` runs (the machine may be shared; a slow repeat lost the CPU)."""
+    best, best_cpu = math.inf, math.inf
     result: TraceResult | None = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             result = tracer.trace(rendering.image_rgb, board, rendering.truth.camera)
         except CraftError:
             result = None
         best = min(best, time.perf_counter() - t0)
-    return result, best
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return result, best, best_cpu
 
 
 def run(
@@ -143,7 +148,7 @@ def run(
                 continue
             done += 1
             for tracer in tracers:
-                result, dt = _trace(tracer, rendering, board, repeat)
+                result, dt, dt_cpu = _trace(tracer, rendering, board, repeat)
                 cov, errs = score_trace(board, rendering, result, tol_m)
                 s = Score(
                     cond,
@@ -154,6 +159,7 @@ def run(
                     cov,
                     errs,
                     dt,
+                    dt_cpu,
                 )
                 scores.append(s)
                 if verbose:
@@ -178,6 +184,7 @@ class Row:
     grasp_error_mean_mm: float
     grasp_error_max_mm: float
     time_ms_median: float
+    cpu_ms_median: float
 
 
 def rows(scores: Sequence[Score]) -> list[Row]:
@@ -197,6 +204,7 @@ def rows(scores: Sequence[Score]) -> list[Row]:
                 grasp_error_mean_mm=statistics.fmean(errs) if errs else math.nan,
                 grasp_error_max_mm=max(errs) if errs else math.nan,
                 time_ms_median=1000.0 * statistics.median(s.trace_s for s in ss),
+                cpu_ms_median=1000.0 * statistics.median(s.trace_cpu_s for s in ss),
             )
         )
     return out
@@ -243,13 +251,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(
         f"{'condition':>11s} {'tracer':>9s} {'traced':>7s} {'coverage':>9s} {'(worst)':>8s} "
-        f"{'grasp mean':>11s} {'worst':>8s} {'time':>8s}"
+        f"{'grasp mean':>11s} {'worst':>8s} {'wall':>8s} {'CPU':>8s}"
     )
     for r in table:
         print(
             f"{r.condition:>11s} {r.tracer:>9s} {100 * r.traced:6.0f}% {100 * r.coverage_mean:8.2f}% "
             f"{100 * r.coverage_min:7.1f}% {r.grasp_error_mean_mm:8.2f} mm {r.grasp_error_max_mm:5.1f} mm "
-            f"{r.time_ms_median:5.0f} ms"
+            f"{r.time_ms_median:5.0f} ms {r.cpu_ms_median:5.0f} ms"
         )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     print(
