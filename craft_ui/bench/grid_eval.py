@@ -1,6 +1,7 @@
 """Calibration without clicks against the truth: ``python -m craft_ui.bench.grid_eval``.
 
-Renders the static boards with a cable and their fixtures, tilted 0–30°, under a lighting
+Renders the static boards with a cable (allowed onto the table as in the simulator, so
+every board fits one) and their fixtures, tilted 0–30°, under a lighting
 gradient and noise (and a grey plate on every other image), finds the hole grid
 (:func:`craft_ui.annotate.grid.detect_grid`) and prints, per image, the fit's reprojection
 error and its board-frame error at every hole of the board: the true pixel of each hole
@@ -21,6 +22,7 @@ import numpy as np
 
 from craft_ui.annotate import RenderOptions, render_overhead
 from craft_ui.annotate.grid import detect_grid
+from craft_ui.annotate.render import SIM_LAY_MARGINS_M
 from craft_ui.board import Board, Camera, load_board, static_board_names
 from craft_ui.errors import CraftError
 
@@ -60,7 +62,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         r = None
         for seed in (k, k + 100, k + 200):  # a crowded board may not fit every lay
             try:
-                r = render_overhead(board, dataclasses.replace(opt, seed=seed))
+                r = render_overhead(
+                    board, dataclasses.replace(opt, seed=seed), lay_margins_m=SIM_LAY_MARGINS_M
+                )
                 break
             except CraftError as err:
                 sys.stderr.write(f"skipping {board.name} seed {seed}: {err}\n")
