@@ -90,7 +90,10 @@ def score_trace(
     uv = truth.camera.pixel_from_board(samples)
     in_view = np.all((uv >= 2.0) & (uv <= np.array([w - 3.0, h - 3.0])), axis=1)
     errors: list[float] = []
-    s_f, s_l = grasp_arcs_m(board)
+    # The grasps sit at the planner's arc lengths along the traced cable (as in
+    # craft_ui.bench.perception); the truth is taken at the same arc along the true cable.
+    traced = result is not None and len(result.points_board_m) >= 2
+    s_f, s_l = grasp_arcs_m(board, result.points_board_m if result is not None and traced else line)
     for s, which in ((s_f, "follow"), (s_l, "lead")):
         want = grasp_at(line, s, 0.006)
         if want is None:
@@ -99,7 +102,10 @@ def score_trace(
         errors.append(
             math.inf
             if got is None
-            else 1000.0 * math.hypot(got.xy_m[0] - want.xy_m[0], got.xy_m[1] - want.xy_m[1])
+            else 1000.0
+            * math.hypot(
+                got.xy_board_m[0] - want.xy_board_m[0], got.xy_board_m[1] - want.xy_board_m[1]
+            )
         )
     if result is None or len(result.points_board_m) < 2:
         return 0.0, tuple(errors)
