@@ -16,8 +16,15 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(PY) -m pip install --quiet -e .
 	touch $@
 
+# torch's CPU build (the learned tracer's extra) where a wheel of it is at hand; the package
+# index's default torch is a multi-GB CUDA build. Without it the learned tracer's tests skip.
+TORCH_WHEELS ?= /opt/wheels
+
 $(VENV)/.dev-installed: $(VENV)/.installed
 	$(PY) -m pip install --quiet -e '.[dev,plots,ray]'
+	@if ls $(TORCH_WHEELS)/torch-2.13.0+cpu-*.whl >/dev/null 2>&1; then \
+	  $(PY) -m pip install --quiet --find-links $(TORCH_WHEELS) -e '.[learned]'; \
+	else echo "no CPU torch wheel in $(TORCH_WHEELS): the learned tracer's tests will skip"; fi
 	touch $@
 
 install: $(VENV)/.installed

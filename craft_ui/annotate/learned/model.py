@@ -7,6 +7,9 @@ dilations 2 and 4 at the coarsest give a receptive field of about 25 cable width
 to tell a cable from a hole, a fixture's edge or a shadow, and cheap on a CPU.
 """
 
+# torch is the optional `learned` extra: type-checked where it is installed, not an error where not.
+# pyright: reportMissingImports=false
+
 from __future__ import annotations
 
 from collections.abc import Sequence

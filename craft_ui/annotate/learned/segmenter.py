@@ -6,6 +6,9 @@ skeleton stay sub-pixel where the network is sure), thresholded at even odds wit
 hysteresis, and kept to the plate and off the fixtures like the classical mask.
 """
 
+# torch is the optional `learned` extra: type-checked where it is installed, not an error where not.
+# pyright: reportMissingImports=false
+
 from __future__ import annotations
 
 import dataclasses

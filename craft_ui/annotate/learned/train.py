@@ -8,6 +8,9 @@ An epoch is ``CROPS_PER_IMAGE`` crops per image. The defaults reproduce the ship
 weights (seed, image count, epochs and the rest are stored in the file's metadata).
 """
 
+# torch is the optional `learned` extra: type-checked where it is installed, not an error where not.
+# pyright: reportMissingImports=false
+
 from __future__ import annotations
 
 import argparse
