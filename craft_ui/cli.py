@@ -221,6 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
     )
+    p.add_argument(
+        "--tracer",
+        choices=("auto", "learned", "classical"),
+        default="classical",
+        help="how photos are traced: classical threshold, learned network (needs the "
+        "'learned' extra), or auto (learned where torch is installed)",
+    )
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("score", help="difficulty S of a route (eq. 8) and its tier")

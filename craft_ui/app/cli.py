@@ -98,6 +98,7 @@ def build_app(
     verbose: bool = False,
     backend: str = "none",
     access_token: str | None = None,
+    tracer: str = "classical",
 ) -> Any:
     """A running :class:`~craft_ui.app.app.OperatorApp` for a board (its autosave restored),
     on a new viser server, its arm preview solved by the IK of ``backend`` (``sim``, ``real``
@@ -113,7 +114,7 @@ def build_app(
     path = resolve_board_path(board_arg).resolve()
     store = AutosaveStore(autosave_root)
     opened = open_board_with_autosave(path, store)
-    services = dataclasses.replace(default_services(backend), access_token=access_token)
+    services = dataclasses.replace(default_services(backend, tracer), access_token=access_token)
     state, effects = st.initial_state(
         opened.board,
         services,
@@ -175,6 +176,7 @@ def run_serve(args: argparse.Namespace) -> int:
         extensions=(ext,) if ext else (),
         backend=args.backend,
         access_token=token,
+        tracer=args.tracer,
     )
     port = app.server.get_port()
     shown = "127.0.0.1" if args.host in _OPEN_HOSTS else args.host

@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from craft_ui.annotate import trace_cable
+from craft_ui.annotate import Tracer, make_tracer
 from craft_ui.board import Board, Route
 from craft_ui.planner import Plan, build_plan_for_board
 
@@ -49,10 +49,12 @@ def plan_with_planner(board: Board, route: Route, trace: CableTrace | None) -> P
     return build_plan_for_board(board, route, initial_cable=initial)
 
 
-def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> CableTrace:
-    """The cable traced from F0 in the photo (``craft_ui.annotate.trace_cable``), with the
-    initial grasps for the route's F1 and F2."""
-    result = trace_cable(photo.rgb, board, route=route)
+def trace_with_perception(
+    board: Board, photo: Photo, route: Route | None, *, tracer: Tracer | None = None
+) -> CableTrace:
+    """The cable traced from F0 in the photo by ``tracer`` (the classical one if None), with
+    the initial grasps for the route's F1 and F2."""
+    result = (tracer or make_tracer("classical")).trace(photo.rgb, board, route=route)
     pts = np.asarray(result.points_board_m, dtype=float).reshape(-1, 2)
     return CableTrace(
         status=str(result.status),
@@ -62,14 +64,24 @@ def trace_with_perception(board: Board, photo: Photo, route: Route | None) -> Ca
     )
 
 
-def default_services(backend: str = "none") -> Services:
-    """Planner, photo reader, the tracer, and the arms' IK (that of ``backend``, the one
-    that will run the plan)."""
+def default_services(backend: str = "none", tracer: str = "classical") -> Services:
+    """Planner, photo reader, the tracer called ``tracer`` (``craft_ui.annotate.make_tracer``:
+    classical, learned or auto), and the arms' IK (that of ``backend``, the one that will run
+    the plan).
+
+    Raises:
+        PerceptionError: an unknown tracer, or the learned one without torch.
+    """
     from .arm_preview import preview_arms
+
+    chosen = make_tracer(tracer)
+
+    def trace(board: Board, photo: Photo, route: Route | None) -> CableTrace:
+        return trace_with_perception(board, photo, route, tracer=chosen)
 
     return Services(
         plan=plan_with_planner,
         load_photo=load_photo,
-        trace=trace_with_perception,
+        trace=trace,
         arms=preview_arms(backend),
     )
