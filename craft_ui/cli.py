@@ -163,6 +163,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         video=args.video,
         overhead=args.overhead,
         json=args.json,
+        look=args.look,
     )
     return run_sim(options, print_json=_print_json)
 
@@ -247,6 +248,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="PNG",
         help="write an overhead render of the final state",
+    )
+    p.add_argument(
+        "--look",
+        choices=("image", "truth"),
+        default="image",
+        help="image: trace the overhead camera's image (arms masked) before the initial grasps, "
+        "each clip's follower grasp and the free end, as on a real board (default); "
+        "truth: read the simulator's own cable and keep planned grasps (a diagnostic: "
+        "perfect perception)",
     )
     p.set_defaults(func=cmd_sim)
 

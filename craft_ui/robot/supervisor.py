@@ -148,6 +148,26 @@ poses moved to the grasp found in the image (same length, indices, arms and acti
 Raising keeps the planned grasp (the supervisor reports it and the run goes on).
 """
 
+
+def is_follower_grasp(step: Step) -> bool:
+    """Whether ``step`` belongs to a bimanual item's follower, the arm whose first phase in
+    that item is its grasp of the cable, refined from an image (:data:`GraspRefiner`)."""
+    return step.primitive == "bimanual" and step.role == "follow"
+
+
+def follower_grasp_phase(steps: Sequence[Step], index: int) -> list[int]:
+    """The indices of the follower's grasp phase starting at ``index`` (approach, descent
+    and close: the steps of the same item, arm and phase that follow it)."""
+    first = steps[index]
+    positions = [index]
+    for k in range(index + 1, len(steps)):
+        s = steps[k]
+        if s.item != first.item or s.arm != first.arm or s.phase != first.phase:
+            break
+        positions.append(k)
+    return positions
+
+
 Replanner = Callable[[Plan, int], "Plan | None"]
 """Plans the rest of a run again from a fresh view of the cable.
 
@@ -539,21 +559,14 @@ class Supervisor:
             step = self._steps[index]
             if (
                 self.refine_grasp is None
-                or step.primitive != "bimanual"
-                or step.role != "follow"
+                or not is_follower_grasp(step)
                 or step.item in self._refined_items
                 or self._state not in ACTIVE_STATES
             ):
                 return
-            # The follower's first phase of the item is its grasp (approach, descent, close):
-            # refined once, right before it starts, when the leader has laid the cable.
+            # Refined once, right before it starts, when the leader has laid the cable.
             self._refined_items.add(step.item)
-            positions = [index]
-            for k in range(index + 1, len(self._steps)):
-                s = self._steps[k]
-                if s.item != step.item or s.arm != step.arm or s.phase != step.phase:
-                    break
-                positions.append(k)
+            positions = follower_grasp_phase(self._steps, index)
             item_steps = [self._steps[k] for k in positions]
         try:
             refined = list(self.refine_grasp(item_steps))

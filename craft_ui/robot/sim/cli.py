@@ -14,7 +14,7 @@ from craft_ui.board import load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.sim.backend import SimBackend
-from craft_ui.robot.sim.harness import VideoWriter, simulate_route
+from craft_ui.robot.sim.harness import LookMode, VideoWriter, simulate_route
 from craft_ui.robot.sim.render import render_overhead
 
 log = logging.getLogger("craft_ui.sim")
@@ -34,6 +34,8 @@ class SimOptions:
         video: where to write the run as a video (.mp4/.gif) or an image folder, or None.
         overhead: where to write an overhead render of the final state (PNG), or None.
         json: print the DESIGN.md JSON instead of the text summary.
+        look: ``image`` (traced overhead images, the default) or ``truth`` (the simulator's
+            cable, a diagnostic); see :mod:`craft_ui.robot.sim.harness`.
     """
 
     board: str | None = None
@@ -45,6 +47,7 @@ class SimOptions:
     video: str | None = None
     overhead: str | None = None
     json: bool = False
+    look: LookMode = "image"
 
 
 def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
@@ -65,6 +68,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         gripper=options.gripper,
         frame_sink=video,
         backend_out=backends,
+        look=options.look,
     )
     try:
         if video is not None:
@@ -85,7 +89,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
     marks = " ".join("✓" if ok else "✗" for ok in run.routed)
     print(
         f"board {board.name}   planner {options.planner}   gripper {options.gripper}   "
-        f"seed {options.seed}"
+        f"seed {options.seed}   look {options.look}"
     )
     print(f"routed: {marks}")
     print(

@@ -1,33 +1,66 @@
-"""The simulated run of one route with the paper's protocol: build the scene (seed), read the
-settled cable as the initial cable (perfect perception), plan with ``build_plan_for_board``,
-execute every step, stop at the first failed step or routed check; and the video writer that
-records it.
+"""The simulated run of one route with the paper's protocol: build the scene (seed), look at
+the cable, plan with ``build_plan_for_board``, execute every step, stop at the first failed
+step or routed check; and the video writer that records it.
+
+The run looks as one on a real board does (``look="image"``, :mod:`craft_ui.robot.looks`):
+the initial cable is traced in the overhead camera's image (arms drawn, and masked from
+their poses), the follower's grasp for every U/Y-clip insertion is refined from a fresh
+image by the GUI supervisor's refiner, and a final connector's free end is traced in an
+image once the cable is at rest. ``look="truth"`` reads the simulator's own cable instead
+and never refines a grasp: a diagnostic (perfect perception), not a run as on a robot.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
-from craft_ui.board import Board
-from craft_ui.errors import CraftError
+from craft_ui.board import Board, Route
+from craft_ui.errors import CraftError, ParamError
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Plan
+from craft_ui.planner.plan import Plan, Step
 from craft_ui.robot.backend import BackendError
 from craft_ui.robot.sim.backend import SimBackend
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.render import render_overhead
 from craft_ui.robot.sim.scene import SimScene
 
+if TYPE_CHECKING:
+    from craft_ui.robot.looks import GraspOffset, Tracer
+
 log = logging.getLogger("craft_ui.sim")
 
 VIDEO_FPS = 10
+
+LookMode = Literal["image", "truth"]
+LOOK_MODES: tuple[LookMode, ...] = ("image", "truth")
+"""``image``: every look is a traced overhead image (the default, as on a real board);
+``truth``: the simulator's own cable (a diagnostic: perfect perception)."""
+
+
+class LookRecord(NamedTuple):
+    """One look of a run against the simulator's cable at that moment.
+
+    Attributes:
+        kind: ``initial follow`` / ``initial lead`` (the trace at the initial grasps' arc
+            lengths), ``follower`` (a clip insertion's refined grasp), ``free end``.
+        item: the route item it was taken for (0 for the initial look).
+        offset: the image's grasp (or free end) against the true cable.
+        planned: for ``follower``, the planned grasp against the true cable; else None.
+    """
+
+    kind: str
+    item: int
+    offset: GraspOffset
+    planned: GraspOffset | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +79,7 @@ class SimRun:
         physics_steps: MuJoCo steps taken during execution.
         cpu_time_s: CPU time of this process during the execution (on a shared machine the
             wall time also counts waiting for a core).
+        looks: the run's looks against the true cable (empty with ``look="truth"``).
     """
 
     routed: tuple[bool, ...]
@@ -57,6 +91,7 @@ class SimRun:
     sim_time_s: float = 0.0
     physics_steps: int = 0
     cpu_time_s: float = 0.0
+    looks: tuple[LookRecord, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -79,14 +114,25 @@ def simulate_route(
     config: SimConfig | None = None,
     frame_sink: Callable[[SimScene], None] | None = None,
     backend_out: list[SimBackend] | None = None,
+    look: LookMode = "image",
+    tracer: Tracer | None = None,
 ) -> SimRun:
     """Run one route in simulation with the paper's protocol (stop at the first failure).
 
+    Args:
+        look: ``image`` (every look a traced overhead image) or ``truth`` (the simulator's
+            cable; a diagnostic), see the module docstring.
+        tracer: the tracer of the image looks (annotate's :func:`trace_cable` if None).
+
     Raises:
-        CraftError: a bad route, planner parameter or board (what to fix is in the message).
+        CraftError: a bad route, planner parameter, look mode or board (what to fix is in
+            the message).
     """
     from craft_ui.planner import build_plan_for_board, free_end_step, replan_free_end
+    from craft_ui.robot.supervisor import follower_grasp_phase, is_follower_grasp
 
+    if look not in LOOK_MODES:
+        raise ParamError(f"unknown look {look!r}; use one of {', '.join(LOOK_MODES)}")
     route = board.route(route_text)
     n_items = len(route) - 1
     backend = SimBackend(board, seed=seed, gripper=gripper, config=config)
@@ -98,50 +144,76 @@ def simulate_route(
         backend_out.append(backend)
     if frame_sink is not None:
         backend.add_observer(frame_sink, 1.0 / VIDEO_FPS)
-    cable = backend.cable_xyz()
-    plan: Plan = build_plan_for_board(
-        board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable[:, :2]
-    )
-    routed = [False] * n_items
-    failure: str | None = None
-    first_failed: int | None = None
+    eyes = _Eyes(board, backend, route, tracer) if look == "image" else None
     sc = backend.scene
     t_start = sc.time_s
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
+    routed = [False] * n_items
+    failure: str | None = None
+    first_failed: int | None = None
     executed = 0
-    steps = list(plan.steps)
-    # The route's motions drag the tail about: a final connector's steps are planned again
-    # from the simulated cable as it lies, once at rest, when the route reaches them and
-    # after each fetch of the free end (what an overhead trace would give).
-    revised = plan
-    i = 0
-    while i < len(steps):  # the steps from a look on may be replaced, more or fewer
-        if i == free_end_step(revised):
-            try:
-                seen = replan_free_end(board, revised, backend.settled_cable()[:, :2])
-            except CraftError as err:
-                failure = f"item {n_items}: planning the free end from the cable as it lies: {err}"
+    try:
+        cable = backend.cable_xyz()[:, :2] if eyes is None else eyes.initial_cable()
+    except CraftError as err:  # the look's LookError: perception lost
+        cable, failure = None, f"item 1: {err}"
+    if cable is not None:
+        plan_wall0, plan_cpu0 = time.perf_counter(), time.process_time()
+        plan: Plan = build_plan_for_board(
+            board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable
+        )
+        # Planning is not execution (the looks are: a real run spends that time too).
+        wall0 += time.perf_counter() - plan_wall0
+        cpu0 += time.process_time() - plan_cpu0
+        steps = list(plan.steps)
+        # The route's motions drag the tail about: a final connector's steps are planned
+        # again from the cable as it lies, once at rest, when the route reaches them and
+        # after each fetch of the free end.
+        revised = plan
+        refined_items: set[int] = set()
+        i = 0
+        while i < len(steps):  # the steps from a look on may be replaced, more or fewer
+            if i == free_end_step(revised):
+                try:
+                    seen_cable = backend.settled_cable()[:, :2] if eyes is None else eyes.free_end()
+                    seen = replan_free_end(board, revised, seen_cable)
+                except CraftError as err:
+                    failure = (
+                        f"item {n_items}: planning the free end from the cable as it lies: {err}"
+                    )
+                    break
+                if seen is not None:
+                    steps[i:] = seen.steps[i:]
+                    revised = seen
+            step = steps[i]
+            if eyes is not None and is_follower_grasp(step) and step.item not in refined_items:
+                # The paper's IV-B.2 (c): the follower's grasp from a fresh image, taken
+                # after the leader has laid the cable over the clip.
+                refined_items.add(step.item)
+                positions = follower_grasp_phase(steps, i)
+                try:
+                    grasp = eyes.follower_grasp([steps[k] for k in positions])
+                except CraftError as err:
+                    failure = f"item {step.item}: {err}"
+                    break
+                for k, s in zip(positions, grasp, strict=True):
+                    steps[k] = s
+                step = steps[i]
+            i += 1
+            res = backend.execute(step)
+            executed += 1
+            if not res.ok:
+                failure = res.failure or "the step failed"
                 break
-            if seen is not None:
-                steps[i:] = seen.steps[i:]
-                revised = seen
-        step = steps[i]
-        i += 1
-        res = backend.execute(step)
-        executed += 1
-        if not res.ok:
-            failure = res.failure or "the step failed"
-            break
-        if res.routed is not None and 1 <= step.item <= n_items:
-            routed[step.item - 1] = res.routed
-            if not res.routed:
-                check = backend.last_check
-                fid = step.fixture
-                why = check.detail if check else "not routed"
-                failure = f"item {step.item} (fixture {fid}) not routed: {why}"
-                first_failed = step.item
-                break
+            if res.routed is not None and 1 <= step.item <= n_items:
+                routed[step.item - 1] = res.routed
+                if not res.routed:
+                    check = backend.last_check
+                    fid = step.fixture
+                    why = check.detail if check else "not routed"
+                    failure = f"item {step.item} (fixture {fid}) not routed: {why}"
+                    first_failed = step.item
+                    break
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     sim_t = sc.time_s - t_start
@@ -163,10 +235,96 @@ def simulate_route(
         sim_time_s=sim_t,
         physics_steps=round(sim_t / backend.config.timestep_s),
         cpu_time_s=cpu,
+        looks=tuple(eyes.records) if eyes is not None else (),
     )
     if backend_out is None:
         backend.close()
     return result
+
+
+class _Eyes:
+    """The image looks of one simulated run (:mod:`craft_ui.robot.looks` on the simulator's
+    camera), each measured against the simulator's cable at that moment and logged."""
+
+    def __init__(
+        self, board: Board, backend: SimBackend, route: Route, tracer: Tracer | None
+    ) -> None:
+        from craft_ui.annotate import trace_cable
+        from craft_ui.robot import looks
+
+        self.board = board
+        self.backend = backend
+        self.route = route
+        self.tracer = tracer or trace_cable
+        self.capture = looks.sim_capture(backend, board)
+        self.refine = looks.overhead_grasp_refiner(board, self.capture)
+        self.records: list[LookRecord] = []
+
+    def _record(self, rec: LookRecord) -> None:
+        self.records.append(rec)
+        planned = (
+            f" (planned {1000 * rec.planned.off_cable_m:.1f} mm, {rec.planned.yaw_error_deg:.1f}°)"
+            if rec.planned is not None
+            else ""
+        )
+        log.debug(
+            "look %s, item %d: %.1f mm off the true cable, yaw %.1f° off%s",
+            rec.kind,
+            rec.item,
+            1000 * rec.offset.off_cable_m,
+            rec.offset.yaw_error_deg,
+            planned,
+        )
+
+    def initial_cable(self) -> npt.NDArray[np.float64]:
+        """The cable traced before the initial grasps (it must reach the lead's grasp)."""
+        from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
+        from craft_ui.robot.looks import grasp_offset, look_at_cable
+
+        arcs = grasp_arcs_m(self.board, self.route)
+        seen = look_at_cable(
+            self.capture,
+            self.board,
+            tracer=self.tracer,
+            reach_m=arcs[1],
+            what="the initial grasps",
+        )
+        truth = self.backend.cable_xyz()
+        for kind, arc in zip(("initial follow", "initial lead"), arcs, strict=True):
+            g = grasp_at(seen.cable_xy_m, arc, 0.006)
+            if g is not None:
+                off = grasp_offset(truth, g.xy_m, g.yaw_rad - math.pi / 2.0)
+                self._record(LookRecord(kind, 0, off))
+        return seen.cable_xy_m
+
+    def follower_grasp(self, steps: list[Step]) -> list[Step]:
+        """The follower's grasp phase with its poses from a fresh image."""
+        from craft_ui.robot.looks import grasp_offset
+
+        refined = list(self.refine(steps))
+        truth = self.backend.cable_xyz()
+        p, q = refined[0].pose, steps[0].pose
+        self._record(
+            LookRecord(
+                "follower",
+                steps[0].item,
+                grasp_offset(truth, (p.x_m, p.y_m), p.yaw_rad),
+                grasp_offset(truth, (q.x_m, q.y_m), q.yaw_rad),
+            )
+        )
+        return refined
+
+    def free_end(self) -> npt.NDArray[np.float64]:
+        """The whole cable traced once it has come to rest, for the free end."""
+        from craft_ui.robot.looks import end_offset, look_at_cable
+
+        # What a camera waits for before it looks (a fetched tail swings for a second).
+        truth = self.backend.settled_cable()
+        seen = look_at_cable(self.capture, self.board, tracer=self.tracer, what="the free end")
+        self._record(
+            LookRecord("free end", len(self.route) - 1, end_offset(truth, seen.cable_xy_m))
+        )
+        return seen.cable_xy_m
 
 
 class VideoWriter:

@@ -1,10 +1,10 @@
 """The overhead camera: the scene rendered straight down, with the homography from the board
-plane to its pixels."""
+plane to its pixels, and where the arms lie in its image."""
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -14,6 +14,34 @@ from craft_ui.robot.sim.scene import SimScene
 from craft_ui.robot.sim.world import BOARD_MARGIN_M, OVERHEAD_CAMERA_HEIGHT_M
 
 Array = npt.NDArray[np.float64]
+
+
+class _View(NamedTuple):
+    fovy_deg: float
+    H_pixel_from_board: Array
+
+
+def _scene(sim: Any) -> SimScene:
+    return sim if isinstance(sim, SimScene) else sim.scene
+
+
+def _overhead_view(sc: SimScene, width: int, height: int) -> _View:
+    """The overhead camera's field of view for an image size (the whole board and its
+    margin in frame) and its homography from the board plane."""
+    if not (16 <= width <= 1920 and 16 <= height <= 1440):
+        raise SimError(f"render size {width}×{height} is out of range; at most 1920×1440")
+    nx, ny = sc.board.grid.size_m
+    cx, cy = nx / 2.0, ny / 2.0
+    Z = OVERHEAD_CAMERA_HEIGHT_M
+    half_x = nx / 2.0 + BOARD_MARGIN_M
+    half_y = ny / 2.0 + BOARD_MARGIN_M
+    aspect = width / height
+    half_v = max(half_y, half_x / aspect)  # vertical half-extent on the board plane
+    fovy_rad = 2.0 * math.atan(half_v / Z)
+    f = (height / 2.0) / math.tan(fovy_rad / 2.0)
+    u0, v0 = width / 2.0, height / 2.0
+    H = np.array([[f / Z, 0.0, u0 - f * cx / Z], [0.0, -f / Z, v0 + f * cy / Z], [0.0, 0.0, 1.0]])
+    return _View(math.degrees(fovy_rad), H)
 
 
 def render_overhead(
@@ -26,7 +54,9 @@ def render_overhead(
             :class:`~craft_ui.robot.sim.backend.SimBackend`).
         width, height: image size in pixels (at most 1920 × 1440).
         show_robot: draw the arms too (by default they are left out, as if the camera saw the
-            board between two arm motions, so the cable is not hidden under them).
+            board between two arm motions, so the cable is not hidden under them; a look
+            at the cable draws them, as a real camera sees them, and masks them with
+            :func:`overhead_robot_mask`).
 
     Returns:
         (rgb, H_pixel_from_board): the image (height × width × 3, uint8) and the 3×3
@@ -36,19 +66,19 @@ def render_overhead(
     Raises:
         SimError: no offscreen OpenGL (set MUJOCO_GL=egl or osmesa before starting).
     """
-    sc: SimScene = sim if isinstance(sim, SimScene) else sim.scene
-    if not (16 <= width <= 1920 and 16 <= height <= 1440):
-        raise SimError(f"render size {width}×{height} is out of range; at most 1920×1440")
-    nx, ny = sc.board.grid.size_m
-    cx, cy = nx / 2.0, ny / 2.0
-    Z = OVERHEAD_CAMERA_HEIGHT_M
-    half_x = nx / 2.0 + BOARD_MARGIN_M
-    half_y = ny / 2.0 + BOARD_MARGIN_M
-    aspect = width / height
-    half_v = max(half_y, half_x / aspect)  # vertical half-extent on the board plane
-    fovy_rad = 2.0 * math.atan(half_v / Z)
-    rgb = sc.render_overhead_camera(width, height, math.degrees(fovy_rad), show_robot=show_robot)
-    f = (height / 2.0) / math.tan(fovy_rad / 2.0)
-    u0, v0 = width / 2.0, height / 2.0
-    H = np.array([[f / Z, 0.0, u0 - f * cx / Z], [0.0, -f / Z, v0 + f * cy / Z], [0.0, 0.0, 1.0]])
-    return rgb, H
+    sc = _scene(sim)
+    view = _overhead_view(sc, width, height)
+    rgb = sc.render_overhead_camera(width, height, view.fovy_deg, show_robot=show_robot)
+    return rgb, view.H_pixel_from_board
+
+
+def overhead_robot_mask(sim: Any, width: int = 1280, height: int = 720) -> npt.NDArray[np.bool_]:
+    """Where the arms and grippers lie, at their present poses, in the image
+    :func:`render_overhead` takes at this size (height × width, True on the robot).
+
+    Raises:
+        SimError: no offscreen OpenGL.
+    """
+    sc = _scene(sim)
+    view = _overhead_view(sc, width, height)
+    return sc.robot_pixels_overhead(width, height, view.fovy_deg)

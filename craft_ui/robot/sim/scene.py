@@ -257,6 +257,47 @@ class SimScene:
                     "(or osmesa) before starting, with Mesa's EGL installed"
                 ) from None
 
+    def robot_pixels_overhead(
+        self, width: int, height: int, fovy_deg: float
+    ) -> npt.NDArray[np.bool_]:
+        """Where the arms and their grippers lie in the overhead camera's image at
+        ``fovy_deg``: their geometry at their present poses, drawn into the camera (a
+        segmentation render), what a real cell would get by projecting the robot model at
+        its measured joint angles. Pixels where the cable lies over a gripper are not
+        included.
+
+        Raises:
+            SimError: no offscreen OpenGL.
+        """
+        with self.lock:
+            self.model.cam_fovy[self.overhead_cam] = fovy_deg
+            try:
+                renderer = _renderer(self, width, height)
+                opt = mujoco.MjvOption()
+                opt.geomgroup[1] = 1
+                renderer.update_scene(self.data, camera=self.overhead_cam, scene_option=opt)
+                renderer.enable_segmentation_rendering()
+                try:
+                    seg = np.asarray(renderer.render()).copy()
+                finally:
+                    renderer.disable_segmentation_rendering()
+            except Exception as err:  # GL context creation fails in many ways
+                raise SimError(
+                    f"offscreen rendering failed ({type(err).__name__}: {err}); set MUJOCO_GL=egl "
+                    "(or osmesa) before starting, with Mesa's EGL installed"
+                ) from None
+            robot = self._robot_geoms()
+        ids, kinds = seg[:, :, 0], seg[:, :, 1]
+        is_geom = (kinds == int(mujoco.mjtObj.mjOBJ_GEOM)) & (ids >= 0)
+        return is_geom & robot[np.clip(ids, 0, len(robot) - 1)]
+
+    def _robot_geoms(self) -> npt.NDArray[np.bool_]:
+        # The arms are visual group 1; the cages and their jaws are bodies of their own
+        # (free-floating, driven by a weld), found by their root body.
+        cages = np.array(list(self.cage_body.values()), dtype=np.int64)
+        root = np.asarray(self.model.body_rootid)[np.asarray(self.model.geom_bodyid)]
+        return (np.asarray(self.model.geom_group) == 1) | np.isin(root, cages)
+
     def set_jaw(self, arm: Arm, *, open_: bool) -> None:
         """Command an arm's jaw open or closed (call under :attr:`lock`).
 
