@@ -7,6 +7,9 @@ Modules: ``session`` (the backend and supervisor lifecycle, off the GUI's thread
 extension ``craft-ui serve --backend`` installs).
 """
 
+from craft_ui.robot.looks import ImageCapture as ImageCapture
+from craft_ui.robot.looks import overhead_grasp_refiner as overhead_grasp_refiner
+
 from .live_robot import ExecutionScene as ExecutionScene
 from .live_robot import LiveRobot as LiveRobot
 from .panel import ExecutionPanel as ExecutionPanel
@@ -24,8 +27,6 @@ from .session import ExecutionError as ExecutionError
 from .session import ExecutionSession as ExecutionSession
 from .session import ExecutionView as ExecutionView
 from .session import LogLine as LogLine
-from .wiring import ImageCapture as ImageCapture
 from .wiring import RefinerFactory as RefinerFactory
 from .wiring import default_refiner as default_refiner
 from .wiring import free_end_replanner as free_end_replanner
-from .wiring import overhead_grasp_refiner as overhead_grasp_refiner
