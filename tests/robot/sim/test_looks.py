@@ -110,7 +110,7 @@ def test_a_plugged_tracer_is_used_and_its_error_is_perception_lost(
     scene: tuple[SimScene, object], board: Board
 ) -> None:
     sc, _ = scene
-    seen_by: list[tuple[int, int]] = []
+    seen_by: list[tuple[int, int] | None] = []
 
     def tracer(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
         seen_by.append(camera.image_size_px)
