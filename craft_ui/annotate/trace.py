@@ -473,7 +473,10 @@ def trace_cable(
     # F0's housing (and, seen at an angle, its leaning top) hides the first millimetres of
     # cable, so the search reaches past what the suppression mask covers.
     lean_m = float(np.linalg.norm(top_offset_m(cam, board.xy_of(0), board.geometry_of(0).height_m)))
+    # The skeleton's first piece may be shorter than a spur where a hole beside the exit
+    # makes a junction there, and is then pruned: its end lies up to a spur's length further.
     radius_px = (opt.search_radius_m + lean_m + opt.fixture_margin_m) * scale
+    radius_px += SPUR_WIDTHS * width_px
     skel = thin(mask_crop)
     if not np.any(skel):
         raise TraceError(_not_found(exit_px, opt))

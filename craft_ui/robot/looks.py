@@ -108,17 +108,17 @@ def grow_px(camera: Camera, board: Board, grow_m: float = ROBOT_MASK_GROW_M) -> 
 
 def mask_robot(
     rgb: npt.NDArray[np.uint8], robot: npt.NDArray[np.bool_], grow: int
-) -> tuple[npt.NDArray[np.uint8], int]:
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_]]:
     """``rgb`` with the robot's pixels (grown by ``grow`` px) painted the plate's colour:
     the median of the brightest half of the pixels not on the robot (the plate is the
-    brightest large surface in view). Returns the image and the number of pixels painted."""
+    brightest large surface in view). Returns the image and the pixels painted."""
     if robot.shape != rgb.shape[:2]:
         raise LookError(
             f"the robot mask is {robot.shape[1]}×{robot.shape[0]} px but the image is "
             f"{rgb.shape[1]}×{rgb.shape[0]} px; take both at the same size"
         )
     if not np.any(robot):
-        return rgb, 0
+        return rgb, robot.copy()
     k = 2 * grow + 1
     grown = cv2.dilate(robot.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     covered = grown > 0
@@ -129,28 +129,51 @@ def mask_robot(
     fill = np.median(free[lum >= np.median(lum)], axis=0).astype(np.uint8)
     out = rgb.copy()
     out[covered] = fill.reshape(out[covered].shape[1:]) if rgb.ndim == 3 else fill[0]
-    return out, int(np.count_nonzero(covered))
+    return out, covered
 
 
-def masked_capture(
-    take: ImageCapture, robot_pixels: RobotPixels, board: Board, grow_m: float = ROBOT_MASK_GROW_M
-) -> ImageCapture:
+class MaskedCapture:
     """An :data:`ImageCapture` whose images have the robot masked out (:func:`mask_robot`),
-    where ``robot_pixels`` says it is when the image is taken."""
+    where ``robot_pixels`` says it is when the image is taken; it remembers where the
+    robot hid the board in its last image (:meth:`hides`)."""
 
-    def capture() -> tuple[npt.NDArray[np.uint8], Camera]:
-        rgb, camera = take()
-        robot = robot_pixels()
-        out, n = mask_robot(rgb, robot, grow_px(camera, board, grow_m))
-        log.debug("look: %d px of %d masked as robot", n, robot.size)
+    def __init__(
+        self,
+        take: ImageCapture,
+        robot_pixels: RobotPixels,
+        board: Board,
+        grow_m: float = ROBOT_MASK_GROW_M,
+    ) -> None:
+        self._take = take
+        self._robot_pixels = robot_pixels
+        self._board = board
+        self._grow_m = grow_m
+        self._last: tuple[npt.NDArray[np.bool_], Camera] | None = None
+
+    def __call__(self) -> tuple[npt.NDArray[np.uint8], Camera]:
+        rgb, camera = self._take()
+        out, covered = mask_robot(
+            rgb, self._robot_pixels(), grow_px(camera, self._board, self._grow_m)
+        )
+        self._last = (covered, camera)
+        log.debug("look: %d px of %d masked as robot", int(covered.sum()), covered.size)
         return out, camera
 
-    return capture
+    def hides(self, xy_m: Sequence[float]) -> bool:
+        """Whether the robot hid the board point ``xy_m`` in the last image (False before
+        the first, or off the image)."""
+        if self._last is None:
+            return False
+        covered, camera = self._last
+        u, v = camera.pixel_from_board(np.asarray(xy_m, dtype=np.float64)[:2])
+        h, w = covered.shape
+        iu, iv = round(float(u)), round(float(v))
+        return 0 <= iu < w and 0 <= iv < h and bool(covered[iv, iu])
 
 
 def sim_capture(
     sim: Any, board: Board, *, size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX
-) -> ImageCapture:
+) -> MaskedCapture:
     """The simulator's overhead camera as a real one sees the board: the scene rendered from
     its present state with the arms drawn, and the arms masked from their poses.
 
@@ -168,7 +191,7 @@ def sim_capture(
         rows = tuple(tuple(float(v) for v in row) for row in H)
         return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
 
-    return masked_capture(take, lambda: overhead_robot_mask(sim, w, h), board)
+    return MaskedCapture(take, lambda: overhead_robot_mask(sim, w, h), board)
 
 
 def look_at_cable(
@@ -182,7 +205,7 @@ def look_at_cable(
     """Take an image and trace the cable in it.
 
     Args:
-        capture: the camera (its images already masked, :func:`masked_capture`).
+        capture: the camera (its images already masked, :class:`MaskedCapture`).
         board: the board.
         tracer: the tracer.
         reach_m: the arc length from F0 the trace must reach (the initial grasps); None:

@@ -40,6 +40,9 @@ log = logging.getLogger("craft_ui.sim")
 
 VIDEO_FPS = 10
 
+PARK_SPEED_M_S = 0.15
+"""Speed of an empty arm's move aside before a look (the planner's free-move speed)."""
+
 LookMode = Literal["image", "truth"]
 LOOK_MODES: tuple[LookMode, ...] = ("image", "truth")
 """``image``: every look is a traced overhead image (the default, as on a real board);
@@ -51,7 +54,8 @@ class LookRecord(NamedTuple):
 
     Attributes:
         kind: ``initial follow`` / ``initial lead`` (the trace at the initial grasps' arc
-            lengths), ``follower`` (a clip insertion's refined grasp), ``free end``.
+            lengths), ``follower`` (a clip insertion's refined grasp), ``follower hidden``
+            (the robot hid P̃_l: the planned grasp kept), ``free end``.
         item: the route item it was taken for (0 for the initial look).
         offset: the image's grasp (or free end) against the true cable.
         planned: for ``follower``, the planned grasp against the true cable; else None.
@@ -174,6 +178,18 @@ def simulate_route(
         i = 0
         while i < len(steps):  # the steps from a look on may be replaced, more or fewer
             if i == free_end_step(revised):
+                released = None
+                if eyes is not None and steps[i].action == "release":
+                    # The look is wanted before the leader lets go of the cable at the last
+                    # fixture, whose arm then lies over the cable it has just routed: the
+                    # camera looks once it has let go and moved aside (the release is the
+                    # same step in every plan of the free end, so it runs as planned).
+                    released = steps[i]
+                    res = backend.execute(released)
+                    executed += 1
+                    if not res.ok:
+                        failure = res.failure or "the step failed"
+                        break
                 try:
                     seen_cable = backend.settled_cable()[:, :2] if eyes is None else eyes.free_end()
                     seen = replan_free_end(board, revised, seen_cable)
@@ -185,6 +201,10 @@ def simulate_route(
                 if seen is not None:
                     steps[i:] = seen.steps[i:]
                     revised = seen
+                if released is not None and steps[i] == released:
+                    i += 1
+                    if i >= len(steps):
+                        break
             step = steps[i]
             if eyes is not None and is_follower_grasp(step) and step.item not in refined_items:
                 # The paper's IV-B.2 (c): the follower's grasp from a fresh image, taken
@@ -299,11 +319,29 @@ class _Eyes:
 
     def follower_grasp(self, steps: list[Step]) -> list[Step]:
         """The follower's grasp phase with its poses from a fresh image."""
-        from craft_ui.robot.looks import grasp_offset
+        from craft_ui.annotate import GraspError
+        from craft_ui.robot.looks import LookError, grasp_offset
 
-        refined = list(self.refine(steps))
+        q = steps[0].pose
+        try:
+            refined = list(self.refine(steps))
+        except GraspError as err:
+            if not self.capture.hides((q.x_m, q.y_m)):
+                raise LookError(
+                    f"perception lost: looking for the follower's grasp: {err}"
+                ) from None
+            # The robot (the leader's own forearm, over the cable it has just pulled) hides
+            # P̃_l: nothing says the cable is elsewhere, so the planned grasp stands, as the
+            # GUI's supervisor keeps it when its refiner fails.
+            log.debug(
+                "item %d: P̃_l hidden by the robot, planned grasp kept (%s)", steps[0].item, err
+            )
+            truth = self.backend.cable_xyz()
+            off = grasp_offset(truth, (q.x_m, q.y_m), q.yaw_rad)
+            self._record(LookRecord("follower hidden", steps[0].item, off, off))
+            return steps
         truth = self.backend.cable_xyz()
-        p, q = refined[0].pose, steps[0].pose
+        p = refined[0].pose
         self._record(
             LookRecord(
                 "follower",
@@ -314,10 +352,37 @@ class _Eyes:
         )
         return refined
 
+    def clear_view(self) -> None:
+        """Move the arms that hold nothing to where they were parked, beside the board, out
+        of the camera's view: a whole-cable look needs the cable from F0 to its end in view,
+        and an empty arm left over the board hides more of it than a trace can bridge (the
+        mask says where an arm is, not where the cable runs beneath it). An arm that holds
+        the cable stays where it is."""
+        from craft_ui.planner.plan import ARMS
+        from craft_ui.robot.backend import GripperState
+        from craft_ui.robot.sim.failures import StepFailed, Stopped
+        from craft_ui.robot.sim.scene import park_position
+
+        state = self.backend.state()
+        for arm in ARMS:
+            if state.arms[arm].gripper is not GripperState.OPEN:
+                continue
+            park = park_position(self.board, arm)
+            tcp = state.arms[arm].tcp
+            if math.dist(tcp.xyz, park) < 0.02:
+                continue
+            try:
+                self.backend.motion.move(arm, park, 0.0, PARK_SPEED_M_S, follow=False)
+            except (StepFailed, Stopped, SimError) as err:
+                # The look still happens; the mask covers wherever the arm stopped.
+                log.debug("could not park the %s arm before a look: %s", arm, err)
+
     def free_end(self) -> npt.NDArray[np.float64]:
-        """The whole cable traced once it has come to rest, for the free end."""
+        """The whole cable traced once it has come to rest (the empty arms moved aside
+        first), for the free end."""
         from craft_ui.robot.looks import end_offset, look_at_cable
 
+        self.clear_view()
         # What a camera waits for before it looks (a fetched tail swings for a second).
         truth = self.backend.settled_cable()
         seen = look_at_cable(self.capture, self.board, tracer=self.tracer, what="the free end")

@@ -58,6 +58,11 @@ READY_TCP_ROBOT_M: dict[Arm, tuple[float, float, float]] = {
 board, out of the overhead camera's view of the cable."""
 
 
+def park_position(board: Board, arm: Arm) -> Array:
+    """Where an arm parks its TCP (:data:`READY_TCP_ROBOT_M`) in the board frame."""
+    return np.asarray(board.placement.board_from_robot(READY_TCP_ROBOT_M[arm]), dtype=np.float64)
+
+
 # --------------------------------------------------------------------------------------
 # Scene
 
@@ -395,7 +400,7 @@ def build_scene(
     lay = _cable_lay(board, seed)
     _lay_cable(sc, lay)
     for arm in ARMS:
-        p_board = board.placement.board_from_robot(READY_TCP_ROBOT_M[arm])
+        p_board = park_position(board, arm)
         res = iks[arm].solve(p_board, tool_down_rotation(0.0), HOME_RAD[arm], max_iters=400)
         if not res.ok:
             raise SimError(

@@ -131,8 +131,10 @@ def test_mask_robot_paints_the_plate_and_rejects_a_mismatched_mask() -> None:
     rgb[10:20, 10:20] = 30  # a dark gripper
     robot = np.zeros((40, 60), bool)
     robot[12:18, 12:18] = True
-    out, n = mask_robot(rgb, robot, grow=2)
+    out, covered = mask_robot(rgb, robot, grow=2)
+    n = int(covered.sum())
     assert 36 < n <= 100  # the mask grown by 2 px
+    assert np.all(covered[robot])
     assert np.all(out[10:20, 12:18] == 230)  # the plate's colour over the gripper and rim
     assert np.all(out[10, 10] == 30)  # beyond the grown mask the image is as it was
     assert np.count_nonzero(np.any(out != rgb, axis=2)) <= n
