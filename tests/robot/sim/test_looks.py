@@ -159,3 +159,28 @@ def test_an_unknown_look_mode_is_bad_input(board: Board) -> None:
 
     with pytest.raises(ParamError, match="unknown look 'eyes'; use one of image, truth"):
         simulate_route(board, look="eyes")  # type: ignore[arg-type]
+
+
+def test_the_capture_knows_where_the_arm_hid_the_board(
+    scene: tuple[SimScene, npt.NDArray[np.float64]], board: Board
+) -> None:
+    sc, under = scene
+    capture = sim_capture(sc, board)
+    assert not capture.hides(under)  # nothing taken yet
+    capture()
+    assert capture.hides(under)  # under the hovering gripper
+    assert not capture.hides(np.array(board.grid.size_m) * np.array([0.95, 0.05]))
+
+
+def test_the_trace_starts_at_f0_where_a_hole_beside_the_exit_cuts_the_skeleton() -> None:
+    # tier3_mixed at seed 0: F0 at 45°, a hole beside its exit joins the cable's first
+    # centimetres in a junction, and the piece before it (shorter than a spur) is pruned, so
+    # the skeleton began 22 px from the exit, past the 20.7 px the search reached.
+    b = load_board("tier3_mixed")
+    sc = build_scene(b, 0)
+    rgb, H_px = render_overhead(sc, W, H)
+    trace = trace_cable(rgb, b, _camera(H_px))
+    truth = sc.cable_xyz()
+    assert trace.length_m > 0.25  # to where the cable leaves the plate
+    d = [grasp_offset(truth, p, 0.0).off_cable_m for p in trace.points_board_m[::10]]
+    assert max(d) < 0.004
