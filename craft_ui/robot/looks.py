@@ -9,14 +9,16 @@ the image (:func:`mask_robot`), so no tracer takes a dark gripper or a shadowed 
 cable. The cable under an arm becomes a gap, which the tracer bridges where it is short.
 The image is then traced by a :data:`Tracer` (annotate's :func:`trace_cable` by default; a
 learned one plugs in the same way), or the follower's grasp is chosen in it by the
-refiner the GUI's supervisor uses (:func:`overhead_grasp_refiner`).
+refiner the GUI's supervisor and the runner use
+(:func:`craft_ui.robot.runner.overhead_grasp_refiner`).
 
 A look that finds nothing to use raises :class:`LookError`, whose message starts with
 "perception lost": the run stops there for its own reason instead of grasping where the
 cable is not.
 
-The hooks match the runner's ``Perception``: :data:`ImageCapture` (a fresh image and its
-camera) and :data:`CableLook` (the cable as it lies now, board frame, F0 first).
+The hooks are the runner's ``Perception``: :class:`MaskedCapture` is an ``ImageCapture`` (a
+fresh image and its camera), :func:`cable_look` makes a ``CableLook`` (the cable as it lies
+now, board frame, F0 first).
 """
 
 from __future__ import annotations
@@ -24,29 +26,21 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.annotate import PerceptionError, TraceResult, image_grasp_selector, trace_cable
+from craft_ui.annotate import PerceptionError, TraceResult, trace_cable
 from craft_ui.board import Board, Camera
 from craft_ui.geometry import resample
-from craft_ui.planner.grasp import GraspPoint, pose_yaw_of
-from craft_ui.planner.plan import Pose, Step
-from craft_ui.robot.supervisor import GraspRefiner
+from craft_ui.robot.runner import CableLook, ImageCapture
 
 log = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
-
-ImageCapture = Callable[[], tuple[npt.NDArray[np.uint8], Camera]]
-"""A fresh overhead image of the board and the camera that took it."""
-
-CableLook = Callable[[], Array]
-"""The cable as it lies now, board frame, (N, 2) or (N, 3), F0 first."""
 
 Tracer = Callable[[npt.NDArray[np.uint8], Board, Camera], TraceResult]
 """Traces the cable from F0 in an overhead image (image, board, camera)."""
@@ -159,7 +153,7 @@ class MaskedCapture:
         log.debug("look: %d px of %d masked as robot", int(covered.sum()), covered.size)
         return out, camera
 
-    def hides(self, xy_m: Sequence[float]) -> bool:
+    def hides(self, xy_m: npt.ArrayLike) -> bool:
         """Whether the robot hid the board point ``xy_m`` in the last image (False before
         the first, or off the image)."""
         if self._last is None:
@@ -252,32 +246,8 @@ def cable_look(
     return look
 
 
-def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
-    """The paper's run-time follower grasp: perception on a fresh overhead image.
-
-    The follower's grasp steps arrive at the plan's predicted grasp P̃_l; the image's cable
-    nearest to it (threshold, BFS, RANSAC line; :func:`craft_ui.annotate.image_grasp_selector`)
-    gives the grasp point and yaw, which every grasp step takes (heights unchanged).
-
-    Raises (from the refiner): perception errors (no cable near P̃_l, bad image), which the
-    supervisor reports before keeping the planned grasp.
-    """
-
-    def refine(steps: Sequence[Step]) -> Sequence[Step]:
-        image, camera = capture()
-        select = image_grasp_selector(image, camera, board=board)
-        first = steps[0].pose
-        g = select(np.array([first.x_m, first.y_m]))
-        yaw = pose_yaw_of(GraspPoint(g.xy_m, g.yaw_rad))
-        return [
-            dataclasses.replace(s, pose=Pose(g.xy_m[0], g.xy_m[1], s.pose.z_m, yaw)) for s in steps
-        ]
-
-    return refine
-
-
 def grasp_offset(
-    cable_xyz: npt.ArrayLike, xy_m: Sequence[float], cable_yaw_rad: float
+    cable_xyz: npt.ArrayLike, xy_m: npt.ArrayLike, cable_yaw_rad: float
 ) -> GraspOffset:
     """The :class:`GraspOffset` of a grasp at ``xy_m`` across a cable running at
     ``cable_yaw_rad`` (the plan's pose yaw), against the cable as it lies (``cable_xyz``,

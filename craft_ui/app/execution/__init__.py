@@ -7,9 +7,6 @@ Modules: ``session`` (the backend and supervisor lifecycle, off the GUI's thread
 extension ``craft-ui serve --backend`` installs).
 """
 
-from craft_ui.robot.looks import ImageCapture as ImageCapture
-from craft_ui.robot.looks import overhead_grasp_refiner as overhead_grasp_refiner
-
 from .live_robot import ExecutionScene as ExecutionScene
 from .live_robot import LiveRobot as LiveRobot
 from .panel import ExecutionPanel as ExecutionPanel

@@ -6,13 +6,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
-
 from craft_ui.board import Board
-from craft_ui.planner import free_end_step, replan_free_end
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, SeesSettledCable
-from craft_ui.robot.looks import overhead_grasp_refiner, sim_capture
+from craft_ui.robot.runner import free_end_replanner as runner_free_end_replanner
+from craft_ui.robot.runner import overhead_grasp_refiner, sim_perception
 from craft_ui.robot.supervisor import GraspRefiner, Replanner
 
 RefinerFactory = Callable[[str, Backend, Board], GraspRefiner | None]
@@ -21,12 +19,14 @@ RefinerFactory = Callable[[str, Backend, Board], GraspRefiner | None]
 
 def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
     """The simulator refines grasps from its own overhead render, the arms drawn and masked
-    from their poses as over a real board (:func:`craft_ui.robot.looks.sim_capture`); the
+    from their poses as over a real board (:func:`craft_ui.robot.runner.sim_perception`); the
     real robot has no camera interface in this project, so its follower grasps stay as
     planned."""
     if kind != "sim":
         return None
-    return overhead_grasp_refiner(board, sim_capture(backend, board))
+
+    capture = sim_perception(backend).capture
+    return None if capture is None else overhead_grasp_refiner(board, capture)
 
 
 def free_end_replanner(backend: Backend, board: Board) -> Replanner:
@@ -34,16 +34,14 @@ def free_end_replanner(backend: Backend, board: Board) -> Replanner:
     route reaches them (the simulator sees its cable; the real robot, without a camera
     interface in this project, sees none, and its plan runs as previewed)."""
 
-    def replan(plan: Plan, index: int) -> Plan | None:
-        if index != free_end_step(plan):
-            return None
+    if isinstance(backend, SeesSettledCable):
         # The simulator can wait for the cable to come to rest before it looks.
-        if isinstance(backend, SeesSettledCable):
-            cable = backend.settled_cable()
-        else:
-            cable = backend.state().cable_xyz_m
+        return runner_free_end_replanner(board, backend.settled_cable)
+
+    def replan(plan: Plan, index: int) -> Plan | None:
+        cable = backend.state().cable_xyz_m
         if cable is None:
             return None
-        return replan_free_end(board, plan, np.asarray(cable, dtype=np.float64)[:, :2])
+        return runner_free_end_replanner(board, lambda: cable)(plan, index)
 
     return replan

@@ -271,13 +271,14 @@ class _Eyes:
     ) -> None:
         from craft_ui.annotate import trace_cable
         from craft_ui.robot import looks
+        from craft_ui.robot.runner import overhead_grasp_refiner
 
         self.board = board
         self.backend = backend
         self.route = route
         self.tracer = tracer or trace_cable
         self.capture = looks.sim_capture(backend, board)
-        self.refine = looks.overhead_grasp_refiner(board, self.capture)
+        self.refine = overhead_grasp_refiner(board, self.capture)
         self.records: list[LookRecord] = []
 
     def _record(self, rec: LookRecord) -> None:
@@ -299,22 +300,24 @@ class _Eyes:
     def initial_cable(self) -> npt.NDArray[np.float64]:
         """The cable traced before the initial grasps (it must reach the lead's grasp)."""
         from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
-        from craft_ui.robot.looks import grasp_offset, look_at_cable
+        from craft_ui.robot.looks import LookError, grasp_offset, look_at_cable
 
-        arcs = grasp_arcs_m(self.board, self.route)
         seen = look_at_cable(
-            self.capture,
-            self.board,
-            tracer=self.tracer,
-            reach_m=arcs[1],
-            what="the initial grasps",
+            self.capture, self.board, tracer=self.tracer, reach_m=0.0, what="the initial grasps"
         )
+        arcs = grasp_arcs_m(self.board, seen.cable_xy_m, self.route)
+        if seen.trace.length_m < arcs[1]:
+            raise LookError(
+                f"perception lost: looking for the initial grasps, the trace of the cable ends "
+                f"{seen.trace.length_m:.3f} m from F0, short of the lead's grasp at {arcs[1]:.3f} m"
+            )
         truth = self.backend.cable_xyz()
         for kind, arc in zip(("initial follow", "initial lead"), arcs, strict=True):
             g = grasp_at(seen.cable_xy_m, arc, 0.006)
             if g is not None:
-                off = grasp_offset(truth, g.xy_m, g.yaw_rad - math.pi / 2.0)
-                self._record(LookRecord(kind, 0, off))
+                self._record(
+                    LookRecord(kind, 0, grasp_offset(truth, g.xy_board_m, g.cable_yaw_rad))
+                )
         return seen.cable_xy_m
 
     def follower_grasp(self, steps: list[Step]) -> list[Step]:

@@ -81,11 +81,11 @@ def test_masking_the_arm_keeps_the_follower_grasp_off_the_gripper(
     camera = _camera(H_px)
     raw = image_grasp_selector(rgb, camera, board=board)(under)
     # Without the mask the dark gripper reads as cable: the grasp lands on it.
-    assert grasp_offset(truth, raw.xy_m, raw.yaw_rad - math.pi / 2).off_cable_m > 0.005
+    assert grasp_offset(truth, raw.xy_board_m, raw.cable_yaw_rad).off_cable_m > 0.005
     masked, cam2 = sim_capture(sc, board)()
     assert cam2.image_size_px == (W, H)
     g = image_grasp_selector(masked, cam2, board=board)(under)
-    off = grasp_offset(truth, g.xy_m, g.yaw_rad - math.pi / 2)
+    off = grasp_offset(truth, g.xy_board_m, g.cable_yaw_rad)
     assert off.off_cable_m < 0.002
     assert off.yaw_error_deg < 10.0
 
