@@ -98,5 +98,5 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         f"real-time factor {run.sim_time_s / max(run.wall_time_s, 1e-9):.2f}"
     )
     if run.failure:
-        print(f"failure: {run.failure}")
+        print(f"failure ({run.failure_category}): {run.failure}")
     return 0

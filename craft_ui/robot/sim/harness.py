@@ -28,6 +28,7 @@ from craft_ui.errors import CraftError, ParamError
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Plan, Step
 from craft_ui.robot.backend import BackendError
+from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.sim.backend import SimBackend
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.render import render_overhead
@@ -78,6 +79,7 @@ class SimRun:
         execution_time_s: simulated robot time from the first motion to the last step.
         wall_time_s: wall-clock time of the execution (scene building and planning excluded).
         failure: why the run stopped early, or None.
+        failure_category: the kind of that failure (:mod:`craft_ui.robot.failure`), or None.
         steps_executed: steps run (including a failed one).
         sim_time_s: simulated time stepped (for the real-time factor).
         physics_steps: MuJoCo steps taken during execution.
@@ -91,6 +93,7 @@ class SimRun:
     execution_time_s: float
     wall_time_s: float
     failure: str | None
+    failure_category: FailureCategory | None = None
     steps_executed: int = 0
     sim_time_s: float = 0.0
     physics_steps: int = 0
@@ -104,6 +107,7 @@ class SimRun:
             "execution_time_s": self.execution_time_s,
             "wall_time_s": self.wall_time_s,
             "failure": self.failure,
+            "failure_category": self.failure_category,
         }
 
 
@@ -154,13 +158,13 @@ def simulate_route(
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     routed = [False] * n_items
-    failure: str | None = None
+    failure: FailureFacts | None = None
     first_failed: int | None = None
     executed = 0
     try:
         cable = backend.cable_xyz()[:, :2] if eyes is None else eyes.initial_cable()
     except CraftError as err:  # the look's LookError: perception lost
-        cable, failure = None, f"item 1: {err}"
+        cable, failure = None, FailureFacts(FailureStage.LOOK, f"item 1: {err}")
     if cable is not None:
         plan_wall0, plan_cpu0 = time.perf_counter(), time.process_time()
         plan: Plan = build_plan_for_board(
@@ -188,14 +192,17 @@ def simulate_route(
                     res = backend.execute(released)
                     executed += 1
                     if not res.ok:
-                        failure = res.failure or "the step failed"
+                        failure = FailureFacts(
+                            FailureStage.STEP, res.failure or "the step failed", stopped=res.stopped
+                        )
                         break
                 try:
                     seen_cable = backend.settled_cable()[:, :2] if eyes is None else eyes.free_end()
                     seen = replan_free_end(board, revised, seen_cable)
                 except CraftError as err:
-                    failure = (
-                        f"item {n_items}: planning the free end from the cable as it lies: {err}"
+                    failure = FailureFacts(
+                        FailureStage.LOOK if _is_look_error(err) else FailureStage.PLAN,
+                        f"item {n_items}: planning the free end from the cable as it lies: {err}",
                     )
                     break
                 if seen is not None:
@@ -214,7 +221,7 @@ def simulate_route(
                 try:
                     grasp = eyes.follower_grasp([steps[k] for k in positions])
                 except CraftError as err:
-                    failure = f"item {step.item}: {err}"
+                    failure = FailureFacts(FailureStage.LOOK, f"item {step.item}: {err}")
                     break
                 for k, s in zip(positions, grasp, strict=True):
                     steps[k] = s
@@ -223,7 +230,9 @@ def simulate_route(
             res = backend.execute(step)
             executed += 1
             if not res.ok:
-                failure = res.failure or "the step failed"
+                failure = FailureFacts(
+                    FailureStage.STEP, res.failure or "the step failed", stopped=res.stopped
+                )
                 break
             if res.routed is not None and 1 <= step.item <= n_items:
                 routed[step.item - 1] = res.routed
@@ -231,7 +240,9 @@ def simulate_route(
                     check = backend.last_check
                     fid = step.fixture
                     why = check.detail if check else "not routed"
-                    failure = f"item {step.item} (fixture {fid}) not routed: {why}"
+                    failure = FailureFacts(
+                        FailureStage.CHECK, f"item {step.item} (fixture {fid}) not routed: {why}"
+                    )
                     first_failed = step.item
                     break
     wall = time.perf_counter() - wall0
@@ -250,7 +261,8 @@ def simulate_route(
         completion_ratio=ratio,
         execution_time_s=sim_t,
         wall_time_s=wall,
-        failure=failure,
+        failure=failure.reason if failure else None,
+        failure_category=classify_failure(failure) if failure else None,
         steps_executed=executed,
         sim_time_s=sim_t,
         physics_steps=round(sim_t / backend.config.timestep_s),
@@ -260,6 +272,12 @@ def simulate_route(
     if backend_out is None:
         backend.close()
     return result
+
+
+def _is_look_error(err: CraftError) -> bool:
+    from craft_ui.robot.looks import LookError
+
+    return isinstance(err, LookError)
 
 
 class _Eyes:
