@@ -184,3 +184,16 @@ def test_the_trace_starts_at_f0_where_a_hole_beside_the_exit_cuts_the_skeleton()
     assert trace.length_m > 0.25  # to where the cable leaves the plate
     d = [grasp_offset(truth, p, 0.0).off_cable_m for p in trace.points_board_m[::10]]
     assert max(d) < 0.004
+
+
+def test_a_run_whose_first_look_fails_stops_as_perception_lost(board: Board) -> None:
+    from craft_ui.robot.failure import FailureCategory
+    from craft_ui.robot.sim.harness import simulate_route
+
+    def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
+        raise TraceError("no cable found next to F0")
+
+    run = simulate_route(board, tracer=blind)
+    assert run.failure is not None and run.failure.startswith("item 1: perception lost")
+    assert run.failure_category is FailureCategory.PERCEPTION
+    assert run.steps_executed == 0 and run.completion_ratio == 0.0
