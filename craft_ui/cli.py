@@ -140,6 +140,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
     return run_trace(args, print_json=_print_json)
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from craft_ui.annotate.cli import run_calibrate
+
+    return run_calibrate(args, print_json=_print_json)
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from craft_ui.annotate.cli import run_render
 
@@ -208,6 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
     p.add_argument(
+        "--token",
+        default=None,
+        help="secret a browser must give to take control (required beyond loopback); "
+        "'auto' generates one and prints it with the address",
+    )
+    p.add_argument(
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
     )
     p.set_defaults(func=cmd_serve)
@@ -228,8 +240,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trace", help="trace the cable from F0 in the overhead image")
     _add_board(p)
     p.add_argument("--image", default=None, help="PNG to trace (default: the board's image)")
+    p.add_argument(
+        "--tracer",
+        choices=("auto", "learned", "classical"),
+        default="auto",
+        help="learned network (needs the 'learned' extra), classical threshold, or auto "
+        "(learned where torch is installed)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_trace)
+
+    p = sub.add_parser(
+        "calibrate", help="fit the camera from the board's hole grid in an image (no clicks)"
+    )
+    _add_board(p)
+    p.add_argument("--image", required=True, help="PNG or JPEG of the board from the camera")
+    p.add_argument(
+        "-o",
+        "--output",
+        default=None,
+        metavar="BOARD_JSON",
+        help="write the board file with the camera",
+    )
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("sim", help="run a route in the MuJoCo simulation")
     _add_board(p)

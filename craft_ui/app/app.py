@@ -49,12 +49,14 @@ from .autosave import AutosaveStore
 from .board_files import open_board_with_autosave, write_board_with_photo
 from .board_view import pick_fixture, plate_extent, ray_hit_plane
 from .loop import SerialLoop
+from .page_script import TOKEN_LABEL, install_page_script
 from .panel_calibration import CalibrationPanel
-from .panel_control import ControlPanel
+from .panel_control import ClientBar, ControlPanel
 from .panel_files import FilesPanel
 from .panel_fixtures import FixturesPanel
 from .panel_plan import PlanPanel
 from .panel_route import RoutePanel
+from .panel_view import ViewPanel, initial_camera
 from .robot_model import YumiModel
 from .scene import SceneView
 
@@ -107,6 +109,7 @@ class OperatorApp:
             "craft-ui-gui", self._run_batch, wait_s=self._wait_s, on_timeout=st.Tick
         )
         self._subscribers: list[Subscriber] = []
+        self._client_bars: dict[int, ClientBar] = {}
         self._syncing = False
         self._pending_notices: list[st.Notice] = list(
             e for e in initial_effects if isinstance(e, st.Notice)
@@ -120,6 +123,7 @@ class OperatorApp:
         self._arm_job: concurrent.futures.Future[Any] | None = None
 
         server.scene.set_up_direction("+z")
+        install_page_script(server)
         self.scene = SceneView(server, robot=robot, on_fixture_drag=self._on_fixture_drag)
         self._set_initial_camera(state.board)
         tabs = server.gui.add_tab_group()
@@ -133,6 +137,7 @@ class OperatorApp:
             self.plan = PlanPanel(self)
         with tabs.add_tab("Control"):
             self.control = ControlPanel(self)
+            self.view = ViewPanel(self)
         self._panels: list[_Panel] = [
             self.files,
             self.fixtures,
@@ -272,11 +277,32 @@ class OperatorApp:
     # -- viser callbacks (thread pool): translate, enqueue, return ----------------------
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        client.gui.add_markdown(f"You are browser **#{client.client_id}**", order=-1000)
-        self.enqueue(st.ClientJoined(client_id=client.client_id))
+        cid = client.client_id
+        bar = ClientBar(client, self)
+
+        def register() -> None:  # the bars are the loop thread's, like the other widgets
+            self._client_bars[cid] = bar
+            bar.sync(self._state)
+
+        self.call_in_loop(register)
+        if self._state.token_required:
+            # Per browser: a field on server.gui would show one browser's token to all.
+            field = client.gui.add_text(
+                TOKEN_LABEL,
+                "",
+                order=-999,
+                hint="the secret printed by 'craft-ui serve'; without it this browser watches",
+            )
+            field.on_update(lambda _e: self.enqueue(st.GiveToken(field.value, client_id=cid)))
+        self.enqueue(st.ClientJoined(client_id=cid))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        cid = client.client_id
+        self.call_in_loop(lambda: self._drop_bar(cid))
         self.enqueue(st.ClientLeft(client_id=client.client_id))
+
+    def _drop_bar(self, client_id: int) -> None:
+        self._client_bars.pop(client_id, None)
 
     def _on_scene_click(self, event: viser.SceneClickEvent) -> None:
         self.enqueue(self.click_intent(event.ray_origin, event.ray_direction, event.client_id))
@@ -399,6 +425,8 @@ class OperatorApp:
         try:
             for p in self._panels:
                 p.sync(s)
+            for bar in self._client_bars.values():
+                bar.sync(s)
         finally:
             self._syncing = False
         # Notices from opening the board (restored edits, a missing photo) wait for the
@@ -468,13 +496,8 @@ class OperatorApp:
         self._set_initial_camera(opened.board)
 
     def _set_initial_camera(self, board: Board) -> None:
-        ext = plate_extent(board)
-        cx, cy = ext.centre_xy_m
-        centre = board.placement.robot_from_board((cx, cy, 0.0))
+        position, look_at = initial_camera(board)
         cam = self.server.initial_camera
-        # Look down at the board from above and in front of it, robot behind; aim a little
-        # to the robot's left (+y) so the board is not hidden under the control panel.
-        aim = centre + np.array([0.0, 0.09, 0.0])
-        cam.position = tuple(aim + np.array([0.45, 0.0, 0.55]))
-        cam.look_at = tuple(aim)
+        cam.position = tuple(position)
+        cam.look_at = tuple(look_at)
         cam.up = (0.0, 0.0, 1.0)

@@ -9,23 +9,31 @@ from collections.abc import Callable
 from craft_ui.board import Board
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, SeesSettledCable
+from craft_ui.robot.runner import ImageCapture, overhead_grasp_refiner, sim_perception
 from craft_ui.robot.runner import free_end_replanner as runner_free_end_replanner
-from craft_ui.robot.runner import overhead_grasp_refiner, sim_perception
 from craft_ui.robot.supervisor import GraspRefiner, Replanner
 
 RefinerFactory = Callable[[str, Backend, Board], GraspRefiner | None]
 """The grasp refiner for a connected backend (kind, backend, board), or None."""
 
 
-def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
-    """The simulator refines grasps from its own overhead render, the arms drawn and masked
-    from their poses as over a real board (:func:`craft_ui.robot.runner.sim_perception`); the
-    real robot has no camera interface in this project, so its follower grasps stay as
-    planned."""
+OverheadFactory = Callable[[str, Backend], ImageCapture | None]
+"""The overhead camera of a connected backend (kind, backend), or None where it has none."""
+
+
+def overhead_camera(kind: str, backend: Backend) -> ImageCapture | None:
+    """The simulator's straight-down render, the arms drawn and masked from their poses as
+    over a real board (:func:`craft_ui.robot.runner.sim_perception`); the real robot has no
+    camera interface in this project."""
     if kind != "sim":
         return None
+    return sim_perception(backend).capture
 
-    capture = sim_perception(backend).capture
+
+def default_refiner(kind: str, backend: Backend, board: Board) -> GraspRefiner | None:
+    """The simulator refines grasps from its own overhead render; the real robot has no
+    camera interface in this project, so its follower grasps stay as planned."""
+    capture = overhead_camera(kind, backend)
     return None if capture is None else overhead_grasp_refiner(board, capture)
 
 
