@@ -177,15 +177,12 @@ def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
 
 
 def sim_perception(backend: Any, width: int = 1280, height: int = 720) -> Perception:
-    """The simulator's camera: its overhead render, and its cable once at rest."""
+    """The simulator's camera: its overhead render with the arms drawn and masked from their
+    poses, as over a real board (:func:`craft_ui.robot.looks.sim_capture`), and its cable
+    once at rest."""
+    from craft_ui.robot.looks import sim_capture
 
-    def capture() -> tuple[npt.NDArray[np.uint8], Camera]:
-        from craft_ui.robot.sim import render_overhead
-
-        rgb, H = render_overhead(backend, width, height)
-        rows = tuple(tuple(float(v) for v in row) for row in H)
-        return rgb, Camera(H_pixel_from_board=rows, image_size_px=(width, height))  # type: ignore[arg-type]
-
+    capture = sim_capture(backend, backend.board, size_px=(width, height))
     return Perception(capture=capture, cable=backend.settled_cable)
 
 

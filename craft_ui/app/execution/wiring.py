@@ -22,8 +22,9 @@ OverheadFactory = Callable[[str, Backend], ImageCapture | None]
 
 
 def overhead_camera(kind: str, backend: Backend) -> ImageCapture | None:
-    """The simulator's straight-down render (what its camera would see, arms left out);
-    the real robot has no camera interface in this project."""
+    """The simulator's straight-down render, the arms drawn and masked from their poses as
+    over a real board (:func:`craft_ui.robot.runner.sim_perception`); the real robot has no
+    camera interface in this project."""
     if kind != "sim":
         return None
     return sim_perception(backend).capture
