@@ -299,11 +299,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--look",
         choices=("image", "truth"),
-        default="image",
+        default="truth",
         help="image: trace the overhead camera's image (arms masked) before the initial grasps, "
-        "each clip's follower grasp and the free end, as on a real board (default); "
-        "truth: read the simulator's own cable and keep planned grasps (a diagnostic: "
-        "perfect perception)",
+        "each clip's follower grasp and the free end, as on a real board; truth: read the "
+        "simulator's own cable and keep planned grasps (perfect perception; the default until "
+        "image looks keep every static board routed)",
     )
     p.set_defaults(func=cmd_sim)
 

@@ -34,8 +34,8 @@ class SimOptions:
         video: where to write the run as a video (.mp4/.gif) or an image folder, or None.
         overhead: where to write an overhead render of the final state (PNG), or None.
         json: print the DESIGN.md JSON instead of the text summary.
-        look: ``image`` (traced overhead images, the default) or ``truth`` (the simulator's
-            cable, a diagnostic); see :mod:`craft_ui.robot.sim.harness`.
+        look: ``image`` (traced overhead images) or ``truth`` (the simulator's cable, the
+            default for now); see :mod:`craft_ui.robot.sim.harness`.
     """
 
     board: str | None = None
@@ -47,7 +47,7 @@ class SimOptions:
     video: str | None = None
     overhead: str | None = None
     json: bool = False
-    look: LookMode = "image"
+    look: LookMode = "truth"
 
 
 def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:

@@ -193,7 +193,7 @@ def test_a_run_whose_first_look_fails_stops_as_perception_lost(board: Board) -> 
     def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
         raise TraceError("no cable found next to F0")
 
-    run = simulate_route(board, tracer=blind)
+    run = simulate_route(board, look="image", tracer=blind)
     assert run.failure is not None and run.failure.startswith("item 1: perception lost")
     assert run.failure_category is FailureCategory.PERCEPTION
     assert run.steps_executed == 0 and run.completion_ratio == 0.0
