@@ -26,6 +26,7 @@ from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Arm, Plan, Pose, Step
 from craft_ui.robot.backend import Backend, BackendError, Preflights
+from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.supervisor import (
     EventKind,
     GraspRefiner,
@@ -108,6 +109,7 @@ class RunResult:
         execution_time_s: robot time spent in the plan's steps (simulated time in sim).
         wall_time_s: wall-clock time from the first step to the end.
         failure: why the run ended early (failed, stopped), or None.
+        failure_category: the kind of that failure (:mod:`craft_ui.robot.failure`), or None.
         steps_done: steps that ran to the end.
         steps_total: steps in the plan (as replanned).
         state: the supervisor's final state.
@@ -120,6 +122,7 @@ class RunResult:
     execution_time_s: float
     wall_time_s: float
     failure: str | None
+    failure_category: FailureCategory | None
     steps_done: int
     steps_total: int
     state: SupervisorState
@@ -133,9 +136,22 @@ class RunResult:
             "execution_time_s": self.execution_time_s,
             "wall_time_s": self.wall_time_s,
             "failure": self.failure,
+            "failure_category": self.failure_category,
             "steps_done": self.steps_done,
             "steps_total": self.steps_total,
         }
+
+
+def run_failure_category(
+    routed: Sequence[bool | None], failure: str | None, state: SupervisorState
+) -> FailureCategory | None:
+    """The category of a run that ended early, from the supervisor's per-item checks
+    (``item_routed``: False where a routed check failed, None where none was made): a check
+    that came back False is where it stopped, otherwise a step (STOP counts as stopped)."""
+    if failure is None:
+        return None
+    stage = FailureStage.CHECK if False in routed else FailureStage.STEP
+    return classify_failure(FailureFacts(stage, failure, state is SupervisorState.STOPPED))
 
 
 def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
@@ -302,12 +318,14 @@ class Runner:
             ratio = ok / len(routed) if routed else 0.0
         failed = snap.state in (SupervisorState.FAILED, SupervisorState.STOPPED)
         fault = self.backend.fault if isinstance(self.backend, ReportsFault) else None
+        failure = (snap.reason or snap.state.value) if failed else None
         return RunResult(
             routed=routed,
             completion_ratio=ratio,
             execution_time_s=snap.robot_time_s,
             wall_time_s=snap.elapsed_s,
-            failure=(snap.reason or snap.state.value) if failed else None,
+            failure=failure,
+            failure_category=run_failure_category(snap.item_routed, failure, snap.state),
             steps_done=snap.next_step,
             steps_total=snap.n_steps,
             state=snap.state,

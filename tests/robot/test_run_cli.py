@@ -61,7 +61,7 @@ def test_run_real_from_abb_home_moves_to_ready_and_runs_the_first_steps(
     out = json.loads(p.stdout)
     assert set(out) == {
         "routed", "completion_ratio", "execution_time_s", "wall_time_s", "failure",
-        "steps_done", "steps_total",
+        "failure_category", "steps_done", "steps_total",
     }  # fmt: skip
     assert (out["steps_done"], out["steps_total"]) == (3, 3)
     assert out["failure"] is None
@@ -120,3 +120,18 @@ def test_run_sim_goes_through_the_supervisor_and_reports_the_first_steps() -> No
     assert out["failure"] is None and out["execution_time_s"] > 0
     assert out["routed"] and all(isinstance(r, bool) for r in out["routed"])
     assert "plan_loaded" in p.stderr  # the supervisor's events are logged
+
+
+def test_a_run_that_ended_early_names_its_failure_category() -> None:
+    from craft_ui.robot.failure import FailureCategory as C
+    from craft_ui.robot.runner import run_failure_category
+    from craft_ui.robot.supervisor import SupervisorState as S
+
+    dropped = "step 7 (right arm, G2): the right gripper dropped the cable"
+    assert run_failure_category((True, None), dropped, S.FAILED) is C.DROPPED
+    # The same text after a routed check that came back False is that item not routed.
+    assert run_failure_category((True, False), "item 2 (fixture 2) not routed", S.FAILED) is (
+        C.NOT_ROUTED
+    )
+    assert run_failure_category((None,), "STOP pressed", S.STOPPED) is C.OTHER
+    assert run_failure_category((True, True), None, S.DONE) is None
