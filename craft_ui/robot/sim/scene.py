@@ -499,18 +499,29 @@ def _lay_cable(sc: SimScene, lay_xy: Array) -> None:
     mujoco.mj_kinematics(m, d)
 
 
-_RENDERERS: dict[tuple[int, int, int, int], Any] = {}
+class _ThreadRenderers(threading.local):
+    """This thread's offscreen renderers, by (model id, width, height)."""
+
+    def __init__(self) -> None:
+        self.by_key: dict[tuple[int, int, int], Any] = {}
+
+
+_PER_THREAD = _ThreadRenderers()
+_RENDERERS_PER_THREAD = 4
 
 
 def _renderer(sc: SimScene, width: int, height: int) -> Any:
-    # A GL context belongs to the thread that made it, so renderers are kept per thread.
-    key = (id(sc.model), width, height, threading.get_ident())
-    r = _RENDERERS.get(key)
+    # A GL context belongs to the thread that made it current: each thread keeps its own
+    # renderers (thread-local, so a thread that reuses a dead one's ident starts afresh) and
+    # only ever closes its own; closing another thread's made it current here, EGL_BAD_ACCESS.
+    cache = _PER_THREAD.by_key
+    key = (id(sc.model), width, height)
+    r = cache.get(key)
     if r is None:
-        if len(_RENDERERS) > 4:
-            for old in _RENDERERS.values():
+        if len(cache) >= _RENDERERS_PER_THREAD:
+            for old in cache.values():
                 old.close()
-            _RENDERERS.clear()
+            cache.clear()
         r = mujoco.Renderer(sc.model, height, width)
-        _RENDERERS[key] = r
+        cache[key] = r
     return r

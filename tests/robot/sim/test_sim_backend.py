@@ -232,6 +232,38 @@ def test_render_overhead_maps_fixtures_to_their_pixels() -> None:
     assert math.isfinite(float(np.sum(H)))
 
 
+def test_rendering_in_one_thread_never_touches_another_thread_s_renderers() -> None:
+    # A thread that renders keeps its GL context current; a second thread that renders more
+    # sizes than the cache holds must not close (and so make current) the first one's.
+    import threading
+
+    sc = build_scene(_board(), 0, settle=False)
+    other_rendered, done = threading.Event(), threading.Event()
+    errors: list[BaseException] = []
+
+    def other() -> None:
+        try:
+            render_overhead(sc, 64, 48)
+            other_rendered.set()
+            done.wait(60)
+            render_overhead(sc, 64, 48)  # its own renderer still works
+        except BaseException as err:
+            errors.append(err)
+            other_rendered.set()
+
+    t = threading.Thread(target=other)
+    t.start()
+    assert other_rendered.wait(60)
+    try:
+        for k in range(6):
+            rgb, _ = render_overhead(sc, 64 + 8 * k, 48)
+            assert rgb.shape == (48, 64 + 8 * k, 3)
+    finally:
+        done.set()
+        t.join(60)
+    assert not errors, errors
+
+
 def test_realtime_paces_to_the_wall_clock() -> None:
     b = SimBackend(_board(), seed=1, realtime=True)
     with b:
