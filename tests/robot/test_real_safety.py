@@ -227,6 +227,22 @@ def test_one_arm_going_silent_halts_the_other_and_fails_the_step(board: Board) -
         fake.close()
 
 
+def test_connect_right_after_stop_waits_for_that_stop_to_land(board: Board) -> None:
+    # STOP stops RAPID on a thread of its own; a reconnect that read RAPID's state before
+    # that stop landed found it running, did not start it, and lost EGM when the stop came.
+    fake, robot = _ready_robot(board)
+    try:
+        fake.rapid_stop_lag_s = 0.3
+        robot.stop()
+        robot.connect()
+        assert fake.rapid_running
+        r = robot.execute(_move(0, (0.25, 0.12, 0.08)))
+        assert r.ok, r.failure
+    finally:
+        robot.close()
+        fake.close()
+
+
 def test_stop_never_waits_on_a_hanging_rws(board: Board) -> None:
     fake, robot = _ready_robot(board)
     try:

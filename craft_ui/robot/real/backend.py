@@ -177,6 +177,8 @@ class YuMiBackend(ConnectOnEnter):
 
     def _connect(self) -> None:
         cfg = self.config
+        self._rws.settle_pending_stop(self._stop.is_set)
+        self._check_stop()
         mode = self._rws.operation_mode()
         if mode.upper() != "AUTO":
             raise ControllerError(

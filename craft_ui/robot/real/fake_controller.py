@@ -160,6 +160,8 @@ class FakeYuMiController:
         """Probability that any one EGM packet (either way) is lost."""
         self.lag_s = 0.0
         """Extra delay of every feedback packet."""
+        self.rapid_stop_lag_s = 0.0
+        """How long a RAPID stop request takes to land (a busy controller answers late)."""
         self.opmode = opmode
         self.ctrl_state = "motoron"
         self.rapid_running = False
@@ -718,6 +720,8 @@ def _make_handler(ctrl: FakeYuMiController) -> type[BaseHTTPRequestHandler]:
                     session = new_session
                 if url.path.strip("/") == "logout":
                     ctrl._sessions.discard(session)
+            if query.get("action") == "stop" and url.path.strip("/") == "rw/rapid/execution":
+                ctrl._closing.wait(ctrl.rapid_stop_lag_s)
             status, payload = ctrl._rws(method, url.path, query, form)
             data = b"" if payload is None else json.dumps(payload).encode()
             self.send_response(status)

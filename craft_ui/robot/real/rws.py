@@ -66,6 +66,7 @@ class RwsLink:
         self._rws: RWS | None = None
         self._open_lock = threading.Lock()
         self._signal_path: dict[str, str] = {}  # the path that answered, per signal
+        self._pending_stop: threading.Thread | None = None
 
     def _client(self) -> RWS:
         with self._open_lock:
@@ -178,7 +179,21 @@ class RwsLink:
 
         t = threading.Thread(target=run, name="rws-stop", daemon=True)
         t.start()
+        self._pending_stop = t
         return t
+
+    def settle_pending_stop(self, should_abort: Callable[[], bool]) -> None:
+        """Wait for the last :meth:`stop_rapid_in_background` to land (within its RWS timeout).
+
+        A reconnect right after STOP must not read RAPID's state before that stop arrives:
+        it would find RAPID still running, not start it, and lose the EGM stream the moment
+        the late stop lands. ``should_abort`` is polled so a new STOP is not held up.
+        """
+        t = self._pending_stop
+        while t is not None and t.is_alive() and not should_abort():
+            t.join(0.02)
+        if t is not None and not t.is_alive():
+            self._pending_stop = None
 
 
 def _new_client(config: YuMiConfig) -> RWS:
