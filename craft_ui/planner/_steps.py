@@ -20,6 +20,7 @@ from craft_ui.board import Z0_M, Board, Fixture, FixtureGeometry, Route
 from craft_ui.errors import PlanError
 from craft_ui.geometry import Grasp, grasp_on_polyline, polyline_length, wrap_pi
 from craft_ui.planner.difficulty import Difficulty
+from craft_ui.planner.hold import with_hold_turns
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Action, Arm, Plan, Pose, Primitive, Step
 
@@ -366,7 +367,8 @@ class StepWriter:
             self.add(arm, phase, "move", p.x_m, p.y_m, z, p.yaw_rad, self.params.approach_speed_m_s)
 
     def plan(self, route: Route, planner: str, diff: Difficulty) -> Plan:
-        """The plan, with ``completes_item`` set on the last step of every item."""
+        """The plan, with ``completes_item`` set on the last step of every item and each
+        grasp's ``hold_turn_rad``."""
         last: dict[int, int] = {}
         for s in self.steps:
             last[s.item] = s.index
@@ -376,7 +378,7 @@ class StepWriter:
         return Plan(
             route=str(route),
             planner=planner,
-            steps=tuple(steps),
+            steps=tuple(with_hold_turns(steps)),
             difficulty=diff,
             notes=tuple(self.notes),
         )

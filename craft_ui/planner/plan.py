@@ -87,6 +87,12 @@ class Step:
             on its cable, on a robot with a camera by tracing it). Once it holds the end, a
             gripper's ``holds_yaw`` moves point the end along ``pose.yaw_rad``. None: an
             ordinary grasp.
+        hold_turn_rad: on the steps of a grasp (its approach moves and its ``cage`` or
+            ``grip``), the least and the most the jaws' yaw turns from the grasp's
+            (radians, counter-clockwise positive, unwrapped) while the arm holds the cable
+            from this grasp until it lets go: the wrap ahead, which a backend needs when it
+            chooses which of the jaws' two half-turn-symmetric yaws to grasp with, so the
+            wrist can make the whole turn without reaching a joint limit. None: not a grasp.
     """
 
     index: int
@@ -103,6 +109,7 @@ class Step:
     sign: int = 0
     holds_yaw: bool = False
     from_end_m: float | None = None
+    hold_turn_rad: tuple[float, float] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -120,6 +127,11 @@ class Step:
             "sign": self.sign,
             "holds_yaw": self.holds_yaw,
             "from_end_m": self.from_end_m,
+            "hold_turn_deg": (
+                None
+                if self.hold_turn_rad is None
+                else [math.degrees(self.hold_turn_rad[0]), math.degrees(self.hold_turn_rad[1])]
+            ),
         }
 
     @staticmethod
@@ -139,7 +151,16 @@ class Step:
             sign=int(d.get("sign", 0)),
             holds_yaw=bool(d.get("holds_yaw", False)),
             from_end_m=None if d.get("from_end_m") is None else float(d["from_end_m"]),
+            hold_turn_rad=_turn_range(d.get("hold_turn_deg")),
         )
+
+
+def _turn_range(v: Any) -> tuple[float, float] | None:
+    """A step's ``hold_turn_deg`` ([least, most] in degrees, or null) in radians."""
+    if v is None:
+        return None
+    lo, hi = (math.radians(float(x)) for x in v)
+    return (lo, hi)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -311,6 +311,8 @@ class SimBackend(ConnectOnEnter):
         # face just meets it (the capture height).
         target[2] = max(target[2], sc.cage.capture_height_m)
         held = self._grip[arm] is not GripperState.OPEN
+        # An open arm on its way to a grasp chooses the grasp's yaw for the hold ahead.
+        self.motion.hold_turn[arm] = None if held else step.hold_turn_rad
         if step.action in ("move", "slide"):
             if not held and target[2] <= LOW_APPROACH_M:
                 # An open gripper only goes down to the board to take the cable: it comes down

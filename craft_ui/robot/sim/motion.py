@@ -29,8 +29,10 @@ from craft_ui.robot.sim.yaw import (
     follow_yaw,
     nearest_equivalent_yaw,
     toward,
+    hold_wrist_margin_rad,
     unwound_goal,
     within_of,
+    wound_as_turned,
 )
 from craft_ui.robot.yumi.model import JOINT_NUMBERS, tool_down_rotation, tool_yaw_rad
 
@@ -53,6 +55,11 @@ keeps to its straight line and its yaw, because a swinging cage rakes the cable 
 LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
 
+HOLD_WRIST_MARGIN_RAD = math.radians(20.0)
+"""A grasp's yaw keeps the wrist's last joint this far from its limits over the turn the
+hold ahead makes (``Step.hold_turn_rad``): the prediction from the grasp's joints alone
+leaves out how the arm's other joints turn the tool as it moves across the board."""
+
 
 class ArmMotion:
     """The arms' commands on a scene: where each TCP was last sent (``cmd_pos``, board frame),
@@ -73,6 +80,9 @@ class ArmMotion:
         self.cmd_pos: dict[Arm, Array] = {}
         self.cmd_yaw: dict[Arm, float] = {}
         self.q_cmd: dict[Arm, Array] = {}
+        self.hold_turn: dict[Arm, tuple[float, float] | None] = dict.fromkeys(ARMS)
+        """The turn the hold after the grasp an open arm is on its way to will make
+        (``Step.hold_turn_rad``), set by the backend for each step; None: unknown."""
         for arm in ARMS:
             p, R = sc.tcp_pose(arm)
             self.cmd_pos[arm] = p
@@ -86,11 +96,20 @@ class ArmMotion:
             cable = self.sc.cable_xyz()
         return follow_yaw(cable, p, current)
 
-    def _reachable_yaw(self, arm: Arm, target: Array, yaws: list[float]) -> tuple[float, Array]:
+    def _reachable_yaw(
+        self,
+        arm: Arm,
+        target: Array,
+        yaws: list[float],
+        hold_turn: tuple[float, float] | None = None,
+    ) -> tuple[float, Array]:
         """The first candidate tunnel yaw whose IK solution keeps every joint at least
         :data:`JOINT_MARGIN` of its range from its limits (else the one with the most margin),
         and that solution; StepFailed when none is reachable. Candidates come nearest first,
-        so the tunnel turns half a turn only when the wrist needs it."""
+        so the tunnel turns half a turn only when the wrist needs it. With ``hold_turn`` (the
+        turn the hold after this grasp makes), a candidate must also keep the wrist's last
+        joint :data:`HOLD_WRIST_MARGIN_RAD` from its limits over that turn; where none does,
+        the one that keeps the most of both."""
         ik = self.sc.ik[arm]
         best: tuple[float, float, Array] | None = None
         first_err = None
@@ -101,11 +120,22 @@ class ArmMotion:
             if not res.ok:
                 continue
             q = np.asarray(res.q_rad)
+            if hold_turn is not None:
+                # Which winding the move ends on is the turn's (half a turn either way
+                # differ by a whole turn of the last joint), and the hold starts there.
+                wound = wound_as_turned(ik, self.q_cmd[arm], self.cmd_yaw[arm], q, yaw)
+                if wound is None:
+                    continue
+                q = wound
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
-            if margin >= JOINT_MARGIN:
+            score = margin / JOINT_MARGIN
+            if hold_turn is not None:
+                wrist = hold_wrist_margin_rad(ik, q, hold_turn) / HOLD_WRIST_MARGIN_RAD
+                score = min(score, wrist)
+            if score >= 1.0:
                 return yaw, q
-            if best is None or margin > best[0]:
-                best = (margin, yaw, q)
+            if best is None or score > best[0]:
+                best = (score, yaw, q)
         if best is None:
             assert first_err is not None
             raise StepFailed(
@@ -149,7 +179,7 @@ class ArmMotion:
                 near = yaw0
                 allow_flip = False
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
-            yaw1, q_goal = self._reachable_yaw(arm, target, candidates)
+            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, self.hold_turn[arm])
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
         if not follow and self.joint_path_stays_high(arm, q_goal, p0, target):

@@ -77,6 +77,63 @@ def toward(yaw_goal: float, reference: float, *, holding_end: bool) -> float:
     return nearest_equivalent_yaw(yaw_goal, reference)
 
 
+def last_joint_yaw_rate(ik: ArmIk, q: Array) -> float | None:
+    """How fast the tunnel's yaw turns per radian of the wrist's last joint at ``q`` (about
+    ±1 with the tool pointing down); None where that joint is not about the tool axis
+    (no prediction can be made from it)."""
+    dq = 1e-3
+    q_probe = q.copy()
+    q_probe[-1] += dq
+    _, R0 = ik.fk(q)
+    _, R1 = ik.fk(q_probe)
+    rate = wrap_pi(tool_yaw_rad(R1) - tool_yaw_rad(R0)) / dq
+    return None if abs(rate) < 0.5 else rate
+
+
+def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> Array | None:
+    """``q1`` (an IK solution for tunnel yaw ``yaw1``) with its last joint on the winding
+    that turning the tunnel continuously from ``yaw0`` (at joints ``q0``) to ``yaw1``
+    reaches, or None where that winding is past the joint's limits.
+
+    The IK answers one of the last joint's windings (a full turn apart: its range is more
+    than one), whichever is nearest its seed; an arm turned half a turn one way or the
+    other ends on different ones. The other joints turn the tool by less than half a
+    turn between two tool-down poses, so their share is the wrapped difference of what is
+    left of the yaw once the last joint's share is taken out."""
+    rate = last_joint_yaw_rate(ik, q0)
+    if rate is None:
+        return q1
+    _, R0 = ik.fk(q0)
+    _, R1 = ik.fk(q1)
+    rest0 = tool_yaw_rad(R0) - rate * float(q0[-1])
+    rest1 = tool_yaw_rad(R1) - rate * float(q1[-1])
+    q_last = float(q0[-1]) + ((yaw1 - yaw0) - wrap_pi(rest1 - rest0)) / rate
+    out = q1.copy()
+    out[-1] += 2.0 * math.pi * round((q_last - float(q1[-1])) / (2.0 * math.pi))
+    if not ik.lower[-1] <= out[-1] <= ik.upper[-1]:
+        return None
+    return out
+
+
+def hold_wrist_margin_rad(ik: ArmIk, q: Array, hold_turn_rad: tuple[float, float]) -> float:
+    """The least room (radians) the wrist's last joint keeps to its limits while a grasp
+    taken at ``q`` turns the tunnel through ``hold_turn_rad`` (least, most) from its yaw
+    there.
+
+    With the tool pointing down the last joint turns the tunnel about the TCP, in lock
+    step with its yaw (:func:`unwound_goal`), so the joint over the hold is predicted
+    from the turn: of the jaws' two half-turn-symmetric grasp yaws, one may leave room for a
+    wrap that the other winds into the limit (tier-3 boards: a right arm's wrist at its
+    limit halfway round a 270° wrap). Where the last joint does not turn the tool (no
+    prediction) the room at ``q`` itself."""
+    rate = last_joint_yaw_rate(ik, q)
+    lo_q, hi_q = float(ik.lower[-1]), float(ik.upper[-1])
+    ends = [float(q[-1])]
+    if rate is not None:
+        ends += [float(q[-1]) + t / rate for t in hold_turn_rad]
+    return min(min(e - lo_q, hi_q - e) for e in ends)
+
+
 def unwound_goal(
     ik: ArmIk, q: Array, yaw_goal: float, yaw0: float, *, holding_end: bool
 ) -> float | None:
@@ -100,15 +157,9 @@ def unwound_goal(
     """
     near = toward(yaw_goal, yaw0, holding_end=holding_end)
     period = 2.0 * math.pi if holding_end else math.pi
-    dq = 1e-3
-    q_probe = q.copy()
-    q_probe[-1] += dq
-    _, R0 = ik.fk(q)
-    _, R1 = ik.fk(q_probe)
-    # The tunnel (the TCP's x axis) turned per radian of the last joint.
-    rate = wrap_pi(tool_yaw_rad(R1) - tool_yaw_rad(R0)) / dq
-    if abs(rate) < 0.5:
-        return None  # the last joint is not about the tool axis here: no prediction
+    rate = last_joint_yaw_rate(ik, q)
+    if rate is None:
+        return None
 
     def fits(goal: float) -> bool:
         last = float(q[-1]) + (goal - yaw0) / rate

@@ -1,0 +1,97 @@
+"""The turn each grasp's hold makes: how far the jaws' yaw turns while an arm holds the cable.
+
+A wrap turns the held jaws with the cable (a peg's G4→G5 arc by the wrap's whole angle), and
+successive wraps between two grasps add up. The wrist turns the jaws, so an arm that grasps
+with one of the jaws' two half-turn-symmetric yaws may run its last joint into a limit
+halfway round a wrap that the other yaw would have made with room to spare. Which one is
+fine depends on the turn ahead, which the planner knows and a backend choosing the yaw at
+the grasp does not: :func:`with_hold_turns` writes it on the grasp's steps
+(``Step.hold_turn_rad``).
+
+The turn follows the backends' yaw rules: a held tunnel turns with the cable, the short way
+modulo a half turn (the tunnel is symmetric), except on a ``holds_yaw`` move while it holds
+the cable's free end, where which end of the tunnel the end sticks out of matters and the
+turn is the short way modulo a whole turn.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from craft_ui.geometry import wrap_pi
+from craft_ui.planner.plan import ARMS, Step
+
+
+def half_turn_delta(yaw_rad: float, from_rad: float) -> float:
+    """The turn from ``from_rad`` to the nearest of ``yaw_rad`` and ``yaw_rad + π``, in
+    [−π/2, π/2]."""
+    d = wrap_pi(yaw_rad - from_rad)
+    if d > math.pi / 2:
+        d -= math.pi
+    elif d < -math.pi / 2:
+        d += math.pi
+    return d
+
+
+def hold_turn(steps: list[Step], grasp: int) -> tuple[float, float]:
+    """The least and the most the jaws turn from ``steps[grasp]``'s yaw (a ``cage`` or
+    ``grip`` of an open gripper) over that arm's following steps, until it releases."""
+    turns = hold_turns_so_far(steps, grasp)
+    return (min(turns), max(turns))
+
+
+def hold_turns_so_far(steps: list[Step], grasp: int) -> list[float]:
+    """How far the jaws have turned from ``steps[grasp]``'s yaw at it and at each of that
+    arm's following steps until it releases (unwrapped, radians)."""
+    g = steps[grasp]
+    holding_end = g.from_end_m is not None
+    yaw = g.pose.yaw_rad
+    turned = 0.0
+    out = [0.0]
+    for s in steps[grasp + 1 :]:
+        if s.arm != g.arm:
+            continue
+        if s.action == "release":
+            break
+        if holding_end and s.holds_yaw:
+            d = wrap_pi(s.pose.yaw_rad - yaw)
+        else:
+            d = half_turn_delta(s.pose.yaw_rad, yaw)
+        yaw += d
+        turned += d
+        out.append(turned)
+    return out
+
+
+def with_hold_turns(steps: list[Step]) -> list[Step]:
+    """``steps`` with ``hold_turn_rad`` set on every grasp's ``cage``/``grip`` and on the
+    approach moves right before it (the arm's moves to the grasp's xy since it was last
+    busy), so the yaw is chosen knowing the turn from the first move of the approach."""
+    out = list(steps)
+    for arm in ARMS:
+        holding = False
+        approach: list[int] = []
+        for k, s in enumerate(out):
+            if s.arm != arm:
+                continue
+            if s.action in ("cage", "grip") and not holding:
+                turn = hold_turn(out, k)
+                for j in [*approach, k]:
+                    out[j] = dataclasses.replace(out[j], hold_turn_rad=turn)
+                holding = True
+                approach = []
+            elif s.action == "release":
+                holding = False
+                approach = []
+            elif s.action == "move" and not holding:
+                same_xy = (
+                    not approach
+                    or math.hypot(
+                        s.pose.x_m - out[approach[0]].pose.x_m,
+                        s.pose.y_m - out[approach[0]].pose.y_m,
+                    )
+                    < 1e-9
+                )
+                approach = [*approach, k] if same_xy else [k]
+    return out

@@ -1,0 +1,83 @@
+"""Each grasp carries the turn its hold will make (``Step.hold_turn_rad``), so a backend can
+choose the grasp's yaw for the wrap ahead."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from craft_ui.board.file import load_board
+from craft_ui.planner import Step, build_plan_for_board
+from craft_ui.planner.hold import hold_turn, with_hold_turns
+from craft_ui.planner.plan import Plan, Pose
+
+
+def _step(k: int, action: str, yaw_deg: float, **kw: object) -> Step:
+    pose = Pose(0.1 + 0.01 * k, 0.2, 0.05, math.radians(yaw_deg))
+    return Step(k, "right", "lead", "unimanual", 1, 1, "G5", action, pose, 0.1, **kw)  # type: ignore[arg-type]
+
+
+def test_a_hold_turn_adds_up_the_wrap_modulo_a_half_turn() -> None:
+    # 60° a move, four times: 240° in all, although each pose's yaw alone (mod 180°) says
+    # nothing of how far round the jaws have come; then 30° back.
+    yaws = [0.0, 60.0, 120.0, 180.0, 240.0, 210.0]
+    steps = [_step(0, "cage", 0.0)] + [_step(k, "move", y) for k, y in enumerate(yaws[1:], 1)]
+    steps.append(_step(len(steps), "release", 210.0))
+    steps.append(_step(len(steps), "move", 0.0))  # after the release: not part of the hold
+    lo, hi = hold_turn(steps, 0)
+    assert lo == pytest.approx(0.0)
+    assert hi == pytest.approx(math.radians(240.0))
+
+
+def test_holding_the_free_end_a_prescribed_yaw_turns_modulo_a_whole_turn() -> None:
+    # Holding the end, 150° a step is 150° (which end of the tunnel the cable sticks out of
+    # matters), not −30°.
+    steps = [_step(0, "grip", 0.0, from_end_m=0.025)]
+    steps += [_step(k, "move", 150.0 * k, holds_yaw=True) for k in (1, 2)]
+    assert hold_turn(steps, 0) == pytest.approx((0.0, math.radians(300.0)))
+    plain = [_step(0, "grip", 0.0)] + steps[1:]
+    assert hold_turn(plain, 0) == pytest.approx((math.radians(-60.0), 0.0))
+
+
+def test_the_turn_is_written_on_the_grasp_and_its_approach_only() -> None:
+    steps = [
+        _step(0, "move", 0.0),
+        dataclasses_replace_xy(_step(1, "move", 0.0), _step(0, "move", 0.0)),
+        dataclasses_replace_xy(_step(2, "cage", 0.0), _step(0, "move", 0.0)),
+        _step(3, "move", 90.0),
+        _step(4, "release", 90.0),
+    ]
+    out = with_hold_turns(steps)
+    assert [s.hold_turn_rad is not None for s in out] == [True, True, True, False, False]
+    assert out[2].hold_turn_rad == pytest.approx((0.0, math.radians(90.0)))
+
+
+def dataclasses_replace_xy(s: Step, like: Step) -> Step:
+    """``s`` at ``like``'s xy (an approach's moves and its close share the grasp's xy)."""
+    import dataclasses
+
+    pose = Pose(like.pose.x_m, like.pose.y_m, s.pose.z_m, s.pose.yaw_rad)
+    return dataclasses.replace(s, pose=pose)
+
+
+def _plan(name: str) -> Plan:
+    board = load_board(name)
+    return build_plan_for_board(board, board.route(None))
+
+
+def test_a_loop_s_grasp_knows_the_wrap_ahead() -> None:
+    # tier3_loop wraps fixture 2 by 266°: the leader's initial grasp holds the cable all the
+    # way round, so its hold turns by at least that much.
+    plan = _plan("tier3_loop")
+    g0 = next(s for s in plan.steps if s.phase == "G0" and s.action == "cage")
+    assert g0.hold_turn_rad is not None
+    lo, hi = g0.hold_turn_rad
+    assert math.degrees(hi - lo) > 250.0
+    # Its approach moves carry the same turn; steps that are no grasp carry none.
+    approach = [s for s in plan.steps if s.phase == "G0" and s.action == "move"]
+    assert approach and all(s.hold_turn_rad == g0.hold_turn_rad for s in approach)
+    assert all(s.hold_turn_rad is None for s in plan.steps if s.phase in ("G5", "release"))
+    # And the JSON form keeps it.
+    back = Step.from_json(g0.to_json())
+    assert back.hold_turn_rad == pytest.approx(g0.hold_turn_rad)
