@@ -3,6 +3,7 @@ choose the grasp's yaw for the wrap ahead."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -36,29 +37,23 @@ def test_holding_the_free_end_a_prescribed_yaw_turns_modulo_a_whole_turn() -> No
     steps = [_step(0, "grip", 0.0, from_end_m=0.025)]
     steps += [_step(k, "move", 150.0 * k, holds_yaw=True) for k in (1, 2)]
     assert hold_turn(steps, 0) == pytest.approx((0.0, math.radians(300.0)))
-    plain = [_step(0, "grip", 0.0)] + steps[1:]
+    plain = [_step(0, "grip", 0.0), *steps[1:]]
     assert hold_turn(plain, 0) == pytest.approx((math.radians(-60.0), 0.0))
 
 
 def test_the_turn_is_written_on_the_grasp_and_its_approach_only() -> None:
+    # An approach's moves and its close share the grasp's xy.
+    at = _step(0, "move", 0.0).pose
     steps = [
         _step(0, "move", 0.0),
-        dataclasses_replace_xy(_step(1, "move", 0.0), _step(0, "move", 0.0)),
-        dataclasses_replace_xy(_step(2, "cage", 0.0), _step(0, "move", 0.0)),
+        dataclasses.replace(_step(1, "move", 0.0), pose=at),
+        dataclasses.replace(_step(2, "cage", 0.0), pose=at),
         _step(3, "move", 90.0),
         _step(4, "release", 90.0),
     ]
     out = with_hold_turns(steps)
     assert [s.hold_turn_rad is not None for s in out] == [True, True, True, False, False]
     assert out[2].hold_turn_rad == pytest.approx((0.0, math.radians(90.0)))
-
-
-def dataclasses_replace_xy(s: Step, like: Step) -> Step:
-    """``s`` at ``like``'s xy (an approach's moves and its close share the grasp's xy)."""
-    import dataclasses
-
-    pose = Pose(like.pose.x_m, like.pose.y_m, s.pose.z_m, s.pose.yaw_rad)
-    return dataclasses.replace(s, pose=pose)
 
 
 def _plan(name: str) -> Plan:

@@ -27,9 +27,9 @@ from craft_ui.robot.sim.scene import SimScene
 from craft_ui.robot.sim.yaw import (
     FOLLOW_PLAN_LIMIT_RAD,
     follow_yaw,
+    hold_wrist_margin_rad,
     nearest_equivalent_yaw,
     toward,
-    hold_wrist_margin_rad,
     unwound_goal,
     within_of,
     wound_as_turned,
