@@ -64,6 +64,7 @@ from craft_ui.planner._steps import (
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.footprints import Footprint, FootprintGrid, board_footprints
 from craft_ui.planner.grasp import GraspSelector, segment_grasp
+from craft_ui.planner.hold import MAX_HOLD_TURN_RAD, current_grasp, turns_from
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Action, Arm, Plan, PlanInputs
 from craft_ui.planner.swap import hand_swaps, side_arm
@@ -282,6 +283,15 @@ class _Craft:
         leader is on the wrong side (see :mod:`craft_ui.planner.swap`)."""
         w = self.w
         want = side_arm(w.reach, nxt, self.p.side_band_m)
+        wrist = self._wrist_turn(done, nxt)
+        if wrist is not None and want == w.lead:
+            # The other hand cannot take it there: it holds the cable while the leader lets
+            # go and takes it afresh (two hand swaps), so the leader's wrist starts again.
+            w.notes.append(f"{wrist}: the {w.lead} arm regrasps (two hand swaps)")
+            self.hand_swap(done, nxt)
+            self.hand_swap(done, nxt)
+            return
+        reason = reason or wrist
         if reason is not None and want == w.lead:
             w.notes.append(
                 f"{reason}: skipped, fixture {nxt.fixture.id} (item {nxt.k}) lies beyond the "
@@ -294,6 +304,33 @@ class _Craft:
                 f"{nxt.fixture.id} (item {nxt.k}) lies on the {want} arm's side of the robot"
             )
             self.hand_swap(done, nxt)
+
+    def _wrist_turn(self, done: Stop, nxt: Stop) -> str | None:
+        """Why the leader must let go of the cable before ``nxt`` for its wrist, or None.
+
+        Ours, not the paper's: the leader's jaws turn with every wrap since its grasp, and
+        no grasp yaw lets one hold turn by more than
+        :data:`~craft_ui.planner.hold.MAX_HOLD_TURN_RAD` (the wrist's last joint turns
+        them); where ``nxt``'s wrap (eq. 5's rotation, −s·θ_r) would take the hold past that,
+        the arm would run into the joint's limit in the arc (a tier-3 board: a left arm's
+        hold turned 491°, failing at −385° in G5). A fresh grasp starts the turn again.
+        """
+        if nxt.fixture.type.bimanual or nxt.fixture.type is FixtureType.CONNECTOR:
+            return None
+        w = self.w
+        grasp = current_grasp(w.steps, w.lead)
+        if grasp is None:
+            return None
+        turns = turns_from(w.steps, grasp)
+        ahead = turns[-1] - nxt.sign * math.radians(nxt.turn_deg)
+        span = max(*turns, ahead) - min(*turns, ahead)
+        if span <= MAX_HOLD_TURN_RAD:
+            return None
+        return (
+            f"hand swap after item {done.k} (fixture {done.fixture.id}): with {nxt.where}'s "
+            f"wrap the {w.lead} arm's jaws would turn {math.degrees(span):.0f}° in one hold, "
+            f"more than its wrist can ({math.degrees(MAX_HOLD_TURN_RAD):.0f}°)"
+        )
 
     def _leader_xy(self) -> XY:
         pose = self.w.pose[self.w.lead]

@@ -20,7 +20,7 @@ import dataclasses
 import math
 
 from craft_ui.geometry import wrap_pi
-from craft_ui.planner.plan import ARMS, Step
+from craft_ui.planner.plan import ARMS, Arm, Step
 
 
 def half_turn_delta(yaw_rad: float, from_rad: float) -> float:
@@ -34,14 +34,41 @@ def half_turn_delta(yaw_rad: float, from_rad: float) -> float:
     return d
 
 
+WRIST_RANGE_RAD = math.radians(2.0 * 229.0)
+"""The range of the YuMi's last joint (joint 6, ±229°, as ``robot.yumi.model`` has it; this
+layer may not import that), which turns the jaws' yaw in lock step with the tool down."""
+
+WRIST_MARGIN_RAD = math.radians(20.0)
+"""Room the last joint keeps to each limit over a hold (the simulator's, for its grasp yaw)."""
+
+MAX_HOLD_TURN_RAD = WRIST_RANGE_RAD - 2.0 * WRIST_MARGIN_RAD
+"""The widest turn (most minus least) one hold can make whatever yaw its grasp took: the
+last joint's whole range less its margins (418°)."""
+
+
 def hold_turn(steps: list[Step], grasp: int) -> tuple[float, float]:
     """The least and the most the jaws turn from ``steps[grasp]``'s yaw (a ``cage`` or
     ``grip`` of an open gripper) over that arm's following steps, until it releases."""
-    turns = hold_turns_so_far(steps, grasp)
+    turns = turns_from(steps, grasp)
     return (min(turns), max(turns))
 
 
-def hold_turns_so_far(steps: list[Step], grasp: int) -> list[float]:
+def current_grasp(steps: list[Step], arm: Arm) -> int | None:
+    """The index of the grasp ``arm`` holds the cable from after ``steps`` (None where it
+    holds nothing)."""
+    grasp = None
+    for k in range(len(steps) - 1, -1, -1):
+        s = steps[k]
+        if s.arm != arm:
+            continue
+        if s.action == "release":
+            break
+        if s.action in ("cage", "grip"):
+            grasp = k
+    return grasp
+
+
+def turns_from(steps: list[Step], grasp: int) -> list[float]:
     """How far the jaws have turned from ``steps[grasp]``'s yaw at it and at each of that
     arm's following steps until it releases (unwrapped, radians)."""
     g = steps[grasp]

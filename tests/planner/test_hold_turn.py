@@ -10,7 +10,7 @@ import pytest
 
 from craft_ui.board.file import load_board
 from craft_ui.planner import Step, build_plan_for_board
-from craft_ui.planner.hold import hold_turn, with_hold_turns
+from craft_ui.planner.hold import MAX_HOLD_TURN_RAD, hold_turn, with_hold_turns
 from craft_ui.planner.plan import Plan, Pose
 
 
@@ -76,3 +76,21 @@ def test_a_loop_s_grasp_knows_the_wrap_ahead() -> None:
     # And the JSON form keeps it.
     back = Step.from_json(g0.to_json())
     assert back.hold_turn_rad == pytest.approx(g0.hold_turn_rad)
+
+
+@pytest.mark.parametrize(("tier", "seed"), [(3, 3006), (4, 3001), (4, 3006)])
+def test_no_hold_turns_the_jaws_further_than_the_wrist_can(tier: int, seed: int) -> None:
+    # Drawn boards whose routes wrap on and on the same way while the next fixture lies on
+    # the leader's side (no hand swap can give the cable away): the leader regrasps (two
+    # hand swaps) rather than hold on past what its last joint can turn.
+    from craft_ui.bench.boards import random_board
+
+    board = random_board(tier, seed)
+    plan = build_plan_for_board(board, board.route(None))
+    spans = [
+        math.degrees(s.hold_turn_rad[1] - s.hold_turn_rad[0])
+        for s in plan.steps
+        if s.hold_turn_rad is not None and s.action in ("cage", "grip")
+    ]
+    assert max(spans) <= math.degrees(MAX_HOLD_TURN_RAD), spans
+    assert any("regrasps" in n for n in plan.notes)
