@@ -16,9 +16,10 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui import geometry
-from craft_ui.board import Z0_M, Board, Fixture, FixtureGeometry, Route
+from craft_ui.board import Z0_M, Board, Fixture, FixtureGeometry, Route, Workspace
 from craft_ui.errors import PlanError
 from craft_ui.geometry import Grasp, grasp_on_polyline, polyline_length, wrap_pi
+from craft_ui.planner.arm_reach import arm_reaches
 from craft_ui.planner.difficulty import Difficulty
 from craft_ui.planner.hold import with_hold_turns
 from craft_ui.planner.params import PlannerParams
@@ -127,6 +128,7 @@ class Reach:
 
     def __init__(self, board: Board) -> None:
         yaw = math.radians(board.placement.yaw_deg)
+        self._yaw = yaw
         self._c, self._s = math.cos(yaw), math.sin(yaw)
         self._t = tuple(float(v) for v in board.placement.xyz_m)
         ws = board.workspace
@@ -145,6 +147,12 @@ class Reach:
         xr, yr = self.robot_xy(x, y)
         zr = z + self._t[2]
         return x0 < xr < x1 and y0 < yr < y1 and z0 <= zr < z1
+
+    def arm_reaches(self, arm: Arm, x: float, y: float, z: float, yaw: float) -> bool:
+        """Whether ``arm`` may reach the board-frame tool-down pose with the jaws at
+        ``yaw`` (:func:`craft_ui.planner.arm_reach.arm_reaches`)."""
+        xr, yr = self.robot_xy(x, y)
+        return arm_reaches(arm, xr, yr, z + self._t[2], yaw + self._yaw)
 
     def arm_contains(self, arm: Arm, x: float, y: float, z: float) -> bool:
         """:meth:`contains`, and on ``arm``'s side of the robot or no further past its
@@ -246,12 +254,18 @@ def initial_grasps(
 class StepWriter:
     """Appends steps for both arms, tracking each arm's pose and whether it holds the cable.
 
-    Every pose is checked on the way in: z ≥ z0 and inside the reach envelope; a failure
-    raises :class:`PlanError` naming the current route item's fixture.
+    Every pose is checked on the way in: z ≥ z0, inside the reach envelope and, with
+    ``per_arm``, reached by the arm that takes it at its yaw (:mod:`~craft_ui.planner.arm_reach`);
+    a failure raises :class:`PlanError` naming the current route item's fixture.
     """
 
-    def __init__(self, board: Board, params: PlannerParams, stops: list[Stop]) -> None:
+    def __init__(
+        self, board: Board, params: PlannerParams, stops: list[Stop], *, per_arm: bool = True
+    ) -> None:
         self.params = params
+        # The arms' table describes the YuMi as the default workspace box does; a board
+        # that sets its own box (another robot mount, a test rig) is held to that alone.
+        self.per_arm = per_arm and board.workspace == Workspace()
         self.reach = Reach(board)
         self.z_travel = travel_height(board, params)
         self.lead: Arm = lead_arm_for(self.reach, stops[1].xy)
@@ -280,6 +294,12 @@ class StepWriter:
     def in_reach(self, x: float, y: float, z: float) -> bool:
         return z >= Z0_M and self.reach.contains(x, y, z)
 
+    def reaches(self, arm: Arm, x: float, y: float, z: float, yaw: float) -> bool:
+        """:meth:`in_reach`, and ``arm`` reaches the pose with its jaws at ``yaw``."""
+        return self.in_reach(x, y, z) and (
+            not self.per_arm or self.reach.arm_reaches(arm, x, y, z, yaw)
+        )
+
     def graspable(self, xy: XY) -> bool:
         """Whether a grasp there is in reach: on the board and at the travel height."""
         return self.in_reach(xy[0], xy[1], Z0_M) and self.in_reach(xy[0], xy[1], self.z_travel)
@@ -299,8 +319,17 @@ class StepWriter:
         from_end_m: float | None = None,
     ) -> None:
         stop = self.stop
-        if not self.in_reach(x, y, z):
-            where = "below the board" if z < Z0_M else "outside the robot's reach"
+        # Each waypoint against the arm that takes it, at its yaw: the envelope box holds
+        # both arms' halves, and an arm sent across into the other's half reaches some yaws
+        # there and not others (a follower's initial grasp 0.25 m across failed its IK).
+        if not self.reaches(arm, x, y, z, yaw):
+            where = (
+                "below the board"
+                if z < Z0_M
+                else "outside the robot's reach"
+                if not self.in_reach(x, y, z)
+                else f"outside the {arm} arm's reach with the jaws at {math.degrees(yaw):.0f}°"
+            )
             raise PlanError(
                 f"{stop.where}: the {arm} gripper's {phase} waypoint "
                 f"({x:.3f}, {y:.3f}, {z:.3f}) m is {where}; move the fixture away from the "

@@ -61,7 +61,9 @@ def build_baseline_plan(
     diff = difficulty(board, route)
     stops = route_stops(board, route, diff)
     cable = as_polyline(initial_cable)
-    w = StepWriter(board, params, stops)
+    # The baseline is the paper's comparison: one shared reach box, as it was measured;
+    # a waypoint its arm cannot take fails in execution as unreachable.
+    w = StepWriter(board, params, stops, per_arm=False)
     grasp_f, grasp_l = initial_grasps(stops, cable, w.graspable)
     z_b = Z0_M + 0.5 * min(s.geometry.height_m for s in stops[1:])
     v = params.speed_m_s

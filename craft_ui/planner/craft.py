@@ -453,7 +453,7 @@ class _Craft:
                 g5 = out[-1]
                 G = along((g5.x_m, g5.y_m), unit_from(P_i1, (g5.x_m, g5.y_m)), LAST_PULL_M)
                 out.append(_Waypoint("pull", "move", G[0], G[1], g5.z_m, g5.yaw_rad))
-            if all(w.in_reach(q.x_m, q.y_m, q.z_m) for q in out):
+            if all(w.reaches(w.lead, q.x_m, q.y_m, q.z_m, q.yaw_rad) for q in out):
                 w.notes.extend(f"{w.stop.where}: {n}" for n in sweep_notes)
                 if j < SHORTEN_STEPS:
                     w.notes.append(
@@ -790,7 +790,7 @@ class _Craft:
         out = unit_from(self._departure(done, L), L)
         for frac in (1.0, 0.75, 0.5, 0.25, 0.0):  # at 0 it is L, already in reach
             L2 = along(L, out, frac * p.swap_pull_m)
-            if w.in_reach(L2[0], L2[1], pose.z_m):
+            if w.reaches(lead, L2[0], L2[1], pose.z_m, heading(out)):
                 break
         if frac < 1.0:
             w.notes.append(

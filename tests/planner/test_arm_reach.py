@@ -1,0 +1,46 @@
+"""Each waypoint is checked against the reach of the arm that takes it, at its yaw."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from craft_ui.board import Placement, Workspace
+from craft_ui.errors import PlanError
+from craft_ui.planner._steps import StepWriter, route_stops
+from craft_ui.planner.arm_reach import arm_reaches
+from craft_ui.planner.difficulty import difficulty
+from craft_ui.planner.params import PlannerParams
+from tests.boards import make_board
+
+
+def test_an_arm_across_the_mid_plane_reaches_some_yaws_and_not_others() -> None:
+    # 0.25 m into the right arm's half, the left arm's IK reaches the jaws across the
+    # robot's x axis but not along it; the right arm the same, mirrored.
+    for yaw_deg in (0.0, 30.0, 180.0):
+        assert not arm_reaches("left", 0.25, -0.253, 0.004, math.radians(yaw_deg))
+        assert not arm_reaches("right", 0.25, 0.253, 0.004, math.radians(-yaw_deg))
+    for yaw_deg in (60.0, 90.0, 120.0):
+        assert arm_reaches("left", 0.25, -0.253, 0.004, math.radians(yaw_deg))
+        assert arm_reaches("right", 0.25, 0.253, 0.004, math.radians(-yaw_deg))
+    # Each arm on its own side, and beyond the table (left to the workspace box).
+    assert arm_reaches("right", 0.25, -0.253, 0.004, 0.0)
+    assert arm_reaches("left", 0.60, -0.253, 0.004, 0.0)
+
+
+def test_a_waypoint_the_arm_does_not_reach_at_its_yaw_is_refused() -> None:
+    board = make_board(
+        [(0, "connector", (2, 2), 0.0), (1, "peg", (10, 10), None)],
+        placement=Placement((0.10, -0.24, 0.0), 0.0),
+        workspace=Workspace(),
+    )
+    route = board.route("0, +1")
+    stops = route_stops(board, route, difficulty(board, route))
+    w = StepWriter(board, PlannerParams(), stops)
+    w.working_on(stops[1], "initial")
+    # Board (0.15, −0.013) is robot (0.25, −0.253): in the box, in the right arm's half.
+    w.add("right", "G0", "move", 0.15, -0.013, 0.004, 0.0, 0.1)
+    w.add("left", "GF", "move", 0.15, -0.013, 0.004, math.radians(90.0), 0.1)
+    with pytest.raises(PlanError, match="outside the left arm's reach with the jaws at 180°"):
+        w.add("left", "GF", "move", 0.15, -0.013, 0.004, math.pi, 0.1)
