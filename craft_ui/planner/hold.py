@@ -46,11 +46,26 @@ MAX_HOLD_TURN_RAD = WRIST_RANGE_RAD - 2.0 * WRIST_MARGIN_RAD
 last joint's whole range less its margins (418°)."""
 
 
+XYZ = tuple[float, float, float]
+
+
 def hold_turn(steps: list[Step], grasp: int) -> tuple[float, float]:
     """The least and the most the jaws turn from ``steps[grasp]``'s yaw (a ``cage`` or
     ``grip`` of an open gripper) over that arm's following steps, until it releases."""
     turns = turns_from(steps, grasp)
     return (min(turns), max(turns))
+
+
+def hold_turn_places(steps: list[Step], grasp: int) -> tuple[XYZ, XYZ]:
+    """Where the arm's pose is when the hold from ``steps[grasp]`` reaches its least and
+    its most turn (the grasp's own where that is 0)."""
+    turns = turns_from(steps, grasp)
+    arm = steps[grasp].arm
+    held = [s.pose for s in steps[grasp + 1 :] if s.arm == arm][: len(turns) - 1]
+    poses = [steps[grasp].pose, *held]
+    lo = min(range(len(turns)), key=lambda k: (turns[k], k))
+    hi = max(range(len(turns)), key=lambda k: (turns[k], -k))
+    return (poses[lo].xyz, poses[hi].xyz)
 
 
 def current_grasp(steps: list[Step], arm: Arm) -> int | None:
@@ -92,9 +107,10 @@ def turns_from(steps: list[Step], grasp: int) -> list[float]:
 
 
 def with_hold_turns(steps: list[Step]) -> list[Step]:
-    """``steps`` with ``hold_turn_rad`` set on every grasp's ``cage``/``grip`` and on the
-    approach moves right before it (the arm's moves to the grasp's xy since it was last
-    busy), so the yaw is chosen knowing the turn from the first move of the approach."""
+    """``steps`` with ``hold_turn_rad`` and ``hold_turn_at_m`` set on every grasp's
+    ``cage``/``grip`` and on the approach moves right before it (the arm's moves to the
+    grasp's xy since it was last busy), so the yaw is chosen knowing the turn from the
+    first move of the approach."""
     out = list(steps)
     for arm in ARMS:
         holding = False
@@ -104,8 +120,9 @@ def with_hold_turns(steps: list[Step]) -> list[Step]:
                 continue
             if s.action in ("cage", "grip") and not holding:
                 turn = hold_turn(out, k)
+                at = hold_turn_places(out, k)
                 for j in [*approach, k]:
-                    out[j] = dataclasses.replace(out[j], hold_turn_rad=turn)
+                    out[j] = dataclasses.replace(out[j], hold_turn_rad=turn, hold_turn_at_m=at)
                 holding = True
                 approach = []
             elif s.action == "release":

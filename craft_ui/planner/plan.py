@@ -93,6 +93,9 @@ class Step:
             from this grasp until it lets go: the wrap ahead, which a backend needs when it
             chooses which of the jaws' two half-turn-symmetric yaws to grasp with, so the
             wrist can make the whole turn without reaching a joint limit. None: not a grasp.
+        hold_turn_at_m: with ``hold_turn_rad``, the poses' positions (board frame, metres)
+            at which the hold reaches its least and its most turn, so the wrist can be
+            checked where the arm will be then (the rest of the arm turns the tool too).
     """
 
     index: int
@@ -110,6 +113,7 @@ class Step:
     holds_yaw: bool = False
     from_end_m: float | None = None
     hold_turn_rad: tuple[float, float] | None = None
+    hold_turn_at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -132,6 +136,9 @@ class Step:
                 if self.hold_turn_rad is None
                 else [math.degrees(self.hold_turn_rad[0]), math.degrees(self.hold_turn_rad[1])]
             ),
+            "hold_turn_at_m": (
+                None if self.hold_turn_at_m is None else [list(p) for p in self.hold_turn_at_m]
+            ),
         }
 
     @staticmethod
@@ -152,6 +159,7 @@ class Step:
             holds_yaw=bool(d.get("holds_yaw", False)),
             from_end_m=None if d.get("from_end_m") is None else float(d["from_end_m"]),
             hold_turn_rad=_turn_range(d.get("hold_turn_deg")),
+            hold_turn_at_m=_turn_places(d.get("hold_turn_at_m")),
         )
 
 
@@ -219,3 +227,13 @@ class Plan:
     def steps_for_item(self, item: int) -> tuple[Step, ...]:
         """The steps working on one route item."""
         return tuple(s for s in self.steps if s.item == item)
+
+
+def _turn_places(
+    v: Any,
+) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+    """A step's ``hold_turn_at_m`` ([[x, y, z], [x, y, z]], or null)."""
+    if v is None:
+        return None
+    a, b = (tuple(float(x) for x in p) for p in v)
+    return ((a[0], a[1], a[2]), (b[0], b[1], b[2]))

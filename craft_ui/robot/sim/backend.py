@@ -58,7 +58,7 @@ from craft_ui.robot.sim.failures import StepFailed, Stopped
 from craft_ui.robot.sim.grasp import approach
 from craft_ui.robot.sim.motion import LINE_DEVIATION_M, ArmMotion
 from craft_ui.robot.sim.scene import SimScene, build_scene
-from craft_ui.robot.sim.yaw import held_yaw_goal
+from craft_ui.robot.sim.yaw import HoldAhead, held_yaw_goal
 from craft_ui.robot.yumi.model import tool_yaw_rad
 
 Array = npt.NDArray[np.float64]
@@ -312,7 +312,11 @@ class SimBackend(ConnectOnEnter):
         target[2] = max(target[2], sc.cage.capture_height_m)
         held = self._grip[arm] is not GripperState.OPEN
         # An open arm on its way to a grasp chooses the grasp's yaw for the hold ahead.
-        self.motion.hold_turn[arm] = None if held else step.hold_turn_rad
+        self.motion.hold_turn[arm] = (
+            None
+            if held or step.hold_turn_rad is None
+            else HoldAhead(step.hold_turn_rad, step.hold_turn_at_m)
+        )
         if step.action in ("move", "slide"):
             if not held and target[2] <= LOW_APPROACH_M:
                 # An open gripper only goes down to the board to take the cable: it comes down

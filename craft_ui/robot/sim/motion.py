@@ -26,6 +26,7 @@ from craft_ui.robot.sim.failures import StepFailed
 from craft_ui.robot.sim.scene import SimScene
 from craft_ui.robot.sim.yaw import (
     FOLLOW_PLAN_LIMIT_RAD,
+    HoldAhead,
     follow_yaw,
     hold_wrist_margin_rad,
     nearest_equivalent_yaw,
@@ -57,8 +58,8 @@ LINE_DEVIATION_M = 0.01
 
 HOLD_WRIST_MARGIN_RAD = math.radians(20.0)
 """A grasp's yaw keeps the wrist's last joint this far from its limits over the turn the
-hold ahead makes (``Step.hold_turn_rad``): the prediction from the grasp's joints alone
-leaves out how the arm's other joints turn the tool as it moves across the board."""
+hold ahead makes (``Step.hold_turn_rad``): the IK at the hold's extremes does not know the
+path between them, and a held tunnel follows the cable up to 60° off the plan's yaw."""
 
 
 class ArmMotion:
@@ -80,7 +81,7 @@ class ArmMotion:
         self.cmd_pos: dict[Arm, Array] = {}
         self.cmd_yaw: dict[Arm, float] = {}
         self.q_cmd: dict[Arm, Array] = {}
-        self.hold_turn: dict[Arm, tuple[float, float] | None] = dict.fromkeys(ARMS)
+        self.hold_turn: dict[Arm, HoldAhead | None] = dict.fromkeys(ARMS)
         """The turn the hold after the grasp an open arm is on its way to will make
         (``Step.hold_turn_rad``), set by the backend for each step; None: unknown."""
         for arm in ARMS:
@@ -101,7 +102,7 @@ class ArmMotion:
         arm: Arm,
         target: Array,
         yaws: list[float],
-        hold_turn: tuple[float, float] | None = None,
+        hold_turn: HoldAhead | None = None,
     ) -> tuple[float, Array]:
         """The first candidate tunnel yaw whose IK solution keeps every joint at least
         :data:`JOINT_MARGIN` of its range from its limits (else the one with the most margin),
@@ -130,7 +131,7 @@ class ArmMotion:
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
             score = margin / JOINT_MARGIN
             if hold_turn is not None:
-                wrist = hold_wrist_margin_rad(ik, q, hold_turn) / HOLD_WRIST_MARGIN_RAD
+                wrist = hold_wrist_margin_rad(ik, q, yaw, hold_turn) / HOLD_WRIST_MARGIN_RAD
                 score = min(score, wrist)
             if score >= 1.0:
                 return yaw, q

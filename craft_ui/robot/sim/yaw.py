@@ -10,13 +10,14 @@ notes/caging.md §2b), aimed from :data:`FOLLOW_BACK_M` back toward F0, but no f
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.robot.sim.ik import ArmIk
-from craft_ui.robot.yumi.model import tool_yaw_rad
+from craft_ui.robot.yumi.model import tool_down_rotation, tool_yaw_rad
 
 Array = npt.NDArray[np.float64]
 
@@ -90,6 +91,29 @@ def last_joint_yaw_rate(ik: ArmIk, q: Array) -> float | None:
     return None if abs(rate) < 0.5 else rate
 
 
+class HoldAhead(NamedTuple):
+    """The turn a grasp's hold will make (``Step.hold_turn_rad``) and where the arm will be
+    at its least and its most (``Step.hold_turn_at_m``, board frame; None: unknown)."""
+
+    turn_rad: tuple[float, float]
+    at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None
+
+
+def _last_joint_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> float:
+    """Where the wrist's last joint ends when the tunnel turns continuously from ``yaw0``
+    (joints ``q0``) to ``yaw1`` with the arm ending at ``q1`` (an IK solution for ``yaw1``,
+    on whichever winding): the last joint's share of the turn is what is left once the
+    other joints' share, under half a turn between two tool-down poses, is taken out."""
+    rate = last_joint_yaw_rate(ik, q0)
+    if rate is None:
+        return float(q1[-1])
+    _, R0 = ik.fk(q0)
+    _, R1 = ik.fk(q1)
+    rest0 = tool_yaw_rad(R0) - rate * float(q0[-1])
+    rest1 = tool_yaw_rad(R1) - rate * float(q1[-1])
+    return float(q0[-1]) + ((yaw1 - yaw0) - wrap_pi(rest1 - rest0)) / rate
+
+
 def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> Array | None:
     """``q1`` (an IK solution for tunnel yaw ``yaw1``) with its last joint on the winding
     that turning the tunnel continuously from ``yaw0`` (at joints ``q0``) to ``yaw1``
@@ -97,17 +121,8 @@ def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -
 
     The IK answers one of the last joint's windings (a full turn apart: its range is more
     than one), whichever is nearest its seed; an arm turned half a turn one way or the
-    other ends on different ones. The other joints turn the tool by less than half a
-    turn between two tool-down poses, so their share is the wrapped difference of what is
-    left of the yaw once the last joint's share is taken out."""
-    rate = last_joint_yaw_rate(ik, q0)
-    if rate is None:
-        return q1
-    _, R0 = ik.fk(q0)
-    _, R1 = ik.fk(q1)
-    rest0 = tool_yaw_rad(R0) - rate * float(q0[-1])
-    rest1 = tool_yaw_rad(R1) - rate * float(q1[-1])
-    q_last = float(q0[-1]) + ((yaw1 - yaw0) - wrap_pi(rest1 - rest0)) / rate
+    other ends on different ones."""
+    q_last = _last_joint_as_turned(ik, q0, yaw0, q1, yaw1)
     out = q1.copy()
     out[-1] += 2.0 * math.pi * round((q_last - float(q1[-1])) / (2.0 * math.pi))
     if not ik.lower[-1] <= out[-1] <= ik.upper[-1]:
@@ -115,22 +130,31 @@ def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -
     return out
 
 
-def hold_wrist_margin_rad(ik: ArmIk, q: Array, hold_turn_rad: tuple[float, float]) -> float:
-    """The least room (radians) the wrist's last joint keeps to its limits while a grasp
-    taken at ``q`` turns the tunnel through ``hold_turn_rad`` (least, most) from its yaw
-    there.
+def hold_wrist_margin_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> float:
+    """The least room (radians, negative past a limit) the wrist's last joint keeps to its
+    limits while a grasp taken at ``q`` with tunnel yaw ``yaw`` turns the tunnel through
+    ``hold.turn_rad`` (least, most) from there.
 
-    With the tool pointing down the last joint turns the tunnel about the TCP, in lock
-    step with its yaw (:func:`unwound_goal`), so the joint over the hold is predicted
-    from the turn: of the jaws' two half-turn-symmetric grasp yaws, one may leave room for a
-    wrap that the other winds into the limit (tier-3 boards: a right arm's wrist at its
-    limit halfway round a 270° wrap). Where the last joint does not turn the tool (no
-    prediction) the room at ``q`` itself."""
-    rate = last_joint_yaw_rate(ik, q)
+    Of the jaws' two half-turn-symmetric grasp yaws, one may leave room for a wrap that
+    the other winds into the limit (tier-3 boards: a right arm's wrist at its limit
+    halfway round a 270° wrap). At the hold's least and most turn the last joint is where
+    the IK puts the arm at ``hold.at_m`` with the yaw turned so far, on the winding the turn
+    reaches (the rest of the arm turns the tool too as it moves across the board); where
+    that is unknown or out of reach, it is predicted from the turn alone (with the tool
+    down the last joint turns the tunnel in lock step)."""
     lo_q, hi_q = float(ik.lower[-1]), float(ik.upper[-1])
+    rate = last_joint_yaw_rate(ik, q)
     ends = [float(q[-1])]
-    if rate is not None:
-        ends += [float(q[-1]) + t / rate for t in hold_turn_rad]
+    for k, turn in enumerate(hold.turn_rad):
+        end = None
+        if hold.at_m is not None:
+            res = ik.solve(np.array(hold.at_m[k]), tool_down_rotation(yaw + turn), q, max_iters=200)
+            if res.ok:
+                end = _last_joint_as_turned(ik, q, yaw, np.asarray(res.q_rad), yaw + turn)
+        if end is None and rate is not None:
+            end = float(q[-1]) + turn / rate
+        if end is not None:
+            ends.append(end)
     return min(min(e - lo_q, hi_q - e) for e in ends)
 
 

@@ -20,7 +20,7 @@ from craft_ui.robot.sim import grasp as sim_grasp
 from craft_ui.robot.sim.grasp import stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.sim.motion import HOLD_WRIST_MARGIN_RAD
-from craft_ui.robot.sim.yaw import hold_wrist_margin_rad, last_joint_yaw_rate, within_of
+from craft_ui.robot.sim.yaw import HoldAhead, hold_wrist_margin_rad, within_of
 from craft_ui.robot.yumi.model import HOME_RAD, JOINT_LOWER_RAD, JOINT_UPPER_RAD, tool_down_rotation
 
 
@@ -645,19 +645,22 @@ def test_a_grasp_takes_the_yaw_whose_wrist_can_make_the_hold_s_turn() -> None:
     # apart), the nearest may leave the wrist's last joint too little room for the turn the
     # hold will make (a peg wrapped 200° the wrong way round for it); knowing the turn, the
     # grasp takes one that keeps it off its limits over the whole hold.
-    def grasp_q(turn: tuple[float, float] | None) -> tuple[np.ndarray, ArmIk]:
+    def grasp_q(turn: tuple[float, float] | None) -> tuple[np.ndarray, float, ArmIk]:
         b = SimBackend(_board(), seed=2)
         with b:
             _, _, grasp = _grasp_across_the_cable(b)
             assert b.execute(dataclasses.replace(grasp, hold_turn_rad=turn)).ok
-            return np.array(b.state().arms["right"].joints_rad), b.scene.ik["right"]
+            arm = b.state().arms["right"]
+            return np.array(arm.joints_rad), arm.tcp.yaw_rad, b.scene.ik["right"]
 
-    q_blind, ik = grasp_q(None)
-    rate = last_joint_yaw_rate(ik, q_blind)
-    assert rate is not None
+    q_blind, yaw_blind, ik = grasp_q(None)
+
+    def margin(q: np.ndarray, yaw: float, turn: tuple[float, float]) -> float:
+        return hold_wrist_margin_rad(ik, q, yaw, HoldAhead(turn, None))
+
     # The turn's direction the blind grasp's wrist has the least room for.
-    worst = min((-1.0, 1.0), key=lambda s: hold_wrist_margin_rad(ik, q_blind, (0.0, s * 3.5)))
-    turn = tuple(sorted((0.0, worst * math.radians(200.0))))
-    assert hold_wrist_margin_rad(ik, q_blind, turn) < HOLD_WRIST_MARGIN_RAD  # type: ignore[arg-type]
-    q_seen, _ = grasp_q(turn)  # type: ignore[arg-type]
-    assert hold_wrist_margin_rad(ik, q_seen, turn) >= HOLD_WRIST_MARGIN_RAD  # type: ignore[arg-type]
+    worst = min((-1.0, 1.0), key=lambda s: margin(q_blind, yaw_blind, (0.0, s * 3.5)))
+    lo, hi = sorted((0.0, worst * math.radians(200.0)))
+    assert margin(q_blind, yaw_blind, (lo, hi)) < HOLD_WRIST_MARGIN_RAD
+    q_seen, yaw_seen, _ = grasp_q((lo, hi))
+    assert margin(q_seen, yaw_seen, (lo, hi)) >= HOLD_WRIST_MARGIN_RAD
