@@ -1,10 +1,10 @@
 """One benchmark trial: a :class:`TrialSpec` in, a :class:`TrialResult` out.
 
 :func:`run_trial` is the one place the bench runs the robot: it draws the trial's
-perturbation, applies it to the board and runs the route in simulation. Everything else in
-the bench (sweeps, executors, results files, reports) sees only specs and results, so a test
-can inject a cheap trial function at this seam, and running trials through another runner
-is a change here alone.
+perturbation, applies it to the board and runs the route in simulation through the one
+runner (:mod:`craft_ui.robot.runner`, as ``craft-ui sim`` does). Everything else in the
+bench (sweeps, executors, results files, reports) sees only specs and results, so a test
+can inject a cheap trial function at this seam.
 """
 
 from __future__ import annotations
@@ -192,13 +192,15 @@ def code_version() -> tuple[str, str | None]:
 
 
 def run_trial(spec: TrialSpec) -> TrialResult:
-    """Run one trial in simulation (perfect perception: the settled cable is the trace).
+    """Run one trial in simulation through the one runner, as ``craft-ui sim`` runs a board
+    (:func:`craft_ui.robot.sim.harness.simulate`; perfect perception: the simulator's cable
+    is the trace), its failure category the run's own.
 
-    A board, route or plan the trial cannot run is a failed trial (category ``other``), not
-    an error: a sweep of hundreds of trials goes on past one that cannot start.
+    A board, route or plan the trial cannot run is a failed trial (classified as a planning
+    failure), not an error: a sweep of hundreds of trials goes on past one that cannot start.
     """
     from craft_ui.robot.sim.config import SimConfig
-    from craft_ui.robot.sim.harness import simulate_route
+    from craft_ui.robot.sim.harness import simulate
 
     version, commit = code_version()
     wall0 = time.perf_counter()
@@ -211,13 +213,14 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             nominal, spec.route, seed=spec.seed, trial=spec.trial, perturb=spec.perturb
         )
         board = perturbed_board(nominal, p)
-        run = simulate_route(
+        config = SimConfig(gripper_friction_scale=p.gripper_friction_scale)
+        run = simulate(
             board,
             spec.route,
             planner=spec.planner,
             seed=p.lay_seed,
             gripper=spec.gripper,
-            config=SimConfig(gripper_friction_scale=p.gripper_friction_scale),
+            config=config,
         )
     except CraftError as err:
         reason = " ".join(str(err).split())
@@ -233,21 +236,23 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             version=version,
             commit=commit,
         )
+    # The simulator checks every item it reaches, so the ratio is known (None: nothing looked).
+    ratio = run.completion_ratio or 0.0
     reason, category = run.failure, run.failure_category
-    if reason is None and run.completion_ratio < 1.0:
+    if reason is None and ratio < 1.0:
         reason, category = "the route ended with items not routed", FailureCategory.NOT_ROUTED
     return TrialResult(
         spec,
         p,
-        run.completion_ratio,
-        run.routed,
+        ratio,
+        tuple(r is True for r in run.routed),
         category,
         reason,
         run.execution_time_s,
         time.perf_counter() - wall0,
         execution_wall_time_s=run.wall_time_s,
         cpu_time_s=run.cpu_time_s,
-        physics_steps=run.physics_steps,
+        physics_steps=round(run.execution_time_s / config.timestep_s),
         version=version,
         commit=commit,
     )

@@ -1,10 +1,11 @@
 """``craft-ui run``: plan a route and execute it through the supervisor on the sim or the real robot.
 
-The same path as the GUI's execution panel (:mod:`craft_ui.robot.runner`): connect, look at
-the cable where the backend can (the simulator's cable; the real robot's overhead camera),
-plan, move to the ready pose, preflight, run, and print the result (``--json``: the object
-``craft-ui sim --json`` prints plus ``steps_done`` and ``steps_total``). Bad input and
-controller faults exit 2 with one line; Ctrl+C stops the robot and exits 130.
+The one runner (:func:`craft_ui.robot.runner.run_route`): connect, look at the cable where
+the backend can (the simulator's looks, the same as ``craft-ui sim``'s with the same
+``--seed`` and ``--look``; the real robot's overhead camera), plan, move to the ready pose,
+preflight, run, and print the result (``--json``: the object ``craft-ui sim --json`` prints
+plus ``steps_done`` and ``steps_total``). Bad input and controller faults exit 2 with one
+line; Ctrl+C stops the robot and exits 130.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.backend import Backend, BackendError
-from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, sim_perception
+from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, run_route
 
 log = logging.getLogger("craft_ui.run")
 
@@ -61,6 +62,13 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "images (read with their truth files or the board's calibration); default: none",
     )
     p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
+    p.add_argument(
+        "--look",
+        choices=("image", "truth"),
+        default=None,
+        help="sim backend: how the simulator looks at the cable, as `craft-ui sim --look` "
+        "(default truth); the real robot looks through --camera",
+    )
     p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
     p.add_argument(
         "--speed-scale",
@@ -125,53 +133,11 @@ def _egm_ports(text: str) -> dict[str, int]:
 
 
 def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
-    from craft_ui.robot.sim import SimBackend
+    from craft_ui.robot.sim.harness import sim_run_setup
 
     if args.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    backend = SimBackend(board, seed=args.seed)
-    return backend, sim_perception(backend)
-
-
-def execute_route(
-    board: Board,
-    route_text: str | None,
-    backend: Backend,
-    perception: Perception,
-    *,
-    planner: str = "craft",
-    params: PlannerParams | None = None,
-    initial_cable: Any = None,
-    timeout_s: float = 3600.0,
-    max_steps: int | None = None,
-    speed_scale: float = 1.0,
-    on_runner: Callable[[Runner], None] | None = None,
-) -> RunResult:
-    """Plan the route and run it (or its first ``max_steps`` steps) on a connected backend
-    (see the module docstring)."""
-    import dataclasses
-
-    from craft_ui.planner import build_plan_for_board
-
-    route = board.route(route_text)
-    plan = build_plan_for_board(
-        board, route, params=params or PlannerParams(), planner=planner, initial_cable=initial_cable
-    )
-    if max_steps is not None:
-        plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
-    if speed_scale != 1.0:
-        slower = tuple(
-            dataclasses.replace(s, speed_m_s=s.speed_m_s * speed_scale) for s in plan.steps
-        )
-        plan = dataclasses.replace(plan, steps=slower)
-    runner = Runner(board, backend, perception=perception)
-    if on_runner is not None:
-        on_runner(runner)
-    runner.subscribe(_log_event)
-    try:
-        return runner.run(plan, timeout_s=timeout_s)
-    finally:
-        runner.close()
+    return sim_run_setup(board, args.route, seed=args.seed, look=args.look or "truth")
 
 
 def _log_event(e: Any) -> None:
@@ -194,6 +160,8 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         raise RunCliError(f"--speed-scale must be in (0, 1], got {args.speed_scale}")
     if args.steps is not None and args.steps < 1:
         raise RunCliError(f"--steps must be ≥ 1, got {args.steps}")
+    if args.backend == "real" and args.look is not None:
+        raise RunCliError("--look is for the sim backend; the real robot looks through --camera")
     make = _real_backend if args.backend == "real" else _sim_backend
     backend, perception = make(board, args)
     runners: list[Runner] = []
@@ -202,20 +170,23 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
             backend.connect()
         except BackendError as err:
             raise RunCliError(f"{args.backend} backend not connected: {err}") from None
-        initial = _initial_cable(backend, perception)
+
+        def on_runner(runner: Runner) -> None:
+            runners.append(runner)
+            runner.subscribe(_log_event)
+
         try:
-            result = execute_route(
+            result = run_route(
                 board,
                 args.route,
                 backend,
                 perception,
                 planner=args.planner,
                 params=params,
-                initial_cable=initial,
                 timeout_s=args.timeout_s,
                 max_steps=args.steps,
                 speed_scale=args.speed_scale,
-                on_runner=runners.append,
+                on_runner=on_runner,
             )
         except KeyboardInterrupt:
             for r in runners:
@@ -233,17 +204,6 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         sys.stderr.write(f"craft-ui run: error: {' '.join(result.fault.split())}\n")
         return EXIT_FAULT
     return 0
-
-
-def _initial_cable(backend: Backend, perception: Perception) -> Any:
-    """The cable to plan on: as the backend sees it, else the board's annotated one."""
-    if perception.cable is None:
-        return None
-    try:
-        return perception.cable()[:, :2]
-    except CraftError as err:
-        log.warning("planning on the board's cable: nothing to look at it with (%s)", err)
-        return None
 
 
 def _print_text(board: Board, args: argparse.Namespace, r: RunResult) -> None:

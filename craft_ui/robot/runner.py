@@ -1,14 +1,20 @@
 """The one runner: a plan executed through the supervisor on a backend, with its perception.
 
-What the GUI's execution panel and ``craft-ui run`` share: the supervisor with the grasp
-refiner (the follower's bimanual grasp from a fresh overhead image) and the free-end
-replanner (a final connector planned again from the cable as it lies), the move to the
-ready pose and the preflight before the first motion, and the result of the run as one
-frozen :class:`RunResult`.
+Every execution goes through it: ``craft-ui sim``, the bench's trials, ``craft-ui run
+--backend sim|real`` (:func:`run_route`: look, plan, run) and the GUI's execution panel share
+the supervisor with the grasp refiner (the follower's bimanual grasp from a fresh overhead
+image) and the free-end replanner (a final connector planned again from the cable as it
+lies), the move to the ready pose and the preflight before the first motion, and the result
+of the run as one frozen :class:`RunResult`, the ``craft-ui sim`` / ``craft-ui run`` JSON.
 
 Perception is passed in as :class:`Perception` hooks, so the runner does not care whether
 the image comes from the simulator's render or the real robot's overhead camera
-(:func:`sim_perception`, :func:`camera_perception`).
+(:func:`sim_perception`, :func:`camera_perception`, and the simulator's looks of
+:mod:`craft_ui.robot.sim.harness`). A look that finds nothing to use fails the run for its
+own reason (perception lost; :class:`~craft_ui.robot.supervisor.AbortRun`), except a
+follower's grasp at a point the robot itself hid from the camera, which keeps the planned
+grasp. Why a run failed is recorded where it happened (:class:`FailureFacts`: a look, a
+step, a routed check, planning) and classified by :mod:`craft_ui.robot.failure`.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import threading
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -24,10 +31,12 @@ import numpy.typing as npt
 
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
+from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Arm, Plan, Pose, Step
 from craft_ui.robot.backend import Backend, BackendError, Preflights
 from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.supervisor import (
+    AbortRun,
     EventKind,
     GraspRefiner,
     Replanner,
@@ -66,10 +75,40 @@ class Perception:
             stay as planned.
         cable: the cable as it lies now, for planning a final connector again; None: the
             plan runs as previewed.
+        initial: the look before the initial grasps, the cable the route is planned on;
+            None: ``cable``'s (and without either, the board's annotated cable).
+        free_end_after_release: where the free end's look is wanted right before the leader
+            lets go of the cable at the last fixture, take it right after instead: that arm
+            then lies over the cable it has just routed, and the release is the same step in
+            every plan of the free end (a camera's look; the simulator's cable is seen
+            through the arm).
     """
 
     capture: ImageCapture | None = None
     cable: CableLook | None = None
+    initial: CableLook | None = None
+    free_end_after_release: bool = False
+
+
+@runtime_checkable
+class HidesPoints(Protocol):
+    """A capture that knows where the robot hid the board in its last image
+    (:class:`~craft_ui.robot.looks.MaskedCapture`)."""
+
+    def hides(self, xy_m: npt.ArrayLike) -> bool: ...
+
+
+class CheckDetail(Protocol):
+    @property
+    def detail(self) -> str: ...
+
+
+@runtime_checkable
+class ExplainsChecks(Protocol):
+    """A backend that says why its last routed check failed (the simulator)."""
+
+    @property
+    def last_check(self) -> CheckDetail | None: ...
 
 
 @runtime_checkable
@@ -99,14 +138,18 @@ class ReportsFault(Protocol):
 
 @dataclasses.dataclass(frozen=True)
 class RunResult:
-    """The outcome of one run (the ``craft-ui run --json`` object).
+    """The outcome of one run (the ``craft-ui sim --json`` and ``craft-ui run --json``
+    object, :meth:`to_json`).
 
     Attributes:
         routed: per route item after F0: its routed check; None where the item was reached
-            but nothing could look; False for items the run did not reach.
+            but nothing could look; False for items the run did not reach (the paper's
+            protocol: none after the first failure).
         completion_ratio: routed items up to the first failure, over the items after F0;
             None when an item before the first failure was reached but nothing could look.
-        execution_time_s: robot time spent in the plan's steps (simulated time in sim).
+        execution_time_s: robot time from the first step to the end (simulated time in
+            sim), the looks' waits included; the steps' own time where the backend's clock
+            cannot be read.
         wall_time_s: wall-clock time from the first step to the end.
         failure: why the run ended early (failed, stopped), or None.
         failure_category: the kind of that failure (:mod:`craft_ui.robot.failure`), or None.
@@ -115,6 +158,8 @@ class RunResult:
         state: the supervisor's final state.
         fault: the controller's fault, when the backend reports one (a real robot).
         ready_s: robot time of the move to the ready pose before the plan (0 if none).
+        cpu_time_s: CPU time of this process from the first step to the end (on a shared
+            machine the wall time also counts waiting for a core).
     """
 
     routed: tuple[bool | None, ...]
@@ -128,18 +173,23 @@ class RunResult:
     state: SupervisorState
     fault: str | None = None
     ready_s: float = 0.0
+    cpu_time_s: float = 0.0
 
-    def to_json(self) -> dict[str, Any]:
-        return {
+    def to_json(self, *, steps: bool = True) -> dict[str, Any]:
+        """The JSON object (docs/contracts.md): ``craft-ui run --json``'s, or without
+        ``steps_done`` and ``steps_total`` (``steps=False``) ``craft-ui sim --json``'s."""
+        out: dict[str, Any] = {
             "routed": list(self.routed),
             "completion_ratio": self.completion_ratio,
             "execution_time_s": self.execution_time_s,
             "wall_time_s": self.wall_time_s,
             "failure": self.failure,
             "failure_category": self.failure_category,
-            "steps_done": self.steps_done,
-            "steps_total": self.steps_total,
         }
+        if steps:
+            out["steps_done"] = self.steps_done
+            out["steps_total"] = self.steps_total
+        return out
 
 
 def run_failure_category(
@@ -233,16 +283,19 @@ class Runner:
         self.board = board
         self.backend = backend
         p = perception or Perception()
+        self.perception = p
         self.supervisor = Supervisor(
             backend,
             board,
             limits=limits,
-            refine_grasp=None if p.capture is None else overhead_grasp_refiner(board, p.capture),
-            replan=None if p.cable is None else free_end_replanner(board, p.cable),
+            refine_grasp=None if p.capture is None else self._follower_look(p.capture),
+            replan=None if p.cable is None else self._free_end_look(p.cable),
         )
         self._completed: set[int] = set()
         self._lock = threading.Lock()
+        self._facts: FailureFacts | None = None
         self._ready_s = 0.0
+        self._clock0: tuple[float | None, float] | None = None  # (robot, CPU) at the first step
         self._stopped = threading.Event()
         self.supervisor.subscribe(self._on_event)
 
@@ -261,6 +314,9 @@ class Runner:
             BackendError: the backend is not connected or was stopped.
         """
         self.supervisor.load_plan(plan)
+        with self._lock:
+            self._completed.clear()
+            self._facts = None
         backend = self.backend
         if isinstance(backend, MovesToReady):
             try:
@@ -289,6 +345,7 @@ class Runner:
         self.prepare(plan)
         if self._stopped.is_set():
             raise RunError("STOP pressed before the first step")
+        self._clock0 = (self._robot_clock(), time.process_time())
         self.supervisor.run()
         if self.supervisor.wait(_TERMINAL, timeout_s=timeout_s) not in _TERMINAL:
             self.stop(f"the run took longer than {timeout_s:g} s")
@@ -304,47 +361,145 @@ class Runner:
         snap = self.supervisor.snapshot()
         with self._lock:
             completed = set(self._completed)
+            facts = self._facts
         routed = tuple(r if (k + 1) in completed else False for k, r in enumerate(snap.item_routed))
-        ratio: float | None = 0.0
-        ok = 0
-        for r in routed:
-            if r is None:
-                ratio = None
-                break
-            if not r:
-                break
-            ok += 1
-        if ratio is not None:
-            ratio = ok / len(routed) if routed else 0.0
         failed = snap.state in (SupervisorState.FAILED, SupervisorState.STOPPED)
-        fault = self.backend.fault if isinstance(self.backend, ReportsFault) else None
-        failure = (snap.reason or snap.state.value) if failed else None
+        if not failed:
+            failure, category = None, None
+        elif snap.state is SupervisorState.STOPPED or facts is None:
+            # STOP, a timeout, or a step the supervisor refused to send: its own reason.
+            failure = snap.reason or snap.state.value
+            category = run_failure_category(snap.item_routed, failure, snap.state)
+        else:
+            failure, category = facts.reason, classify_failure(facts)
+        execution_s, cpu_s = snap.robot_time_s, 0.0
+        if self._clock0 is not None:
+            robot0, cpu0 = self._clock0
+            robot1 = self._robot_clock()
+            if robot0 is not None and robot1 is not None:
+                execution_s = robot1 - robot0
+            cpu_s = time.process_time() - cpu0
         return RunResult(
             routed=routed,
-            completion_ratio=ratio,
-            execution_time_s=snap.robot_time_s,
+            completion_ratio=completion_ratio(routed),
+            execution_time_s=execution_s,
             wall_time_s=snap.elapsed_s,
             failure=failure,
-            failure_category=run_failure_category(snap.item_routed, failure, snap.state),
+            failure_category=category,
             steps_done=snap.next_step,
             steps_total=snap.n_steps,
             state=snap.state,
-            fault=fault,
+            fault=self.backend.fault if isinstance(self.backend, ReportsFault) else None,
             ready_s=self._ready_s,
+            cpu_time_s=cpu_s,
         )
 
     def close(self) -> None:
         """Stop the supervisor's worker (not the backend)."""
         self.supervisor.close()
 
+    # -- internals --------------------------------------------------------------------------
+
+    def _robot_clock(self) -> float | None:
+        """The backend's robot time (simulated time in sim), or None where it cannot say."""
+        try:
+            return self.backend.state().time_s
+        except (BackendError, CraftError):
+            return None
+
+    def _abort(self, stage: FailureStage, reason: str) -> AbortRun:
+        """The error a hook raises to fail the run, its facts recorded for the result."""
+        with self._lock:
+            self._facts = FailureFacts(stage, reason)
+        return AbortRun(reason)
+
+    def _follower_look(self, capture: ImageCapture) -> GraspRefiner:
+        """The paper's IV-B.2 (c), :func:`overhead_grasp_refiner`; a look that finds no
+        cable near P̃_l fails the run, unless the robot hid P̃_l (the leader's own forearm
+        over the cable it has just pulled): nothing then says the cable is elsewhere, and
+        the planned grasp stands."""
+        from craft_ui.annotate import GraspError
+
+        refine = overhead_grasp_refiner(self.board, capture)
+
+        def look(steps: Sequence[Step]) -> Sequence[Step]:
+            item = steps[0].item
+            try:
+                return refine(steps)
+            except GraspError as err:
+                q = steps[0].pose
+                if isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m)):
+                    log.debug("item %d: P̃_l hidden by the robot, planned grasp kept (%s)", item, err)  # fmt: skip
+                    raise
+                reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"
+                raise self._abort(FailureStage.LOOK, reason) from None
+            except CraftError as err:
+                raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
+
+        return look
+
+    def _free_end_look(self, cable: CableLook) -> Replanner:
+        """:func:`free_end_replanner`, taken after the release where the perception asks
+        (:attr:`Perception.free_end_after_release`); a look or a plan that fails fails the
+        run."""
+        from craft_ui.annotate import PerceptionError
+        from craft_ui.planner import free_end_step
+
+        replan = free_end_replanner(self.board, cable)
+        after_release = self.perception.free_end_after_release
+
+        def look(plan: Plan, index: int) -> Plan | None:
+            at = index
+            if after_release:
+                k = free_end_step(plan)
+                if k is not None and plan.steps[k].action == "release":
+                    if index == k:
+                        return None
+                    if index == k + 1:
+                        at = k  # the release has run; the look it was wanted before
+            try:
+                return replan(plan, at)
+            except CraftError as err:
+                n_items = len(self.supervisor.snapshot().item_routed)
+                stage = FailureStage.LOOK if isinstance(err, PerceptionError) else FailureStage.PLAN
+                reason = f"item {n_items}: planning the free end from the cable as it lies: {err}"
+                raise self._abort(stage, reason) from None
+
+        return look
+
     def _on_event(self, e: SupervisorEvent) -> None:
-        if e.kind is EventKind.STEP_DONE and e.result is not None and e.result.ok:
-            steps = self.supervisor.steps
-            if e.step_index is not None and e.step_index < len(steps):
-                step = steps[e.step_index]
-                if step.completes_item:
-                    with self._lock:
-                        self._completed.add(step.item)
+        if e.kind is EventKind.STEP_DONE and e.result is not None:
+            if e.result.ok:
+                steps = self.supervisor.steps
+                if e.step_index is not None and e.step_index < len(steps):
+                    step = steps[e.step_index]
+                    if step.completes_item:
+                        with self._lock:
+                            self._completed.add(step.item)
+            elif e.to_state is not SupervisorState.STOPPED:
+                reason = e.result.failure or "the step failed"
+                with self._lock:
+                    self._facts = FailureFacts(FailureStage.STEP, reason, e.result.stopped)
+        elif e.kind is EventKind.ITEM_CHECKED and e.routed is False and e.step_index is not None:
+            step = self.supervisor.steps[e.step_index]
+            check = self.backend.last_check if isinstance(self.backend, ExplainsChecks) else None
+            why = check.detail if check is not None else "not routed"
+            reason = f"item {step.item} (fixture {step.fixture}) not routed: {why}"
+            with self._lock:
+                self._facts = FailureFacts(FailureStage.CHECK, reason)
+
+
+def completion_ratio(routed: Sequence[bool | None]) -> float | None:
+    """Routed items up to the first that is not, over the items after F0 (the paper's
+    protocol); None where an item before it was reached but nothing could look."""
+    ok = 0
+    for r in routed:
+        if r is None:
+            return None
+        if not r:
+            break
+        ok += 1
+    return ok / len(routed) if routed else 0.0
 
 
 def run_plan(
@@ -369,9 +524,74 @@ def run_plan(
         runner.close()
 
 
+def run_route(
+    board: Board,
+    route_text: str | None,
+    backend: Backend,
+    perception: Perception,
+    *,
+    planner: str = "craft",
+    params: PlannerParams | None = None,
+    timeout_s: float = 3600.0,
+    max_steps: int | None = None,
+    speed_scale: float = 1.0,
+    on_runner: Callable[[Runner], None] | None = None,
+) -> RunResult:
+    """Look at the cable (:attr:`Perception.initial`), plan the route from it, and run the
+    plan (or its first ``max_steps`` steps, every speed scaled by ``speed_scale``) on a
+    connected ``backend`` through a :class:`Runner`. A failed look is a failed run
+    (perception lost, nothing sent).
+
+    Raises:
+        CraftError: a bad route, or a plan that cannot be made (what to fix is in the message).
+        RunError: the move to ready or the preflight refuses (nothing was sent).
+        BackendError: the backend is not connected.
+    """
+    from craft_ui.planner import build_plan_for_board
+
+    route = board.route(route_text)
+    look = perception.initial or perception.cable
+    cable = None
+    if look is not None:
+        try:
+            cable = np.asarray(look(), dtype=np.float64)[:, :2]
+        except CraftError as err:  # a look's error: perception lost before anything moved
+            facts = FailureFacts(FailureStage.LOOK, f"item 1: {err}")
+            return RunResult(
+                routed=(False,) * (len(route) - 1),
+                completion_ratio=0.0,
+                execution_time_s=0.0,
+                wall_time_s=0.0,
+                failure=facts.reason,
+                failure_category=classify_failure(facts),
+                steps_done=0,
+                steps_total=0,
+                state=SupervisorState.FAILED,
+            )
+    plan = build_plan_for_board(
+        board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable
+    )
+    if max_steps is not None:
+        plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
+    if speed_scale != 1.0:
+        slower = tuple(
+            dataclasses.replace(s, speed_m_s=s.speed_m_s * speed_scale) for s in plan.steps
+        )
+        plan = dataclasses.replace(plan, steps=slower)
+    runner = Runner(board, backend, perception=perception)
+    if on_runner is not None:
+        on_runner(runner)
+    try:
+        return runner.run(plan, timeout_s=timeout_s)
+    finally:
+        runner.close()
+
+
 __all__ = [
     "BackendError",
     "CableLook",
+    "ExplainsChecks",
+    "HidesPoints",
     "ImageCapture",
     "MovesToReady",
     "Perception",
@@ -380,8 +600,10 @@ __all__ = [
     "RunResult",
     "Runner",
     "camera_perception",
+    "completion_ratio",
     "free_end_replanner",
     "overhead_grasp_refiner",
     "run_plan",
+    "run_route",
     "sim_perception",
 ]

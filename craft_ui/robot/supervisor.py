@@ -22,6 +22,10 @@ or a step starts, so a bad step stops a run before its first motion.
 
 Routed checks (``StepResult.routed``) give each route item a status; the run fails at the
 first item not routed, as in the paper's protocol (completion ratio counts up to it).
+
+A perception hook (:data:`GraspRefiner`, :data:`Replanner`) that raises keeps the plan and
+the run goes on, except with :class:`AbortRun`: the hook saw that the run cannot go on (a
+look with nothing to use), and the run fails with its reason before the step is sent.
 """
 
 from __future__ import annotations
@@ -45,6 +49,12 @@ log = logging.getLogger(__name__)
 
 class SupervisorError(CraftError):
     """An intent that the supervisor's current state does not allow (the message says which)."""
+
+
+class AbortRun(CraftError):
+    """Raised by a perception hook (:data:`GraspRefiner`, :data:`Replanner`): the run cannot
+    go on, and fails with this message before the step is sent (any other error keeps the
+    plan)."""
 
 
 class SupervisorState(enum.StrEnum):
@@ -145,7 +155,8 @@ Called on the worker thread once per bimanual item, right before the follower's 
 (after the leader has laid the cable), with the steps of that first follower phase: the
 grasp's approach, descent and close, all at the predicted grasp. Returns them with their
 poses moved to the grasp found in the image (same length, indices, arms and actions).
-Raising keeps the planned grasp (the supervisor reports it and the run goes on).
+Raising keeps the planned grasp (the supervisor reports it and the run goes on), except
+:class:`AbortRun`, which fails the run.
 """
 
 
@@ -174,7 +185,8 @@ Replanner = Callable[[Plan, int], "Plan | None"]
 Called on the worker thread right before each step is sent, with the loaded plan (or the
 plan it last returned) and the step's index. Returns None to go on as planned, or a plan
 whose steps from that index on replace the remaining ones (the steps before it are the ones
-that ran). Raising keeps the plan (the supervisor reports it and the run goes on).
+that ran). Raising keeps the plan (the supervisor reports it and the run goes on), except
+:class:`AbortRun`, which fails the run.
 """
 
 
@@ -530,6 +542,9 @@ class Supervisor:
                 return
         try:
             seen = self.replan(plan, index)
+        except AbortRun as err:
+            self._abort(str(err), index)
+            return
         except Exception as err:
             # Perception failing (or a bug in it) must not stop the run: keep the plan.
             if not isinstance(err, CraftError):
@@ -576,6 +591,9 @@ class Supervisor:
                 raise SupervisorError(
                     "the grasp refiner changed the steps' indices, arms or actions"
                 )
+        except AbortRun as err:
+            self._abort(str(err), index)
+            return
         except Exception as err:
             # Perception failing (or a bug in it) must not stop the run: keep the plan's grasp.
             if not isinstance(err, CraftError):
@@ -602,6 +620,12 @@ class Supervisor:
                 f"follower grasp for item {step.item} refined from the image (moved {1000 * moved:.1f} mm)",
                 index,
             )
+
+    def _abort(self, reason: str, index: int) -> None:
+        """A hook's :class:`AbortRun`: fail the run unless it was stopped meanwhile."""
+        with self._cond:
+            if self._state in ACTIVE_STATES:
+                self._fail(reason, index)
 
     def _send(self, index: int) -> None:
         with self._cond:

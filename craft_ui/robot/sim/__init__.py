@@ -18,8 +18,7 @@ from craft_ui.robot.sim.cli import SimOptions as SimOptions
 from craft_ui.robot.sim.cli import run_sim as run_sim
 from craft_ui.robot.sim.config import SimConfig as SimConfig
 from craft_ui.robot.sim.config import SimError as SimError
-from craft_ui.robot.sim.harness import SimRun as SimRun
-from craft_ui.robot.sim.harness import simulate_route as simulate_route
+from craft_ui.robot.sim.harness import simulate as simulate
 from craft_ui.robot.sim.render import render_overhead as render_overhead
 from craft_ui.robot.sim.scene import SimScene as SimScene
 from craft_ui.robot.sim.scene import build_scene as build_scene

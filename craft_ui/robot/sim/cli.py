@@ -1,5 +1,6 @@
-"""``craft-ui sim``: plan a route on the simulated board and execute it, the paper's protocol
-(:func:`craft_ui.robot.sim.harness.simulate_route`). Prints the DESIGN.md JSON with ``--json``.
+"""``craft-ui sim``: plan a route on the simulated board and execute it through the one
+runner, the paper's protocol (:func:`craft_ui.robot.sim.harness.simulate`). Prints the
+DESIGN.md JSON with ``--json`` (:meth:`~craft_ui.robot.runner.RunResult.to_json`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from craft_ui.board import load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.sim.backend import SimBackend
-from craft_ui.robot.sim.harness import LookMode, VideoWriter, simulate_route
+from craft_ui.robot.sim.harness import LookMode, VideoWriter, simulate
 from craft_ui.robot.sim.render import render_overhead
 
 log = logging.getLogger("craft_ui.sim")
@@ -58,8 +59,16 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
     overrides = parse_param_overrides(list(options.params))
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     video = VideoWriter(Path(options.video)) if options.video else None
-    backends: list[SimBackend] = []
-    run = simulate_route(
+
+    def after(backend: SimBackend) -> None:
+        if options.overhead:
+            rgb, _ = render_overhead(backend, 1280, 960)
+            try:
+                iio.imwrite(options.overhead, rgb)
+            except OSError as err:
+                raise CraftError(f"cannot write {options.overhead!r}: {err}") from None
+
+    run = simulate(
         board,
         options.route,
         planner=options.planner,
@@ -67,35 +76,26 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         seed=options.seed,
         gripper=options.gripper,
         frame_sink=video,
-        backend_out=backends,
+        after=after,
         look=options.look,
     )
-    try:
-        if video is not None:
-            out = video.write()
-            log.info("video: %s (%d frames)", out, len(video.frames))
-        if options.overhead:
-            rgb, _ = render_overhead(backends[0], 1280, 960)
-            try:
-                iio.imwrite(options.overhead, rgb)
-            except OSError as err:
-                raise CraftError(f"cannot write {options.overhead!r}: {err}") from None
-    finally:
-        for b in backends:
-            b.close()
+    if video is not None:
+        out = video.write()
+        log.info("video: %s (%d frames)", out, len(video.frames))
     if options.json:
-        print_json(run.to_json())
+        print_json(run.to_json(steps=False))
         return 0
-    marks = " ".join("✓" if ok else "✗" for ok in run.routed)
+    marks = " ".join("?" if ok is None else ("✓" if ok else "✗") for ok in run.routed)
     print(
         f"board {board.name}   planner {options.planner}   gripper {options.gripper}   "
         f"seed {options.seed}   look {options.look}"
     )
     print(f"routed: {marks}")
+    ratio = "?" if run.completion_ratio is None else f"{run.completion_ratio:.2f}"
     print(
-        f"completion ratio {run.completion_ratio:.2f}   execution {run.execution_time_s:.1f} s (sim)   "
+        f"completion ratio {ratio}   execution {run.execution_time_s:.1f} s (sim)   "
         f"wall {run.wall_time_s:.1f} s (CPU {run.cpu_time_s:.1f} s)   "
-        f"real-time factor {run.sim_time_s / max(run.wall_time_s, 1e-9):.2f}"
+        f"real-time factor {run.execution_time_s / max(run.wall_time_s, 1e-9):.2f}"
     )
     if run.failure:
         print(f"failure ({run.failure_category}): {run.failure}")
