@@ -94,6 +94,7 @@ def test_run_real_against_an_emergency_stop_exits_2_naming_it(
         (["--backend", "real", "--egm-ports", "6511"], "--egm-ports"),
         (["--backend", "real", "--steps", "0"], "--steps must be"),
         (["--backend", "sim", "--camera", "0"], "--camera is for the real backend"),
+        (["--backend", "real", "--look", "image"], "--look is for the sim backend"),
         (["--backend", "real", "--route", "0, +9"], ""),
         (["--backend", "moon"], "invalid choice"),
     ],
@@ -120,6 +121,24 @@ def test_run_sim_goes_through_the_supervisor_and_reports_the_first_steps() -> No
     assert out["failure"] is None and out["execution_time_s"] > 0
     assert out["routed"] and all(isinstance(r, bool) for r in out["routed"])
     assert "plan_loaded" in p.stderr  # the supervisor's events are logged
+
+
+@pytest.mark.slow  # two short simulated runs of one item
+def test_sim_and_run_on_the_sim_backend_give_the_same_run(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # One runner: the same board, route and seed give the same routed items, failure and
+    # simulated time (bit for bit: the same steps on the same physics), whichever command.
+    args = ["tier1_clip", "--route", "0, +1", "--seed", "3", "--json"]
+    assert main(["sim", *args]) == 0
+    sim = json.loads(capsys.readouterr().out)
+    assert main(["run", *args, "--backend", "sim"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert run["steps_done"] == run["steps_total"] > 0
+    assert set(run) == set(sim) | {"steps_done", "steps_total"}
+    for key in ("routed", "completion_ratio", "execution_time_s", "failure", "failure_category"):
+        assert run[key] == sim[key], key
+    assert sim["execution_time_s"] > 0
 
 
 def test_a_run_that_ended_early_names_its_failure_category() -> None:

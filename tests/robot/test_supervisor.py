@@ -17,6 +17,7 @@ from craft_ui.planner.plan import Plan, Pose, Step
 from craft_ui.robot.backend import StepResult
 from craft_ui.robot.supervisor import (
     ALLOWED_TRANSITIONS,
+    AbortRun,
     EventKind,
     Supervisor,
     SupervisorError,
@@ -289,6 +290,33 @@ def test_a_failing_replanner_keeps_the_plan(backend: RecordingBackend, board: Bo
     assert sup.steps == plan.steps
     assert [i for _, i in backend.accepted] == [s.index for s in plan.steps]
     assert any("kept the plan from step 0" in e.reason for e in events)
+    sup.close()
+
+
+@pytest.mark.parametrize("hook", ["refine_grasp", "replan"])
+def test_a_hook_that_aborts_fails_the_run_before_its_step_is_sent(
+    hook: str, backend: RecordingBackend, board: Board
+) -> None:
+    def refine(steps: Sequence[Step]) -> Sequence[Step]:
+        raise AbortRun("item 3: perception lost: no cable near the clip")
+
+    def replan(p: Plan, index: int) -> Plan | None:
+        if index == 6:
+            raise AbortRun("item 3: perception lost: no cable near the clip")
+        return None
+
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    sup, events = _supervisor(
+        backend, board, **{hook: refine if hook == "refine_grasp" else replan}
+    )
+    sup.load_plan(plan)
+    sup.run()
+    assert sup.wait(timeout_s=5) is S.FAILED
+    assert sup.snapshot().reason == "item 3: perception lost: no cable near the clip"
+    # The follower's grasp (step 8) or the step the replanner looked before (6) was not sent.
+    first_unsent = 8 if hook == "refine_grasp" else 6
+    assert [i for _, i in backend.accepted] == list(range(first_unsent))
+    _assert_valid_chain(events)
     sup.close()
 
 

@@ -136,9 +136,7 @@ def simulate(
             raise SimError(str(err)) from None
         if frame_sink is not None:
             backend.add_observer(frame_sink, 1.0 / VIDEO_FPS)
-        result = run_route(
-            board, route_text, backend, perception, planner=planner, params=params
-        )
+        result = run_route(board, route_text, backend, perception, planner=planner, params=params)
         if after is not None:
             after(backend)
         return result

@@ -11,7 +11,7 @@ from craft_ui.app.execution import free_end_replanner
 from craft_ui.board import Board, board_from_dict, board_to_dict, load_board
 from craft_ui.cli import main
 from craft_ui.planner import build_plan_for_board, difficulty
-from craft_ui.robot.sim import SimBackend, simulate_route
+from craft_ui.robot.sim import SimBackend, simulate
 from craft_ui.robot.supervisor import EventKind, Supervisor, SupervisorEvent, SupervisorState
 
 
@@ -20,7 +20,7 @@ def test_tier1_board_routes_completely_in_time() -> None:
     board = load_board("tier1_clip")
     assert difficulty(board, board.route()).tier == 1
     t0 = time.perf_counter()
-    run = simulate_route(board, None, planner="craft", seed=0, gripper="craft")
+    run = simulate(board, None, planner="craft", seed=0, gripper="craft")
     wall = time.perf_counter() - t0
     assert run.failure is None, run.failure
     assert run.routed == (True, True)
@@ -53,7 +53,7 @@ def test_a_route_ending_at_a_connector_plugs_the_free_end_in(seed: int) -> None:
     # 3, 4 and 5 of this board stopped at the end grasp: the end not where it was guessed, or
     # out of reach; seeds 0-5 all plug it in now.)
     board = _connector_board()
-    run = simulate_route(board, "0, -1, 2", planner="craft", seed=seed, gripper="craft")
+    run = simulate(board, "0, -1, 2", planner="craft", seed=seed, gripper="craft")
     assert run.failure is None, run.failure
     assert run.routed == (True, True)
 
@@ -100,19 +100,3 @@ def test_sim_command_prints_the_design_json(capsys: pytest.CaptureFixture[str]) 
     }
     assert out["failure_category"] is None if out["failure"] is None else out["failure_category"]
     assert len(out["routed"]) == 1 and isinstance(out["routed"][0], bool)
-
-
-def test_sim_json_names_the_failure_category() -> None:
-    from craft_ui.robot.failure import FailureCategory
-    from craft_ui.robot.sim.harness import SimRun
-
-    run = SimRun(
-        (False,),
-        0.0,
-        3.0,
-        4.0,
-        "step 6 (left arm, GF): the left gripper dropped the cable",
-        FailureCategory.DROPPED,
-    )
-    out = json.loads(json.dumps(run.to_json()))
-    assert out["failure_category"] == "dropped"

@@ -1,6 +1,6 @@
 """Looks at the cable from the simulator's overhead camera (craft_ui.robot.looks): the arms
 are in the picture and masked from their poses, a look that fails is perception lost, and
-the harness takes its looks from images unless asked for the truth."""
+the simulated run takes its looks from images unless asked for the truth."""
 
 from __future__ import annotations
 
@@ -155,10 +155,10 @@ def test_grasp_and_end_offsets_against_a_known_cable() -> None:
 
 
 def test_an_unknown_look_mode_is_bad_input(board: Board) -> None:
-    from craft_ui.robot.sim.harness import simulate_route
+    from craft_ui.robot.sim.harness import simulate
 
     with pytest.raises(ParamError, match="unknown look 'eyes'; use one of image, truth"):
-        simulate_route(board, look="eyes")  # type: ignore[arg-type]
+        simulate(board, look="eyes")  # type: ignore[arg-type]
 
 
 def test_the_capture_knows_where_the_arm_hid_the_board(
@@ -188,12 +188,12 @@ def test_the_trace_starts_at_f0_where_a_hole_beside_the_exit_cuts_the_skeleton()
 
 def test_a_run_whose_first_look_fails_stops_as_perception_lost(board: Board) -> None:
     from craft_ui.robot.failure import FailureCategory
-    from craft_ui.robot.sim.harness import simulate_route
+    from craft_ui.robot.sim.harness import simulate
 
     def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
         raise TraceError("no cable found next to F0")
 
-    run = simulate_route(board, look="image", tracer=blind)
+    run = simulate(board, look="image", tracer=blind)
     assert run.failure is not None and run.failure.startswith("item 1: perception lost")
     assert run.failure_category is FailureCategory.PERCEPTION
-    assert run.steps_executed == 0 and run.completion_ratio == 0.0
+    assert run.steps_done == 0 and run.completion_ratio == 0.0

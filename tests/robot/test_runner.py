@@ -1,0 +1,190 @@
+"""The one runner (craft_ui.robot.runner): its looks, what a failed look does to the run, and
+why a run failed, on a scripted backend."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from craft_ui.annotate import render_overhead
+from craft_ui.board import Board, Camera, load_board
+from craft_ui.planner.plan import Plan
+from craft_ui.robot.failure import FailureCategory
+from craft_ui.robot.looks import LookError
+from craft_ui.robot.runner import Perception, Runner, RunResult, run_route
+from craft_ui.robot.supervisor import SupervisorState
+from tests.robot.fakes import RecordingBackend, make_plan
+
+
+@pytest.fixture(scope="module")
+def board() -> Board:
+    return load_board(None)
+
+
+@pytest.fixture
+def backend() -> Iterator[RecordingBackend]:
+    b = RecordingBackend()
+    b.connect()
+    yield b
+    b.close()
+
+
+class _BlankCamera:
+    """An overhead image with no cable in it; optionally the robot hid every point."""
+
+    def __init__(self, board: Board, *, hidden: bool) -> None:
+        r = render_overhead(board)
+        self.image = np.full_like(r.image_rgb, 255)
+        self.camera = r.truth.camera
+        self.hidden = hidden
+        self.taken = 0
+
+    def __call__(self) -> tuple[npt.NDArray[np.uint8], Camera]:
+        self.taken += 1
+        return self.image, self.camera
+
+    def hides(self, xy_m: npt.ArrayLike) -> bool:
+        return self.hidden
+
+
+def _run(board: Board, backend: Any, plan: Plan, perception: Perception) -> RunResult:
+    runner = Runner(board, backend, perception=perception)
+    try:
+        return runner.run(plan, timeout_s=30)
+    finally:
+        runner.close()
+
+
+def test_a_follower_look_that_finds_no_cable_fails_the_run_as_perception_lost(
+    board: Board, backend: RecordingBackend
+) -> None:
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    camera = _BlankCamera(board, hidden=False)
+    result = _run(board, backend, plan, Perception(capture=camera))
+    assert camera.taken == 1
+    assert result.state is SupervisorState.FAILED
+    assert result.failure is not None
+    assert result.failure.startswith("item 3: perception lost: looking for the follower's grasp")
+    assert result.failure_category is FailureCategory.PERCEPTION
+    assert [i for _, i in backend.accepted] == list(range(8))  # not the follower's grasp
+    assert result.routed == (True, True, False) and result.completion_ratio == pytest.approx(2 / 3)
+
+
+def test_a_follower_grasp_the_robot_hid_from_the_camera_keeps_the_planned_grasp(
+    board: Board, backend: RecordingBackend
+) -> None:
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    result = _run(board, backend, plan, Perception(capture=_BlankCamera(board, hidden=True)))
+    assert result.state is SupervisorState.DONE and result.failure is None
+    assert result.completion_ratio == 1.0 and result.steps_done == len(plan.steps)
+
+
+@pytest.mark.parametrize("after_release", [False, True])
+def test_the_free_end_look_is_taken_after_the_release_where_the_perception_asks(
+    after_release: bool, board: Board, backend: RecordingBackend, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Step 6 releases the cable at the last fixture, and the plan wants its look before it.
+    plan = make_plan(board)
+    steps = list(plan.steps)
+    steps[6] = dataclasses.replace(steps[6], action="release")
+    plan = dataclasses.replace(plan, steps=tuple(steps))
+    monkeypatch.setattr("craft_ui.planner.free_end_step", lambda p: 6)
+    looked_after: list[list[int]] = []
+
+    def replan_free_end(b: Board, p: Plan, xy: npt.NDArray[np.float64]) -> Plan | None:
+        return None
+
+    monkeypatch.setattr("craft_ui.planner.replan_free_end", replan_free_end)
+
+    def cable() -> npt.NDArray[np.float64]:
+        looked_after.append([i for _, i in backend.accepted])
+        return np.zeros((5, 3))
+
+    perception = Perception(cable=cable, initial=cable, free_end_after_release=after_release)
+    runner = Runner(board, backend, perception=perception)
+    try:
+        result = runner.run(plan, timeout_s=30)
+    finally:
+        runner.close()
+    assert result.state is SupervisorState.DONE
+    assert looked_after == [list(range(7 if after_release else 6))]
+
+
+def test_a_free_end_look_that_fails_fails_the_run_as_perception_lost(
+    board: Board, backend: RecordingBackend, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr("craft_ui.planner.free_end_step", lambda p: 6)
+
+    def cable() -> npt.NDArray[np.float64]:
+        raise LookError("perception lost: looking for the free end: no trace from F0")
+
+    result = _run(board, backend, make_plan(board), Perception(cable=cable))
+    assert result.failure == (
+        "item 3: planning the free end from the cable as it lies: perception lost: looking "
+        "for the free end: no trace from F0"
+    )
+    assert result.failure_category is FailureCategory.PERCEPTION
+    assert [i for _, i in backend.accepted] == list(range(6))
+
+
+class _ExplainingBackend(RecordingBackend):
+    last_check: Any = None
+
+    def execute(self, step: Any) -> Any:
+        result = super().execute(step)
+        if step.completes_item:
+            why = "the cable caught on F1" if result.routed is False else "routed"
+            self.last_check = type("Check", (), {"detail": why})()
+        return result
+
+
+def test_a_failed_routed_check_is_named_with_the_backends_reason(board: Board) -> None:
+    backend = _ExplainingBackend(routed={5: False})
+    backend.connect()
+    result = _run(board, backend, make_plan(board), Perception())
+    assert result.failure == "item 2 (fixture 2) not routed: the cable caught on F1"
+    assert result.failure_category is FailureCategory.CAUGHT
+    assert result.routed == (True, False, False) and result.completion_ratio == pytest.approx(1 / 3)
+
+
+def test_a_failed_step_is_named_with_the_backends_reason(
+    board: Board, backend: RecordingBackend
+) -> None:
+    backend.fail_at[4] = "step 4 (left arm, G2): the left gripper dropped the cable"
+    result = _run(board, backend, make_plan(board), Perception())
+    assert result.failure == "step 4 (left arm, G2): the left gripper dropped the cable"
+    assert result.failure_category is FailureCategory.DROPPED
+    assert result.steps_done == 4
+
+
+def test_an_initial_look_that_fails_is_a_failed_run_that_sends_nothing(
+    board: Board, backend: RecordingBackend
+) -> None:
+    def blind() -> npt.NDArray[np.float64]:
+        raise LookError("perception lost: looking for the initial grasps: no trace from F0")
+
+    result = run_route(board, None, backend, Perception(initial=blind))
+    assert result.failure is not None and result.failure.startswith("item 1: perception lost")
+    assert result.failure_category is FailureCategory.PERCEPTION
+    assert result.steps_done == 0 and backend.accepted == []
+    assert result.completion_ratio == 0.0 and not any(result.routed)
+
+
+def test_the_sim_json_is_the_run_json_without_the_step_counts() -> None:
+    r = RunResult(
+        (True, False), 0.5, 3.0, 4.0, "x dropped the cable", FailureCategory.DROPPED, 7, 20,
+        SupervisorState.FAILED,
+    )  # fmt: skip
+    run = r.to_json()
+    sim = r.to_json(steps=False)
+    assert run == {**sim, "steps_done": 7, "steps_total": 20}
+    assert set(sim) == {
+        "routed", "completion_ratio", "execution_time_s", "wall_time_s", "failure",
+        "failure_category",
+    }  # fmt: skip
+    assert sim["failure_category"] == "dropped"
