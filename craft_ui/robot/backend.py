@@ -141,6 +141,21 @@ class Preflights(Protocol):
         ...
 
 
+class CheckDetail(Protocol):
+    """A routed check's verdict in one line."""
+
+    @property
+    def detail(self) -> str: ...
+
+
+@runtime_checkable
+class ExplainsChecks(Protocol):
+    """A backend that says why its last routed check came out as it did (the simulator)."""
+
+    @property
+    def last_check(self) -> CheckDetail | None: ...
+
+
 @runtime_checkable
 class Describes(Protocol):
     """A backend that can say in one line where it is connected."""
