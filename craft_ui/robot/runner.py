@@ -1,11 +1,12 @@
 """The one runner: a plan executed through the supervisor on a backend, with its perception.
 
-Every execution goes through it: ``craft-ui sim``, the bench's trials, ``craft-ui run
---backend sim|real`` (:func:`run_route`: look, plan, run) and the GUI's execution panel share
-the supervisor with the grasp refiner (the follower's bimanual grasp from a fresh overhead
-image) and the free-end replanner (a final connector planned again from the cable as it
-lies), the move to the ready pose and the preflight before the first motion, and the result
-of the run as one frozen :class:`RunResult`, the ``craft-ui sim`` / ``craft-ui run`` JSON.
+``craft-ui sim``, the bench's trials and ``craft-ui run --backend sim|real`` go through it
+(:func:`run_route`: look, plan, run): the supervisor with the grasp refiner (the follower's
+bimanual grasp from a fresh overhead image) and the free-end replanner (a final connector
+planned again from the cable as it lies), the move to the ready pose and the preflight
+before the first motion, and the result of the run as one frozen :class:`RunResult`, the
+``craft-ui sim`` / ``craft-ui run`` JSON. The GUI's execution panel drives the same
+supervisor with the same refiner and replanner.
 
 Perception is passed in as :class:`Perception` hooks, so the runner does not care whether
 the image comes from the simulator's render or the real robot's overhead camera
