@@ -47,6 +47,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="K boards per tier drawn at random (not in the repository) instead of the static ones",
     )
     p.add_argument(
+        "--board-seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="with --random K: draw the boards of seeds S … S+K-1 of each tier (default 0)",
+    )
+    p.add_argument(
         "--trials",
         type=int,
         default=None,

@@ -69,6 +69,7 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         grippers=split_names(pick("gripper"), GRIPPERS, "gripper"),
         seed=args.seed,
         perturb=not args.no_perturb,
+        first_board_seed=args.board_seed,
     )
 
 

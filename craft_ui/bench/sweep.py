@@ -34,6 +34,9 @@ class SweepConfig:
     grippers: tuple[str, ...]
     seed: int
     perturb: bool = True
+    first_board_seed: int = 0
+    """Drawn boards are seeds ``first_board_seed`` … ``+ random - 1`` of each tier: a range
+    not looked at while developing gives figures on boards the code was never fitted to."""
 
     def __post_init__(self) -> None:
         if not self.tiers or any(t not in (1, 2, 3, 4) for t in self.tiers):
@@ -48,10 +51,16 @@ class SweepConfig:
             raise ParamError(f"--gripper: valid options: {', '.join(GRIPPERS)}")
         if self.seed < 0:
             raise ParamError(f"--seed: {self.seed} is negative; give 0 or more")
+        if self.first_board_seed < 0:
+            raise ParamError(f"--board-seed: {self.first_board_seed} is negative; give 0 or more")
+        if self.first_board_seed and not self.random:
+            raise ParamError("--board-seed picks drawn boards: give --random K with it")
 
     def to_json(self) -> dict[str, Any]:
         # What the trials depend on, nothing about how they are run (workers, executor).
         d = dataclasses.asdict(self)
+        if not d["first_board_seed"]:
+            del d["first_board_seed"]  # folders written before the option resume as they were
         return {
             "schema": CONFIG_SCHEMA,
             **{k: list(v) if isinstance(v, tuple) else v for k, v in d.items()},
@@ -102,14 +111,16 @@ def select_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, fl
     return [b for t in tiers for b in by_tier[t]]
 
 
-def random_boards(tiers: Sequence[int], configs: int) -> list[tuple[str, int, float]]:
-    """(board name, tier, score) of ``configs`` drawn boards per tier."""
+def random_boards(
+    tiers: Sequence[int], configs: int, first_seed: int = 0
+) -> list[tuple[str, int, float]]:
+    """(board name, tier, score) of ``configs`` drawn boards per tier, seeds from ``first_seed``."""
     from craft_ui.bench.boards import random_board
     from craft_ui.planner import difficulty
 
     out: list[tuple[str, int, float]] = []
     for t in tiers:
-        for k in range(configs):
+        for k in range(first_seed, first_seed + configs):
             board = random_board(t, k)
             out.append((board.name, t, difficulty(board, board.route()).score))
     return out
@@ -122,7 +133,7 @@ def trial_specs(config: SweepConfig) -> list[TrialSpec]:
         ParamError: no static board in the asked tiers.
     """
     boards = (
-        random_boards(config.tiers, config.random)
+        random_boards(config.tiers, config.random, config.first_board_seed)
         if config.random
         else select_boards(config.tiers, config.configs)
     )

@@ -58,6 +58,10 @@ def test_the_old_options_still_pick_the_same_sweep() -> None:
     ]
     r = _config("--random", "2", "--tiers", "4", "--planner", "baseline")
     assert [s.board for s in trial_specs(r)] == ["random_t4_s0", "random_t4_s1"]
+    later = _config("--random", "2", "--board-seed", "2004", "--tiers", "4")
+    assert [s.board for s in trial_specs(later)][::2] == ["random_t4_s2004", "random_t4_s2005"]
+    assert "first_board_seed" not in r.to_json()  # older results folders still resume
+    assert later.to_json()["first_board_seed"] == 2004
     assert build_parser().parse_args(["bench", "--jobs", "3"]).workers == 3
 
 
@@ -69,6 +73,7 @@ def test_the_old_options_still_pick_the_same_sweep() -> None:
         (["--gripper", "magnet"], "--gripper: 'magnet' is not valid"),
         (["--trials", "0"], "--trials must be at least 1"),
         (["--seed", "-1"], "--seed: -1 is negative"),
+        (["--board-seed", "3"], "--board-seed picks drawn boards"),
         (["--workers", "0"], "--workers: 0 is not a count"),
         (["--address", "h:1"], "--address is for --executor ray"),
     ],
