@@ -664,11 +664,11 @@ class _Craft:
         says little of where the cable lies by now)."""
         w, p = self.w, self.p
         pt, back, tan = self._fetch_point(by, cable, FETCH_FROM_END_M)
-        if not self._comfortable(pt, by):
-            pt = self._into_reach(pt, toward)
+        yaw = math.atan2(float(tan[1]), float(tan[0]))
+        if not self._comfortable(pt, by) or not self._takes(arm, pt, toward, yaw):
+            pt = self._into_reach(pt, toward, arm, yaw)
         d = min(back + 0.05, dist(pt, toward))
         drop = along(pt, unit_from(pt, toward), d)
-        yaw = math.atan2(float(tan[1]), float(tan[0]))
         w.grasp(arm, "fetch", pt, Z0_M, yaw, "grip", from_end_m=back)
         v = p.approach_speed_m_s
         # The end trails straight behind: turned with the cable instead, the tunnel swung the
@@ -678,16 +678,26 @@ class _Craft:
         w.add(arm, "fetch", "move", *drop, w.z_travel, trail, v, holds_yaw=True)
         w.add(arm, "fetch", "move", *drop, Z0_M, trail, v, holds_yaw=True)
         w.release(arm, "fetch")
-        return self._into_reach(along(drop, unit_from(drop, pt), min(back, d)), toward)
+        return self._into_reach(along(drop, unit_from(drop, pt), min(back, d)), toward, arm)
 
-    def _into_reach(self, pt: XY, toward: XY) -> XY:
-        """``pt``, or the point nearest it on the way to ``toward`` that is in reach (a
-        waypoint must be)."""
+    def _takes(self, arm: Arm, c: XY, toward: XY, yaw: float | None = None) -> bool:
+        """Whether ``arm`` takes the cable at ``c`` and carries it off toward ``toward``:
+        on the board and at the travel height, with its jaws along that way (and at
+        ``yaw``, the cable's there, if given)."""
+        w = self.w
+        yaws = [heading_from(c, toward)] + ([] if yaw is None else [yaw])
+        return w.in_reach(c[0], c[1], w.z_travel) and all(
+            w.reaches(arm, c[0], c[1], z, y) for z in (Z0_M, w.z_travel) for y in yaws
+        )
+
+    def _into_reach(self, pt: XY, toward: XY, arm: Arm, yaw: float | None = None) -> XY:
+        """``pt``, or the point nearest it on the way to ``toward`` that ``arm`` takes the
+        cable at (a waypoint must be in its reach; :meth:`_takes`)."""
         d = dist(pt, toward)
         n = max(1, math.ceil(d / 0.01))
         for q in range(n + 1):
             c = along(pt, unit_from(pt, toward), d * q / n)
-            if self.w.in_reach(c[0], c[1], self.w.z_travel):
+            if self._takes(arm, c, toward, yaw):
                 return c
         return toward
 
