@@ -82,6 +82,7 @@ class ArmMotion:
         self.cmd_yaw: dict[Arm, float] = {}
         self.q_cmd: dict[Arm, Array] = {}
         self.hold_turn: dict[Arm, HoldAhead | None] = dict.fromkeys(ARMS)
+        self._hold_chosen: dict[Arm, HoldAhead | None] = dict.fromkeys(ARMS)
         """The turn the hold after the grasp an open arm is on its way to will make
         (``Step.hold_turn_rad``), set by the backend for each step; None: unknown."""
         for arm in ARMS:
@@ -179,8 +180,15 @@ class ArmMotion:
                 # among the cable would sweep the cable away; the next move turns it.
                 near = yaw0
                 allow_flip = False
+            hold = self.hold_turn[arm]
+            if hold is not None and hold == self._hold_chosen[arm]:
+                # The grasp's branch was chosen for its hold on the way (at the travel
+                # height): half a turn now, over the cable, would sweep it away and undo
+                # that choice on a prediction made from a pose nearer the cable.
+                allow_flip = False
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
-            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, self.hold_turn[arm])
+            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, hold)
+            self._hold_chosen[arm] = hold
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
         if not follow and self.joint_path_stays_high(arm, q_goal, p0, target):
