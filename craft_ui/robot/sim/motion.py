@@ -186,13 +186,13 @@ class ArmMotion:
                 near = yaw0
                 allow_flip = False
             hold = self.hold_turn[arm]
-            if hold is not None and hold == self._hold_chosen[arm]:
-                # The grasp's branch was chosen for its hold on the way (at the travel
-                # height): half a turn now, over the cable, would sweep it away and undo
-                # that choice on a prediction made from a pose nearer the cable.
-                allow_flip = False
+            chosen = hold is not None and hold == self._hold_chosen[arm]
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
-            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, hold)
+            # The grasp's branch is chosen for its hold once, on the way (at the travel
+            # height); the moves down over the cable turn half a turn only where the joints
+            # need it there, not on a fresh prediction from nearer the cable (the swing
+            # sweeps the cable away).
+            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, None if chosen else hold)
             self._hold_chosen[arm] = hold
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.

@@ -667,17 +667,17 @@ def test_a_grasp_takes_the_yaw_whose_wrist_can_make_the_hold_s_turn() -> None:
 
 
 def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
-    # Chosen for the hold at the travel height, the grasp's branch is not turned half a
-    # turn again over the cable (the swing sweeps the cable away): the moves that follow
-    # for the same grasp are offered the nearest yaw alone.
+    # Chosen for the hold at the travel height, the grasp's branch is not chosen for it
+    # again over the cable (a half turn there sweeps the cable away): the moves that follow
+    # for the same grasp choose as without the hold.
     b = SimBackend(_board(), seed=2)
     with b:
         m = b.motion
-        offered: list[int] = []
+        offered: list[bool] = []
         choose = m._reachable_yaw  # pyright: ignore[reportPrivateUsage]
 
         def spy(arm, target, yaws, hold_turn=None):  # type: ignore[no-untyped-def]
-            offered.append(len(yaws))
+            offered.append(hold_turn is not None)
             return choose(arm, target, yaws, hold_turn)
 
         m._reachable_yaw = spy  # type: ignore[method-assign]  # pyright: ignore[reportPrivateUsage]
@@ -688,4 +688,4 @@ def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
         # Another grasp's hold is chosen for afresh.
         m.hold_turn["right"] = HoldAhead((math.radians(-90.0), 0.0), None)
         m.move("right", np.array([p[0], p[1], 0.06]), cable_yaw, 0.1, follow=False)
-        assert offered == [3, 1, 3]
+        assert offered == [True, False, True]
