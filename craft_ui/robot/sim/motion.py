@@ -111,7 +111,7 @@ class ArmMotion:
         so the tunnel turns half a turn only when the wrist needs it. With ``hold_turn`` (the
         turn the hold after this grasp makes), a candidate must also keep the wrist's last
         joint :data:`HOLD_WRIST_MARGIN_RAD` from its limits over that turn; where none does,
-        the choice is made as without it."""
+        the one that keeps the most of both."""
         ik = self.sc.ik[arm]
         best: tuple[float, float, Array] | None = None
         first_err = None
@@ -138,11 +138,6 @@ class ArmMotion:
                 return yaw, q
             if best is None or score > best[0]:
                 best = (score, yaw, q)
-        if hold_turn is not None and best is not None:
-            # No yaw makes the hold's turn as predicted: the prediction cannot tell them
-            # apart, so the choice is the one made without it (tier4_spiral: a 423° hold
-            # that the held tunnel, following the cable, makes on the plain choice).
-            return self._reachable_yaw(arm, target, yaws, None)
         if best is None:
             assert first_err is not None
             raise StepFailed(
