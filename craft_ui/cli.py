@@ -170,6 +170,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         overhead=args.overhead,
         json=args.json,
         look=args.look,
+        tracer=args.tracer,
     )
     return run_sim(options, print_json=_print_json)
 
@@ -304,6 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
         "each clip's follower grasp and the free end, as on a real board; truth: read the "
         "simulator's own cable and keep planned grasps (perfect perception; the default until "
         "image looks keep every static board routed)",
+    )
+    p.add_argument(
+        "--tracer",
+        choices=("classical", "learned", "auto"),
+        default=None,
+        help="with --look image: what traces the images, classical threshold (the default), "
+        "learned network (needs the 'learned' extra) or auto (learned where torch is installed)",
     )
     p.set_defaults(func=cmd_sim)
 

@@ -14,13 +14,17 @@ import logging
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from craft_ui.annotate.tracers import TRACER_NAMES
 from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.backend import Backend, BackendError
 from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, sim_perception
+
+if TYPE_CHECKING:
+    from craft_ui.robot.looks import Tracer
 
 log = logging.getLogger("craft_ui.run")
 
@@ -61,6 +65,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "images (read with their truth files or the board's calibration); default: none",
     )
     p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
+    p.add_argument(
+        "--tracer",
+        choices=TRACER_NAMES,
+        default=None,
+        help="what traces the cable in the overhead images: classical threshold, learned "
+        "network (the 'learned' extra) or auto (learned where torch is installed); default: "
+        "classical on the real camera, and the simulator's own cable with --backend sim",
+    )
     p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
     p.add_argument(
         "--speed-scale",
@@ -90,6 +102,8 @@ def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perc
     )
 
     view = None
+    if args.tracer is not None and args.camera is None:
+        raise RunCliError("--tracer traces the overhead camera's images: give --camera too")
     if args.camera is not None:
         source: ImageSource
         if Path(args.camera).is_dir():
@@ -102,7 +116,7 @@ def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perc
                 )
             device: int | str = int(args.camera) if args.camera.isdigit() else args.camera
             source = VideoCaptureSource(device, board.camera)
-        view = OverheadView(board, source)
+        view = OverheadView(board, source, tracer=_tracer(args))
     backend = YuMiBackend(
         board,
         YuMiConfig.from_address(
@@ -130,7 +144,14 @@ def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perce
     if args.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
     backend = SimBackend(board, seed=args.seed)
-    return backend, sim_perception(backend)
+    return backend, sim_perception(backend, tracer=_tracer(args))
+
+
+def _tracer(args: argparse.Namespace) -> Tracer | None:
+    """The looks' tracer that ``--tracer`` names (None: not given)."""
+    from craft_ui.annotate.tracers import make_tracer
+
+    return None if args.tracer is None else make_tracer(args.tracer).trace
 
 
 def execute_route(

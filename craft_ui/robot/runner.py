@@ -38,6 +38,7 @@ from craft_ui.robot.supervisor import (
 )
 
 if TYPE_CHECKING:
+    from craft_ui.robot.looks import Tracer
     from craft_ui.robot.real.backend import ReadyResult
     from craft_ui.robot.real.camera import OverheadView
     from craft_ui.robot.real.motion import ReadyMove
@@ -192,14 +193,21 @@ def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
     return replan
 
 
-def sim_perception(backend: Any, width: int = 1280, height: int = 720) -> Perception:
+def sim_perception(
+    backend: Any, width: int = 1280, height: int = 720, *, tracer: Tracer | None = None
+) -> Perception:
     """The simulator's camera: its overhead render with the arms drawn and masked from their
     poses, as over a real board (:func:`craft_ui.robot.looks.sim_capture`), and its cable
-    once at rest."""
-    from craft_ui.robot.looks import sim_capture
+    once at rest: the simulator's own, or with ``tracer`` the cable that tracer finds in
+    that render (:func:`craft_ui.robot.looks.cable_look`), as a run over a real board sees
+    it."""
+    from craft_ui.robot.looks import cable_look, sim_capture
 
     capture = sim_capture(backend, backend.board, size_px=(width, height))
-    return Perception(capture=capture, cable=backend.settled_cable)
+    if tracer is None:
+        return Perception(capture=capture, cable=backend.settled_cable)
+    cable = cable_look(capture, backend.board, tracer=tracer, settle=backend.settled_cable)
+    return Perception(capture=capture, cable=cable)
 
 
 def camera_perception(view: OverheadView) -> Perception:

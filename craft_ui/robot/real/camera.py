@@ -15,13 +15,16 @@ import logging
 import threading
 import time
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
+
+if TYPE_CHECKING:
+    from craft_ui.robot.looks import Tracer
 
 log = logging.getLogger(__name__)
 
@@ -180,9 +183,12 @@ class OverheadView:
     Thread-safe; :meth:`latest` is for display and never takes an image itself.
     """
 
-    def __init__(self, board: Board, source: ImageSource) -> None:
+    def __init__(self, board: Board, source: ImageSource, tracer: Tracer | None = None) -> None:
+        """``tracer``: what traces the images (annotate's :func:`trace_cable` if None; e.g.
+        ``annotate.make_tracer("learned").trace``)."""
         self.board = board
         self.source = source
+        self.tracer = tracer
         self._lock = threading.Lock()
         self._latest: OverheadImage | None = None
         self._sighting: CableSighting | None = None
@@ -212,7 +218,7 @@ class OverheadView:
         from craft_ui.annotate import trace_cable
 
         image = self.capture()
-        result = trace_cable(image.rgb, self.board, image.camera)
+        result = (self.tracer or trace_cable)(image.rgb, self.board, image.camera)
         xy = np.asarray(result.points_board_m, dtype=float)
         xyz = np.column_stack([xy, np.full(len(xy), self.board.cable.radius_m)])
         sighting = CableSighting(image, xyz, result.status == "complete")

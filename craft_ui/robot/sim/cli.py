@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from craft_ui.annotate.tracers import make_tracer
 from craft_ui.board import load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
@@ -36,6 +37,8 @@ class SimOptions:
         json: print the DESIGN.md JSON instead of the text summary.
         look: ``image`` (traced overhead images) or ``truth`` (the simulator's cable, the
             default for now); see :mod:`craft_ui.robot.sim.harness`.
+        tracer: what traces the image looks, a name of :func:`craft_ui.annotate.make_tracer`
+            (``classical`` if None); only with ``look="image"``.
     """
 
     board: str | None = None
@@ -48,6 +51,7 @@ class SimOptions:
     overhead: str | None = None
     json: bool = False
     look: LookMode = "truth"
+    tracer: str | None = None
 
 
 def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
@@ -55,6 +59,9 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
     import imageio.v3 as iio
 
     board = load_board(options.board)
+    if options.tracer is not None and options.look != "image":
+        raise CraftError("--tracer chooses what traces the image looks: give --look image too")
+    tracer = None if options.tracer is None else make_tracer(options.tracer).trace
     overrides = parse_param_overrides(list(options.params))
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     video = VideoWriter(Path(options.video)) if options.video else None
@@ -69,6 +76,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         frame_sink=video,
         backend_out=backends,
         look=options.look,
+        tracer=tracer,
     )
     try:
         if video is not None:
@@ -90,6 +98,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
     print(
         f"board {board.name}   planner {options.planner}   gripper {options.gripper}   "
         f"seed {options.seed}   look {options.look}"
+        + (f" (tracer {options.tracer})" if options.tracer else "")
     )
     print(f"routed: {marks}")
     print(
