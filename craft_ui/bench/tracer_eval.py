@@ -14,8 +14,16 @@ traces each with both tracers and prints, per condition and tracer:
 
 Conditions: dark (the default cable), grey (cable ≈ 135/255 on a ≈ 205/255 plate), white,
 colour (saturated), distractors (a loose piece of the same cable, a screwdriver and two
-objects), shadows (a cast shadow and a lighting gradient), noise (σ 10 and a blur). The
-camera tilt cycles through 0, 10, 20, 30° across each condition's images.
+objects), shadows (a cast shadow and a lighting gradient), noise (σ 10 and a blur),
+near_touch (the dark cable with its tail folded back alongside itself, 1–4 mm apart:
+:func:`~craft_ui.annotate.learned.data.near_touching_lay`).
+
+Image k of a condition is of board k mod (number of boards), so with ``--images`` a
+multiple of 8 every static board has as many; its lay is the first seed from k up whose
+cable lies wholly on the plate (the tracer looks at the plate only; a long cable that
+fits the board only by spilling onto the table is skipped), the same lay under every
+condition. The camera tilt cycles through 0, 10, 20, 30° over the images, shifted by
+one per condition so that no board always has the same tilt.
 """
 
 from __future__ import annotations
@@ -32,8 +40,10 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from craft_ui.annotate import RenderOptions, render_overhead
+from craft_ui.annotate.learned.data import near_touching_lay, plate_lay
 from craft_ui.annotate.render import Rendering
 from craft_ui.annotate.trace import TraceResult, grasp_arcs_m, grasp_at
 from craft_ui.annotate.tracers import Tracer, make_tracer
@@ -60,6 +70,7 @@ CONDITIONS: dict[str, Callable[[int], dict[str, object]]] = {
     "distractors": lambda s: {"loose_cables": 1, "distractor": True, "objects": 2},
     "shadows": lambda s: {"shadow": 0.5, "lighting": 0.5},
     "noise": lambda s: {"noise": 10.0, "blur_px": 1.0},
+    "near_touch": lambda s: {},
 }
 
 
@@ -131,6 +142,14 @@ def _trace(
     return result, best, best_cpu
 
 
+LAYS: dict[str, Callable[[Board, int], tuple[npt.NDArray[np.float64], int]]] = {
+    "near_touch": lambda board, seed: (near_touching_lay(board, seed), seed),
+}
+"""Conditions whose cable is not the plain random lay: (lay, seed) of (board, image seed)."""
+
+TILTS_DEG = (0.0, 10.0, 20.0, 30.0)
+
+
 def run(
     conditions: Sequence[str],
     n_images: int,
@@ -141,18 +160,30 @@ def run(
     verbose: bool = False,
 ) -> list[Score]:
     scores: list[Score] = []
-    for cond in conditions:
-        done, seed = 0, 0
-        while done < n_images and seed < 4 * n_images + 20:
-            board = boards[seed % len(boards)].with_(camera=None)
-            extra = CONDITIONS[cond](seed)
-            opt = RenderOptions(seed=seed, tilt_deg=(0.0, 10.0, 20.0, 30.0)[done % 4], **extra)  # type: ignore[arg-type]
-            seed += 1
-            try:
-                rendering = render_overhead(board, opt)
-            except CraftError:
+    lays: dict[tuple[str, str, int], tuple[npt.NDArray[np.float64], int] | None] = {}
+    for ci, cond in enumerate(conditions):
+        for k in range(n_images):
+            board = boards[k % len(boards)].with_(camera=None)
+            lay_of = LAYS.get(cond, plate_lay)
+            key = (cond if cond in LAYS else "", board.name, k)
+            if key not in lays:
+                try:
+                    lays[key] = lay_of(board, k)
+                except CraftError as err:
+                    sys.stderr.write(f"tracer_eval: {cond} {board.name} image {k}: {err}\n")
+                    lays[key] = None
+            found = lays[key]
+            if found is None:
                 continue
-            done += 1
+            lay, seed = found
+            extra = CONDITIONS[cond](seed)
+            tilt = TILTS_DEG[(k + ci) % len(TILTS_DEG)]
+            opt = RenderOptions(seed=seed, tilt_deg=tilt, **extra)  # type: ignore[arg-type]
+            try:
+                rendering = render_overhead(board, opt, centreline_board_m=lay)
+            except CraftError as err:
+                sys.stderr.write(f"tracer_eval: {cond} {board.name} image {k}: {err}\n")
+                continue
             for tracer in tracers:
                 result, dt, dt_cpu = _trace(tracer, rendering, board, repeat)
                 cov, errs = score_trace(board, rendering, result, tol_m)
@@ -253,7 +284,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     print(
         f"tracer evaluation: {args.images} held-out 1280×720 images per condition "
-        f"(seeds from 0, tilt 0–30°), boards: {', '.join(b.name for b in boards)}"
+        f"(image k: board k mod {len(boards)}, lay seed from k, tilt 0–30°), boards: "
+        f"{', '.join(b.name for b in boards)}"
     )
     print(
         f"{'condition':>11s} {'tracer':>9s} {'traced':>7s} {'coverage':>9s} {'(worst)':>8s} "

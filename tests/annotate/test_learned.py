@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -118,3 +119,53 @@ def test_training_script_writes_loadable_weights(tmp_path: Path) -> None:
     assert loaded.meta["images"] == 2 and loaded.meta["seed"] == 0
     assert loaded.meta["widths"] == [4, 4, 8]
     assert NET_CABLE_WIDTH_PX > 0
+
+
+def test_the_inference_path_is_the_trained_network() -> None:
+    """Batch norms folded into the convolutions and the median from a histogram give the
+    trained network's logits on its normalised input."""
+    import copy
+
+    from craft_ui.annotate.learned.model import fold_batch_norm, median_rgb
+
+    net = CableNet((4, 4, 8))
+    with torch.no_grad():  # batch norms that do something
+        for name, v in net.state_dict().items():
+            if name.endswith("running_mean"):
+                v.uniform_(-1.0, 1.0)
+            elif name.endswith("running_var"):
+                v.uniform_(0.5, 2.0)
+    net.eval()
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 256, (20, 28, 3), dtype=np.uint8)
+    x = torch.from_numpy(img.transpose(2, 0, 1).astype(np.float32))[None]
+    med = median_rgb(img)
+    assert np.array_equal(med, x.reshape(3, -1).median(dim=1).values.numpy())
+    with torch.inference_mode():
+        want = net(normalise(x))
+        got = fold_batch_norm(copy.deepcopy(net))((x - torch.from_numpy(med)[:, None, None]) / 64.0)
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fold_batch_norm(net).modules())
+    assert torch.allclose(got, want, atol=1e-4)
+
+
+def test_an_image_is_segmented_on_one_thread_and_the_callers_threads_are_kept(
+    board: Board, clean, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from craft_ui.annotate.learned import segmenter as seg_mod
+
+    seg = LearnedSegmenter()
+    seen: list[int] = []
+    forward = seg.net.forward
+
+    def spy(x: Any) -> Any:
+        seen.append(torch.get_num_threads())
+        return forward(x)
+
+    monkeypatch.setattr(seg.net, "forward", spy)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        seg.logits(clean.image_rgb, 5.0)
+        assert seen == [seg_mod.INFERENCE_THREADS] and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)

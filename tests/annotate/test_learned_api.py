@@ -127,3 +127,41 @@ def test_training_sample_is_at_the_network_scale(board: Board) -> None:
     assert s.image_rgb.shape[:2] == s.label.shape
     assert 250 < s.image_rgb.shape[1] < 1000
     assert s.label.max() == 255
+
+
+def test_a_near_touching_lay_runs_back_alongside_itself_a_few_mm_apart(board: Board) -> None:
+    from craft_ui.annotate.learned.data import NEAR_GAP_M, near_touching_lay, on_plate
+    from craft_ui.geometry import arc_lengths
+
+    r = board.cable.radius_m
+    for seed in (0, 1):
+        lay = near_touching_lay(board, seed)
+        s = arc_lengths(lay)
+        assert abs(s[-1] - board.cable.length_m) < 0.003 and on_plate(board, lay)
+        # The closest approach of two pieces of the cable at least 10 cm apart along it:
+        # the random lay alone keeps four radii (10 mm) and more.
+        d = np.linalg.norm(lay[:, None, :] - lay[None, :, :], axis=2)
+        far = np.abs(s[:, None] - s[None, :]) > 0.1
+        gap = float(d[far].min()) - 2.0 * r
+        assert NEAR_GAP_M[0] - 0.0005 < gap < NEAR_GAP_M[1] + 0.0005
+        # ... and stays that close for a stretch (6 cm or more of the tail).
+        close = (np.where(far, d, np.inf).min(axis=1) - 2.0 * r) < NEAR_GAP_M[1] + 0.0005
+        assert 0.002 * close.sum() > 0.06
+
+
+def test_training_samples_fold_the_tail_only_for_the_share_asked(board: Board) -> None:
+    from craft_ui.annotate.learned.data import make_sample
+
+    a, b = make_sample(board, 1_000_003), make_sample(board, 1_000_003, near_share=1.0)
+    assert not np.array_equal(a.label, b.label)
+    assert np.array_equal(a.label, make_sample(board, 1_000_003, near_share=0.0).label)
+
+
+def test_a_lay_for_the_eval_stays_on_the_plate(board: Board) -> None:
+    from craft_ui.annotate.learned.data import on_plate, plate_lay
+
+    lay, seed = plate_lay(board, 3)
+    assert seed >= 3 and on_plate(board, lay)
+    off = lay.copy()
+    off[-1] = (-0.2, -0.2)
+    assert not on_plate(board, off)

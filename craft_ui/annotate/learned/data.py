@@ -6,6 +6,10 @@ pieces of cable and other objects, a screwdriver, blur, noise and camera tilt. T
 is rendered at the scale the network sees (the cable about ``NET_CABLE_WIDTH_PX`` wide,
 jittered), with its label: where cable is seen.
 
+A share of the images (``near_share``, the training script's ``--near-touching``) may lay
+the cable with its tail folded back along itself a few millimetres away
+(:func:`near_touching_lay`).
+
 Seeds: training uses seeds from :data:`TRAIN_SEED_BASE` up; the evaluation bench draws
 from 0 up, so no evaluation image was trained on.
 """
@@ -14,21 +18,32 @@ from __future__ import annotations
 
 import colorsys
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.annotate.calibration import pixel_scale_px_per_m
+from craft_ui.annotate.errors import RenderError
 from craft_ui.annotate.learned import NET_CABLE_WIDTH_PX
-from craft_ui.annotate.render import RenderOptions, default_camera, render_overhead
-from craft_ui.board import Board
+from craft_ui.annotate.render import (
+    RenderOptions,
+    default_camera,
+    render_overhead,
+    seeded_lay,
+    smooth_lay,
+)
+from craft_ui.annotate.shapes import plate_rect_m
+from craft_ui.board import Board, CableSpec
+from craft_ui.geometry import arc_lengths, resample
 
 TRAIN_SEED_BASE = 1_000_000
 """Training images use lay seeds from here up; evaluation images stay below."""
 
 
 RGB = tuple[float, float, float]
+Array = npt.NDArray[np.float64]
 
 
 def _grey(v: float, rng: np.random.Generator, tint: float = 0.04) -> RGB:
@@ -126,9 +141,10 @@ class Sample:
     seed: int
 
 
-def make_sample(board: Board, seed: int) -> Sample:
+def make_sample(board: Board, seed: int, near_share: float = 0.0) -> Sample:
     """Render training image ``seed`` of ``board`` (its camera dropped, so the renderer
-    frames it with a random tilt).
+    frames it with a random tilt); with probability ``near_share`` its cable's tail is
+    folded back alongside itself (:func:`near_touching_lay`).
 
     Raises:
         RenderError: no lay of the cable fits the board with this seed.
@@ -136,13 +152,16 @@ def make_sample(board: Board, seed: int) -> Sample:
     rng = np.random.default_rng([seed, 15485863])
     w, h = net_size_px(board, float(rng.uniform(0.8, 1.25)))
     opt = random_look(seed, w, h)
-    r = render_overhead(board.with_(camera=None), opt)
+    # The random lay never comes near itself; where a real cable does, the network must
+    # still see two cables, not one thick one.
+    lay = near_touching_lay(board, seed) if rng.random() < near_share else None
+    r = render_overhead(board.with_(camera=None), opt, centreline_board_m=lay)
     assert r.cable_px is not None
     return Sample(image_rgb=r.image_rgb, label=r.cable_px, board=board.name, seed=seed)
 
 
 def make_samples(
-    boards: Sequence[Board], n_images: int, seed: int, log: bool = False
+    boards: Sequence[Board], n_images: int, seed: int, log: bool = False, near_share: float = 0.0
 ) -> list[Sample]:
     """``n_images`` training samples over ``boards`` in turn (a seed whose lay does not fit
     is skipped)."""
@@ -155,7 +174,7 @@ def make_samples(
         s = TRAIN_SEED_BASE + seed * 100_000 + k
         k += 1
         try:
-            out.append(make_sample(board, s))
+            out.append(make_sample(board, s, near_share))
         except CraftError:
             continue
         if log and len(out) % 50 == 0:
@@ -179,3 +198,129 @@ def crop_centres(
         else:
             out.append((int(rng.integers(w)), int(rng.integers(h))))
     return out
+
+
+# --------------------------------------------------------------------------------------
+# Lays: the random lay kept on the plate, and a tail folded back along itself
+
+
+PLATE_LAY_MARGINS_M = (0.06, 0.07)
+"""Lay margins past the hole pattern that keep the whole cable on the plate (its border is
+``PLATE_BORDER_M`` = 7.5 cm; the tracer looks at the plate only)."""
+
+WIDER_LAY_MARGINS_M = (0.06, 0.08, 0.1, 0.12)
+"""Margins tried in turn for a lay that must still end up on the plate: a long cable's lay
+that needs more than the plate's border mostly still stays on it."""
+
+NEAR_GAP_M = (0.001, 0.004)
+"""Clear gap (edge to edge) between the two legs of a folded tail: 1 to 4 mm, a cable
+passing close by itself, as a loop pulled tight or a tail fallen back alongside."""
+
+
+def on_plate(board: Board, line_m: npt.ArrayLike) -> bool:
+    """Whether the whole cable of centreline ``line_m`` lies on the plate."""
+    lo, hi = plate_rect_m(board)
+    r = board.cable.radius_m
+    p = np.asarray(line_m, dtype=float)
+    return bool(np.all((p >= lo + r) & (p <= hi - r)))
+
+
+def _keeps_clear(board: Board, line_m: Array, min_gap_m: float) -> bool:
+    """The checks of ``random_cable_lay`` on a finished centreline: on the plate, off the
+    fixtures (F0's housing too once the cable has left it), and no two points further
+    apart along the cable than three cable widths closer than two radii plus
+    ``min_gap_m`` (it never touches itself)."""
+    if not on_plate(board, line_m):
+        return False
+    r = board.cable.radius_m
+    f0 = board.fixtures.by_id(0)
+    for f in board.fixtures:
+        keep = board.fixture_geometry[f.type].radius_m + r
+        d = np.linalg.norm(line_m - board.grid.xy_of_hole(f.hole), axis=1)
+        if f.id == 0:
+            g0 = board.fixture_geometry[f0.type]
+            keep = max(g0.radius_m, g0.length_m / 2.0) + r
+            d = d[np.argmax(d > keep + 0.01) :] if np.any(d > keep + 0.01) else d[:0]
+        if np.any(d < keep):
+            return False
+    s = arc_lengths(line_m)
+    gap = 2.0 * r + min_gap_m
+    for i in range(0, len(line_m), 4):
+        far = np.abs(s - s[i]) > 6.0 * r
+        if np.any(np.linalg.norm(line_m[far] - line_m[i], axis=1) < gap):
+            return False
+    return True
+
+
+def plate_lay(board: Board, seed: int, max_seeds: int = 40) -> tuple[Array, int]:
+    """The smooth random lay of the first seed from ``seed`` up whose cable lies wholly on
+    the plate (a long cable on a crowded board fits only with a wider margin, which may
+    take it off the plate), and that seed.
+
+    Raises:
+        RenderError: no seed of ``max_seeds`` gives one.
+    """
+    for k in range(seed, seed + max_seeds):
+        try:
+            lay = smooth_lay(seeded_lay(board, k, WIDER_LAY_MARGINS_M))
+        except RenderError:
+            continue
+        if on_plate(board, lay):
+            return lay, k
+    raise RenderError(f"no lay of the cable stays on board '{board.name}''s plate")
+
+
+def _fold_back(line_m: Array, side: float, tip_m: float, taper_m: float, gap_c_m: float) -> Array:
+    """``line_m`` (2 mm spacing) continued by a U-turn ``tip_m`` wide to its ``side`` (+1
+    left, −1 right) and a leg back along it whose distance from it (centre to centre)
+    narrows from ``tip_m`` to ``gap_c_m`` over ``taper_m`` and then stays."""
+    t = np.gradient(line_m, axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    n = side * np.stack([-t[:, 1], t[:, 0]], axis=1)
+    end, t_e, n_e = line_m[-1], t[-1], n[-1]
+    phi = np.linspace(0.0, math.pi, max(8, math.ceil(math.pi * tip_m / 2.0 / 0.002)))[1:-1]
+    centre = end + 0.5 * tip_m * n_e
+    tip = centre + 0.5 * tip_m * (
+        -np.cos(phi)[:, None] * n_e[None, :] + np.sin(phi)[:, None] * t_e[None, :]
+    )
+    back = arc_lengths(line_m)
+    back = back[-1] - back  # distance back from the end
+    x = np.clip(back / taper_m, 0.0, 1.0)
+    d = gap_c_m + (tip_m - gap_c_m) * (1.0 - x * x * (3.0 - 2.0 * x))
+    leg = (line_m + d[:, None] * n)[::-1]
+    return np.concatenate([line_m, tip, leg])
+
+
+def near_touching_lay(board: Board, seed: int, tries: int = 40) -> Array:
+    """A smooth lay whose tail turns back and runs alongside itself with a clear gap of
+    :data:`NEAR_GAP_M` (the random lay never comes closer to itself than four radii):
+    the lay of a shorter cable, then a U-turn 3–5 cm wide whose return leg closes to the
+    gap and stays there for 6–20 cm; the whole cable on the plate and off the fixtures.
+
+    Raises:
+        RenderError: no such lay in ``tries`` draws.
+    """
+    rng = np.random.default_rng([seed, 7727])
+    r, length = board.cable.radius_m, board.cable.length_m
+    for k in range(tries):
+        tip = float(rng.uniform(0.03, 0.05))
+        taper = float(rng.uniform(0.03, 0.06))
+        close = float(rng.uniform(0.06, 0.2))
+        gap = float(rng.uniform(*NEAR_GAP_M))
+        budget = math.pi * tip / 2.0 + taper + close
+        short = board.with_(cable=CableSpec(length_m=length - budget, radius_m=r))
+        try:
+            base = smooth_lay(seeded_lay(short, seed * 97 + k, PLATE_LAY_MARGINS_M))
+        except RenderError:
+            continue
+        if arc_lengths(base)[-1] < budget + 0.05:
+            continue
+        for side in rng.permutation([-1.0, 1.0]):
+            line = resample(_fold_back(base, float(side), tip, taper, 2.0 * r + gap), 0.002)
+            s = arc_lengths(line)
+            if s[-1] < length - 1e-3:
+                continue
+            line = line[s <= length + 1e-9]
+            if _keeps_clear(board, line, NEAR_GAP_M[0] - 0.0003):
+                return line
+    raise RenderError(f"no lay with a folded tail fits board '{board.name}'")

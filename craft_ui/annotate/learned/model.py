@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+import numpy.typing as npt
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -52,6 +54,32 @@ class CableNet(nn.Module):
         d2 = self.dec2(e2 + F.interpolate(self.lat3(e3), scale_factor=2.0, mode="nearest"))
         d1 = self.dec1(e1 + F.interpolate(self.lat2(d2), scale_factor=2.0, mode="nearest"))
         return self.head(d1)
+
+
+def fold_batch_norm(net: CableNet) -> CableNet:
+    """``net`` (in eval mode) with every batch norm folded into the convolution before it:
+    the same function with a third fewer passes over the image (inference only)."""
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    for m in net.modules():
+        if isinstance(m, nn.Sequential) and len(m) == 3:
+            conv, bn = m[0], m[1]
+            if isinstance(conv, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d):
+                m[0] = fuse_conv_bn_eval(conv, bn)
+                m[1] = nn.Identity()
+    return net
+
+
+def median_rgb(image_rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
+    """Each channel's median of an H×W×3 uint8 image, as :func:`normalise` takes it (the
+    lower of the two middle values), from a histogram: a sort of the image's floats costs
+    more than the network's first layer."""
+    n = image_rgb.shape[0] * image_rgb.shape[1]
+    out = np.empty(3, dtype=np.float32)
+    for c in range(3):
+        hist = np.bincount(image_rgb[:, :, c].ravel(), minlength=256)
+        out[c] = float(np.searchsorted(np.cumsum(hist), (n - 1) // 2, side="right"))
+    return out
 
 
 def normalise(image_rgb: torch.Tensor) -> torch.Tensor:

@@ -11,6 +11,7 @@ hysteresis, and kept to the plate and off the fixtures like the classical mask.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import pickle
 from pathlib import Path
@@ -23,11 +24,17 @@ import torch
 
 from craft_ui.annotate.errors import PerceptionError
 from craft_ui.annotate.learned import NET_CABLE_WIDTH_PX, WEIGHTS_FILE
-from craft_ui.annotate.learned.model import CableNet, normalise
+from craft_ui.annotate.learned.model import CableNet, fold_batch_norm, median_rgb
 from craft_ui.annotate.segment import Mask, drop_specks
 
 _MULTIPLE = 4
 """Network input sides are padded to a multiple of this (two poolings)."""
+
+INFERENCE_THREADS = 1
+"""Torch threads for one image. At the network's input size (about 560×320 for a
+1280×720 photo) the forward pass took 30 ms on one thread and 130–270 ms on two while the
+machine's two cores were shared with other work: the second thread's share waits for a busy
+core, and the first waits for it."""
 
 WEAK_LOGIT = -2.0
 """Pixels above this logit (p ≈ 0.12) count as cable where they touch pixels above even odds."""
@@ -76,6 +83,7 @@ class LearnedSegmenter:
 
     def __init__(self, weights: str | Path | None = None) -> None:
         self.loaded = load_net(weights)
+        self.net = fold_batch_norm(copy.deepcopy(self.loaded.net))
 
     def logits(
         self, image: npt.NDArray[np.uint8], cable_width_px: float
@@ -91,9 +99,17 @@ class LearnedSegmenter:
         ph, pw = (-sh) % _MULTIPLE, (-sw) % _MULTIPLE
         if ph or pw:
             small = np.pad(small, ((0, ph), (0, pw), (0, 0)), mode="edge")
-        x = torch.from_numpy(small.transpose(2, 0, 1).astype(np.float32))[None]
-        with torch.inference_mode():
-            out = self.loaded.net(normalise(x))[0, 0, :sh, :sw].numpy()
+        # normalise(), with the median from a histogram of the uint8 image.
+        small = np.asarray(small, dtype=np.uint8)
+        x = (small.astype(np.float32) - median_rgb(small)) * np.float32(1.0 / 64.0)
+        x_t = torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))[None]
+        threads = torch.get_num_threads()
+        try:
+            torch.set_num_threads(INFERENCE_THREADS)
+            with torch.inference_mode():
+                out = self.net(x_t)[0, 0, :sh, :sw].numpy()
+        finally:
+            torch.set_num_threads(threads)
         return np.asarray(cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32)
 
     def __call__(

@@ -28,24 +28,24 @@ CROPS_PER_IMAGE = 8
 CROP_PX = 80
 
 
-def _render_share(args: tuple[list[str], int, int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+def _render_share(
+    args: tuple[list[str], int, int, int, float],
+) -> list[tuple[np.ndarray, np.ndarray]]:
     from craft_ui.annotate.learned.data import make_samples
     from craft_ui.board import load_board
 
-    names, n, seed, worker = args
+    names, n, seed, worker, near_share = args
     boards = [load_board(b) for b in names]
-    return [
-        (s.image_rgb, s.label)
-        for s in make_samples(boards, n, seed * 1000 + worker, log=worker == 0)
-    ]
+    samples = make_samples(boards, n, seed * 1000 + worker, log=worker == 0, near_share=near_share)
+    return [(s.image_rgb, s.label) for s in samples]
 
 
 def render_dataset(
-    boards: Sequence[str], n_images: int, seed: int, workers: int
+    boards: Sequence[str], n_images: int, seed: int, workers: int, near_share: float = 0.0
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The training images, rendered in ``workers`` processes (deterministic per seed)."""
     shares = [n_images // workers + (1 if i < n_images % workers else 0) for i in range(workers)]
-    jobs = [(list(boards), n, seed, i) for i, n in enumerate(shares)]
+    jobs = [(list(boards), n, seed, i, near_share) for i, n in enumerate(shares)]
     if workers == 1:
         return _render_share(jobs[0])
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
@@ -64,6 +64,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--lr", type=float, default=3e-3)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--widths", default="8,16,24", help="channels at the three scales")
+    p.add_argument(
+        "--near-touching",
+        type=float,
+        default=0.0,
+        metavar="SHARE",
+        help="share of the images whose cable's tail runs back alongside itself 1-4 mm away "
+        "(the shipped weights: 0)",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes that render the images")
     p.add_argument("--threads", type=int, default=2, help="torch threads")
     p.add_argument("-o", "--output", default=None, help="weights file (default: the shipped one)")
@@ -106,7 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             data = [(z[f"image{i}"], z[f"label{i}"]) for i in range(n)]
         print(f"loaded {len(data)} rendered images from {cache}", flush=True)
     else:
-        data = render_dataset(boards, args.images, args.seed, max(1, args.workers))
+        data = render_dataset(
+            boards, args.images, args.seed, max(1, args.workers), args.near_touching
+        )
         if cache is not None:
             arrays = {f"image{i}": im for i, (im, _) in enumerate(data)}
             arrays.update({f"label{i}": lb for i, (_, lb) in enumerate(data)})
@@ -135,6 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         meta = {
             "seed": args.seed,
             "images": len(data),
+            "near_touching": float(args.near_touching),
             "epochs": float(args.epochs),
             "steps": steps,
             "steps_run": done,
