@@ -16,7 +16,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from craft_ui.annotate.tracers import TRACER_NAMES
 from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
@@ -67,7 +66,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
     p.add_argument(
         "--tracer",
-        choices=TRACER_NAMES,
+        choices=("classical", "learned", "auto"),
         default=None,
         help="what traces the cable in the overhead images: classical threshold, learned "
         "network (the 'learned' extra) or auto (learned where torch is installed); default: "

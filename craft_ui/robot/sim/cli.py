@@ -10,7 +10,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from craft_ui.annotate.tracers import make_tracer
 from craft_ui.board import load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
@@ -61,7 +60,11 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
     board = load_board(options.board)
     if options.tracer is not None and options.look != "image":
         raise CraftError("--tracer chooses what traces the image looks: give --look image too")
-    tracer = None if options.tracer is None else make_tracer(options.tracer).trace
+    tracer = None
+    if options.tracer is not None:
+        from craft_ui.annotate.tracers import make_tracer
+
+        tracer = make_tracer(options.tracer).trace
     overrides = parse_param_overrides(list(options.params))
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     video = VideoWriter(Path(options.video)) if options.video else None
