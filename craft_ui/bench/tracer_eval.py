@@ -19,7 +19,8 @@ near_touch (the dark cable with its tail folded back alongside itself, 1–4 mm 
 :func:`~craft_ui.annotate.learned.data.near_touching_lay`).
 
 Image k of a condition is of board k mod (number of boards), so with ``--images`` a
-multiple of 8 every static board has as many; its lay is the first seed from k up whose
+multiple of 8 every static board has as many; its lay is the first seed from
+``--first-seed`` + k up whose
 cable lies wholly on the plate (the tracer looks at the plate only; a long cable that
 fits the board only by spilling onto the table is skipped), the same lay under every
 condition. The camera tilt cycles through 0, 10, 20, 30° over the images, shifted by
@@ -43,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.annotate import RenderOptions, render_overhead
-from craft_ui.annotate.learned.data import near_touching_lay, plate_lay
+from craft_ui.annotate.learned.data import TRAIN_SEED_BASE, near_touching_lay, plate_lay
 from craft_ui.annotate.render import Rendering
 from craft_ui.annotate.trace import TraceResult, grasp_arcs_m, grasp_at
 from craft_ui.annotate.tracers import Tracer, make_tracer
@@ -158,6 +159,7 @@ def run(
     tol_m: float,
     repeat: int,
     verbose: bool = False,
+    first_seed: int = 0,
 ) -> list[Score]:
     scores: list[Score] = []
     lays: dict[tuple[str, str, int], tuple[npt.NDArray[np.float64], int] | None] = {}
@@ -168,7 +170,7 @@ def run(
             key = (cond if cond in LAYS else "", board.name, k)
             if key not in lays:
                 try:
-                    lays[key] = lay_of(board, k)
+                    lays[key] = lay_of(board, first_seed + k)
                 except CraftError as err:
                     sys.stderr.write(f"tracer_eval: {cond} {board.name} image {k}: {err}\n")
                     lays[key] = None
@@ -253,6 +255,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     p.add_argument("--images", type=int, default=8, help="images per condition")
     p.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="image k's lay seed from this + k (below the training seeds, 1000000)",
+    )
+    p.add_argument(
         "--condition",
         action="append",
         default=[],
@@ -267,6 +275,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--json", action="store_true")
     p.add_argument("--verbose", action="store_true", help="one line per image on stderr")
     args = p.parse_args(argv)
+    if not 0 <= args.first_seed < TRAIN_SEED_BASE - 1000:
+        sys.stderr.write(
+            f"tracer_eval: error: --first-seed must be in [0, {TRAIN_SEED_BASE - 1000}) "
+            f"(the training images' seeds start at {TRAIN_SEED_BASE})\n"
+        )
+        return 2
     try:
         boards = [load_board(n) for n in (args.board or static_board_names())]
         names = args.tracer or ["learned", "classical"]
@@ -276,7 +290,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     conds = args.condition or list(CONDITIONS)
     scores = run(
-        conds, args.images, boards, tracers, args.tol_mm / 1000.0, args.repeat, args.verbose
+        conds,
+        args.images,
+        boards,
+        tracers,
+        args.tol_mm / 1000.0,
+        args.repeat,
+        args.verbose,
+        args.first_seed,
     )
     table = rows(scores)
     if args.json:
@@ -284,7 +305,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     print(
         f"tracer evaluation: {args.images} held-out 1280×720 images per condition "
-        f"(image k: board k mod {len(boards)}, lay seed from k, tilt 0–30°), boards: "
+        f"(image k: board k mod {len(boards)}, lay seed from {args.first_seed} + k, tilt 0–30°), "
+        "boards: "
         f"{', '.join(b.name for b in boards)}"
     )
     print(

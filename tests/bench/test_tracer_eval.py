@@ -36,3 +36,5 @@ def test_image_k_is_of_board_k_mod_the_boards_under_every_condition() -> None:
         ("near_touch", "b"),
     ]
     assert all(np.isfinite(s.coverage) for s in scores)
+    later = run(["dark"], 2, _boards(), [make_tracer("classical")], 0.003, 1, first_seed=40)
+    assert [s.board for s in later] == ["a", "b"] and all(s.seed >= 40 for s in later)
