@@ -1,10 +1,11 @@
 """``craft-ui run``: plan a route and execute it through the supervisor on the sim or the real robot.
 
-The same path as the GUI's execution panel (:mod:`craft_ui.robot.runner`): connect, look at
-the cable where the backend can (the simulator's cable; the real robot's overhead camera),
-plan, move to the ready pose, preflight, run, and print the result (``--json``: the object
-``craft-ui sim --json`` prints plus ``steps_done`` and ``steps_total``). Bad input and
-controller faults exit 2 with one line; Ctrl+C stops the robot and exits 130.
+The one runner (:func:`craft_ui.robot.runner.run_route`): connect, look at the cable where
+the backend can (the simulator's looks, the same as ``craft-ui sim``'s with the same
+``--seed`` and ``--look``; the real robot's overhead camera), plan, move to the ready pose,
+preflight, run, and print the result (``--json``: the object ``craft-ui sim --json`` prints
+plus ``steps_done`` and ``steps_total``). Bad input and controller faults exit 2 with one
+line; Ctrl+C stops the robot and exits 130.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.backend import Backend, BackendError
-from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, sim_perception
+from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, run_route
 
 if TYPE_CHECKING:
     from craft_ui.robot.looks import Tracer
@@ -65,12 +66,19 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="sim backend: seed of the cable's lay")
     p.add_argument(
+        "--look",
+        choices=("image", "truth"),
+        default=None,
+        help="sim backend: how the simulator looks at the cable, as `craft-ui sim --look` "
+        "(default truth); the real robot looks through --camera",
+    )
+    p.add_argument(
         "--tracer",
         choices=("classical", "learned", "auto"),
         default=None,
-        help="what traces the cable in the overhead images: classical threshold, learned "
-        "network (the 'learned' extra) or auto (learned where torch is installed); default: "
-        "classical on the real camera, and the simulator's own cable with --backend sim",
+        help="what traces the overhead images (--camera's, or the simulator's with --look "
+        "image): classical threshold (the default), learned network (the 'learned' extra) or "
+        "auto (learned where torch is installed)",
     )
     p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
     p.add_argument(
@@ -138,60 +146,23 @@ def _egm_ports(text: str) -> dict[str, int]:
 
 
 def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
-    from craft_ui.robot.sim import SimBackend
+    from craft_ui.robot.sim.harness import sim_run_setup
 
     if args.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    backend = SimBackend(board, seed=args.seed)
-    return backend, sim_perception(backend, tracer=_tracer(args))
+    look = args.look or "truth"
+    if args.tracer is not None and look != "image":
+        raise RunCliError("--tracer traces the simulator's images: give --look image too")
+    return sim_run_setup(board, args.route, seed=args.seed, look=look, tracer=_tracer(args))
 
 
 def _tracer(args: argparse.Namespace) -> Tracer | None:
     """The looks' tracer that ``--tracer`` names (None: not given)."""
+    if args.tracer is None:
+        return None
     from craft_ui.annotate.tracers import make_tracer
 
-    return None if args.tracer is None else make_tracer(args.tracer).trace
-
-
-def execute_route(
-    board: Board,
-    route_text: str | None,
-    backend: Backend,
-    perception: Perception,
-    *,
-    planner: str = "craft",
-    params: PlannerParams | None = None,
-    initial_cable: Any = None,
-    timeout_s: float = 3600.0,
-    max_steps: int | None = None,
-    speed_scale: float = 1.0,
-    on_runner: Callable[[Runner], None] | None = None,
-) -> RunResult:
-    """Plan the route and run it (or its first ``max_steps`` steps) on a connected backend
-    (see the module docstring)."""
-    import dataclasses
-
-    from craft_ui.planner import build_plan_for_board
-
-    route = board.route(route_text)
-    plan = build_plan_for_board(
-        board, route, params=params or PlannerParams(), planner=planner, initial_cable=initial_cable
-    )
-    if max_steps is not None:
-        plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
-    if speed_scale != 1.0:
-        slower = tuple(
-            dataclasses.replace(s, speed_m_s=s.speed_m_s * speed_scale) for s in plan.steps
-        )
-        plan = dataclasses.replace(plan, steps=slower)
-    runner = Runner(board, backend, perception=perception)
-    if on_runner is not None:
-        on_runner(runner)
-    runner.subscribe(_log_event)
-    try:
-        return runner.run(plan, timeout_s=timeout_s)
-    finally:
-        runner.close()
+    return make_tracer(args.tracer).trace
 
 
 def _log_event(e: Any) -> None:
@@ -214,6 +185,8 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         raise RunCliError(f"--speed-scale must be in (0, 1], got {args.speed_scale}")
     if args.steps is not None and args.steps < 1:
         raise RunCliError(f"--steps must be ≥ 1, got {args.steps}")
+    if args.backend == "real" and args.look is not None:
+        raise RunCliError("--look is for the sim backend; the real robot looks through --camera")
     make = _real_backend if args.backend == "real" else _sim_backend
     backend, perception = make(board, args)
     runners: list[Runner] = []
@@ -222,20 +195,23 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
             backend.connect()
         except BackendError as err:
             raise RunCliError(f"{args.backend} backend not connected: {err}") from None
-        initial = _initial_cable(backend, perception)
+
+        def on_runner(runner: Runner) -> None:
+            runners.append(runner)
+            runner.subscribe(_log_event)
+
         try:
-            result = execute_route(
+            result = run_route(
                 board,
                 args.route,
                 backend,
                 perception,
                 planner=args.planner,
                 params=params,
-                initial_cable=initial,
                 timeout_s=args.timeout_s,
                 max_steps=args.steps,
                 speed_scale=args.speed_scale,
-                on_runner=runners.append,
+                on_runner=on_runner,
             )
         except KeyboardInterrupt:
             for r in runners:
@@ -253,17 +229,6 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         sys.stderr.write(f"craft-ui run: error: {' '.join(result.fault.split())}\n")
         return EXIT_FAULT
     return 0
-
-
-def _initial_cable(backend: Backend, perception: Perception) -> Any:
-    """The cable to plan on: as the backend sees it, else the board's annotated one."""
-    if perception.cable is None:
-        return None
-    try:
-        return perception.cable()[:, :2]
-    except CraftError as err:
-        log.warning("planning on the board's cable: nothing to look at it with (%s)", err)
-        return None
 
 
 def _print_text(board: Board, args: argparse.Namespace, r: RunResult) -> None:

@@ -1,6 +1,6 @@
-"""``--tracer`` in the runner's looks: ``craft-ui sim --look image``, ``craft-ui run`` (the
-simulator's camera and the real one) trace with the tracer named, and refuse it where
-nothing is traced."""
+"""``--tracer`` in the runner's looks: ``craft-ui sim --look image`` and ``craft-ui run`` (the
+simulator's camera with ``--look image``, the real one with ``--camera``) trace with the
+tracer named, and refuse it where nothing is traced."""
 
 from __future__ import annotations
 
@@ -15,7 +15,6 @@ from craft_ui.board import Board, Camera, load_board
 from craft_ui.cli import main
 from craft_ui.errors import CraftError
 from craft_ui.robot.real.camera import OverheadImage, OverheadView
-from craft_ui.robot.runner import sim_perception
 
 CAMERA = Camera(
     H_pixel_from_board=((1000.0, 0.0, 10.0), (0.0, 1000.0, 10.0), (0.0, 0.0, 1.0)),
@@ -61,6 +60,7 @@ class _Tracer:
     [
         (["sim", "tier1_clip", "--tracer", "classical"], "give --look image too"),
         (["run", "tier1_clip", "--backend", "real", "--tracer", "auto"], "give --camera too"),
+        (["run", "tier1_clip", "--backend", "sim", "--tracer", "auto"], "give --look image too"),
     ],
 )
 def test_a_tracer_where_nothing_is_traced_is_bad_input(
@@ -76,11 +76,11 @@ def test_sim_image_looks_get_the_tracer_named(monkeypatch: pytest.MonkeyPatch) -
 
     got: dict[str, Any] = {}
 
-    def fake_simulate_route(board: Board, route: str | None, **kwargs: Any) -> Any:
+    def fake_simulate(board: Board, route: str | None, **kwargs: Any) -> Any:
         got.update(kwargs)
         raise CraftError("stop before simulating")
 
-    monkeypatch.setattr(sim_cli, "simulate_route", fake_simulate_route)
+    monkeypatch.setattr(sim_cli, "simulate", fake_simulate)
     for tracer, want in (("classical", "classical"), (None, None)):
         got.clear()
         options = sim_cli.SimOptions(board="tier1_clip", look="image", tracer=tracer)
@@ -91,31 +91,21 @@ def test_sim_image_looks_get_the_tracer_named(monkeypatch: pytest.MonkeyPatch) -
         assert name == want
 
 
-class _SimBackend:
-    def __init__(self, board: Board) -> None:
-        self.board = board
-        self.settled = 0
-
-    def settled_cable(self) -> npt.NDArray[np.float64]:
-        self.settled += 1
-        return np.zeros((2, 3))
-
-
-def test_the_sim_perception_traces_its_camera_with_the_tracer_given(
-    board: Board, monkeypatch: pytest.MonkeyPatch
+def test_run_on_the_sim_gives_its_image_looks_the_tracer_named(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from craft_ui.robot import looks
+    from craft_ui.robot.sim import harness
 
-    monkeypatch.setattr(looks, "sim_capture", lambda sim, b, size_px: lambda: (IMAGE, CAMERA))
-    backend = _SimBackend(board)
-    assert sim_perception(backend).cable == backend.settled_cable  # the simulator's own cable
-    tracer = _Tracer(board)
-    perception = sim_perception(backend, tracer=tracer)
-    assert perception.cable is not None
-    xy = perception.cable()
-    # It waits for the cable to come to rest, then reads the traced cable from the image.
-    assert backend.settled == 1 and len(tracer.images) == 1 and tracer.images[0] is IMAGE
-    assert np.allclose(xy, tracer.result.points_board_m)
+    got: dict[str, Any] = {}
+
+    def fake_setup(board: Board, route: str | None, **kwargs: Any) -> Any:
+        got.update(kwargs)
+        raise CraftError("stop before simulating")
+
+    monkeypatch.setattr(harness, "sim_run_setup", fake_setup)
+    args = ["run", "tier1_clip", "--backend", "sim", "--look", "image", "--tracer", "classical"]
+    assert main(args) == 2 and "stop before simulating" in capsys.readouterr().err
+    assert got["look"] == "image" and got["tracer"].__self__.name == "classical"
 
 
 class _Source:
