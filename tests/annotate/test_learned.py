@@ -169,3 +169,19 @@ def test_an_image_is_segmented_on_one_thread_and_the_callers_threads_are_kept(
         assert seen == [seg_mod.INFERENCE_THREADS] and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_unsure_pixels_count_as_cable_next_to_sure_ones_only(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A dip in the network's confidence along the cable stays cable; an unsure lobe
+    reaching out beside it (a dark plate edge next to the cable) does not become a branch."""
+    seg = LearnedSegmenter()
+    logits = np.full((80, 240), -8.0, np.float32)
+    logits[38:43, 20:220] = 3.0  # the cable, 5 px wide
+    logits[38:43, 118:121] = -1.0  # a dip along it
+    logits[43:75, 60:65] = -1.0  # an unsure lobe beside it, 32 px long
+    monkeypatch.setattr(seg, "logits", lambda image, width: logits)
+    mask = seg(np.zeros((80, 240, 3), np.uint8), 5.0)
+    assert np.all(mask[38:43, 20:220] == 255)  # whole, across the dip
+    assert not np.any(mask[50:75, 60:65])  # no lobe

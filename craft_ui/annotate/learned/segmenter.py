@@ -37,7 +37,11 @@ machine's two cores were shared with other work: the second thread's share waits
 core, and the first waits for it."""
 
 WEAK_LOGIT = -2.0
-"""Pixels above this logit (p ≈ 0.12) count as cable where they touch pixels above even odds."""
+"""Pixels above this logit (p ≈ 0.12) count as cable where they touch pixels above even odds
+(within :data:`HYSTERESIS_REACH_WIDTHS`)."""
+
+HYSTERESIS_REACH_WIDTHS = 0.5
+"""How far from a pixel above even odds, in cable widths, a weaker one may still count."""
 
 
 def shipped_weights() -> Path:
@@ -125,13 +129,19 @@ class LearnedSegmenter:
         tells a hole from the cable by itself)."""
         del holes
         logits = self.logits(image, cable_width_px)
-        # Hysteresis: where the network is unsure (a stretch along a row of holes, in deep
-        # shadow) the cable stays whole if it touches pixels the network is sure of.
-        weak = (logits > WEAK_LOGIT).astype(np.uint8)
+        # Hysteresis: where the network is unsure (over a hole, in deep shadow, at its
+        # edges) the cable stays whole if it touches pixels the network is sure of; but
+        # only near them: unsure pixels reaching further out beside the cable (the plate's
+        # dark bevel, a shadow's edge along it) made a branch the walk took. Longer dips
+        # along the cable are the walk's to bridge (TraceOptions.gap_m).
+        sure_px = (logits > 0.0).astype(np.uint8)
+        reach = 2 * round(HYSTERESIS_REACH_WIDTHS * cable_width_px) + 1
+        near = cv2.dilate(sure_px, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (reach, reach)))
+        weak = ((logits > WEAK_LOGIT) & (near > 0)).astype(np.uint8)
         n, labels = cv2.connectedComponents(weak, connectivity=8)
         lab = np.asarray(labels, dtype=np.intp)
         sure = np.zeros(n, dtype=bool)
-        sure[np.unique(lab[logits > 0.0])] = True
+        sure[np.unique(lab[sure_px > 0])] = True
         sure[0] = False
         mask = np.where(sure[lab], 255, 0).astype(np.uint8)
         if roi is not None:
