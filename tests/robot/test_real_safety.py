@@ -336,3 +336,30 @@ def test_a_plan_infeasible_from_the_ready_pose_is_refused_before_the_arms_move(
         )
     finally:
         robot.close()
+
+
+def test_stop_ends_a_connect_stuck_in_a_hanging_rws_call_at_once(
+    fake: FakeYuMiController, board: Board
+) -> None:
+    # The RWS timeout is far above the bound the connect is given to end in: a connect
+    # that waited for its RWS call to time out would still be running.
+    robot = fake.backend(board, rws_timeout_s=60.0)
+    fake.hang_rws()
+    errors: list[BaseException] = []
+    t = threading.Thread(target=lambda: _catch(robot.connect, errors), daemon=True)
+    t.start()
+    try:
+        _until(lambda: fake.hanging_rws_requests > 0)
+        robot.stop()
+        t.join(timeout=20)
+        assert not t.is_alive(), "connect waited for the hanging RWS call"
+        assert len(errors) == 1 and isinstance(errors[0], StoppedWhileConnecting)
+        assert robot.commands_sent == 0
+        # Once RWS answers again, a new connect gets through (after the abandoned one ends).
+        fake.release_rws()
+        robot.connect()
+        assert fake.rapid_running
+    finally:
+        fake.release_rws()
+        t.join(timeout=20)
+        robot.close()

@@ -83,7 +83,8 @@ class YuMiBackend(ConnectOnEnter):
     stopped) halts both arms' streams, ends the running step with a one-line ``failure``
     (naming the emergency stop, guard stop or motors off when RWS can tell) and refuses later
     steps until :meth:`connect`. :meth:`stop` cuts both streams at once and never waits on
-    RWS; STOP during :meth:`connect` holds (connect raises :class:`StoppedWhileConnecting`).
+    RWS; STOP during :meth:`connect` holds and ends it at once (connect raises
+    :class:`StoppedWhileConnecting`), even while an RWS call hangs.
     """
 
     name = "real"
@@ -120,6 +121,8 @@ class YuMiBackend(ConnectOnEnter):
         self._gripper_state: dict[Arm, GripperState] = dict.fromkeys(ARMS, GripperState.OPEN)
         self.gripper = SmartGripper(self.config, self._rws, self._stop)
         self._t0_s: float | None = None
+        self._abandoned_connect: threading.Thread | None = None
+        self._stops = 0  # STOPs so far: a new one ends the wait for an abandoned connect
 
     # -- lifecycle ----------------------------------------------------------------------
 
@@ -159,21 +162,53 @@ class YuMiBackend(ConnectOnEnter):
             ControllerError: the controller is unreachable, not in AUTO, in emergency or
                 guard stop, no EGM packets arrive, or a gripper does not calibrate.
             StoppedWhileConnecting: :meth:`stop` was called meanwhile; the arms are not
-                streamed and stay where they are.
+                streamed and stay where they are. Raised as soon as STOP comes: an RWS
+                call under way is left to end (within its timeout) on a thread of its own,
+                and the next connect waits for it first.
         """
         with self._lock:
             if self._connected and not self._stop.is_set() and self._fault() is None:
                 return
+            self._settle_abandoned_connect()
             self._connected = False
             self._stop.clear()
             self._fault_text = None
-            try:
-                self._connect()
-            except BaseException:
-                self._halt_all()
-                if self._stop.is_set() and self._rapid_started:
-                    self._rws.stop_rapid_in_background()
-                raise
+            # The attempt runs on a thread of its own so that STOP ends connect() at once:
+            # an RWS call that hangs holds only that thread, for at most its RWS timeout.
+            errors: list[BaseException] = []
+            worker = threading.Thread(
+                target=self._connect_attempt, args=(errors,), name="yumi-connect", daemon=True
+            )
+            worker.start()
+            while worker.is_alive():
+                worker.join(0.02)
+                if self._stop.is_set() and worker.is_alive():
+                    self._abandoned_connect = worker
+                    self._check_stop()
+            if errors:
+                raise errors[0]
+
+    def _connect_attempt(self, errors: list[BaseException]) -> None:
+        try:
+            self._connect()
+        except BaseException as err:
+            self._halt_all()
+            if self._stop.is_set() and self._rapid_started:
+                self._rws.stop_rapid_in_background()
+            errors.append(err)
+
+    def _settle_abandoned_connect(self) -> None:
+        """Wait for a connect attempt that STOP left behind (stuck in an RWS call) to end, so
+        two attempts never talk to the controller at once; a new STOP ends the wait."""
+        t = self._abandoned_connect
+        stops = self._stops
+        while t is not None and t.is_alive():
+            if self._stops != stops:
+                raise StoppedWhileConnecting(
+                    "STOP was pressed while connecting: nothing is streamed; connect again to go on"
+                )
+            t.join(0.02)
+        self._abandoned_connect = None
 
     def _connect(self) -> None:
         cfg = self.config
@@ -260,6 +295,7 @@ class YuMiBackend(ConnectOnEnter):
         controller: RAPID is stopped over RWS on a thread of its own. Later :meth:`execute`
         calls are refused until :meth:`connect`.
         """
+        self._stops += 1
         self._stop.set()
         self._halt_all()
         if self._rapid_started:

@@ -196,6 +196,7 @@ class FakeYuMiController:
         self._sg_busy_until: dict[str, float] = {}
         """A CALIBRATE command is taken but never completes."""
         self._rws_hung = threading.Event()
+        self._hanging_requests = 0
         self._sessions: set[str] = set()
         self.logins = 0
         """RWS sessions opened (a successful login without a session cookie)."""
@@ -316,6 +317,12 @@ class FakeYuMiController:
 
     def release_rws(self) -> None:
         self._rws_hung.clear()
+
+    @property
+    def hanging_rws_requests(self) -> int:
+        """RWS requests held unanswered by :meth:`hang_rws` right now."""
+        with self._lock:
+            return self._hanging_requests
 
     def jam_gripper(self, arm: Arm) -> None:
         """The arm's gripper accepts commands but its fingers no longer move."""
@@ -687,8 +694,15 @@ def _make_handler(ctrl: FakeYuMiController) -> type[BaseHTTPRequestHandler]:
                 ctrl._closing.wait(2.0)
                 self.close_connection = True
                 return
-            while ctrl._rws_hung.is_set() and not ctrl._closing.is_set():
-                ctrl._closing.wait(0.02)  # a hanging RWS: the client times out
+            if ctrl._rws_hung.is_set():
+                with ctrl._lock:
+                    ctrl._hanging_requests += 1
+                try:
+                    while ctrl._rws_hung.is_set() and not ctrl._closing.is_set():
+                        ctrl._closing.wait(0.02)  # a hanging RWS: the client times out
+                finally:
+                    with ctrl._lock:
+                        ctrl._hanging_requests -= 1
             if ctrl._closing.is_set():
                 self.close_connection = True
                 return
