@@ -10,12 +10,15 @@ import dataclasses
 import enum
 from collections.abc import Sequence
 from types import TracebackType
-from typing import Protocol, Self, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, Self, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.planner.plan import Arm, Pose, Step
+
+if TYPE_CHECKING:
+    from craft_ui.robot.real.camera import OverheadView
 
 
 class GripperState(enum.StrEnum):
@@ -138,6 +141,16 @@ class Preflights(Protocol):
 
     def preflight(self, steps: Sequence[Step]) -> str | None:
         """None where every step is reachable, else one line naming the first that is not."""
+        ...
+
+
+@runtime_checkable
+class HasCamera(Protocol):
+    """A backend with an overhead camera of its own (a real robot set up with one)."""
+
+    @property
+    def view(self) -> OverheadView | None:
+        """The camera's view of the board, or None where none is set up."""
         ...
 
 

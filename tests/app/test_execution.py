@@ -7,33 +7,31 @@ import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
 
+import cv2
 import numpy as np
 import pytest
 import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, free_end_replanner, install_execution
+from craft_ui.app.execution import ExecutionPanel, backend_perception, install_execution
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
 from craft_ui.planner import (
     Plan,
     Pose,
     Step,
-    build_plan_for_board,
     difficulty,
-    free_end_step,
-    replan_free_end,
 )
 from craft_ui.planner.plan import Action
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import Backend, RobotState
+from craft_ui.robot.backend import Backend
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
-from tests.boards import make_board
-from tests.robot.fakes import RecordingBackend
 
 
 def short_plan(board: Board, route: Route, trace: object) -> Plan:
@@ -65,7 +63,9 @@ def fake() -> Iterator[FakeYuMiController]:
 
 
 @contextlib.contextmanager
-def execution_panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+def execution_panel(
+    board: Board, fake: FakeYuMiController, **config: Any
+) -> Iterator[ExecutionPanel]:
     """An app on ``board`` with the short plan made and the execution panel wired to the
     fake controller's real backend."""
     services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
@@ -74,7 +74,7 @@ def execution_panel(board: Board, fake: FakeYuMiController) -> Iterator[Executio
     app = OperatorApp(server, s, services, initial_effects=eff)
     # The fake's backend ignores the address: it wires itself to the fake's ports.
     p = install_execution(
-        app, backend_kind="real", factories={"real": lambda b, _addr: fake.backend(b)}
+        app, backend_kind="real", factories={"real": lambda b, _addr: fake.backend(b, **config)}
     )
     app.enqueue(st.RequestPlan())
     app.wait_idle()
@@ -263,7 +263,6 @@ def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: 
 
 
 def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board: Board) -> None:
-    import dataclasses
 
     panel.connect_button.value = True
     panel.session.wait_idle()
@@ -285,7 +284,6 @@ def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board:
 def test_preflight_refuses_a_plan_with_an_unreachable_step(
     panel: ExecutionPanel, board: Board
 ) -> None:
-    import dataclasses
 
     panel.connect_button.value = True
     panel.session.wait_idle()
@@ -302,68 +300,88 @@ def test_preflight_refuses_a_plan_with_an_unreachable_step(
     assert sup.snapshot().next_step == 0
 
 
-def test_stop_while_connecting_leaves_the_robot_stopped(
+def test_stop_while_the_backend_is_being_made_gives_the_connect_up(
     panel: ExecutionPanel, fake: FakeYuMiController
 ) -> None:
     import threading
 
     release = threading.Event()
+    made: list[Backend] = []
 
     def slow_factory(b: Board, _a: str) -> Backend:
         release.wait(5.0)
-        return fake.backend(b)
+        made.append(fake.backend(b))
+        return made[-1]
 
     panel.session.factories["real"] = slow_factory
     panel.connect_button.value = True
-    time.sleep(0.1)
+    _until(lambda: panel.session.view().connection == "connecting")
     panel.stop_button.value = True  # while the connect is still under way
+    assert panel.session.view().connection == "failed"  # seen at once
     release.set()
     panel.session.wait_idle()
     view = panel.session.view()
-    assert view.connection == "connected" and not view.armed
-    sup = panel.session.supervisor
-    assert sup is not None and sup.state is SupervisorState.STOPPED
+    assert view.connection == "failed" and not view.armed and "STOP" in (view.problem or "")
+    assert panel.session.backend is None and not fake.rapid_running
     panel.run_button.value = True
     panel.session.wait_idle()
-    assert "press Connect to re-arm" in panel.session.view().log[-1].text
+    assert "no robot connected" in panel.session.view().log[-1].text
 
 
-class _SeeingBackend(RecordingBackend):
-    """A fake robot whose state carries a cable, as the simulator's does."""
-
-    def __init__(self, cable_xyz_m: np.ndarray | None) -> None:
-        super().__init__()
-        self.cable_xyz_m = cable_xyz_m
-
-    def state(self) -> RobotState:
-        return dataclasses.replace(super().state(), cable_xyz_m=self.cable_xyz_m)
-
-
-@pytest.mark.parametrize("sees", [True, False])
-def test_the_free_end_replanner_plans_a_final_connector_from_the_cable_the_robot_sees(
-    sees: bool,
+def test_stop_during_a_connect_stuck_in_a_hanging_rws_call_returns_control_at_once(
+    board: Board, fake: FakeYuMiController
 ) -> None:
-    board = make_board(
-        [
-            (0, "connector", (2, 20), 0.0),
-            (1, "peg", (12, 14), None),
-            (2, "connector", (20, 24), 90.0),
-        ],
-        routes={"default": "0, -1, 2"},
-    )
-    plan = build_plan_for_board(board, board.route(None))
-    seen_xy = np.array([[0.0275, 0.2375], [0.1375, 0.1625], [0.25, 0.2], [0.2, 0.35]])
-    seen_xyz = np.column_stack([seen_xy, np.zeros(len(seen_xy))])
-    replan = free_end_replanner(_SeeingBackend(seen_xyz if sees else None), board)
-    at = free_end_step(plan)
-    assert at is not None
-    assert replan(plan, at - 1) is None  # only where the connector's steps start
-    got = replan(plan, at)
-    if sees:
-        expected = replan_free_end(board, plan, seen_xy)
-        assert got is not None and expected is not None and got.steps == expected.steps
-    else:
-        assert got is None  # a robot that sees no cable runs the plan as previewed
+    with execution_panel(board, fake, rws_timeout_s=60.0) as panel:
+        fake.hang_rws()
+        panel.connect_button.value = True
+        _until(lambda: fake.hanging_rws_requests > 0)
+        panel.stop_button.value = True
+        # The connect is given up before RWS would time out (60 s): the session's queue
+        # is free again well within the bound.
+        panel.session.wait_idle(timeout_s=20.0)
+        view = panel.session.view()
+        assert view.connection == "failed" and "STOP" in (view.problem or "")
+        fake.release_rws()
+        panel.connect_button.value = True
+        panel.session.wait_idle(timeout_s=20.0)
+        assert panel.session.view().connection == "connected", panel.session.view().problem
+        assert panel.session.view().armed
+
+
+def _until(condition: Callable[[], bool], bound_s: float = 20.0) -> None:
+    """Wait for ``condition``; the bound only ends a test that would otherwise hang."""
+    deadline = time.monotonic() + bound_s
+    while not condition():
+        assert time.monotonic() < deadline, "the condition never came"
+        time.sleep(0.005)
+
+
+def test_a_backend_s_runs_see_through_its_camera_or_run_blind(
+    board: Board, fake: FakeYuMiController, tmp_path: Path
+) -> None:
+    from craft_ui.annotate import render_overhead
+    from craft_ui.robot.real.camera import FolderImageSource, OverheadView
+
+    blind = fake.backend(board)
+    try:
+        p = backend_perception("real", blind)
+        assert p.capture is None and p.cable is None  # its grasps stay as planned
+    finally:
+        blind.close()
+    r = render_overhead(board)
+    cv2.imwrite(str(tmp_path / "a.png"), cv2.cvtColor(r.image_rgb, cv2.COLOR_RGB2BGR))
+    view = OverheadView(board, FolderImageSource(tmp_path, board, r.truth.camera))
+    seeing = fake.backend(board, view=view)
+    try:
+        p = backend_perception("real", seeing)
+        assert p.capture is not None and p.cable is not None
+        rgb, camera = p.capture()
+        assert rgb.shape == r.image_rgb.shape and camera == r.truth.camera
+        line = r.truth.centreline_board_m
+        seen = p.cable()
+        assert np.median(np.min(np.linalg.norm(seen[:, None, :2] - line[None], axis=2), axis=1)) < 0.004
+    finally:
+        seeing.close()
 
 
 def test_only_the_browser_holding_control_may_drive_the_robot(panel: ExecutionPanel) -> None:

@@ -2,7 +2,7 @@
 supervisor, the live-robot drawing and the "Execution" panel.
 
 Modules: ``session`` (the backend and supervisor lifecycle, off the GUI's threads),
-``wiring`` (the grasp refiner and free-end replanner plugged into the supervisor),
+``wiring`` (what a connected backend's runs can see: the runner's perception),
 ``live_robot`` (the run drawn under ``/execution``) and ``panel`` (the widgets, and the
 extension ``craft-ui serve --backend`` installs).
 """
@@ -24,6 +24,5 @@ from .session import ExecutionError as ExecutionError
 from .session import ExecutionSession as ExecutionSession
 from .session import ExecutionView as ExecutionView
 from .session import LogLine as LogLine
-from .wiring import RefinerFactory as RefinerFactory
-from .wiring import default_refiner as default_refiner
-from .wiring import free_end_replanner as free_end_replanner
+from .wiring import PerceptionFactory as PerceptionFactory
+from .wiring import backend_perception as backend_perception

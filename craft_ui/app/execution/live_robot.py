@@ -146,8 +146,9 @@ def _status_color(routed: bool | None, current: bool) -> tuple[int, int, int]:
 
 class ExecutionScene:
     """Mirrors an :class:`ExecutionView` into the 3-D scene: the live robot (the plan
-    preview's robot at ``home_robot`` is hidden while it shows), the cable, and the route
-    items' status markers. Only what changed since the last draw is sent."""
+    preview's robot at ``home_robot`` is hidden while it shows), the cable, the route
+    items' status markers and, before a run that starts with one, the TCP paths of the
+    move to the ready pose (orange). Only what changed since the last draw is sent."""
 
     def __init__(self, scene: viser.SceneApi, home_robot: str = "/robot") -> None:
         self.scene = scene
@@ -155,6 +156,7 @@ class ExecutionScene:
         self.robot = LiveRobot(scene)
         self._status_nodes: dict[int, Any] = {}
         self._cable: Any = None
+        self._ready_nodes: list[Any] = []
         self._last: dict[str, Any] = {}
 
     def draw(self, view: ExecutionView, board: Board) -> None:
@@ -163,6 +165,32 @@ class ExecutionScene:
         self._draw_home_robot(visible=not connected or view.robot is None)
         self._draw_cable(view, board)
         self._draw_item_status(view, board)
+        self._draw_ready_move(view)
+
+    def _draw_ready_move(self, view: ExecutionView) -> None:
+        """The TCPs' paths of the move to the ready pose the next run starts with."""
+        move = view.ready_move if view.connection == "connected" else None
+        key = None if move is None else id(move)
+        if self._last.get("ready") == key:
+            return
+        self._last["ready"] = key
+        for h in self._ready_nodes:
+            h.remove()
+        self._ready_nodes = []
+        if move is None:
+            return
+        for arm, path in move.tcp_path_robot_m.items():
+            pts = np.asarray(path, dtype=np.float32)
+            if len(pts) < 2:
+                continue
+            self._ready_nodes.append(
+                self.scene.add_line_segments(
+                    f"/execution/ready_move/{arm}",
+                    np.stack([pts[:-1], pts[1:]], axis=1),
+                    colors=(245, 130, 20),
+                    thickness=0.004,
+                )
+            )
 
     def _draw_home_robot(self, *, visible: bool) -> None:
         if self._last.get("home_visible") == visible:

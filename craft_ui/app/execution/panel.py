@@ -1,11 +1,13 @@
 """The execution panel: choose a backend, connect, step / run / pause / resume, STOP; live
-progress.
+progress, the overhead camera's image, and "Rehearse in sim".
 
 :class:`ExecutionPanel` builds the widgets in the app's "Execution" tab (the extension
 point of :mod:`craft_ui.app.app`), turns clicks into session requests, and a refresh
 thread draws :meth:`ExecutionSession.view` snapshots at ``refresh_hz`` (10 Hz or more):
 the widgets, and (:class:`ExecutionScene`) the live robot, the cable and a status marker
-per route item.
+per route item. Runs go through the one runner (:mod:`craft_ui.robot.runner`), as
+``craft-ui run`` does; "Rehearse in sim" runs the current plan through it on a simulated
+copy of the board in the background (:mod:`.rehearsal`).
 
 STOP is a big red button, always enabled, and the Escape key (a viser command hotkey) in
 every browser. Only the browser that holds control may connect or move the robot
@@ -25,12 +27,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import cv2
+import numpy as np
 
 from craft_ui.robot.supervisor import SupervisorState
 
 from .. import state as st
 from ..seams import ExtensionHost
 from .live_robot import ExecutionScene
+from .rehearsal import Rehearsal
 from .session import (
     BACKEND_KINDS,
     DEFAULT_FACTORIES,
@@ -40,7 +44,7 @@ from .session import (
     ExecutionView,
     LogLine,
 )
-from .wiring import RefinerFactory, default_refiner
+from .wiring import PerceptionFactory, backend_perception
 
 if TYPE_CHECKING:
     import viser
@@ -105,7 +109,15 @@ def status_md(view: ExecutionView) -> str:
         f"({clock} clock {robot_time:.1f} s) · {completion}",
     ]
     if sup.reason and sup.state in (SupervisorState.FAILED, SupervisorState.STOPPED):
-        lines.append(f"**{sup.state.value}**: {sup.reason}")
+        result = view.result
+        kind = (
+            f" ({result.failure_category.label})"
+            if result is not None and result.failure_category is not None
+            else ""
+        )
+        lines.append(f"**{sup.state.value}**{kind}: {sup.reason}")
+        if result is not None and result.fault is not None:
+            lines.append(f"**controller fault**: {result.fault}")
     return "\n\n".join(lines)
 
 
@@ -118,6 +130,10 @@ def log_md(view: ExecutionView, lines: int = 12) -> str:
     return "\n".join(f"`{ln.time_s:7.1f} s` {marks[ln.level]}{ln.text}  " for ln in shown)
 
 
+CAMERA_WIDTH_PX = 640
+"""The overhead camera's frames are shown (and sent to the browsers) at most this wide."""
+
+
 class ExecutionPanel:
     """The "Execution" tab of the operator GUI (see the module docstring).
 
@@ -127,7 +143,8 @@ class ExecutionPanel:
         controller: the controller address preselected (real backend).
         factories: backend builders by kind.
         refresh_hz: redraw rate of the panel and the live robot.
-        refiners: picks the grasp refiner for bimanual items per backend.
+        perceptions: what the runs on a connected backend can see.
+        rehearsal: runs "Rehearse in sim" (a new one by default).
     """
 
     def __init__(
@@ -138,10 +155,12 @@ class ExecutionPanel:
         controller: str = "127.0.0.1",
         factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
         refresh_hz: float = 15.0,
-        refiners: RefinerFactory = default_refiner,
+        perceptions: PerceptionFactory = backend_perception,
+        rehearsal: Rehearsal | None = None,
     ) -> None:
         self.app = app
-        self.session = ExecutionSession(factories, refiners=refiners)
+        self.session = ExecutionSession(factories, perceptions=perceptions)
+        self.rehearsal = rehearsal or Rehearsal()
         self.refresh_s = 1.0 / max(refresh_hz, 10.0)
         gui = app.server.gui
         kinds = [k for k in BACKEND_KINDS if k == "none" or k in factories]
@@ -178,6 +197,20 @@ class ExecutionPanel:
                     "Pause", hint="Pause after the current step (the arms hold still)"
                 )
                 self.resume_button = gui.add_button("Resume", hint="Go on with the paused run")
+            with gui.add_folder("Rehearse in sim"):
+                self.rehearse_button = gui.add_button(
+                    "Rehearse in sim",
+                    color="violet",
+                    hint="Run the current plan in the simulator first: no robot moves",
+                )
+                self.rehearse_cancel = gui.add_button("Cancel rehearsal", disabled=True)
+                self.rehearse_progress = gui.add_progress_bar(0.0, color="violet")
+                self.rehearse_md = gui.add_markdown(self.rehearsal.view().words())
+            with gui.add_folder("Camera"):
+                self.camera_md = gui.add_markdown("No overhead camera connected.")
+                self.camera_image = gui.add_image(
+                    np.zeros((9, 16, 3), np.uint8), format="jpeg", visible=False
+                )
             with gui.add_folder("Fixtures"):
                 self.fixtures = gui.add_markdown("No run yet.")
             with gui.add_folder("Log"):
@@ -197,6 +230,9 @@ class ExecutionPanel:
         self.run_button.on_click(self._guarded(self._go(self.session.run)))
         self.pause_button.on_click(self._guarded(lambda _c: self.session.pause()))
         self.resume_button.on_click(self._guarded(lambda _c: self.session.resume()))
+        self.rehearse_button.on_click(self._guarded(self._rehearse))
+        self.rehearse_cancel.on_click(self._guarded(lambda _c: self.rehearsal.cancel()))
+        self._rehearsed_for: Any = None
         self._toasted: deque[tuple[float, str]] = deque(maxlen=8)
         self.session.subscribe_log(self._notify_errors)
         self._views = 0
@@ -248,6 +284,19 @@ class ExecutionPanel:
             send(self.app.state.plan, self.app.state.board)
 
         return go
+
+    def _rehearse(self, client_id: int | None) -> None:
+        """Rehearse the current plan, on the cable it was made from (the plan's record of
+        it; a baseline plan keeps none, so the traced cable of the photo)."""
+        s = self.app.state
+        if s.plan is None:
+            self.app.notify(client_id, "Nothing to rehearse", "press Plan first", "yellow")
+            return
+        cable = None
+        if s.plan.inputs is None and s.trace is not None and s.trace.status == "complete":
+            cable = s.trace.points_xy_m
+        self._rehearsed_for = s.plan
+        self.rehearsal.start(s.board, s.plan, cable)
 
     def _connect(self, _client_id: int | None) -> None:
         self.session.connect(str(self.kind.value), self.app.state.board, str(self.address.value))
@@ -332,8 +381,47 @@ class ExecutionPanel:
         self._set("disconnect", self.disconnect_button, "disabled", view.connection != "connected")
         self._set("kind", self.kind, "disabled", connected)
         self._set("address", self.address, "disabled", connected)
+        self._draw_rehearsal()
+        self._draw_camera(view)
         with self.app.server.atomic():
             self.live.draw(view, self.app.state.board)
+
+    def _draw_rehearsal(self) -> None:
+        rv = self.rehearsal.view()
+        words = rv.words()
+        if rv.phase in ("done", "error") and self._rehearsed_for is not self.app.state.plan:
+            words += "\n\n*(for an earlier plan: rehearse again)*"
+        self._set("rehearse_md", self.rehearse_md, "content", words)
+        pct = 100.0 * rv.steps_done / rv.steps_total if rv.steps_total else 0.0
+        self._set("rehearse_progress", self.rehearse_progress, "value", round(pct, 1))
+        running = rv.phase == "running"
+        self._set("rehearse_anim", self.rehearse_progress, "animated", running)
+        self._set("rehearse_cancel", self.rehearse_cancel, "disabled", not running)
+        self._set(
+            "rehearse_button",
+            self.rehearse_button,
+            "disabled",
+            running or self.app.state.plan is None,
+        )
+
+    def _draw_camera(self, view: ExecutionView) -> None:
+        """The newest overhead frame (sent only when a new one came)."""
+        image = view.camera
+        key = None if image is None else (image.origin, image.time_s)
+        if self._last.get("camera") == key:
+            return
+        self._last["camera"] = key
+        if image is None:
+            self.camera_image.visible = False
+            self.camera_md.content = "No overhead camera connected."
+            return
+        rgb = image.rgb
+        if rgb.shape[1] > CAMERA_WIDTH_PX:
+            h = round(rgb.shape[0] * CAMERA_WIDTH_PX / rgb.shape[1])
+            rgb = cv2.resize(rgb, (CAMERA_WIDTH_PX, h), interpolation=cv2.INTER_AREA)
+        self.camera_image.image = rgb
+        self.camera_image.visible = True
+        self.camera_md.content = f"Overhead camera `{image.origin}`"
 
     def close(self) -> None:
         """Stop redrawing, STOP a run in progress, close the backend (idempotent)."""
@@ -341,6 +429,7 @@ class ExecutionPanel:
             return
         self._closing.set()
         self._thread.join(timeout=2.0)
+        self.rehearsal.close()
         self.session.close()
 
 
@@ -350,7 +439,8 @@ def install_execution(
     backend_kind: str = "sim",
     controller: str = "127.0.0.1",
     factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
-    refiners: RefinerFactory = default_refiner,
+    perceptions: PerceptionFactory = backend_perception,
+    rehearsal: Rehearsal | None = None,
 ) -> ExecutionPanel:
     """Add the execution panel to a running app (and close it with the app's server)."""
     panel = ExecutionPanel(
@@ -358,7 +448,8 @@ def install_execution(
         backend_kind=backend_kind,
         controller=controller,
         factories=factories,
-        refiners=refiners,
+        perceptions=perceptions,
+        rehearsal=rehearsal,
     )
     # The GUI has no shutdown hook for extensions; a real robot must not be left streaming.
     atexit.register(panel.close)

@@ -1,11 +1,14 @@
-"""The execution session: a backend and its supervisor, driven off the GUI's threads.
+"""The execution session: a backend and the run on it, driven off the GUI's threads.
 
-:class:`ExecutionSession` is the logic, without viser: it owns the backend and the
-:class:`~craft_ui.robot.supervisor.Supervisor`. Requests (connect, run, step…) go through a
-:class:`~craft_ui.app.loop.SerialLoop` of their own, so a slow ``connect`` never blocks a
-viser callback nor the GUI's loop; the supervisor's worker thread is the only one that
-calls ``execute``. ``stop()`` does not queue: it calls the supervisor's STOP (and so
-``Backend.stop``) on the caller's thread at once, whatever is queued or running.
+:class:`ExecutionSession` is the logic, without viser: it owns the backend and, per run,
+the one :class:`~craft_ui.robot.runner.Runner` that ``craft-ui run`` uses too (the
+supervisor with the backend's perception, the move to the ready pose and the preflight
+from there, the result with its failure category). Requests (connect, run, step…) go
+through a :class:`~craft_ui.app.loop.SerialLoop` of their own, so a slow ``connect`` never
+blocks a viser callback nor the GUI's loop; the supervisor's worker thread is the only one
+that calls ``execute``. ``stop()`` does not queue: it calls the run's STOP (and so
+``Backend.stop``, of a backend still connecting too) on the caller's thread at once,
+whatever is queued or running.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -24,7 +27,8 @@ import numpy.typing as npt
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
-from craft_ui.robot.backend import Backend, BackendError, Describes, Preflights, RobotState
+from craft_ui.robot.backend import Backend, BackendError, Describes, HasCamera, RobotState
+from craft_ui.robot.runner import MovesToReady, Perception, RunError, Runner, RunResult
 from craft_ui.robot.supervisor import (
     EventKind,
     Supervisor,
@@ -34,13 +38,11 @@ from craft_ui.robot.supervisor import (
 )
 
 from ..loop import SerialLoop
-from .wiring import (
-    OverheadFactory,
-    RefinerFactory,
-    default_refiner,
-    free_end_replanner,
-    overhead_camera,
-)
+from .wiring import PerceptionFactory, backend_perception, live_camera
+
+if TYPE_CHECKING:
+    from craft_ui.robot.real.camera import OverheadImage
+    from craft_ui.robot.real.motion import ReadyMove
 
 log = logging.getLogger(__name__)
 
@@ -93,6 +95,11 @@ class ExecutionView:
         robot: the latest ``Backend.state()``, or None.
         log: the newest log lines, oldest first.
         armed: the backend accepts steps (False after STOP until the next connect).
+        result: the run's outcome once it has ended (done, failed or stopped), with its
+            failure category; None before.
+        ready_move: the move to the ready pose the next run starts with (a robot standing
+            elsewhere, ABB's home pose included), or None where none is needed.
+        camera: the newest image of the backend's overhead camera, or None.
     """
 
     backend_kind: str | None
@@ -103,6 +110,9 @@ class ExecutionView:
     robot: RobotState | None
     log: tuple[LogLine, ...]
     armed: bool
+    result: RunResult | None = None
+    ready_move: ReadyMove | None = None
+    camera: OverheadImage | None = None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -145,13 +155,18 @@ class _Go:
 _Intent = _Connect | _Disconnect | _Go
 
 
+_ACTIVE = frozenset({SupervisorState.RUNNING, SupervisorState.STEPPING})
+_ENDED = frozenset({SupervisorState.DONE, SupervisorState.FAILED, SupervisorState.STOPPED})
+
+
 class ExecutionSession:
-    """A backend and its supervisor, driven off the GUI's threads (see the module docstring).
+    """A backend and the run on it, driven off the GUI's threads (see the module docstring).
 
     Args:
         factories: backend builders by kind.
-        refiners: picks the supervisor's grasp refiner for each connected backend.
+        perceptions: what a connected backend's runs can see (its camera, or none).
         poll_hz: how often the robot state is read while connected.
+        camera_hz: how often a live overhead camera is read for display.
         log_lines: how many log lines are kept.
     """
 
@@ -159,26 +174,30 @@ class ExecutionSession:
         self,
         factories: Mapping[str, BackendFactory] = DEFAULT_FACTORIES,
         *,
-        refiners: RefinerFactory = default_refiner,
-        overheads: OverheadFactory = overhead_camera,
+        perceptions: PerceptionFactory = backend_perception,
         poll_hz: float = 20.0,
+        camera_hz: float = 2.0,
         log_lines: int = 200,
     ) -> None:
         self.factories = dict(factories)
-        self.refiners = refiners
-        self.overheads = overheads
+        self.perceptions = perceptions
         self.poll_s = 1.0 / poll_hz
+        self.camera_s = 1.0 / camera_hz
         self._t0 = time.monotonic()
         self._lock = threading.Lock()
         self._log: deque[LogLine] = deque(maxlen=log_lines)
         self._queue: SerialLoop[_Intent] = SerialLoop("execution", self._run_batch)
         self._backend: Backend | None = None
+        self._connecting: Backend | None = None
         self._board: Board | None = None
         self._kind: str | None = None
-        self._supervisor: Supervisor | None = None
+        self._perception = Perception()
+        self._runner: Runner | None = None
+        self._ready: ReadyMove | None = None
         self._connection: ConnectionState = "disconnected"
         self._problem: str | None = None
         self._robot: RobotState | None = None
+        self._camera: OverheadImage | None = None
         self._armed = False
         # STOPs so far: a connect that sees the count change while it ran stops at once.
         self._stops = 0
@@ -213,15 +232,24 @@ class ExecutionSession:
         self._queue.put(_Go("pause", None, None))
 
     def stop(self, reason: str = "STOP pressed") -> None:
-        """STOP now, on this thread: nothing is sent to the robot after this returns."""
+        """STOP now, on this thread: nothing is sent to the robot after this returns.
+
+        A connect under way is given up at once (the panel shows it so before the backend
+        has finished giving up): the backend is stopped, and closed when its connect ends.
+        """
         with self._lock:
-            sup, backend = self._supervisor, self._backend
+            runner, backend, connecting = self._runner, self._backend, self._connecting
             self._armed = False
             self._stops += 1
-        if sup is not None:
-            sup.stop(reason)
+            if self._connection == "connecting":
+                self._connection = "failed"
+                self._problem = "STOP was pressed while connecting: press Connect to try again"
+        if runner is not None:
+            runner.stop(reason)
         elif backend is not None:
             backend.stop()
+        if connecting is not None:
+            connecting.stop()
         self._add_log("warn", f"STOP: {reason}")
 
     def subscribe_log(self, fn: Callable[[LogLine], None]) -> None:
@@ -239,10 +267,8 @@ class ExecutionSession:
 
     def close(self) -> None:
         """STOP, close the backend and end the session's threads."""
-        if self._supervisor is not None and self._supervisor.state in (
-            SupervisorState.RUNNING,
-            SupervisorState.STEPPING,
-        ):
+        sup = self.supervisor
+        if sup is not None and sup.state in _ACTIVE:
             self.stop("the GUI is closing")
         self._closing.set()
         self._queue.close(join_s=10.0)
@@ -253,16 +279,24 @@ class ExecutionSession:
 
     def view(self) -> ExecutionView:
         with self._lock:
-            sup = self._supervisor
+            runner = self._runner
+            sup = runner.supervisor if runner is not None else None
+            snap = sup.snapshot() if sup is not None else None
+            result = (
+                runner.result() if runner is not None and snap and snap.state in _ENDED else None
+            )
             return ExecutionView(
                 backend_kind=self._kind,
                 connection=self._connection,
                 problem=self._problem,
-                supervisor=sup.snapshot() if sup is not None else None,
+                supervisor=snap,
                 plan=sup.plan if sup is not None else None,
                 robot=self._robot,
                 log=tuple(self._log),
                 armed=self._armed,
+                result=result,
+                ready_move=self._ready,
+                camera=self._camera,
             )
 
     @property
@@ -270,8 +304,14 @@ class ExecutionSession:
         return self._backend
 
     @property
+    def runner(self) -> Runner | None:
+        """The current (or last) run, None before the first one since connecting."""
+        return self._runner
+
+    @property
     def supervisor(self) -> Supervisor | None:
-        return self._supervisor
+        runner = self._runner
+        return runner.supervisor if runner is not None else None
 
     # -- the session's thread ---------------------------------------------------------
 
@@ -326,41 +366,78 @@ class ExecutionSession:
             )
         with self._lock:
             self._connection, self._kind, self._problem = "connecting", kind, None
+            stops_before = self._stops
         where = f" at {address}" if kind == "real" else ""
         self._add_log("info", f"connecting the {kind} backend{where}…")
-        with self._lock:
-            stops_before = self._stops
         try:
             backend = factory(board, address)
-            backend.connect()
         except (CraftError, BackendError) as err:
             with self._lock:
                 self._connection, self._problem = "failed", str(err)
             raise ExecutionError(f"{kind} backend not connected: {err}") from None
-        sup = Supervisor(
-            backend,
-            board,
-            refine_grasp=self.refiners(kind, backend, board),
-            replan=free_end_replanner(backend, board),
-        )
-        sup.subscribe(self._on_event)
         with self._lock:
-            self._backend, self._board, self._supervisor = backend, board, sup
-            stopped_meanwhile = self._stops != stops_before
-            self._connection, self._armed = "connected", not stopped_meanwhile
-        if stopped_meanwhile:
-            # STOP was pressed while connecting: it still counts.
-            sup.stop("STOP pressed while connecting")
-            self._add_log("warn", "STOP came while connecting: the robot stays stopped")
+            self._connecting = backend
+        try:
+            if self._stops == stops_before:
+                backend.connect()
+            # A backend may finish connecting just as the STOP comes: it still counts.
+            if self._stops != stops_before:
+                raise ExecutionError("STOP was pressed while connecting: not connected")
+        except (CraftError, BackendError) as err:
+            stopped = self._stops != stops_before
+            with self._lock:
+                self._connecting = None
+                self._connection = "failed"
+                self._problem = (
+                    "STOP was pressed while connecting: press Connect to try again"
+                    if stopped
+                    else f"{kind} backend not connected: {err}"
+                )
+            if not stopped:
+                self._close_quietly(backend)
+                raise ExecutionError(f"{kind} backend not connected: {err}") from None
+            # Closing logs RWS out, and a controller that hangs would hold the session for
+            # its timeout: the operator gets control back now, the close follows.
+            threading.Thread(
+                target=self._close_quietly, args=(backend,), name="close-stopped", daemon=True
+            ).start()
+            self._add_log("warn", "STOP came while connecting: not connected; press Connect again")
+            return
+        perception = self.perceptions(kind, backend)
+        with self._lock:
+            self._connecting = None
+            self._backend, self._board, self._perception = backend, board, perception
+            self._connection, self._armed = "connected", True
         detail = f" ({backend.describe()})" if isinstance(backend, Describes) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")
-        self._look(kind, backend)
+        self._offer_ready_move(backend)
+        self._look(kind, perception)
 
-    def _look(self, kind: str, backend: Backend) -> None:
+    def _offer_ready_move(self, backend: Backend) -> None:
+        """Where the arms stand away from the ready pose (a real YuMi after power-on stands
+        at ABB's home pose), say so: the next run moves them there first, checked before."""
+        if not isinstance(backend, MovesToReady):
+            return
+        try:
+            move = backend.ready_move()
+        except CraftError as err:
+            self._add_log("error", f"the arms cannot move to the ready pose from here: {err}")
+            return
+        with self._lock:
+            self._ready = move if move.needed else None
+        if move.needed:
+            self._add_log(
+                "info",
+                f"the arms stand away from the ready pose: Run or Step moves both there first "
+                f"({move.duration_s:.1f} s, drawn in orange), then preflights the plan from there",
+            )
+
+    def _look(self, kind: str, perception: Perception) -> None:
         """Hand the backend's overhead view to the listeners: the simulator's cable lies
-        where the simulator settled it, not where the board's photo shows a cable, so the
-        GUI must see, trace and plan from this view for the run to find the cable."""
-        capture = self.overheads(kind, backend)
+        where the simulator settled it (and a real one where the camera shows it), not where
+        the board's photo shows a cable, so the GUI must see, trace and plan from this view
+        for the run to find the cable."""
+        capture = perception.capture
         if capture is None or not self._view_listeners:
             return
         try:
@@ -380,58 +457,81 @@ class ExecutionSession:
                 log.exception("backend view listener failed")
 
     def _do_go(self, mode: str, plan: Plan | None, board: Board | None) -> None:
-        sup = self._require_supervisor()
+        backend = self._require_backend()
         self._require_armed()
         if board is not None and (self._board is None or not same_layout(board, self._board)):
             raise ExecutionError("the board changed since connecting: connect again to use it")
-        state = sup.state
-        fresh = state in (
-            SupervisorState.IDLE,
-            SupervisorState.DONE,
-            SupervisorState.FAILED,
-            SupervisorState.STOPPED,
-        )
-        if plan is None and (fresh or sup.plan is None):
-            raise ExecutionError("no plan to run: press Plan in the Route & plan tab first")
-        if plan is not None and (fresh or sup.plan is not plan):
-            if state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
-                raise ExecutionError("a run is in progress: pause or STOP it first")
-            if state is SupervisorState.PAUSED:
+        runner = self._runner
+        sup = runner.supervisor if runner is not None else None
+        state = sup.state if sup is not None else SupervisorState.IDLE
+        if state in _ACTIVE:
+            raise ExecutionError("a run is in progress: pause or STOP it first")
+        if state is SupervisorState.PAUSED:
+            assert sup is not None
+            if plan is not None and sup.plan is not plan:
                 # The robot is mid-route: starting another plan from its first step would
                 # move from wherever the cable now is. Make that a deliberate choice.
                 raise ExecutionError(
                     "the plan changed during the paused run: press Resume to finish the old "
                     "plan, or STOP and Connect to start the new one"
                 )
-            sup.load_plan(plan)
-        self._preflight(sup)
-        self._require_armed()  # a STOP may have come during the preflight
-        if mode == "run":
-            if sup.state is SupervisorState.PAUSED:
+            if mode == "run":
                 sup.resume()
             else:
-                sup.run()
-        else:
-            sup.step()
-
-    def _preflight(self, sup: Supervisor) -> None:
-        """Where the backend can plan every remaining step without moving (the real robot's
-        IK), do so before the first motion, so an unreachable step stops the run before it
-        starts rather than halfway through the route."""
-        backend = self._backend
-        if not isinstance(backend, Preflights) or sup.state is not SupervisorState.PLANNED:
+                sup.step()
             return
-        remaining = sup.steps[sup.snapshot().next_step :]
-        self._add_log("info", f"preflight: planning the joint paths of {len(remaining)} steps…")
-        reason = backend.preflight(remaining)
-        if reason is not None:
-            raise ExecutionError(f"preflight: {reason}; nothing was sent")
-        self._add_log("info", "preflight: every step is reachable")
+        if plan is None:
+            raise ExecutionError("no plan to run: press Plan in the Route & plan tab first")
+        runner = self._new_runner(backend)
+        self._prepare(runner, plan)
+        self._require_armed()  # a STOP may have come during the preparation
+        if mode == "run":
+            runner.supervisor.run()
+        else:
+            runner.supervisor.step()
+
+    def _new_runner(self, backend: Backend) -> Runner:
+        """A fresh run: the runner's progress and routed items start from nothing."""
+        assert self._board is not None
+        runner = Runner(self._board, backend, perception=self._perception)
+        runner.subscribe(self._on_event)
+        with self._lock:
+            old, self._runner = self._runner, runner
+        if old is not None:
+            old.close()
+        return runner
+
+    def _prepare(self, runner: Runner, plan: Plan) -> None:
+        """The runner's preparation: the move to the ready pose and every step's joint path
+        from there checked before anything moves, then the move."""
+        backend = runner.backend
+        n = len(plan.steps)
+        if isinstance(backend, MovesToReady):
+            self._add_log(
+                "info", f"preflight: planning the joint paths of {n} steps from the ready pose…"
+            )
+        try:
+            runner.prepare(plan)
+        except RunError as err:
+            raise ExecutionError(str(err)) from None
+        if isinstance(backend, MovesToReady):
+            with self._lock:
+                self._ready = None
+            ready_s = runner.result().ready_s
+            moved = f"; both arms moved to the ready pose in {ready_s:.1f} s" if ready_s else ""
+            self._add_log("info", f"preflight: every step is reachable{moved}")
+
+    def _require_backend(self) -> Backend:
+        if self._backend is None:
+            raise ExecutionError("no robot connected: choose a backend and press Connect")
+        return self._backend
 
     def _require_supervisor(self) -> Supervisor:
-        if self._supervisor is None:
-            raise ExecutionError("no robot connected: choose a backend and press Connect")
-        return self._supervisor
+        sup = self.supervisor
+        if sup is None:
+            self._require_backend()
+            raise ExecutionError("no run yet: press Run or Step first")
+        return sup
 
     def _require_armed(self) -> None:
         if not self._armed:
@@ -464,25 +564,30 @@ class ExecutionSession:
 
     def _teardown(self) -> None:
         with self._lock:
-            sup, backend = self._supervisor, self._backend
-            self._supervisor, self._backend, self._board = None, None, None
+            runner, backend = self._runner, self._backend
+            self._runner, self._backend, self._board = None, None, None
+            self._perception, self._ready, self._camera = Perception(), None, None
             self._connection, self._kind, self._robot, self._armed = (
                 "disconnected",
                 None,
                 None,
                 False,
             )
-        if sup is not None:
-            if sup.state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
-                sup.stop("disconnecting")
-            sup.close()
+        if runner is not None:
+            if runner.supervisor.state in _ACTIVE:
+                runner.stop("disconnecting")
+            runner.close()
         if backend is not None:
-            try:
-                backend.close()
-            except (CraftError, BackendError) as err:
-                self._add_log("warn", f"on close: {err}")
+            self._close_quietly(backend)
+
+    def _close_quietly(self, backend: Backend) -> None:
+        try:
+            backend.close()
+        except (CraftError, BackendError) as err:
+            self._add_log("warn", f"on close: {err}")
 
     def _poll(self) -> None:
+        next_frame = 0.0
         while not self._closing.is_set():
             backend = self._backend
             if backend is not None and self._connection == "connected":
@@ -490,10 +595,25 @@ class ExecutionSession:
                     st = backend.state()
                 except (CraftError, BackendError):
                     st = None
+                image = self._camera_frame(backend, take=time.monotonic() >= next_frame)
+                if image is not None:
+                    next_frame = time.monotonic() + self.camera_s
                 with self._lock:
                     if self._backend is backend:
                         self._robot = st
+                        if image is not None:
+                            self._camera = image
             self._closing.wait(self.poll_s)
 
-
-# ---------------------------------------------------------------------------------------
+    def _camera_frame(self, backend: Backend, *, take: bool) -> OverheadImage | None:
+        """The newest overhead image: a fresh one from a live camera when ``take`` (at
+        ``camera_hz``), else the last one the run's looks took."""
+        if not isinstance(backend, HasCamera) or backend.view is None:
+            return None
+        view = backend.view
+        if take and live_camera(view):
+            try:
+                return view.capture()
+            except CraftError as err:
+                log.debug("live camera frame: %s", err)
+        return view.latest()

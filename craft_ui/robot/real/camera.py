@@ -60,6 +60,15 @@ class ImageSource(Protocol):
     def close(self) -> None: ...
 
 
+@runtime_checkable
+class LiveImageSource(ImageSource, Protocol):
+    """A camera that films all the time: an image taken for display (the GUI's live view)
+    costs the run's looks nothing. A :class:`FolderImageSource` is not one: it gives each
+    of its images once."""
+
+    live: bool
+
+
 class FolderImageSource:
     """The images of a folder in name order, one per :meth:`capture`; the last one repeats.
 
@@ -105,6 +114,8 @@ class VideoCaptureSource:
     Each capture grabs a few frames first, so the image is not one the driver buffered
     before the last motion.
     """
+
+    live = True
 
     def __init__(
         self, device: int | str, camera: Camera, *, flush_frames: int = 3, timeout_s: float = 2.0

@@ -89,6 +89,8 @@ class SimBackend(ConnectOnEnter):
         realtime: pace the simulation to the wall clock (for the GUI); otherwise as fast as
             the machine allows.
         config: numerical settings (defaults when None).
+        lay_xy_m: the cable's initial lay as a polyline (board frame, F0 first: a traced
+            cable, as a plan was made from) instead of the seeded one.
     """
 
     name = "sim"
@@ -101,10 +103,12 @@ class SimBackend(ConnectOnEnter):
         gripper: str = "craft",
         realtime: bool = False,
         config: SimConfig | None = None,
+        lay_xy_m: npt.ArrayLike | None = None,
     ) -> None:
         grip.cage_spec(gripper)  # validates the kind early
         self.board = board
         self.seed = seed
+        self.lay_xy_m = None if lay_xy_m is None else np.asarray(lay_xy_m, dtype=np.float64)
         self.gripper = gripper
         self.realtime = realtime
         self.config = config or SimConfig()
@@ -129,7 +133,13 @@ class SimBackend(ConnectOnEnter):
         without resetting the scene: the cable and robot stay where they stopped."""
         if self._scene is None:
             try:
-                sc = build_scene(self.board, self.seed, gripper=self.gripper, config=self.config)
+                sc = build_scene(
+                    self.board,
+                    self.seed,
+                    gripper=self.gripper,
+                    config=self.config,
+                    lay_xy_m=self.lay_xy_m,
+                )
             except SimError as err:
                 raise BackendError(str(err)) from None
             self._scene = sc

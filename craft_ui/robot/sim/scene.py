@@ -351,6 +351,7 @@ def build_scene(
     gripper: str = "craft",
     config: SimConfig | None = None,
     settle: bool = True,
+    lay_xy_m: npt.ArrayLike | None = None,
 ) -> SimScene:
     """Build the simulation of a board: fixtures, the cable laid along
     ``random_cable_lay(board, seed)``, the robot parked beside the board with open grippers.
@@ -361,6 +362,8 @@ def build_scene(
         gripper: ``craft`` (roller jaws, low friction) or ``caging`` (plain jaws).
         config: numerical settings (:class:`SimConfig` defaults when None).
         settle: let the laid cable settle for ``config.settle_s`` before returning.
+        lay_xy_m: lay the cable along this polyline (board frame, F0 first; a traced
+            cable, carried on straight to the cable's length) instead of the seeded lay.
 
     Raises:
         SimError: the cable does not fit the board, or a parking pose is out of reach.
@@ -397,7 +400,7 @@ def build_scene(
         n_vertices=n_vertices,
     )
     _index(sc)
-    lay = _cable_lay(board, seed)
+    lay = _cable_lay(board, seed) if lay_xy_m is None else _given_lay(board, lay_xy_m)
     _lay_cable(sc, lay)
     for arm in ARMS:
         p_board = park_position(board, arm)
@@ -433,6 +436,23 @@ def _cable_lay(board: Board, seed: int) -> Array:
             except ValueError as err:
                 last = err
     raise SimError(f"{last}; use a shorter cable or fewer fixtures")
+
+
+def _given_lay(board: Board, lay_xy_m: npt.ArrayLike) -> Array:
+    """A traced cable as a lay: a trace ends where the camera lost the cable (or at its
+    free end), so it is carried on straight along its last direction to the cable's
+    length; laid shorter, the cable's elements would be squeezed together and spring out."""
+    xy = np.asarray(lay_xy_m, dtype=np.float64)
+    if xy.ndim != 2 or xy.shape[0] < 2 or xy.shape[1] < 2 or not np.all(np.isfinite(xy[:, :2])):
+        raise SimError(f"a cable lay must be an (N ≥ 2, 2) array of board points, not {xy.shape}")
+    xy = xy[:, :2]
+    s = arc_lengths(xy)
+    short = board.cable.length_m - float(s[-1])
+    if short > 1e-6:
+        d = xy[-1] - xy[-2]
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        xy = np.vstack([xy, xy[-1] + short * d])
+    return xy
 
 
 def _index(sc: SimScene) -> None:

@@ -7,10 +7,10 @@ import time
 
 import pytest
 
-from craft_ui.app.execution import free_end_replanner
 from craft_ui.board import Board, board_from_dict, board_to_dict, load_board
 from craft_ui.cli import main
 from craft_ui.planner import build_plan_for_board, difficulty
+from craft_ui.robot.runner import free_end_replanner
 from craft_ui.robot.sim import SimBackend, simulate_route
 from craft_ui.robot.supervisor import EventKind, Supervisor, SupervisorEvent, SupervisorState
 
@@ -67,7 +67,7 @@ def test_the_gui_supervisor_plans_the_free_end_from_the_cable_as_the_sim_sees_it
         plan = build_plan_for_board(
             board, board.route(None), initial_cable=backend.cable_xyz()[:, :2]
         )
-        sup = Supervisor(backend, board, replan=free_end_replanner(backend, board))
+        sup = Supervisor(backend, board, replan=free_end_replanner(board, backend.settled_cable))
         events: list[SupervisorEvent] = []
         sup.subscribe(events.append)
         sup.load_plan(plan)
