@@ -379,7 +379,10 @@ def test_a_backend_s_runs_see_through_its_camera_or_run_blind(
         assert rgb.shape == r.image_rgb.shape and camera == r.truth.camera
         line = r.truth.centreline_board_m
         seen = p.cable()
-        assert np.median(np.min(np.linalg.norm(seen[:, None, :2] - line[None], axis=2), axis=1)) < 0.004
+        assert (
+            np.median(np.min(np.linalg.norm(seen[:, None, :2] - line[None], axis=2), axis=1))
+            < 0.004
+        )
     finally:
         seeing.close()
 
@@ -416,3 +419,126 @@ def test_one_toast_per_failure(panel: ExecutionPanel) -> None:
         "step 2 failed: the gripper closed on nothing",
         "another failure",
     ]
+
+
+def test_from_abb_home_the_run_moves_to_the_ready_pose_and_preflights_from_there(
+    board: Board,
+) -> None:
+    # A YuMi after power-on stands at ABB's home pose, where the plan's first step has no
+    # safe path: the run must move both arms to the ready pose first, checked before.
+    with FakeYuMiController(seed=2) as home:
+        for arm in ("left", "right"):
+            np.testing.assert_allclose(home.joints(arm), yk.HOME_RAD[arm], atol=1e-9)  # type: ignore[index]
+        with execution_panel(board, home, ready_speed_fraction=0.5, watchdog_s=2.0) as panel:
+            panel.connect_button.value = True
+            panel.session.wait_idle()
+            view = panel.session.view()
+            assert view.connection == "connected", view.problem
+            assert view.ready_move is not None and view.ready_move.needed
+            assert any("away from the ready pose" in ln.text for ln in view.log)
+            _redrawn(panel)
+            scene = panel.app.server.scene
+            assert scene.get_handle_by_name("/execution/ready_move/left") is not None
+            panel.run_button.value = True
+            panel.session.wait_idle(timeout_s=120)
+            sup = panel.session.supervisor
+            assert sup is not None, panel.session.view().log[-3:]
+            assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), 60) is (
+                SupervisorState.DONE
+            ), sup.snapshot().reason
+            view = panel.session.view()
+            assert view.ready_move is None and view.result is not None
+            assert view.result.ready_s > 0 and view.result.failure is None
+            log = [ln.text for ln in view.log]
+            assert any("moved to the ready pose" in t for t in log), log
+            _redrawn(panel)
+            assert scene.get_handle_by_name("/execution/ready_move/left") is None
+
+
+def test_a_fault_of_the_idle_arm_stops_the_run_and_the_status_names_it(
+    panel: ExecutionPanel, fake: FakeYuMiController
+) -> None:
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    panel.step_button.value = True  # the right arm's first step
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None and sup.wait(timeout_s=20) is SupervisorState.PAUSED
+    fake.silence_arm("left")  # the plan moves only the right arm
+    panel.resume_button.value = True
+    panel.session.wait_idle()
+    assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), 30) is (
+        SupervisorState.FAILED
+    )
+    view = panel.session.view()
+    assert view.result is not None and view.result.fault is not None
+    assert view.result.failure_category is not None
+    assert view.result.steps_done < view.result.steps_total
+    _redrawn(panel)
+    assert f"({view.result.failure_category.label})" in panel.status.content
+    assert "controller fault" in panel.status.content
+
+
+class _LiveCamera:
+    """A camera that films all the time (as a ``VideoCaptureSource``), counting its frames."""
+
+    live = True
+
+    def __init__(self, board: Board) -> None:
+        from craft_ui.annotate import render_overhead
+
+        self.render = render_overhead(board)
+        self.frames = 0
+
+    def capture(self) -> Any:
+        from craft_ui.robot.real.camera import OverheadImage
+
+        self.frames += 1
+        return OverheadImage(
+            self.render.image_rgb, self.render.truth.camera, time.monotonic(), f"cam#{self.frames}"
+        )
+
+    def close(self) -> None:
+        pass
+
+
+def test_the_live_camera_image_shows_and_is_refreshed(
+    board: Board, fake: FakeYuMiController
+) -> None:
+    from craft_ui.app.execution.panel import CAMERA_WIDTH_PX
+    from craft_ui.robot.real.camera import OverheadView
+
+    camera = _LiveCamera(board)
+    view = OverheadView(board, camera)
+    with execution_panel(board, fake) as panel:
+        panel.session.factories["real"] = lambda b, _a: fake.backend(b, view=view)
+        _redrawn(panel)
+        assert not panel.camera_image.visible
+        panel.connect_button.value = True
+        panel.session.wait_idle()
+        assert panel.session.view().connection == "connected", panel.session.view().problem
+        seen = camera.frames  # the look on connect, and what the live view took so far
+        _until(lambda: camera.frames >= seen + 2)  # the live view keeps taking frames
+        frame = panel.session.view().camera
+        assert frame is not None
+        _redrawn(panel)
+        assert panel.camera_image.visible
+        shown = panel.camera_image.image
+        assert shown.shape[1] == CAMERA_WIDTH_PX
+        assert shown.shape[0] == round(frame.rgb.shape[0] * CAMERA_WIDTH_PX / frame.rgb.shape[1])
+        assert frame.origin in panel.camera_md.content
+        panel.disconnect_button.value = True
+        panel.session.wait_idle()
+        _redrawn(panel)
+        assert not panel.camera_image.visible
+
+
+def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Path) -> None:
+    from craft_ui.annotate import render_overhead
+    from craft_ui.app.execution.wiring import live_camera
+    from craft_ui.robot.real.camera import FolderImageSource, OverheadView
+
+    cv2.imwrite(str(tmp_path / "a.png"), render_overhead(board).image_rgb[:, :, ::-1])
+    folder = OverheadView(board, FolderImageSource(tmp_path, board))
+    assert not live_camera(folder)  # its images are the run's, one per look
+    assert live_camera(OverheadView(board, _LiveCamera(board)))

@@ -595,9 +595,10 @@ class ExecutionSession:
                     st = backend.state()
                 except (CraftError, BackendError):
                     st = None
-                image = self._camera_frame(backend, take=time.monotonic() >= next_frame)
-                if image is not None:
+                take = time.monotonic() >= next_frame
+                if take:
                     next_frame = time.monotonic() + self.camera_s
+                image = self._camera_frame(backend, take=take)
                 with self._lock:
                     if self._backend is backend:
                         self._robot = st
