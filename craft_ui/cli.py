@@ -338,6 +338,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_route(p)
     _add_planner(p)
     p.add_argument("-o", "--output", required=True, metavar="PNG")
+    p.add_argument(
+        "--rehearse",
+        action="store_true",
+        help="run the plan in the simulator first (the one runner, the cable where the plan "
+        "has it), print the prediction and write it into the image; exit 1 if it fails",
+    )
     p.set_defaults(func=cmd_preview)
 
     p = sub.add_parser("bench", help="the simulated benchmark (Table II / III); `bench report DIR`")

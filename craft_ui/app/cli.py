@@ -38,7 +38,7 @@ def run_preview(args: argparse.Namespace) -> int:
     """Write the pre-run plan preview (top view over the photo) as a PNG."""
     from craft_ui.planner import build_plan_for_board
 
-    from .preview import render_preview
+    from .preview import render_preview, with_banner
 
     board = load_board(args.board)
     route = board.route(args.route)
@@ -64,12 +64,17 @@ def run_preview(args: argparse.Namespace) -> int:
         planner=args.planner,
         initial_cable=initial,
     )
-    img = render_preview(board, route, plan, photo_rgb=photo.rgb if photo else None, trace=trace)
     out = Path(args.output)
     if out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
         raise AppError(f"-o {out}: write a .png (or .jpg) file")
     if out.parent and not out.parent.exists():
         raise AppError(f"-o {out}: folder {str(out.parent)!r} does not exist")
+    prediction = None
+    if getattr(args, "rehearse", False):
+        prediction = _rehearse(board, plan, initial)
+    img = render_preview(board, route, plan, photo_rgb=photo.rgb if photo else None, trace=trace)
+    if prediction is not None:
+        img = with_banner(img, prediction.words(), ok=prediction.ok)
     ok, buf = cv2.imencode(out.suffix.lower(), img)
     if not ok:
         raise AppError(f"-o {out}: could not encode the image")
@@ -78,7 +83,35 @@ def run_preview(args: argparse.Namespace) -> int:
     except OSError as err:
         raise AppError(f"-o {out}: cannot write: {err.strerror}") from None
     print(f"wrote {out} ({img.shape[1]}×{img.shape[0]} px, {len(plan.steps)} steps, route {route})")
-    return 0
+    if prediction is None:
+        return 0
+    print(prediction.words())
+    return 0 if prediction.ok else EXIT_PREDICTED_FAILURE
+
+
+EXIT_PREDICTED_FAILURE = 1
+"""``craft-ui preview --rehearse``: the rehearsal predicts the plan fails (or cannot start)."""
+
+
+def _rehearse(board: Any, plan: Any, initial: Any) -> Any:
+    """The rehearsal of ``plan`` in the simulator, through the one runner (see
+    :mod:`craft_ui.app.execution.rehearsal`); one that cannot start is a predicted failure."""
+    from .execution.rehearsal import RehearsalError, rehearse
+
+    log.info("rehearsing the plan in the simulator…")
+    try:
+        return rehearse(board, plan, cable_xy_m=initial)
+    except RehearsalError as err:
+        return _CannotStart(str(err))
+
+
+@dataclasses.dataclass(frozen=True)
+class _CannotStart:
+    reason: str
+    ok: bool = False
+
+    def words(self) -> str:
+        return f"Rehearsal predicts the plan cannot start: {self.reason}"
 
 
 def _execution_extension(args: argparse.Namespace) -> Callable[[ExtensionHost], None] | None:

@@ -181,3 +181,21 @@ def _legend(
     for k, (text, colour) in enumerate(lines):
         cv2.putText(bar, text, (10, h * (k + 1)), font, fs, colour, 1, cv2.LINE_AA)
     return np.concatenate([bar, img], axis=0)
+
+
+def with_banner(img: npt.NDArray[np.uint8], text: str, *, ok: bool) -> npt.NDArray[np.uint8]:
+    """The image with a bar below it holding ``text`` (wrapped to the image's width), green
+    for a good outcome and red for a bad one (a rehearsal's prediction)."""
+    import textwrap
+
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    fs = 0.6
+    (w_char, h_line), _ = cv2.getTextSize("M", font, fs, 1)
+    width = max(20, (img.shape[1] - 20) // max(1, w_char))
+    lines = textwrap.wrap(text, width) or [""]
+    step = h_line + 12
+    bar = np.zeros((step * len(lines) + 12, img.shape[1], 3), dtype=np.uint8)
+    bar[:] = (30, 90, 30) if ok else (30, 30, 150)
+    for k, line in enumerate(lines):
+        cv2.putText(bar, line, (10, step * (k + 1)), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+    return np.concatenate([img, bar], axis=0)

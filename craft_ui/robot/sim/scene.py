@@ -44,7 +44,13 @@ from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim import yumi
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.ik import ArmIk
-from craft_ui.robot.sim.world import board_texture, fixture_body_name, latch_name, scene_xml
+from craft_ui.robot.sim.world import (
+    board_texture,
+    f0_exit,
+    fixture_body_name,
+    latch_name,
+    scene_xml,
+)
 from craft_ui.robot.yumi.model import HOME_RAD, tool_down_rotation
 
 Array = npt.NDArray[np.float64]
@@ -439,13 +445,20 @@ def _cable_lay(board: Board, seed: int) -> Array:
 
 
 def _given_lay(board: Board, lay_xy_m: npt.ArrayLike) -> Array:
-    """A traced cable as a lay: a trace ends where the camera lost the cable (or at its
-    free end), so it is carried on straight along its last direction to the cable's
-    length; laid shorter, the cable's elements would be squeezed together and spring out."""
+    """A traced cable as a lay. It starts where the cable leaves F0, as the seeded lays do
+    (a trace may begin inside the connector: what lies before its point nearest the exit
+    is dropped). A trace ends where the camera lost the cable (or at its free end), so it
+    is carried on straight along its last direction to the cable's length; laid shorter,
+    the cable's elements would be squeezed together and spring out."""
     xy = np.asarray(lay_xy_m, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[0] < 2 or xy.shape[1] < 2 or not np.all(np.isfinite(xy[:, :2])):
         raise SimError(f"a cable lay must be an (N ≥ 2, 2) array of board points, not {xy.shape}")
+    exit_xy, _ = f0_exit(board)
     xy = xy[:, :2]
+    k = int(np.argmin(np.linalg.norm(xy - exit_xy, axis=1)))
+    xy = np.vstack([exit_xy, xy[k + 1 :]])
+    if len(xy) < 2:
+        raise SimError("the cable lay ends where it leaves F0")
     s = arc_lengths(xy)
     short = board.cable.length_m - float(s[-1])
     if short > 1e-6:
