@@ -1,0 +1,242 @@
+"""Rehearse in sim: the plan in the simulator through the one runner, before the robot moves
+(the GUI's button and ``craft-ui preview --rehearse``)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import pytest
+import viser
+
+from craft_ui.app import state as st
+from craft_ui.app.app import OperatorApp
+from craft_ui.app.cli import run_preview
+from craft_ui.app.execution import install_execution
+from craft_ui.app.execution.rehearsal import (
+    Rehearsal,
+    RehearsalOutcome,
+    _planned_cable,
+    rehearse,
+)
+from craft_ui.app.services import load_photo
+from craft_ui.board import Board, load_board
+from craft_ui.geometry import random_cable_lay
+from craft_ui.planner import build_plan_for_board
+from craft_ui.planner.build import default_cable_lay
+from craft_ui.planner.plan import Plan
+from craft_ui.robot.failure import FailureCategory
+from craft_ui.robot.runner import RunResult
+from craft_ui.robot.supervisor import SupervisorState
+from tests.app.test_execution import short_plan
+
+
+def _result(**kw: Any) -> RunResult:
+    base: dict[str, Any] = {
+        "routed": (True, True),
+        "completion_ratio": 1.0,
+        "execution_time_s": 20.4,
+        "wall_time_s": 30.0,
+        "failure": None,
+        "failure_category": None,
+        "steps_done": 31,
+        "steps_total": 31,
+        "state": SupervisorState.DONE,
+    }
+    return RunResult(**{**base, **kw})
+
+
+@pytest.fixture(scope="module")
+def clip_plan() -> tuple[Board, Plan]:
+    board = load_board("tier1_clip")
+    return board, build_plan_for_board(board, board.route(None))
+
+
+def test_the_rehearsal_lays_the_cable_where_the_plan_was_made_from(
+    clip_plan: tuple[Board, Plan],
+) -> None:
+    board, _ = clip_plan
+    traced = random_cable_lay(board, 3)
+    plan = build_plan_for_board(board, board.route(None), initial_cable=traced)
+    np.testing.assert_allclose(_planned_cable(board, plan, None), traced)  # type: ignore[arg-type]
+    # A plan made from no trace (the straight default lay, through the fixtures) has no
+    # cable to lay: the rehearsal plans again on the simulator's own.
+    blind = build_plan_for_board(board, board.route(None))
+    assert np.allclose(blind.inputs.initial_cable_xy_m, default_cable_lay(board))  # type: ignore[union-attr]
+    assert _planned_cable(board, blind, None) is None
+    # A trace given (a baseline plan keeps none) wins.
+    np.testing.assert_allclose(_planned_cable(board, blind, traced), traced)  # type: ignore[arg-type]
+
+
+def test_the_prediction_in_words(clip_plan: tuple[Board, Plan]) -> None:
+    _, plan = clip_plan
+    good = RehearsalOutcome(plan, _result())
+    assert good.ok and good.words() == (
+        "Rehearsal: all 2 items routed, 31 steps in 20 s of simulated time."
+    )
+    k = 12
+    failed = RehearsalOutcome(
+        plan,
+        _result(
+            routed=(True, False),
+            completion_ratio=0.5,
+            failure="the gripper closed on nothing",
+            failure_category=FailureCategory.GRASP,
+            steps_done=k,
+            state=SupervisorState.FAILED,
+        ),
+        replanned=True,
+    )
+    words = failed.words()
+    assert not failed.ok
+    s = plan.steps[k]
+    assert f"step {k} (item {s.item}, F{s.fixture})" in words
+    assert "(wrong or empty grasp): the gripper closed on nothing" in words
+    assert "1 of 2 items routed before it" in words
+    assert "planned again on the simulator's cable" in words
+
+
+@pytest.mark.slow  # a whole simulated run
+def test_a_rehearsal_of_a_traced_plan_routes_the_board(clip_plan: tuple[Board, Plan]) -> None:
+    board, _ = clip_plan
+    traced = random_cable_lay(board, 3)
+    plan = build_plan_for_board(board, board.route(None), initial_cable=traced)
+    runners: list[Any] = []
+    outcome = rehearse(board, plan, on_runner=runners.append)
+    assert len(runners) == 1 and not outcome.replanned
+    assert outcome.plan is plan
+    assert outcome.ok, outcome.words()
+    assert outcome.result.steps_done == len(plan.steps)
+
+
+class _Scripted:
+    """A rehearsal run that returns a given outcome once released."""
+
+    def __init__(self, outcome: RehearsalOutcome) -> None:
+        self.outcome = outcome
+        self.release = threading.Event()
+        self.calls: list[tuple[Plan, Any]] = []
+
+    def __call__(self, board: Board, plan: Plan, **kw: Any) -> RehearsalOutcome:
+        self.calls.append((plan, kw.get("cable_xy_m")))
+        assert self.release.wait(30)
+        return self.outcome
+
+
+@contextlib.contextmanager
+def _panel(board: Board, rehearsal: Rehearsal) -> Iterator[Any]:
+    services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s, eff = st.initial_state(board, services, source_path=None)
+    app = OperatorApp(server, s, services, initial_effects=eff)
+    p = install_execution(app, backend_kind="sim", factories={}, rehearsal=rehearsal)
+    try:
+        yield p
+    finally:
+        p.close()
+        app.close()
+        server.stop()
+
+
+def test_the_rehearse_button_runs_the_current_plan_and_shows_the_prediction(board: Board) -> None:
+    services_plan = short_plan(board, board.route(None), None)
+    failure = _result(
+        routed=(True, False, False),
+        failure="the gripper closed on nothing",
+        failure_category=FailureCategory.GRASP,
+        steps_done=1,
+        steps_total=3,
+        state=SupervisorState.FAILED,
+    )
+    scripted = _Scripted(RehearsalOutcome(services_plan, failure))
+    with _panel(board, Rehearsal(scripted)) as panel:
+        panel.draw(panel.session.view())
+        assert panel.rehearse_button.disabled  # no plan yet
+        panel.app.enqueue(st.RequestPlan())
+        panel.app.wait_idle()
+        plan = panel.app.state.plan
+        assert plan is not None
+        panel.draw(panel.session.view())
+        assert not panel.rehearse_button.disabled
+        panel.rehearse_button.value = True  # a click
+        assert scripted.calls and scripted.calls[0][0] is plan
+        panel.draw(panel.session.view())
+        assert "Rehearsing in the simulator" in panel.rehearse_md.content
+        assert panel.rehearse_button.disabled and not panel.rehearse_cancel.disabled
+        scripted.release.set()
+        panel.rehearsal.wait(30)
+        panel.draw(panel.session.view())
+        assert "predicts a failure at step 1" in panel.rehearse_md.content
+        assert "wrong or empty grasp" in panel.rehearse_md.content
+        assert panel.rehearse_cancel.disabled and not panel.rehearse_button.disabled
+        # Another route planned: the prediction is for an earlier plan, and says so.
+        panel.app.enqueue(st.SetRouteText("0, -1, +2"))
+        panel.app.enqueue(st.RequestPlan())
+        panel.app.wait_idle()
+        assert panel.app.state.plan is not None and panel.app.state.plan is not plan
+        panel.draw(panel.session.view())
+        assert "for an earlier plan" in panel.rehearse_md.content
+
+
+def test_preview_rehearse_prints_the_prediction_and_exits_1_on_a_predicted_failure(
+    photo_board: Board, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from craft_ui.app.execution import rehearsal
+
+    seen: list[Any] = []
+
+    def predicted(board: Board, plan: Plan, *, cable_xy_m: Any = None) -> RehearsalOutcome:
+        seen.append(cable_xy_m)
+        return RehearsalOutcome(
+            plan,
+            _result(
+                routed=(False, False),
+                failure="the left arm cannot follow its path",
+                failure_category=FailureCategory.UNREACHABLE,
+                steps_done=2,
+                state=SupervisorState.FAILED,
+            ),
+        )
+
+    monkeypatch.setattr(rehearsal, "rehearse", predicted)
+    assert photo_board.source_dir is not None
+    args = argparse.Namespace(
+        board=str(photo_board.source_dir / "board.json"),
+        route=None,
+        planner="craft",
+        param=[],
+        output=str(tmp_path / "plain.png"),
+        rehearse=False,
+    )
+    assert run_preview(args) == 0 and not seen
+    plain = cv2.imread(args.output)
+    args.rehearse, args.output = True, str(tmp_path / "rehearsed.png")
+    assert run_preview(args) == 1
+    assert len(seen) == 1
+    img = cv2.imread(args.output)
+    assert img.shape[1] == plain.shape[1] and img.shape[0] > plain.shape[0]  # the banner
+    assert img[-5, 5, 2] > img[-5, 5, 1]  # red: a failure
+
+
+@pytest.mark.slow  # builds a simulated board and runs its first steps
+def test_a_rehearsal_under_way_can_be_cancelled(clip_plan: tuple[Board, Plan]) -> None:
+    import time
+
+    board, _ = clip_plan
+    plan = build_plan_for_board(board, board.route(None), initial_cable=random_cable_lay(board, 3))
+    r = Rehearsal()
+    r.start(board, plan)
+    deadline = time.monotonic() + 120  # only ends a test that would otherwise hang
+    while r.view().steps_done < 1:
+        assert time.monotonic() < deadline and r.view().phase == "running", r.view()
+        time.sleep(0.01)
+    r.cancel()
+    v = r.wait(60)
+    assert v.phase == "cancelled" and v.words() == "Rehearsal cancelled."
+    assert v.steps_done < len(plan.steps)
