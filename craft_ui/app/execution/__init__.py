@@ -1,10 +1,11 @@
-"""Running a plan on a robot from the GUI: the execution session, its wiring into the
-supervisor, the live-robot drawing and the "Execution" panel.
+"""Running a plan on a robot from the GUI: the execution session on the one runner, the
+rehearsal in sim, the live-robot drawing and the "Execution" panel.
 
-Modules: ``session`` (the backend and supervisor lifecycle, off the GUI's threads),
-``wiring`` (what a connected backend's runs can see: the runner's perception),
-``live_robot`` (the run drawn under ``/execution``) and ``panel`` (the widgets, and the
-extension ``craft-ui serve --backend`` installs).
+Modules: ``session`` (the backend and the run's lifecycle, off the GUI's threads),
+``views`` (what the panel shows of it), ``wiring`` (the backends offered and what a
+connected backend's runs can see: the runner's perception), ``rehearsal`` (Rehearse in
+sim), ``live_robot`` (the run drawn under ``/execution``) and ``panel`` (the widgets, and
+the extension ``craft-ui serve --backend`` installs).
 """
 
 from .live_robot import ExecutionScene as ExecutionScene
@@ -15,6 +16,9 @@ from .panel import fixture_status_md as fixture_status_md
 from .panel import install_execution as install_execution
 from .panel import log_md as log_md
 from .panel import status_md as status_md
+from .rehearsal import Rehearsal as Rehearsal
+from .rehearsal import RehearsalOutcome as RehearsalOutcome
+from .rehearsal import rehearse as rehearse
 from .session import BACKEND_KINDS as BACKEND_KINDS
 from .session import DEFAULT_FACTORIES as DEFAULT_FACTORIES
 from .session import BackendFactory as BackendFactory

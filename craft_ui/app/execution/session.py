@@ -21,108 +21,51 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Literal
 
-import numpy as np
-import numpy.typing as npt
-
-from craft_ui.board import Board, Camera
+from craft_ui.board import Board
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import Backend, BackendError, Describes, HasCamera, RobotState
-from craft_ui.robot.runner import MovesToReady, Perception, RunError, Runner, RunResult
+from craft_ui.robot.runner import MovesToReady, Perception, RunError, Runner
 from craft_ui.robot.supervisor import (
-    EventKind,
     Supervisor,
     SupervisorEvent,
-    SupervisorSnapshot,
     SupervisorState,
 )
 
 from ..loop import SerialLoop
-from .wiring import PerceptionFactory, backend_perception, live_camera
+from .views import BackendView, ConnectionState, ExecutionView, LogLine, event_line
+from .wiring import (
+    BACKEND_KINDS,
+    DEFAULT_FACTORIES,
+    BackendFactory,
+    BackendKind,
+    PerceptionFactory,
+    backend_perception,
+    live_camera,
+)
 
 if TYPE_CHECKING:
     from craft_ui.robot.real.camera import OverheadImage
     from craft_ui.robot.real.motion import ReadyMove
 
+__all__ = [
+    "BACKEND_KINDS",
+    "DEFAULT_FACTORIES",
+    "BackendFactory",
+    "BackendKind",
+    "BackendView",
+    "ConnectionState",
+    "ExecutionError",
+    "ExecutionSession",
+    "ExecutionView",
+    "LogLine",
+]
+
 log = logging.getLogger(__name__)
-
-BackendKind = Literal["sim", "real", "none"]
-BACKEND_KINDS: tuple[BackendKind, ...] = ("sim", "real", "none")
-ConnectionState = Literal["disconnected", "connecting", "connected", "failed"]
-BackendFactory = Callable[[Board, str], Backend]
-"""Builds a backend for a board; the string is the controller address (real backend)."""
-
-
-def _make_sim(board: Board, _address: str) -> Backend:
-    from craft_ui.robot.sim import SimBackend
-
-    return SimBackend(board, seed=0, realtime=True)
-
-
-def _make_real(board: Board, address: str) -> Backend:
-    from craft_ui.robot.real import YuMiBackend, YuMiConfig
-
-    return YuMiBackend(board, YuMiConfig.from_address(address))
-
-
-DEFAULT_FACTORIES: Mapping[str, BackendFactory] = {"sim": _make_sim, "real": _make_real}
-"""The backends the panel offers; each imports its package only when chosen."""
 
 
 class ExecutionError(CraftError):
     """An execution request that cannot be carried out now (the message says why)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class LogLine:
-    """One line of the execution log: seconds since the session started, level, text."""
-
-    time_s: float
-    level: Literal["info", "warn", "error"]
-    text: str
-
-
-@dataclasses.dataclass(frozen=True)
-class ExecutionView:
-    """What the panel shows, at one moment.
-
-    Attributes:
-        backend_kind: the backend connected or being connected, or None.
-        connection: the connection's state.
-        problem: why the last connect or request failed, or None.
-        supervisor: the supervisor's progress, None before a connect.
-        plan: the plan the supervisor runs, or None.
-        robot: the latest ``Backend.state()``, or None.
-        log: the newest log lines, oldest first.
-        armed: the backend accepts steps (False after STOP until the next connect).
-        result: the run's outcome once it has ended (done, failed or stopped), with its
-            failure category; None before.
-        ready_move: the move to the ready pose the next run starts with (a robot standing
-            elsewhere, ABB's home pose included), or None where none is needed.
-        camera: the newest image of the backend's overhead camera, or None.
-    """
-
-    backend_kind: str | None
-    connection: ConnectionState
-    problem: str | None
-    supervisor: SupervisorSnapshot | None
-    plan: Plan | None
-    robot: RobotState | None
-    log: tuple[LogLine, ...]
-    armed: bool
-    result: RunResult | None = None
-    ready_move: ReadyMove | None = None
-    camera: OverheadImage | None = None
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class BackendView:
-    """What the connected backend's overhead camera saw when it connected: the image (RGB)
-    and the camera that took it (its homography from the board)."""
-
-    kind: str
-    rgb: npt.NDArray[np.uint8]
-    camera: Camera
 
 
 def same_layout(a: Board, b: Board) -> bool:
@@ -538,29 +481,9 @@ class ExecutionSession:
             raise ExecutionError("STOP was pressed: press Connect to re-arm the robot")
 
     def _on_event(self, e: SupervisorEvent) -> None:
-        if e.kind is EventKind.STEP_STARTED:
-            return
-        where = (
-            f"step {e.step_index}: "
-            if e.step_index is not None and e.kind is not EventKind.FAILED
-            else ""
-        )
-        if e.kind is EventKind.STEP_DONE:
-            r = e.result
-            if r is not None and r.ok:
-                self._add_log("info", f"step {e.step_index} done in {r.duration_s:.2f} s")
-            elif r is not None and not r.stopped:
-                self._add_log("error", f"step {e.step_index} failed: {r.failure}")
-            return
-        level: Literal["info", "warn", "error"] = "info"
-        if e.kind is EventKind.FAILED or (e.kind is EventKind.ITEM_CHECKED and e.routed is False):
-            level = "error"
-        elif e.kind is EventKind.STOPPED:
-            level = "warn"
-        text = e.reason or e.kind.value.replace("_", " ")
-        if e.is_transition:
-            text = f"{e.from_state.value} → {e.to_state.value}: {text}"
-        self._add_log(level, where + text)
+        line = event_line(e)
+        if line is not None:
+            self._add_log(*line)
 
     def _teardown(self) -> None:
         with self._lock:

@@ -1,16 +1,40 @@
-"""What a connected backend's runs can see: the simulator's overhead render and its cable,
-or the real robot's overhead camera, as the one runner's :class:`Perception`."""
+"""The backends the panel offers, and what a connected backend's runs can see: the
+simulator's overhead render and its cable, or the real robot's overhead camera, as the one
+runner's :class:`Perception`."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Literal
 
+from craft_ui.board import Board
 from craft_ui.robot.backend import Backend, HasCamera, SeesSettledCable
 from craft_ui.robot.runner import Perception, camera_perception, sim_perception
 
 if TYPE_CHECKING:
     from craft_ui.robot.real.camera import OverheadView
+
+BackendKind = Literal["sim", "real", "none"]
+BACKEND_KINDS: tuple[BackendKind, ...] = ("sim", "real", "none")
+BackendFactory = Callable[[Board, str], Backend]
+"""Builds a backend for a board; the string is the controller address (real backend)."""
+
+
+def _make_sim(board: Board, _address: str) -> Backend:
+    from craft_ui.robot.sim import SimBackend
+
+    return SimBackend(board, seed=0, realtime=True)
+
+
+def _make_real(board: Board, address: str) -> Backend:
+    from craft_ui.robot.real import YuMiBackend, YuMiConfig
+
+    return YuMiBackend(board, YuMiConfig.from_address(address))
+
+
+DEFAULT_FACTORIES: Mapping[str, BackendFactory] = {"sim": _make_sim, "real": _make_real}
+"""The backends the panel offers; each imports its package only when chosen."""
+
 
 PerceptionFactory = Callable[[str, Backend], Perception]
 """What the runs on a connected backend (kind, backend) can see."""
