@@ -18,7 +18,12 @@ import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, backend_perception, install_execution
+from craft_ui.app.execution import (
+    ExecutionPanel,
+    Rehearsal,
+    backend_perception,
+    install_execution,
+)
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
 from craft_ui.planner import (
@@ -64,7 +69,7 @@ def fake() -> Iterator[FakeYuMiController]:
 
 @contextlib.contextmanager
 def execution_panel(
-    board: Board, fake: FakeYuMiController, **config: Any
+    board: Board, fake: FakeYuMiController, *, rehearsal: Rehearsal | None = None, **config: Any
 ) -> Iterator[ExecutionPanel]:
     """An app on ``board`` with the short plan made and the execution panel wired to the
     fake controller's real backend."""
@@ -74,7 +79,10 @@ def execution_panel(
     app = OperatorApp(server, s, services, initial_effects=eff)
     # The fake's backend ignores the address: it wires itself to the fake's ports.
     p = install_execution(
-        app, backend_kind="real", factories={"real": lambda b, _addr: fake.backend(b, **config)}
+        app,
+        backend_kind="real",
+        factories={"real": lambda b, _addr: fake.backend(b, **config)},
+        rehearsal=rehearsal,
     )
     app.enqueue(st.RequestPlan())
     app.wait_idle()
@@ -513,7 +521,7 @@ def test_the_live_camera_image_shows_and_is_refreshed(
     with execution_panel(board, fake) as panel:
         panel.session.factories["real"] = lambda b, _a: fake.backend(b, view=view)
         _redrawn(panel)
-        assert not panel.camera_image.visible
+        assert not panel.camera_image.visible and not panel.camera_folder.visible
         panel.connect_button.value = True
         panel.session.wait_idle()
         assert panel.session.view().connection == "connected", panel.session.view().problem
@@ -522,7 +530,7 @@ def test_the_live_camera_image_shows_and_is_refreshed(
         frame = panel.session.view().camera
         assert frame is not None
         _redrawn(panel)
-        assert panel.camera_image.visible
+        assert panel.camera_image.visible and panel.camera_folder.visible
         shown = panel.camera_image.image
         assert shown.shape[1] == CAMERA_WIDTH_PX
         assert shown.shape[0] == round(frame.rgb.shape[0] * CAMERA_WIDTH_PX / frame.rgb.shape[1])
@@ -530,7 +538,7 @@ def test_the_live_camera_image_shows_and_is_refreshed(
         panel.disconnect_button.value = True
         panel.session.wait_idle()
         _redrawn(panel)
-        assert not panel.camera_image.visible
+        assert not panel.camera_image.visible and not panel.camera_folder.visible
 
 
 def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Path) -> None:

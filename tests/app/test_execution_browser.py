@@ -58,3 +58,47 @@ def test_escape_stops_a_run_from_the_browser(panel: ExecutionPanel) -> None:
             p.screenshot(path=str(ARTIFACTS / "execution_stopped.png"))
         finally:
             page.close()
+
+
+def test_rehearse_in_sim_from_the_browser_shows_the_prediction(board: Board) -> None:
+    from craft_ui.app.execution import Rehearsal, RehearsalOutcome
+    from craft_ui.robot.failure import FailureCategory
+    from tests.app.test_rehearsal import _result
+
+    asked: list[object] = []
+
+    def predicted(_board: Board, plan: object, **_kw: object) -> RehearsalOutcome:
+        asked.append(plan)
+        return RehearsalOutcome(
+            plan,  # type: ignore[arg-type]
+            _result(
+                routed=(True, False, False),
+                failure="the gripper closed on nothing",
+                failure_category=FailureCategory.GRASP,
+                steps_done=1,
+                steps_total=3,
+                state=SupervisorState.FAILED,
+            ),
+        )
+
+    with (
+        FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake,
+        execution_panel(board, fake, rehearsal=Rehearsal(predicted)) as panel,
+        bt.browser() as b,
+    ):
+        page = bt.OfflinePage(b, panel.app.server.get_port())
+        page.open()
+        try:
+            p = page.page
+            p.get_by_text("Execution", exact=True).click()
+            p.get_by_role("button", name="Rehearse in sim", exact=True).click()
+            p.wait_for_function(
+                "() => document.body.innerText.includes('predicts a failure at step 1')",
+                timeout=20_000,
+            )
+            assert asked == [panel.app.state.plan]
+            assert "wrong or empty grasp" in p.inner_text("body")
+            # No robot was connected, and none moved.
+            assert panel.session.view().connection == "disconnected"
+        finally:
+            page.close()

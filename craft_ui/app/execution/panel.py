@@ -110,9 +110,12 @@ def status_md(view: ExecutionView) -> str:
     ]
     if sup.reason and sup.state in (SupervisorState.FAILED, SupervisorState.STOPPED):
         result = view.result
+        # A STOP needs no category; a failure is named as the benchmark counts it.
         kind = (
             f" ({result.failure_category.label})"
-            if result is not None and result.failure_category is not None
+            if result is not None
+            and result.failure_category is not None
+            and sup.state is SupervisorState.FAILED
             else ""
         )
         lines.append(f"**{sup.state.value}**{kind}: {sup.reason}")
@@ -206,7 +209,9 @@ class ExecutionPanel:
                 self.rehearse_cancel = gui.add_button("Cancel rehearsal", disabled=True)
                 self.rehearse_progress = gui.add_progress_bar(0.0, color="violet")
                 self.rehearse_md = gui.add_markdown(self.rehearsal.view().words())
-            with gui.add_folder("Camera"):
+            # Shown once a backend with an overhead camera is connected.
+            self.camera_folder = gui.add_folder("Camera", visible=False)
+            with self.camera_folder:
                 self.camera_md = gui.add_markdown("No overhead camera connected.")
                 self.camera_image = gui.add_image(
                     np.zeros((9, 16, 3), np.uint8), format="jpeg", visible=False
@@ -413,8 +418,10 @@ class ExecutionPanel:
         self._last["camera"] = key
         if image is None:
             self.camera_image.visible = False
+            self.camera_folder.visible = False
             self.camera_md.content = "No overhead camera connected."
             return
+        self.camera_folder.visible = True
         rgb = image.rgb
         if rgb.shape[1] > CAMERA_WIDTH_PX:
             h = round(rgb.shape[0] * CAMERA_WIDTH_PX / rgb.shape[1])
