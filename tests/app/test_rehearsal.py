@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -115,6 +116,14 @@ def test_a_rehearsal_of_a_traced_plan_routes_the_board(clip_plan: tuple[Board, P
     assert outcome.result.steps_done == len(plan.steps)
 
 
+def _until(condition: Callable[[], bool], bound_s: float = 20.0) -> None:
+    """Wait for ``condition``; the bound only ends a test that would otherwise hang."""
+    deadline = time.monotonic() + bound_s
+    while not condition():
+        assert time.monotonic() < deadline, "the condition never came"
+        time.sleep(0.005)
+
+
 class _Scripted:
     """A rehearsal run that returns a given outcome once released."""
 
@@ -165,7 +174,8 @@ def test_the_rehearse_button_runs_the_current_plan_and_shows_the_prediction(boar
         panel.draw(panel.session.view())
         assert not panel.rehearse_button.disabled
         panel.rehearse_button.value = True  # a click
-        assert scripted.calls and scripted.calls[0][0] is plan
+        _until(lambda: bool(scripted.calls))
+        assert scripted.calls[0][0] is plan
         panel.draw(panel.session.view())
         assert "Rehearsing in the simulator" in panel.rehearse_md.content
         assert panel.rehearse_button.disabled and not panel.rehearse_cancel.disabled
@@ -226,8 +236,6 @@ def test_preview_rehearse_prints_the_prediction_and_exits_1_on_a_predicted_failu
 
 @pytest.mark.slow  # builds a simulated board and runs its first steps
 def test_a_rehearsal_under_way_can_be_cancelled(clip_plan: tuple[Board, Plan]) -> None:
-    import time
-
     board, _ = clip_plan
     plan = build_plan_for_board(board, board.route(None), initial_cable=random_cable_lay(board, 3))
     r = Rehearsal()
@@ -240,3 +248,62 @@ def test_a_rehearsal_under_way_can_be_cancelled(clip_plan: tuple[Board, Plan]) -
     v = r.wait(60)
     assert v.phase == "cancelled" and v.words() == "Rehearsal cancelled."
     assert v.steps_done < len(plan.steps)
+
+
+def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_shown(
+    board: Board,
+) -> None:
+    from craft_ui.robot import yumi_kinematics as yk
+    from craft_ui.robot.real import FakeYuMiController
+    from tests.app.test_execution import execution_panel
+
+    plan0 = short_plan(board, board.route(None), None)
+    scripted = _Scripted(
+        RehearsalOutcome(
+            plan0,
+            _result(
+                routed=(False, False, False),
+                failure="the gripper closed on nothing",
+                failure_category=FailureCategory.GRASP,
+                steps_done=0,
+                steps_total=3,
+                state=SupervisorState.FAILED,
+            ),
+        )
+    )
+    with (
+        FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake,
+        execution_panel(board, fake, rehearsal=Rehearsal(scripted)) as panel,
+    ):
+        app = panel.app
+        panel.connect_button.value = True
+        panel.session.wait_idle()
+        # A rehearsal under way when Run is pressed: cancelled, and the robot runs.
+        panel.rehearse_button.value = True
+        assert panel.rehearsal.view().phase == "running"
+        panel.step_button.value = True
+        panel.session.wait_idle()
+        assert panel.rehearsal.view().phase == "cancelled"
+        app.wait_idle()
+        assert any(n.title == "Rehearsal cancelled" for n in app.notices)
+        sup = panel.session.supervisor
+        assert sup is not None and sup.wait(timeout_s=20) is SupervisorState.PAUSED
+        scripted.release.set()
+        panel.rehearsal.wait(30)
+        assert panel.rehearsal.view().phase == "cancelled"  # the late result is dropped
+        # A finished rehearsal of this plan that predicts a failure is shown once more.
+        panel.rehearse_button.value = True
+        panel.rehearsal.wait(30)
+        assert panel.rehearsal.view().phase == "done"
+        panel.resume_button.value = True
+        panel.session.wait_idle()
+        assert not any(n.title == "Rehearsal predicted a failure" for n in app.notices)
+        assert sup.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE
+        panel.run_button.value = True  # the same plan again, from its start
+        panel.session.wait_idle()
+        app.wait_idle()
+        warned = [n for n in app.notices if n.title == "Rehearsal predicted a failure"]
+        assert len(warned) == 1 and "closed on nothing" in warned[0].body
+        new = panel.session.supervisor
+        assert new is not None and new is not sup  # it ran anyway, as a fresh run
+        assert new.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE

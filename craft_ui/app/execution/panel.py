@@ -133,6 +133,8 @@ def log_md(view: ExecutionView, lines: int = 12) -> str:
     return "\n".join(f"`{ln.time_s:7.1f} s` {marks[ln.level]}{ln.text}  " for ln in shown)
 
 
+_ACTIVE = frozenset({SupervisorState.RUNNING, SupervisorState.STEPPING})
+
 CAMERA_WIDTH_PX = 640
 """The overhead camera's frames are shown (and sent to the browsers) at most this wide."""
 
@@ -286,9 +288,33 @@ class ExecutionPanel:
                     "yellow",
                 )
                 return
-            send(self.app.state.plan, self.app.state.board)
+            plan = self.app.state.plan
+            if self.session.view().backend_kind == "real":
+                self._before_real_run(client_id, plan)
+            send(plan, self.app.state.board)
 
         return go
+
+    def _before_real_run(self, client_id: int | None, plan: Any) -> None:
+        """The robot is about to move: a rehearsal still under way is cancelled (a
+        simulation beside the robot's 250 Hz stream would slow it), and a prediction of
+        failure for this very plan is shown once more; the operator may run anyway."""
+        rv = self.rehearsal.view()
+        if rv.phase == "running":
+            self.rehearsal.cancel()
+            self.app.notify(
+                client_id,
+                "Rehearsal cancelled",
+                "the real robot runs now; a simulation beside it would slow its stream",
+                "yellow",
+            )
+        elif (
+            rv.phase == "done"
+            and rv.outcome is not None
+            and not rv.outcome.ok
+            and self._rehearsed_for is plan
+        ):
+            self.app.notify(client_id, "Rehearsal predicted a failure", rv.words(), "yellow")
 
     def _rehearse(self, client_id: int | None) -> None:
         """Rehearse the current plan, on the cable it was made from (the plan's record of
@@ -296,6 +322,15 @@ class ExecutionPanel:
         s = self.app.state
         if s.plan is None:
             self.app.notify(client_id, "Nothing to rehearse", "press Plan first", "yellow")
+            return
+        v = self.session.view()
+        if v.backend_kind == "real" and v.supervisor is not None and v.supervisor.state in _ACTIVE:
+            self.app.notify(
+                client_id,
+                "Not while the robot runs",
+                "a simulation beside the real robot would slow its stream; rehearse after it",
+                "yellow",
+            )
             return
         cable = None
         if s.plan.inputs is None and s.trace is not None and s.trace.status == "complete":
@@ -386,12 +421,13 @@ class ExecutionPanel:
         self._set("disconnect", self.disconnect_button, "disabled", view.connection != "connected")
         self._set("kind", self.kind, "disabled", connected)
         self._set("address", self.address, "disabled", connected)
-        self._draw_rehearsal()
+        self._draw_rehearsal(real_active=active and view.backend_kind == "real")
         self._draw_camera(view)
         with self.app.server.atomic():
             self.live.draw(view, self.app.state.board)
 
-    def _draw_rehearsal(self) -> None:
+    def _draw_rehearsal(self, *, real_active: bool) -> None:
+        """The rehearsal's progress and prediction; no rehearsal beside a real run."""
         rv = self.rehearsal.view()
         words = rv.words()
         if rv.phase in ("done", "error") and self._rehearsed_for is not self.app.state.plan:
@@ -406,7 +442,7 @@ class ExecutionPanel:
             "rehearse_button",
             self.rehearse_button,
             "disabled",
-            running or self.app.state.plan is None,
+            running or self.app.state.plan is None or real_active,
         )
 
     def _draw_camera(self, view: ExecutionView) -> None:

@@ -8,7 +8,7 @@ seeded cable and the route is planned again on it, as ``craft-ui run --backend s
 plans, and the outcome says so.
 
 :func:`rehearse` runs one headless (``craft-ui preview --rehearse``); :class:`Rehearsal`
-runs one at a time on a thread of its own for the GUI, with its progress.
+runs one at a time on a loop of its own for the GUI, with its progress.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Literal
 
 import numpy as np
@@ -27,7 +27,8 @@ from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import BackendError
 from craft_ui.robot.runner import RunError, Runner, RunResult, sim_perception
-from craft_ui.robot.supervisor import SupervisorState
+
+from ..loop import SerialLoop
 
 log = logging.getLogger(__name__)
 
@@ -202,11 +203,22 @@ class RehearsalView:
         return self.outcome.words()
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Request:
+    generation: int
+    board: Board
+    plan: Plan
+    cable_xy_m: npt.ArrayLike | None
+
+
 class Rehearsal:
-    """One rehearsal at a time, on a thread of its own (for the GUI).
+    """One rehearsal at a time, on a loop of its own (for the GUI): :meth:`start` and
+    :meth:`cancel` return at once from any thread; a newer request supersedes the one
+    under way (stopped) and any still queued.
 
     Args:
         run: runs one rehearsal (default :func:`rehearse`).
+        seed: the simulator's seed.
     """
 
     def __init__(
@@ -215,36 +227,33 @@ class Rehearsal:
         self._run = run
         self.seed = seed
         self._lock = threading.Lock()
-        self._thread: threading.Thread | None = None
         self._runner: Runner | None = None
-        self._cancelled = False
-        self._view = RehearsalView("idle")
         self._generation = 0
+        self._view = RehearsalView("idle")
+        self._loop: SerialLoop[_Request] = SerialLoop("rehearsal", self._run_batch)
+        self._loop.start()
 
     def start(self, board: Board, plan: Plan, cable_xy_m: npt.ArrayLike | None = None) -> None:
-        """Rehearse ``plan`` (a rehearsal under way is cancelled first)."""
-        self.cancel(wait=True)
+        """Rehearse ``plan`` (one under way is cancelled)."""
         with self._lock:
             self._generation += 1
-            gen = self._generation
-            self._cancelled = False
+            request = _Request(self._generation, board, plan, cable_xy_m)
             self._view = RehearsalView("running", 0, len(plan.steps), plan)
-        t = threading.Thread(
-            target=self._work, args=(gen, board, plan, cable_xy_m), name="rehearsal", daemon=True
-        )
-        self._thread = t
-        t.start()
+            runner = self._runner
+        if runner is not None:
+            runner.stop("a newer rehearsal was asked for")
+        self._loop.put(request)
 
-    def cancel(self, *, wait: bool = False) -> None:
+    def cancel(self) -> None:
+        """Stop the rehearsal under way (and forget any queued)."""
         with self._lock:
-            runner, t = self._runner, self._thread
             running = self._view.phase == "running"
+            self._generation += 1
+            runner = self._runner
             if running:
-                self._cancelled = True
-        if runner is not None and running:
+                self._view = dataclasses.replace(self._view, phase="cancelled")
+        if runner is not None:
             runner.stop("rehearsal cancelled")
-        if wait and t is not None:
-            t.join(timeout=30.0)
 
     def view(self) -> RehearsalView:
         with self._lock:
@@ -257,45 +266,40 @@ class Rehearsal:
         return v
 
     def wait(self, timeout_s: float = 3600.0) -> RehearsalView:
-        """Block until the rehearsal under way ends (tests)."""
-        t = self._thread
-        if t is not None:
-            t.join(timeout=timeout_s)
+        """Block until every rehearsal asked for so far has ended (tests)."""
+        self._loop.wait_idle(timeout_s, "the rehearsal")
         return self.view()
 
     def close(self) -> None:
-        self.cancel(wait=True)
+        self.cancel()
+        self._loop.close(join_s=30.0)
 
-    def _work(self, gen: int, board: Board, plan: Plan, cable_xy_m: npt.ArrayLike | None) -> None:
+    def _current(self, generation: int) -> bool:
+        with self._lock:
+            return generation == self._generation
+
+    def _run_batch(self, requests: Sequence[_Request]) -> None:
+        if not requests:
+            return
+        r = requests[-1]  # the newest supersedes the rest
+        if not self._current(r.generation):
+            return  # cancelled, or superseded while queued
+
         def attach(runner: Runner) -> None:
             with self._lock:
                 self._runner = runner
-                cancelled = self._cancelled
-            if cancelled:
+            if not self._current(r.generation):
                 runner.stop("rehearsal cancelled")
 
+        plan = r.plan
         try:
             outcome = self._run(
-                board, plan, cable_xy_m=cable_xy_m, seed=self.seed, on_runner=attach
+                r.board, plan, cable_xy_m=r.cable_xy_m, seed=self.seed, on_runner=attach
             )
-            view = RehearsalView(
-                "cancelled"
-                if self._cancelled and outcome.result.state is SupervisorState.STOPPED
-                else "done",
-                outcome.result.steps_done,
-                outcome.result.steps_total,
-                outcome.plan,
-                outcome,
-            )
+            res = outcome.result
+            view = RehearsalView("done", res.steps_done, res.steps_total, outcome.plan, outcome)
         except CraftError as err:
-            view = RehearsalView(
-                "cancelled" if self._cancelled else "error",
-                0,
-                len(plan.steps),
-                plan,
-                None,
-                str(err),
-            )
+            view = RehearsalView("error", 0, len(plan.steps), plan, None, str(err))
         except Exception as err:
             log.exception("rehearsal failed")
             view = RehearsalView(
@@ -303,5 +307,5 @@ class Rehearsal:
             )
         with self._lock:
             self._runner = None
-            if gen == self._generation:
+            if r.generation == self._generation:
                 self._view = view
