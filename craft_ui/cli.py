@@ -223,6 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
     )
     p.add_argument(
+        "--camera",
+        default=None,
+        metavar="DEVICE|FOLDER",
+        help="real backend: overhead camera, an OpenCV device index or URL (read with the "
+        "board's calibration), or a folder of images; its live image shows in the Execution tab",
+    )
+    p.add_argument(
         "--tracer",
         choices=("auto", "learned", "classical"),
         default="classical",

@@ -116,9 +116,12 @@ class _CannotStart:
 
 def _execution_extension(args: argparse.Namespace) -> Callable[[ExtensionHost], None] | None:
     """The execution panel for ``--backend sim|real`` (``craft_ui.app.execution``)."""
+    camera = getattr(args, "camera", None)
+    if camera is not None and args.backend != "real":
+        raise AppError("--camera is for the real backend; the simulator renders its own view")
     if args.backend == "none":
         return None
-    return execution_extension(args.backend, args.controller)
+    return execution_extension(args.backend, args.controller, camera)
 
 
 def build_app(

@@ -13,7 +13,6 @@ import argparse
 import logging
 import sys
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from craft_ui.board import Board, load_board
@@ -82,27 +81,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
     from craft_ui.robot.real import YuMiBackend, YuMiConfig
-    from craft_ui.robot.real.camera import (
-        FolderImageSource,
-        ImageSource,
-        OverheadView,
-        VideoCaptureSource,
-    )
+    from craft_ui.robot.real.camera import open_overhead_view
 
-    view = None
-    if args.camera is not None:
-        source: ImageSource
-        if Path(args.camera).is_dir():
-            source = FolderImageSource(args.camera, board)
-        else:
-            if board.camera is None:
-                raise RunCliError(
-                    f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
-                    "holes in the app) before running with --camera"
-                )
-            device: int | str = int(args.camera) if args.camera.isdigit() else args.camera
-            source = VideoCaptureSource(device, board.camera)
-        view = OverheadView(board, source)
+    view = None if args.camera is None else open_overhead_view(board, args.camera)
     backend = YuMiBackend(
         board,
         YuMiConfig.from_address(

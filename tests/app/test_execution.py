@@ -497,6 +497,7 @@ class _LiveCamera:
 
         self.render = render_overhead(board)
         self.frames = 0
+        self.closed = False
 
     def capture(self) -> Any:
         from craft_ui.robot.real.camera import OverheadImage
@@ -507,7 +508,7 @@ class _LiveCamera:
         )
 
     def close(self) -> None:
-        pass
+        self.closed = True
 
 
 def test_the_live_camera_image_shows_and_is_refreshed(
@@ -539,6 +540,7 @@ def test_the_live_camera_image_shows_and_is_refreshed(
         panel.session.wait_idle()
         _redrawn(panel)
         assert not panel.camera_image.visible and not panel.camera_folder.visible
+        assert camera.closed  # a device held open would refuse the next connect
 
 
 def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Path) -> None:
@@ -550,3 +552,27 @@ def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Pat
     folder = OverheadView(board, FolderImageSource(tmp_path, board))
     assert not live_camera(folder)  # its images are the run's, one per look
     assert live_camera(OverheadView(board, _LiveCamera(board)))
+
+
+def test_serve_camera_opens_a_folder_for_the_real_backend_and_is_refused_for_the_sim(
+    board: Board, tmp_path: Path
+) -> None:
+    import argparse
+
+    from craft_ui.annotate import render_overhead
+    from craft_ui.app.cli import _execution_extension
+    from craft_ui.app.errors import AppError
+    from craft_ui.app.execution.wiring import real_factory
+    from craft_ui.robot.real import YuMiBackend
+    from craft_ui.robot.real.camera import FolderImageSource
+
+    cv2.imwrite(str(tmp_path / "a.png"), render_overhead(board).image_rgb[:, :, ::-1])
+    backend = real_factory(str(tmp_path))(board, "127.0.0.1:1")
+    assert isinstance(backend, YuMiBackend) and backend.view is not None
+    assert isinstance(backend.view.source, FolderImageSource)
+    assert real_factory()(board, "127.0.0.1:1").view is None  # type: ignore[attr-defined]
+    args = argparse.Namespace(backend="sim", controller="127.0.0.1", camera=str(tmp_path))
+    with pytest.raises(AppError, match="--camera is for the real backend"):
+        _execution_extension(args)
+    args.backend = "real"
+    assert _execution_extension(args) is not None

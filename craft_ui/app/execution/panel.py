@@ -44,7 +44,7 @@ from .session import (
     ExecutionView,
     LogLine,
 )
-from .wiring import PerceptionFactory, backend_perception
+from .wiring import PerceptionFactory, backend_perception, real_factory
 
 if TYPE_CHECKING:
     import viser
@@ -500,11 +500,15 @@ def install_execution(
 
 
 def execution_extension(
-    backend_kind: str = "sim", controller: str = "127.0.0.1"
+    backend_kind: str = "sim", controller: str = "127.0.0.1", camera: str | None = None
 ) -> Callable[[ExtensionHost], None]:
-    """The extension ``craft-ui serve --backend sim|real [--controller ADDR]`` installs."""
+    """The extension ``craft-ui serve --backend sim|real [--controller ADDR] [--camera C]``
+    installs."""
+    factories = {**DEFAULT_FACTORIES, "real": real_factory(camera)}
 
     def install(app: ExtensionHost) -> None:
-        install_execution(app, backend_kind=backend_kind, controller=controller)
+        install_execution(
+            app, backend_kind=backend_kind, controller=controller, factories=factories
+        )
 
     return install

@@ -504,10 +504,14 @@ class ExecutionSession:
             self._close_quietly(backend)
 
     def _close_quietly(self, backend: Backend) -> None:
+        """Close the backend and the camera its factory opened (a device held open would
+        refuse the next connect)."""
         try:
             backend.close()
         except (CraftError, BackendError) as err:
             self._add_log("warn", f"on close: {err}")
+        if isinstance(backend, HasCamera) and backend.view is not None:
+            backend.view.source.close()
 
     def _poll(self) -> None:
         next_frame = 0.0

@@ -26,13 +26,21 @@ def _make_sim(board: Board, _address: str) -> Backend:
     return SimBackend(board, seed=0, realtime=True)
 
 
-def _make_real(board: Board, address: str) -> Backend:
-    from craft_ui.robot.real import YuMiBackend, YuMiConfig
+def real_factory(camera: str | None = None) -> BackendFactory:
+    """The real YuMi, with the overhead camera ``camera`` (``craft-ui serve --camera``: a
+    device index or URL, or a folder of images) opened afresh on each connect, or none."""
 
-    return YuMiBackend(board, YuMiConfig.from_address(address))
+    def make(board: Board, address: str) -> Backend:
+        from craft_ui.robot.real import YuMiBackend, YuMiConfig
+        from craft_ui.robot.real.camera import open_overhead_view
+
+        view = None if camera is None else open_overhead_view(board, camera)
+        return YuMiBackend(board, YuMiConfig.from_address(address), view=view)
+
+    return make
 
 
-DEFAULT_FACTORIES: Mapping[str, BackendFactory] = {"sim": _make_sim, "real": _make_real}
+DEFAULT_FACTORIES: Mapping[str, BackendFactory] = {"sim": _make_sim, "real": real_factory()}
 """The backends the panel offers; each imports its package only when chosen."""
 
 

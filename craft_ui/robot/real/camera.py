@@ -251,3 +251,24 @@ class OverheadView:
         )
         log.info("routed check of F%d from the overhead image: %s", fixture_id, check.detail)
         return check.routed
+
+
+def open_overhead_view(board: Board, spec: str) -> OverheadView:
+    """The overhead camera named on the command line (``--camera``): a folder of images, or
+    an OpenCV device index or URL read with the board's calibration.
+
+    Raises:
+        CameraError: the board has no calibration for a device, or it does not open.
+    """
+    source: ImageSource
+    if Path(spec).is_dir():
+        source = FolderImageSource(spec, board)
+    else:
+        if board.camera is None:
+            raise CameraError(
+                f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
+                "holes in the app) before running with --camera"
+            )
+        device: int | str = int(spec) if spec.isdigit() else spec
+        source = VideoCaptureSource(device, board.camera)
+    return OverheadView(board, source)
