@@ -230,6 +230,7 @@ def test_preview_rehearse_prints_the_prediction_and_exits_1_on_a_predicted_failu
     assert run_preview(args) == 1
     assert len(seen) == 1
     img = cv2.imread(args.output)
+    assert img is not None and plain is not None
     assert img.shape[1] == plain.shape[1] and img.shape[0] > plain.shape[0]  # the banner
     assert img[-5, 5, 2] > img[-5, 5, 1]  # red: a failure
 
@@ -276,6 +277,7 @@ def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_s
         execution_panel(board, fake, rehearsal=Rehearsal(scripted)) as panel,
     ):
         app = panel.app
+        assert isinstance(app, OperatorApp)
         panel.connect_button.value = True
         panel.session.wait_idle()
         # A rehearsal under way when Run is pressed: cancelled, and the robot runs.
