@@ -182,8 +182,14 @@ def test_the_rehearse_button_runs_the_current_plan_and_shows_the_prediction(boar
         scripted.release.set()
         panel.rehearsal.wait(30)
         panel.draw(panel.session.view())
-        assert "predicts a failure at step 1" in panel.rehearse_md.content
-        assert "wrong or empty grasp" in panel.rehearse_md.content
+        md = panel.rehearse_md.content
+        assert "predicts a failure at step 1" in md and "wrong or empty grasp" in md
+        # Per item: routed, where it fails, what it does not reach.
+        s1 = services_plan.steps[1]
+        assert s1.item == 2
+        assert "| 1 | F1 | ✓ routed |" in md
+        assert f"| 2 | F{s1.fixture} | ✗ fails here |" in md
+        assert "| 3 |" in md and "· not reached |" in md
         assert panel.rehearse_cancel.disabled and not panel.rehearse_button.disabled
         # Another route planned: the prediction is for an earlier plan, and says so.
         panel.app.enqueue(st.SetRouteText("0, -1, +2"))

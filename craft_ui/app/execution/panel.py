@@ -34,7 +34,7 @@ from craft_ui.robot.supervisor import SupervisorState
 from .. import state as st
 from ..seams import ExtensionHost
 from .live_robot import ExecutionScene
-from .rehearsal import Rehearsal
+from .rehearsal import Rehearsal, RehearsalOutcome
 from .session import (
     BACKEND_KINDS,
     DEFAULT_FACTORIES,
@@ -74,6 +74,31 @@ def fixture_status_md(view: ExecutionView) -> str:
             status = "▶ working"
         else:
             status = "· pending"
+        rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
+    return "\n".join(rows)
+
+
+def prediction_md(outcome: RehearsalOutcome) -> str:
+    """Per route item: what the rehearsal predicts (routed, fails here, not reached)."""
+    plan, r = outcome.plan, outcome.result
+    fixtures: dict[int, int] = {}
+    for s in plan.steps:
+        fixtures.setdefault(s.item, s.fixture)
+    failing = (
+        plan.steps[r.steps_done].item
+        if r.failure is not None and r.steps_done < len(plan.steps)
+        else None
+    )
+    rows = ["| item | fixture | predicted |", "|---|---|---|"]
+    for k, routed in enumerate(r.routed, start=1):
+        if routed is True:
+            status = "✓ routed"
+        elif failing is not None and k == failing:
+            status = "✗ fails here"
+        elif failing is not None and k > failing:
+            status = "· not reached"
+        else:
+            status = "✗ not routed"
         rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
     return "\n".join(rows)
 
@@ -430,6 +455,8 @@ class ExecutionPanel:
         """The rehearsal's progress and prediction; no rehearsal beside a real run."""
         rv = self.rehearsal.view()
         words = rv.words()
+        if rv.outcome is not None:
+            words += "\n\n" + prediction_md(rv.outcome)
         if rv.phase in ("done", "error") and self._rehearsed_for is not self.app.state.plan:
             words += "\n\n*(for an earlier plan: rehearse again)*"
         self._set("rehearse_md", self.rehearse_md, "content", words)
