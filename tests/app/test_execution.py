@@ -576,3 +576,30 @@ def test_serve_camera_opens_a_folder_for_the_real_backend_and_is_refused_for_the
         _execution_extension(args)
     args.backend = "real"
     assert _execution_extension(args) is not None
+
+
+def test_stop_during_the_move_to_the_ready_pose_holds_and_no_step_runs(board: Board) -> None:
+    with (
+        FakeYuMiController(seed=2) as home,
+        execution_panel(board, home, ready_speed_fraction=0.1, watchdog_s=2.0) as panel,
+    ):
+        panel.connect_button.value = True
+        panel.session.wait_idle()
+        assert panel.session.view().ready_move is not None
+        panel.run_button.value = True
+        _until(
+            lambda: any(
+                not np.allclose(home.joints(a), yk.HOME_RAD[a], atol=1e-3)  # type: ignore[index]
+                for a in ("left", "right")
+            )
+        )
+        panel.stop_button.value = True
+        panel.session.wait_idle()
+        log = [ln.text for ln in panel.session.view().log]
+        assert any("STOP pressed during the move to the ready pose" in t for t in log), log
+        sup = panel.session.supervisor
+        assert sup is not None and sup.state is SupervisorState.STOPPED
+        assert sup.snapshot().next_step == 0
+        panel.run_button.value = True
+        panel.session.wait_idle()
+        assert "press Connect to re-arm" in panel.session.view().log[-1].text

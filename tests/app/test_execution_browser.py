@@ -100,5 +100,8 @@ def test_rehearse_in_sim_from_the_browser_shows_the_prediction(board: Board) -> 
             assert "wrong or empty grasp" in p.inner_text("body")
             # No robot was connected, and none moved.
             assert panel.session.view().connection == "disconnected"
+            ARTIFACTS.mkdir(exist_ok=True)
+            p.get_by_text("Rehearse in sim", exact=True).first.scroll_into_view_if_needed()
+            p.screenshot(path=str(ARTIFACTS / "rehearsal.png"))
         finally:
             page.close()
