@@ -603,3 +603,29 @@ def test_stop_during_the_move_to_the_ready_pose_holds_and_no_step_runs(board: Bo
         panel.run_button.value = True
         panel.session.wait_idle()
         assert "press Connect to re-arm" in panel.session.view().log[-1].text
+
+
+def test_a_stop_as_the_connect_ends_is_not_undone_by_arming(
+    board: Board, fake: FakeYuMiController
+) -> None:
+    from craft_ui.app.execution import ExecutionSession
+    from craft_ui.robot.runner import Perception
+
+    session: list[ExecutionSession] = []
+
+    def stop_while_wiring(_kind: str, _backend: Backend) -> Perception:
+        session[0].stop("STOP pressed just as the connect ended")
+        return Perception()
+
+    s = ExecutionSession({"real": lambda b, _a: fake.backend(b)}, perceptions=stop_while_wiring)
+    session.append(s)
+    try:
+        s.connect("real", board)
+        s.wait_idle()
+        view = s.view()
+        assert view.connection == "connected" and not view.armed
+        s.run(short_plan(board, board.route(None), None), board)
+        s.wait_idle()
+        assert "press Connect to re-arm" in s.view().log[-1].text
+    finally:
+        s.close()

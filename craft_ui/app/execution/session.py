@@ -349,8 +349,14 @@ class ExecutionSession:
         perception = self.perceptions(kind, backend)
         with self._lock:
             self._connecting = None
+            # Checked under the lock STOP takes: one that came after the check above is
+            # not undone by arming here.
+            stopped = self._stops != stops_before
             self._backend, self._board, self._perception = backend, board, perception
-            self._connection, self._armed = "connected", True
+            self._connection, self._armed = "connected", not stopped
+        if stopped:
+            backend.stop()
+            self._add_log("warn", "STOP came as the connect ended: press Connect to re-arm")
         detail = f" ({backend.describe()})" if isinstance(backend, Describes) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")
         self._offer_ready_move(backend)
