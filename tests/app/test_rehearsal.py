@@ -114,6 +114,12 @@ def test_a_rehearsal_of_a_traced_plan_routes_the_board(clip_plan: tuple[Board, P
     assert outcome.plan is plan
     assert outcome.ok, outcome.words()
     assert outcome.result.steps_done == len(plan.steps)
+    # The cable after every step, for the timeline: it ends routed, so it moved.
+    cables = outcome.cable_after_step_m
+    assert len(cables) == len(plan.steps) and all(c is not None for c in cables)
+    first, last = cables[0], cables[-1]
+    assert first is not None and last is not None
+    assert float(np.max(np.linalg.norm(last - first, axis=1))) > 0.05
 
 
 def _until(condition: Callable[[], bool], bound_s: float = 20.0) -> None:
@@ -315,3 +321,42 @@ def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_s
         new = panel.session.supervisor
         assert new is not None and new is not sup  # it ran anyway, as a fresh run
         assert new.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE
+
+
+def test_the_predicted_cable_follows_the_timeline_s_step(board: Board) -> None:
+    plan0 = short_plan(board, board.route(None), None)
+    a, b = np.zeros((5, 3)), np.ones((5, 3)) * 0.1
+    done = RehearsalOutcome(plan0, _result(routed=(True,) * 3), cable_after_step_m=(None, a, b))
+    assert done.cable_at(0) is None and done.cable_at(1) is a and done.cable_at(7) is b
+    scripted = _Scripted(done)
+    scripted.release.set()
+    with _panel(board, Rehearsal(scripted)) as panel:
+        app = panel.app
+        assert isinstance(app, OperatorApp)
+        app.enqueue(st.RequestPlan())
+        app.wait_idle()
+        panel.rehearse_button.value = True
+        _until(lambda: bool(scripted.calls))
+        panel.rehearsal.wait(30)
+        scene = app.server.scene
+        node = "/execution/rehearsal/cable"
+        app.enqueue(st.SetStep(0))
+        app.wait_idle()
+        panel.draw(panel.session.view())
+        assert scene.get_handle_by_name(node) is None  # no step ended yet
+        app.enqueue(st.SetStep(1))
+        app.wait_idle()
+        panel.draw(panel.session.view())
+        at_1 = scene.get_handle_by_name(node)
+        assert at_1 is not None
+        app.enqueue(st.SetStep(2))
+        app.wait_idle()
+        panel.draw(panel.session.view())
+        at_2 = scene.get_handle_by_name(node)
+        assert at_2 is not None and at_2 is not at_1
+        # Another plan: the rehearsal is not of it, its cable goes.
+        app.enqueue(st.SetRouteText("0, -1, +2"))
+        app.enqueue(st.RequestPlan())
+        app.wait_idle()
+        panel.draw(panel.session.view())
+        assert scene.get_handle_by_name(node) is None

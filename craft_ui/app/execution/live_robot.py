@@ -8,6 +8,7 @@ import logging
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from craft_ui.board import Board
 from craft_ui.planner.plan import ARMS
@@ -147,8 +148,9 @@ def _status_color(routed: bool | None, current: bool) -> tuple[int, int, int]:
 class ExecutionScene:
     """Mirrors an :class:`ExecutionView` into the 3-D scene: the live robot (the plan
     preview's robot at ``home_robot`` is hidden while it shows), the cable, the route
-    items' status markers and, before a run that starts with one, the TCP paths of the
-    move to the ready pose (orange). Only what changed since the last draw is sent."""
+    items' status markers, before a run that starts with one the TCP paths of the move to
+    the ready pose (orange), and the rehearsal's simulated cable at the timeline's step
+    (violet). Only what changed since the last draw is sent."""
 
     def __init__(self, scene: viser.SceneApi, home_robot: str = "/robot") -> None:
         self.scene = scene
@@ -157,6 +159,7 @@ class ExecutionScene:
         self._status_nodes: dict[int, Any] = {}
         self._cable: Any = None
         self._ready_nodes: list[Any] = []
+        self._predicted: Any = None
         self._last: dict[str, Any] = {}
 
     def draw(self, view: ExecutionView, board: Board) -> None:
@@ -166,6 +169,24 @@ class ExecutionScene:
         self._draw_cable(view, board)
         self._draw_item_status(view, board)
         self._draw_ready_move(view)
+
+    def draw_predicted_cable(
+        self, cable_xyz_m: npt.NDArray[np.float64] | None, board: Board
+    ) -> None:
+        """The rehearsal's simulated cable at the timeline's step (violet), or none."""
+        key = None if cable_xyz_m is None else id(cable_xyz_m)
+        if self._last.get("predicted") == key:
+            return
+        self._last["predicted"] = key
+        if self._predicted is not None:
+            self._predicted.remove()
+            self._predicted = None
+        if cable_xyz_m is None:
+            return
+        pts = board.placement.robot_from_board(cable_xyz_m)
+        self._predicted = self.scene.add_spline_catmull_rom(
+            "/execution/rehearsal/cable", pts, color=(140, 70, 230), thickness=0.004
+        )
 
     def _draw_ready_move(self, view: ExecutionView) -> None:
         """The TCPs' paths of the move to the ready pose the next run starts with."""

@@ -450,6 +450,16 @@ class ExecutionPanel:
         self._draw_camera(view)
         with self.app.server.atomic():
             self.live.draw(view, self.app.state.board)
+            self.live.draw_predicted_cable(self._predicted_cable(), self.app.state.board)
+
+    def _predicted_cable(self) -> Any:
+        """The rehearsal's cable at the timeline's step, while the rehearsal is of the plan
+        the timeline shows (not one planned again on the simulator's own cable)."""
+        outcome = self.rehearsal.view().outcome
+        s = self.app.state
+        if outcome is None or outcome.replanned or self._rehearsed_for is not s.plan:
+            return None
+        return outcome.cable_at(s.step_index)
 
     def _draw_rehearsal(self, *, real_active: bool) -> None:
         """The rehearsal's progress and prediction; no rehearsal beside a real run."""

@@ -27,6 +27,7 @@ from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.backend import BackendError
 from craft_ui.robot.runner import RunError, Runner, RunResult, sim_perception
+from craft_ui.robot.supervisor import EventKind, SupervisorEvent
 
 from ..loop import SerialLoop
 
@@ -46,11 +47,23 @@ class RehearsalOutcome:
         result: the runner's result.
         replanned: the plan was made again on the simulator's own cable (the plan given
             was made from no traced cable).
+        cable_after_step_m: per step of ``plan``, the simulated cable (board frame,
+            (N, 3), F0 first) as that step left it; None for steps that did not end.
     """
 
     plan: Plan
     result: RunResult
     replanned: bool = False
+    cable_after_step_m: tuple[npt.NDArray[np.float64] | None, ...] = ()
+
+    def cable_at(self, step_index: int) -> npt.NDArray[np.float64] | None:
+        """The simulated cable as step ``step_index`` left it (the last step that ended,
+        for a step beyond it), or None before any step ended."""
+        cables = self.cable_after_step_m[: max(step_index, 0) + 1]
+        for cable in reversed(cables):
+            if cable is not None:
+                return cable
+        return None
 
     @property
     def ok(self) -> bool:
@@ -132,6 +145,14 @@ def rehearse(
                 initial_cable=seen,
             )
         runner = Runner(board, backend, perception=sim_perception(backend))
+        cables: dict[int, npt.NDArray[np.float64]] = {}
+
+        def keep_cable(e: SupervisorEvent) -> None:
+            # On the supervisor's worker, between steps: the scene stands still.
+            if e.kind is EventKind.STEP_DONE and e.step_index is not None:
+                cables[e.step_index] = backend.cable_xyz()
+
+        runner.subscribe(keep_cable)
         if on_runner is not None:
             on_runner(runner)
         try:
@@ -140,7 +161,9 @@ def rehearse(
             raise RehearsalError(str(err)) from None
         finally:
             runner.close()
-        return RehearsalOutcome(plan, result, replanned)
+        # Steps as sent (a final connector's may have been planned again): the timeline's.
+        per_step = tuple(cables.get(k) for k in range(result.steps_total))
+        return RehearsalOutcome(plan, result, replanned, per_step)
     finally:
         backend.close()
 
