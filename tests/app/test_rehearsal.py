@@ -286,7 +286,7 @@ def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_s
     )
     with (
         FakeYuMiController(initial_q_rad=yk.READY_RAD) as fake,
-        execution_panel(board, fake, rehearsal=Rehearsal(scripted)) as panel,
+        execution_panel(board, fake, rehearsal=Rehearsal(scripted), watchdog_s=2.0) as panel,
     ):
         app = panel.app
         assert isinstance(app, OperatorApp)
@@ -301,7 +301,8 @@ def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_s
         app.wait_idle()
         assert any(n.title == "Rehearsal cancelled" for n in app.notices)
         sup = panel.session.supervisor
-        assert sup is not None and sup.wait(timeout_s=20) is SupervisorState.PAUSED
+        assert sup is not None
+        assert sup.wait(timeout_s=20) is SupervisorState.PAUSED, sup.snapshot().reason
         scripted.release.set()
         panel.rehearsal.wait(30)
         assert panel.rehearsal.view().phase == "cancelled"  # the late result is dropped
@@ -312,15 +313,19 @@ def test_before_the_real_robot_runs_a_rehearsal_is_cancelled_or_its_prediction_s
         panel.resume_button.value = True
         panel.session.wait_idle()
         assert not any(n.title == "Rehearsal predicted a failure" for n in app.notices)
-        assert sup.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE
+        assert sup.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is (
+            SupervisorState.DONE
+        ), sup.snapshot().reason
         panel.run_button.value = True  # the same plan again, from its start
         panel.session.wait_idle()
         app.wait_idle()
         warned = [n for n in app.notices if n.title == "Rehearsal predicted a failure"]
-        assert len(warned) == 1 and "closed on nothing" in warned[0].body
+        assert len(warned) == 1 and "closed on nothing" in warned[0].body, app.notices
         new = panel.session.supervisor
         assert new is not None and new is not sup  # it ran anyway, as a fresh run
-        assert new.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is SupervisorState.DONE
+        assert new.wait(frozenset({SupervisorState.DONE}), timeout_s=20) is (
+            SupervisorState.DONE
+        ), new.snapshot().reason
 
 
 def test_the_predicted_cable_follows_the_timeline_s_step(board: Board) -> None:
