@@ -12,10 +12,7 @@ from .live_robot import ExecutionScene as ExecutionScene
 from .live_robot import LiveRobot as LiveRobot
 from .panel import ExecutionPanel as ExecutionPanel
 from .panel import execution_extension as execution_extension
-from .panel import fixture_status_md as fixture_status_md
 from .panel import install_execution as install_execution
-from .panel import log_md as log_md
-from .panel import status_md as status_md
 from .rehearsal import Rehearsal as Rehearsal
 from .rehearsal import RehearsalOutcome as RehearsalOutcome
 from .rehearsal import rehearse as rehearse
@@ -28,5 +25,9 @@ from .session import ExecutionError as ExecutionError
 from .session import ExecutionSession as ExecutionSession
 from .session import ExecutionView as ExecutionView
 from .session import LogLine as LogLine
+from .views import fixture_status_md as fixture_status_md
+from .views import log_md as log_md
+from .views import prediction_md as prediction_md
+from .views import status_md as status_md
 from .wiring import PerceptionFactory as PerceptionFactory
 from .wiring import backend_perception as backend_perception

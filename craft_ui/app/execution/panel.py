@@ -34,7 +34,7 @@ from craft_ui.robot.supervisor import SupervisorState
 from .. import state as st
 from ..seams import ExtensionHost
 from .live_robot import ExecutionScene
-from .rehearsal import Rehearsal, RehearsalOutcome
+from .rehearsal import Rehearsal
 from .session import (
     BACKEND_KINDS,
     DEFAULT_FACTORIES,
@@ -44,118 +44,13 @@ from .session import (
     ExecutionView,
     LogLine,
 )
+from .views import fixture_status_md, log_md, prediction_md, status_md
 from .wiring import PerceptionFactory, backend_perception, real_factory
 
 if TYPE_CHECKING:
     import viser
 
 log = logging.getLogger(__name__)
-
-
-def fixture_status_md(view: ExecutionView) -> str:
-    """Per route item: fixture and status (routed, not routed, working, pending, unchecked)."""
-    sup, plan = view.supervisor, view.plan
-    if sup is None or plan is None:
-        return "No run yet."
-    fixtures: dict[int, int] = {}
-    for s in plan.steps:
-        fixtures.setdefault(s.item, s.fixture)
-    current_item = plan.steps[sup.next_step].item if sup.next_step < len(plan.steps) else None
-    done_items = {s.item for s in plan.steps[: sup.next_step] if s.completes_item}
-    rows = ["| item | fixture | status |", "|---|---|---|"]
-    for k, routed in enumerate(sup.item_routed, start=1):
-        if routed is True:
-            status = "✓ routed"
-        elif routed is False:
-            status = "✗ NOT routed"
-        elif k in done_items:
-            status = "done, not checked (the backend cannot see the cable)"
-        elif k == current_item and sup.state in (SupervisorState.RUNNING, SupervisorState.STEPPING):
-            status = "▶ working"
-        else:
-            status = "· pending"
-        rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
-    return "\n".join(rows)
-
-
-def prediction_md(outcome: RehearsalOutcome) -> str:
-    """Per route item: what the rehearsal predicts (routed, fails here, not reached)."""
-    plan, r = outcome.plan, outcome.result
-    fixtures: dict[int, int] = {}
-    for s in plan.steps:
-        fixtures.setdefault(s.item, s.fixture)
-    failing = (
-        plan.steps[r.steps_done].item
-        if r.failure is not None and r.steps_done < len(plan.steps)
-        else None
-    )
-    rows = ["| item | fixture | predicted |", "|---|---|---|"]
-    for k, routed in enumerate(r.routed, start=1):
-        if routed is True:
-            status = "✓ routed"
-        elif failing is not None and k == failing:
-            status = "✗ fails here"
-        elif failing is not None and k > failing:
-            status = "· not reached"
-        else:
-            status = "✗ not routed"
-        rows.append(f"| {k} | F{fixtures.get(k, '?')} | {status} |")
-    return "\n".join(rows)
-
-
-def status_md(view: ExecutionView) -> str:
-    """The headline: connection, supervisor state, step counter, elapsed and robot time."""
-    kind = view.backend_kind or "no backend"
-    if view.connection == "connecting":
-        head = f"**{kind}**: connecting…"
-    elif view.connection == "failed":
-        head = f"**{kind}**: not connected: {view.problem}"
-    elif view.connection == "disconnected":
-        head = "**Not connected.** Choose a backend and press **Connect**."
-    else:
-        head = f"**{kind}**: connected" + (
-            "" if view.armed else " · **STOPPED** (press Connect to re-arm)"
-        )
-    sup = view.supervisor
-    if sup is None:
-        return head
-    robot_time = view.robot.time_s if view.robot is not None else 0.0
-    clock = "simulated" if view.backend_kind == "sim" else "robot"
-    checked = any(r is not None for r in sup.item_routed)
-    completion = (
-        f"completion {100 * sup.completion_ratio:.0f} %"
-        if checked or view.backend_kind == "sim"
-        else "completion not checked (no view of the cable)"
-    )
-    lines = [
-        head,
-        f"State **{sup.state.value}** · step {min(sup.next_step, sup.n_steps)} / {sup.n_steps} done",
-        f"elapsed {sup.elapsed_s:.1f} s · {clock} time in steps {sup.robot_time_s:.1f} s "
-        f"({clock} clock {robot_time:.1f} s) · {completion}",
-    ]
-    if sup.reason and sup.state in (SupervisorState.FAILED, SupervisorState.STOPPED):
-        result = view.result
-        # A STOP needs no category; a failure is named as the benchmark counts it.
-        kind = (
-            f" ({result.failure_category.label})"
-            if result is not None
-            and result.failure_category is not None
-            and sup.state is SupervisorState.FAILED
-            else ""
-        )
-        lines.append(f"**{sup.state.value}**{kind}: {sup.reason}")
-        if result is not None and result.fault is not None:
-            lines.append(f"**controller fault**: {result.fault}")
-    return "\n\n".join(lines)
-
-
-def log_md(view: ExecutionView, lines: int = 12) -> str:
-    """The newest log lines, newest first."""
-    marks = {"info": "", "warn": "**warning** ", "error": "**error** "}
-    shown = view.log[-lines:][::-1]  # newest first: the latest line is the one wanted
-    if not shown:
-        return "Log is empty."
-    return "\n".join(f"`{ln.time_s:7.1f} s` {marks[ln.level]}{ln.text}  " for ln in shown)
 
 
 _ACTIVE = frozenset({SupervisorState.RUNNING, SupervisorState.STEPPING})
