@@ -144,6 +144,21 @@ class Preflights(Protocol):
         ...
 
 
+class CheckDetail(Protocol):
+    """A routed check's verdict in one line."""
+
+    @property
+    def detail(self) -> str: ...
+
+
+@runtime_checkable
+class ExplainsChecks(Protocol):
+    """A backend that says why its last routed check came out as it did (the simulator)."""
+
+    @property
+    def last_check(self) -> CheckDetail | None: ...
+
+
 @runtime_checkable
 class HasCamera(Protocol):
     """A backend with an overhead camera of its own (a real robot set up with one)."""
