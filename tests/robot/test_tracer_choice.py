@@ -4,6 +4,7 @@ tracer named, and refuse it where nothing is traced."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -121,3 +122,15 @@ def test_the_real_camera_traces_with_the_tracer_given(board: Board) -> None:
     sighting = OverheadView(board, _Source(), tracer=tracer).look()
     assert len(tracer.images) == 1
     assert np.allclose(sighting.cable_xyz_m[:, :2], tracer.result.points_board_m)
+
+
+def test_the_camera_named_on_the_command_line_traces_with_the_tracer_given(
+    board: Board, tmp_path: Path
+) -> None:
+    from craft_ui.annotate import render_overhead, write_rendering
+    from craft_ui.robot.real.camera import open_overhead_view
+
+    write_rendering(render_overhead(board), tmp_path / "000.png")
+    tracer = _Tracer(board)
+    sighting = open_overhead_view(board, str(tmp_path), tracer=tracer).look()
+    assert len(tracer.images) == 1 and tracer.images[0] is sighting.image.rgb
