@@ -1,5 +1,6 @@
-"""The calibration panel: click ≥ 4 holes on the raw photo, enter their (i, j), see the
-reprojection error, apply the homography."""
+"""The calibration panel: detect the photo's hole grid without clicks, or click ≥ 4 holes
+on the raw photo and enter their (i, j); see the fit (its reprojection error, and green
+dots where it puts every hole) and apply it."""
 
 from __future__ import annotations
 
@@ -15,16 +16,21 @@ def calibration_md(s: st.AppState) -> str:
             f"Clicked pixel ({u:.0f}, {v:.0f}): enter its hole (i, j) and press **Add point**."
         )
     elif s.mode == "calibrate":
-        lines.append("Click a hole in the photo.")
+        lines.append("Press **Detect grid**, or click a hole in the photo.")
     for k, p in enumerate(s.calib_points, start=1):
         lines.append(
             f"{k}. hole ({p.hole[0]}, {p.hole[1]}) ↔ pixel ({p.uv_px[0]:.0f}, {p.uv_px[1]:.0f})"
         )
-    if s.calib_fit is not None:
+    fit = s.calib_fit
+    if fit is not None and fit.source == "grid":
         lines.append(
-            f"\n**RMS reprojection error: {s.calib_fit.rms_px:.2f} px** ({s.calib_fit.n_points} points)"
+            f"\n**Grid detected: {fit.n_points} holes, RMS reprojection error "
+            f"{fit.rms_px:.2f} px.** The green dots are where it puts every hole: if they "
+            "sit on the photo's holes, press **Apply calibration**."
         )
-        if s.calib_fit.mirrored:
+    elif fit is not None:
+        lines.append(f"\n**RMS reprojection error: {fit.rms_px:.2f} px** ({fit.n_points} points)")
+        if fit.mirrored:
             lines.append("⚠ the fit mirrors the board: are i (column) and j (row) swapped?")
     elif s.calib_problem is not None:
         lines.append(f"\n✘ {s.calib_problem}")
@@ -41,6 +47,9 @@ class CalibrationPanel:
         self.app = app
         with gui.add_folder("Photo calibration", expand_by_default=False):
             self.mode = gui.add_button("Calibrate photo")
+            self.detect = gui.add_button(
+                "Detect grid", hint="Find the board's hole grid in the photo (no clicks)"
+            )
             self.i = gui.add_number("Hole i (column)", 1, min=1, step=1)
             self.j = gui.add_number("Hole j (row)", 1, min=1, step=1)
             self.add = gui.add_button("Add point")
@@ -54,6 +63,7 @@ class CalibrationPanel:
         )
         app.on_gui(self.remove, lambda e: st.RemoveCalibPoint(client_id=e))
         app.on_gui(self.apply, lambda e: st.ApplyCalibration(client_id=e))
+        app.on_gui(self.detect, lambda e: st.DetectGrid(client_id=e))
 
     def _toggle(self, cid: int | None) -> st.Intent:
         mode: st.Mode = "annotate" if self.app.state.mode == "calibrate" else "calibrate"
@@ -62,6 +72,7 @@ class CalibrationPanel:
     def sync(self, s: st.AppState) -> None:
         self.mode.label = "Back to fixtures" if s.mode == "calibrate" else "Calibrate photo"
         self.mode.disabled = s.photo is None
+        self.detect.disabled = s.photo is None
         calibrating = s.mode == "calibrate"
         for w in (self.i, self.j, self.add, self.remove):
             w.disabled = not calibrating

@@ -77,6 +77,10 @@ def _reach_key(s: AppState) -> tuple[object, ...]:
     return (s.board.grid, s.board.placement, s.board.workspace)
 
 
+def _calib_key(s: AppState) -> tuple[object, ...]:
+    return (s.calib_points, s.calib_pending_uv, s.calib_fit, s.mode, s.board.grid)
+
+
 def _plate_key(s: AppState) -> tuple[object, ...]:
     return (s.board.grid, s.photo, s.board.camera, s.mode)
 
@@ -165,11 +169,7 @@ class SceneView:
                     self._draw_plan(s.plan)
                 if prev is None or prev.plan is not s.plan or prev.step_index != s.step_index:
                     self._draw_current_step(s)
-            if last is None or (last.calib_points, last.calib_pending_uv, last.mode) != (
-                s.calib_points,
-                s.calib_pending_uv,
-                s.mode,
-            ):
+            if last is None or _calib_key(last) != _calib_key(s):
                 self._draw_calibration(s)
         self._last = s
 
@@ -482,3 +482,21 @@ class SceneView:
             pos = (float(x / w), float(y / w), 0.001)
             self.scene.add_icosphere(f"/board/calib/p{k}", radius=0.003, color=rgb, position=pos)
             self.scene.add_label(f"/board/calib/p{k}/label", text, position=(0.0, 0.0, 0.006))
+        if s.calib_fit is not None:
+            # Where the fit on offer puts every hole, over the raw photo: the operator
+            # accepts it when the dots sit on the holes.
+            H = np.asarray(s.calib_fit.H_pixel_from_board, dtype=float)
+            holes = s.board.grid.holes_xy()
+            uvw = np.concatenate([holes, np.ones((len(holes), 1))], axis=1) @ H.T
+            q = np.concatenate([uvw[:, :2] / uvw[:, 2:3], np.ones((len(holes), 1))], axis=1)
+            xyw = q @ T.T
+            pts = np.concatenate(
+                [xyw[:, :2] / xyw[:, 2:3], np.full((len(holes), 1), 0.0012)], axis=1
+            )
+            self.scene.add_point_cloud(
+                "/board/calib/fit_holes",
+                pts.astype(np.float32),
+                colors=(0, 220, 60),
+                point_size=0.35 * s.board.grid.pitch_m,
+                point_shape="circle",
+            )

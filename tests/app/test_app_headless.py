@@ -425,3 +425,29 @@ def test_one_step_number_on_the_slider_the_label_and_the_panel(app: OperatorApp)
     # Only the current step carries a label.
     for arm in ("left", "right"):
         assert node(app, f"/board/plan/{arm}/labels") is None
+
+
+def test_detect_grid_button_draws_the_fit_over_the_raw_photo(
+    app: OperatorApp, photo_board: Board
+) -> None:
+    from tests.app.conftest import H_TEST
+
+    app.request_photo_upload("top.png", photo_board.image_path().read_bytes(), None)  # type: ignore[union-attr]
+    app.wait_idle()
+    assert app.state.mode == "calibrate" and node(app, "/board/calib/fit_holes") is None
+    assert not app.calibration.detect.disabled
+    app.enqueue(st.DetectGrid())
+    app.wait_idle()
+    assert app.state.calib_fit is not None and app.state.calib_fit.source == "grid"
+    assert "Grid detected" in app.calibration.info.content
+    assert not app.calibration.apply.disabled
+    # The dots sit where the photo's holes are: the fit's hole (1, 1) maps through the
+    # raw photo's geometry onto the true pixel of that hole.
+    handle = node(app, "/board/calib/fit_holes")
+    assert handle is not None
+    T = app.scene.T_board_from_raw_photo
+    assert T is not None
+    uv = H_TEST @ (0.0, 0.0, 1.0)
+    xy = T @ (uv[0] / uv[2], uv[1] / uv[2], 1.0)
+    pts = np.asarray(handle.points)  # type: ignore[attr-defined]
+    assert np.linalg.norm(pts[0, :2] - xy[:2] / xy[2]) < 0.001

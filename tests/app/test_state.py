@@ -343,3 +343,46 @@ def test_a_fixture_placed_out_of_reach_is_flagged_at_once(board: Board, services
     assert out_of_reach(s.board) == (fid,)
     assert any(n.title == "Out of the arms' reach" and f"F{fid}" in n.body for n in notes(eff))
     assert "out of reach" in fixture_table_md(s)
+
+
+def test_detect_grid_offers_the_photo_grid_fit_and_apply_takes_it(
+    photo_board: Board, services: Services
+) -> None:
+    from tests.app.conftest import H_TEST
+
+    s, _ = initial_state(photo_board.with_(camera=None), services)
+    s, eff = run(s, services, st.DetectGrid())
+    fit = s.calib_fit
+    assert fit is not None and fit.source == "grid", notes(eff)
+    assert fit.n_points > 0.7 * s.board.grid.nx * s.board.grid.ny
+    assert s.board.camera is None  # offered, not yet applied
+    # A stray click while the grid fit is on offer loses nothing.
+    s, _ = run(s, services, st.Click(None, (450.0, 350.0)), st.AddCalibPoint((3, 3)))
+    assert s.calib_fit is fit and len(s.calib_points) == 1
+    s, _ = run(s, services, st.RemoveCalibPoint())
+    assert s.calib_fit is fit and s.calib_points == ()
+    s, eff = run(s, services, st.ApplyCalibration())
+    assert s.board.camera is not None and s.mode == "annotate"
+    H = s.board.camera.H / s.board.camera.H[2, 2]
+    xy = s.board.grid.holes_xy()
+    uv_fit = np.c_[xy, np.ones(len(xy))] @ H.T
+    uv_true = np.c_[xy, np.ones(len(xy))] @ H_TEST.T
+    err_px = np.linalg.norm(uv_fit[:, :2] / uv_fit[:, 2:] - uv_true[:, :2] / uv_true[:, 2:], axis=1)
+    assert err_px.max() < 1.0, err_px.max()
+
+
+def test_detect_grid_that_fails_says_why_and_keeps_the_clicks(
+    photo_board: Board, services: Services, tmp_path
+) -> None:
+    import cv2
+
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((700, 900, 3), 128, np.uint8))
+    s, _ = initial_state(photo_board.with_(camera=None), services)
+    s, _ = run(s, services, st.SetPhoto(blank))
+    s, _ = run(s, services, st.Click(None, (100.0, 100.0)), st.AddCalibPoint((1, 1)))
+    s2, eff = run(s, services, st.Click(None, (200.0, 100.0)), st.DetectGrid())
+    assert s2.calib_points == s.calib_points and s2.calib_pending_uv == (200.0, 100.0)
+    assert s2.calib_fit is None
+    (n,) = notes(eff)
+    assert n.title == "Grid not found" and n.color == "red" and "\n" not in n.body

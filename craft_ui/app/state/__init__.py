@@ -27,6 +27,7 @@ from .effects import SendDownload as SendDownload
 from .effects import WriteBoard as WriteBoard
 from .intents import AddCalibPoint as AddCalibPoint
 from .intents import ApplyCalibration as ApplyCalibration
+from .intents import DetectGrid as DetectGrid
 from .intents import Click as Click
 from .intents import ClientJoined as ClientJoined
 from .intents import ClientLeft as ClientLeft

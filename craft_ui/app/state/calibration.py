@@ -1,5 +1,6 @@
 """The calibration reducer: the overhead photo, the calibrate mode, the reference points
-(a clicked pixel paired with a hole) and the homography fitted to them."""
+(a clicked pixel paired with a hole), the homography fitted to them, and the one found
+without clicks from the photo's hole grid."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from craft_ui.annotate.calibration import fit_homography
+from craft_ui.annotate.errors import PerceptionError
+from craft_ui.annotate.grid import detect_grid
 from craft_ui.board import Camera
 
 from ..errors import CalibrationError
@@ -18,6 +21,7 @@ from .intents import (
     AddCalibPoint,
     ApplyCalibration,
     Click,
+    DetectGrid,
     Intent,
     RemoveCalibPoint,
     SetMode,
@@ -43,9 +47,13 @@ def mark_pixel(s: AppState, it: Click) -> Outcome:
 
 
 def _with_calib_points(s: AppState, pts: tuple[CalibPoint, ...]) -> AppState:
-    fit: CalibFit | None = None
+    """The fit on offer after the clicked points changed: from four clicks on, the clicks'
+    own; until then a grid fit found earlier stays on offer (a stray click loses nothing)."""
+    grid = s.calib_fit if s.calib_fit is not None and s.calib_fit.source == "grid" else None
+    fit: CalibFit | None = grid
     problem: str | None = None
     if len(pts) >= 4:
+        fit = None
         xy = np.array([s.board.grid.xy_of_hole(p.hole) for p in pts])
         uv = np.array([p.uv_px for p in pts])
         try:
@@ -114,7 +122,41 @@ def _add_point(s: AppState, it: AddCalibPoint, _services: Services) -> Outcome:
 def _remove_point(s: AppState, _it: RemoveCalibPoint, _services: Services) -> Outcome:
     if s.calib_pending_uv is not None:
         return Outcome(dataclasses.replace(s, calib_pending_uv=None))
+    if not s.calib_points and s.calib_fit is not None and s.calib_fit.source == "grid":
+        return Outcome(dataclasses.replace(s, calib_fit=None))
     return Outcome(_with_calib_points(s, s.calib_points[:-1]))
+
+
+def _detect_grid(s: AppState, it: DetectGrid, _services: Services) -> Outcome:
+    """The hole grid found in the photo, its fit offered like a clicked one (Apply takes
+    it). A failure says why in one line and leaves the clicks and any fit as they were."""
+    cid = it.client_id
+    if s.photo is None:
+        return refuse(s, cid, "No photo", "upload an overhead photo first, then detect its grid")
+    try:
+        g = detect_grid(s.photo.rgb, s.board)
+    except PerceptionError as err:
+        return refuse(s, cid, "Grid not found", str(err))
+    cal = g.calibration
+    fit = CalibFit(
+        tuple(tuple(float(v) for v in row) for row in cal.H),
+        cal.rms_px,
+        len(g.holes),
+        cal.residuals_px,
+        cal.mirrored,
+        source="grid",
+    )
+    t = dataclasses.replace(
+        s, mode="calibrate", calib_fit=fit, calib_problem=None, calib_pending_uv=None
+    )
+    notice = Notice(
+        cid,
+        "Grid found",
+        f"{len(g.holes)} holes, RMS {cal.rms_px:.2f} px: if the green dots sit on the "
+        "photo's holes, press Apply calibration",
+        "blue",
+    )
+    return Outcome(t, (notice,))
 
 
 def _apply(s: AppState, it: ApplyCalibration, services: Services) -> Outcome:
@@ -149,4 +191,5 @@ REDUCERS: Mapping[type[Intent], Reducer] = {
     AddCalibPoint: _add_point,
     RemoveCalibPoint: _remove_point,
     ApplyCalibration: _apply,
+    DetectGrid: _detect_grid,
 }

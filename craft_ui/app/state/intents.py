@@ -176,6 +176,11 @@ class ApplyCalibration(Intent):
 
 
 @dataclasses.dataclass(frozen=True)
+class DetectGrid(Intent):
+    """Find the board's hole grid in the photo and offer its homography (no clicks)."""
+
+
+@dataclasses.dataclass(frozen=True)
 class SaveBoard(Intent):
     path: Path
 

@@ -79,16 +79,21 @@ class CalibPoint:
     uv_px: tuple[float, float]
 
 
+CalibSource = Literal["clicks", "grid"]
+
+
 @dataclasses.dataclass(frozen=True)
 class CalibFit:
-    """A homography fitted to the reference points: RMS and per-point reprojection errors
-    (px), and whether it mirrors the board (i and j swapped)."""
+    """A homography on offer: RMS and per-point reprojection errors (px), whether it
+    mirrors the board (i and j swapped), and where it comes from: the clicked reference
+    points, or the hole grid found in the photo (``n_points`` then counts its holes)."""
 
     H_pixel_from_board: tuple[tuple[float, ...], ...]
     rms_px: float
     n_points: int
     residuals_px: tuple[float, ...] = ()
     mirrored: bool = False
+    source: CalibSource = "clicks"
 
 
 @dataclasses.dataclass(frozen=True)
