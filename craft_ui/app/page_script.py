@@ -5,6 +5,10 @@ not have, sent once as a script that every browser (late joiners too) runs.
   listen on the document and would also orbit the 3D view.
 * A loud banner across the page while the connection to the server is lost (viser shows
   only a small icon), gone again once it is back.
+* Looking down at the board (a top view: within :data:`TOP_VIEW_DEG` of straight down),
+  this browser draws the arms' links faint and the grippers solid, so the posed preview
+  arm no longer hides the board and the grippers still show where they grasp. Each
+  browser has its own camera, so this is the browser's business, not the shared scene's.
 * ``?token=…`` in the page's address fills the per-browser "Access token" field, so a
   link printed by ``craft-ui serve --token`` lets its holder take control.
 """
@@ -19,6 +23,12 @@ BANNER_ID = "craft-ui-connection-lost"
 
 TOKEN_LABEL = "Access token"
 """The label of the per-browser field the token goes into."""
+
+TOP_VIEW_DEG = 30.0
+"""A camera within this angle of looking straight down at the board is a top view."""
+
+FADED_ARM_OPACITY = 0.15
+"""How opaque the arms' links are drawn in a top view (the grippers stay solid)."""
 
 PAGE_SCRIPT = r"""
 (() => {
@@ -49,6 +59,49 @@ PAGE_SCRIPT = r"""
     return !m || String(m.sendMessage).includes("not connected");
   };
   setInterval(() => { banner.style.display = lost() ? "block" : "none"; }, 250);
+  // The arms' links (not the grippers) faint while this browser looks down at the board.
+  const TOP_COS = Math.cos((@TOP_DEG@ * Math.PI) / 180);
+  const saved = new Map();  // material -> what it was before it was faded
+  const armLinks = (m) =>
+    Object.entries(m.nodeRefFromName || {})
+      .filter(([n, o]) => o && /^\/robot\/[^/]+\/m\d+$/.test(n) && !n.includes("gripper"))
+      .map(([, o]) => o);
+  const lookingDown = (m) => {
+    const board = m.nodeRefFromName && m.nodeRefFromName["/board"];
+    if (!m.camera || !board) return false;
+    const c = m.camera.matrixWorld.elements, b = board.matrixWorld.elements;
+    // The camera looks along its -z, the board's normal is its +z: both z columns.
+    const dot = c[8] * b[8] + c[9] * b[9] + c[10] * b[10];
+    const n = Math.hypot(c[8], c[9], c[10]) * Math.hypot(b[8], b[9], b[10]);
+    return n > 0 && dot / n > TOP_COS;
+  };
+  const fadeArms = () => {
+    const m = window.__viserMutable;
+    if (!m) return;
+    const top = lookingDown(m);
+    let changed = false;
+    for (const o of armLinks(m)) {
+      o.traverse((c) => {
+        const mats = c.material ? (Array.isArray(c.material) ? c.material : [c.material]) : [];
+        for (const mat of mats) {
+          if (top && !saved.has(mat)) {
+            saved.set(mat, [mat.transparent, mat.opacity, mat.depthWrite]);
+            mat.transparent = true;
+            mat.opacity = @OPACITY@;
+            mat.depthWrite = false;
+          } else if (!top && saved.has(mat)) {
+            [mat.transparent, mat.opacity, mat.depthWrite] = saved.get(mat);
+            saved.delete(mat);
+          } else continue;
+          mat.needsUpdate = true;
+          changed = true;
+        }
+      });
+    }
+    document.body.dataset.craftUiArms = top ? "faded" : "solid";
+    if (changed && m.requestRender) m.requestRender();
+  };
+  setInterval(fadeArms, 250);
   const token = new URLSearchParams(window.location.search).get("token");
   if (token) {
     const fill = () => {
@@ -65,6 +118,9 @@ PAGE_SCRIPT = r"""
   }
 })();
 """.replace("@BANNER@", BANNER_ID).replace("@TOKEN_LABEL@", TOKEN_LABEL)
+PAGE_SCRIPT = PAGE_SCRIPT.replace("@TOP_DEG@", str(TOP_VIEW_DEG)).replace(
+    "@OPACITY@", str(FADED_ARM_OPACITY)
+)
 
 
 def install_page_script(server: viser.ViserServer) -> None:

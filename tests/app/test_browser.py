@@ -322,3 +322,44 @@ def test_without_the_token_a_browser_watches_and_is_told_why(
         holder.close()
         app.close()
         app.server.stop()
+
+
+ARM_OPACITY_JS = """(name) => {
+  const o = window.__viserMutable.nodeRefFromName[name];
+  let op = null;
+  o.traverse((c) => { if (c.material && op === null) op = c.material.opacity; });
+  return op;
+}"""
+
+
+def test_in_a_top_view_the_arms_links_are_faint_and_the_grippers_solid(
+    app: OperatorApp, page: bt.OfflinePage
+) -> None:
+    from craft_ui.app.page_script import FADED_ARM_OPACITY
+    from craft_ui.app.panel_view import initial_camera, top_camera
+
+    p = page.page
+    assert app.scene._robot is not None, "the YuMi model is not drawn"  # pyright: ignore[reportPrivateUsage]
+    meshes = [m.body for m in app.scene._robot.meshes]  # pyright: ignore[reportPrivateUsage]
+    link = f"/robot/{meshes[meshes.index('yumi_link_3_r')]}/m{meshes.index('yumi_link_3_r')}"
+    gripper = f"/robot/yumi_gripper_r/m{meshes.index('yumi_gripper_r')}"
+    bt.wait_node(p, link)
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
+    assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
+    client = only_client(app)
+    # The Top view button's camera: straight down at the board.
+    position, look_at = top_camera(app.state.board)
+    client.camera.up_direction = (1.0, 0.0, 0.0)
+    client.camera.position = tuple(position)
+    client.camera.look_at = tuple(look_at)
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'faded'", timeout=10_000)
+    assert p.evaluate(ARM_OPACITY_JS, link) == pytest.approx(FADED_ARM_OPACITY)
+    assert p.evaluate(ARM_OPACITY_JS, gripper) == 1.0
+    shot(p, "gui_top_view_arms_faded.png")
+    # Back to the opening view (from the side): the arms are drawn solid again.
+    position, look_at = initial_camera(app.state.board)
+    client.camera.up_direction = (0.0, 0.0, 1.0)
+    client.camera.position = tuple(position)
+    client.camera.look_at = tuple(look_at)
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
+    assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
