@@ -9,11 +9,19 @@ not have, sent once as a script that every browser (late joiners too) runs.
   this browser draws the arms' links faint and the grippers solid, so the posed preview
   arm no longer hides the board and the grippers still show where they grasp. Each
   browser has its own camera, so this is the browser's business, not the shared scene's.
+* A browser that watches (another holds control, or it has not given the access token)
+  sees the shared panels' widgets disabled: they are one set for every browser, so the
+  server tells each browser whether it watches (:func:`set_read_only`) and the page
+  disables them there. STOP, the camera buttons, the tabs and the browser's own bar
+  (Take / Release control, the token field) stay as the server has them.
 * ``?token=…`` in the page's address fills the per-browser "Access token" field, so a
   link printed by ``craft-ui serve --token`` lets its holder take control.
 """
 
 from __future__ import annotations
+
+import json
+from typing import Any
 
 import viser
 from viser import _messages
@@ -26,6 +34,11 @@ TOKEN_LABEL = "Access token"
 
 TOP_VIEW_DEG = 30.0
 """A camera within this angle of looking straight down at the board is a top view."""
+
+ALWAYS_USABLE = ("Reset camera", "Top view", "Take control", "Release control", TOKEN_LABEL)
+"""Widgets a watcher keeps: its own camera, its own bar (the server enables Take / Release
+for it), the token field. Any button whose label starts with STOP stays usable too (STOP
+works from every browser)."""
 
 FADED_ARM_OPACITY = 0.15
 """How opaque the arms' links are drawn in a top view (the grippers stay solid)."""
@@ -102,6 +115,67 @@ PAGE_SCRIPT = r"""
     if (changed && m.requestRender) m.requestRender();
   };
   setInterval(fadeArms, 250);
+  // Read-only while watching. The attribute ``disabled`` is set on the element itself;
+  // Mantine's ``data-disabled`` mirrors what the server wants, so leaving read-only gives
+  // every widget back the server's state. viser's own controls (panel header, command
+  // palette) are not GUI widgets and are left alone.
+  const USABLE = new Set(@USABLE@);
+  const CONTROLS =
+    ".mantine-Button-root, .mantine-Input-input, .mantine-Checkbox-input, .mantine-Slider-root";
+  const labelOf = (el) => {
+    const box = el.closest('[class*="Flex-root"]');
+    const label = box && box.querySelector("label");
+    return label ? label.textContent.trim() : "";
+  };
+  const usable = (el) => {
+    if (el.closest('[role="dialog"]')) return true;
+    if (el.classList.contains("mantine-Button-root")) {
+      const text = el.textContent.trim();
+      return USABLE.has(text) || text.startsWith("STOP");
+    }
+    return el.classList.contains("mantine-Input-input") && USABLE.has(labelOf(el));
+  };
+  const applyReadOnly = () => {
+    const ro = !!window.__craftUiReadOnly;
+    for (const el of document.querySelectorAll(CONTROLS)) {
+      if (usable(el)) continue;
+      const slider = el.classList.contains("mantine-Slider-root");
+      if (ro) {
+        if (!el.dataset.craftUiReadOnly) el.dataset.craftUiReadOnly = "1";
+        if (slider) {
+          el.style.pointerEvents = "none";
+          el.style.opacity = "0.45";
+        } else if (!el.disabled) el.disabled = true;
+      } else if (el.dataset.craftUiReadOnly) {
+        delete el.dataset.craftUiReadOnly;
+        if (slider) {
+          el.style.pointerEvents = "";
+          el.style.opacity = "";
+        } else el.disabled = el.hasAttribute("data-disabled");
+      }
+    }
+    if (document.body.dataset.craftUiWatching !== (ro ? "1" : "0")) {
+      document.body.dataset.craftUiWatching = ro ? "1" : "0";
+    }
+  };
+  window.__craftUiApplyReadOnly = applyReadOnly;
+  // At once when widgets appear or React re-enables one (a tab opened, a panel redrawn).
+  let queued = false;
+  new MutationObserver(() => {
+    if (queued) return;
+    queued = true;
+    queueMicrotask(() => { queued = false; applyReadOnly(); });
+  }).observe(document.body, {
+    subtree: true, childList: true, attributes: true, attributeFilter: ["disabled"],
+  });
+  // The slider's thumb still takes keys; a watcher's are dropped before Mantine's.
+  root.addEventListener("keydown", (ev) => {
+    const t = ev.target;
+    if (window.__craftUiReadOnly && t && t.closest && t.closest("[data-craft-ui-read-only]")) {
+      ev.stopPropagation();
+      ev.preventDefault();
+    }
+  }, true);
   const token = new URLSearchParams(window.location.search).get("token");
   if (token) {
     const fill = () => {
@@ -118,8 +192,10 @@ PAGE_SCRIPT = r"""
   }
 })();
 """.replace("@BANNER@", BANNER_ID).replace("@TOKEN_LABEL@", TOKEN_LABEL)
-PAGE_SCRIPT = PAGE_SCRIPT.replace("@TOP_DEG@", str(TOP_VIEW_DEG)).replace(
-    "@OPACITY@", str(FADED_ARM_OPACITY)
+PAGE_SCRIPT = (
+    PAGE_SCRIPT.replace("@TOP_DEG@", str(TOP_VIEW_DEG))
+    .replace("@OPACITY@", str(FADED_ARM_OPACITY))
+    .replace("@USABLE@", json.dumps(list(ALWAYS_USABLE)))
 )
 
 
@@ -129,4 +205,17 @@ def install_page_script(server: viser.ViserServer) -> None:
     # viser runs such scripts (it sends plotly.js this way) but has no public call for it.
     server.gui._websock_interface.queue_message(  # pyright: ignore[reportPrivateUsage]
         _messages.RunJavascriptMessage(source=PAGE_SCRIPT)
+    )
+
+
+def set_read_only(client: Any, read_only: bool) -> None:
+    """Tell one browser whether it watches (its shared widgets then show disabled)."""
+    flag = "true" if read_only else "false"
+    source = (
+        f"window.__craftUiReadOnly = {flag};"
+        " if (window.__craftUiApplyReadOnly) window.__craftUiApplyReadOnly();"
+    )
+    # One browser's connection, not the server's (which would tell every browser).
+    client._websock_connection.queue_message(  # pyright: ignore[reportPrivateUsage]
+        _messages.RunJavascriptMessage(source=source)
     )

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import state as st
+from .page_script import set_read_only
 from .seams import PanelHost
 
 
@@ -29,6 +30,7 @@ class ClientBar:
     def __init__(self, client: Any, app: PanelHost) -> None:
         cid = client.client_id
         self.client_id = cid
+        self.client = client
         self.info = client.gui.add_markdown("", order=-1000)
         self.take = client.gui.add_button("Take control", order=-998)
         self.release = client.gui.add_button("Release control", order=-997, disabled=True)
@@ -45,6 +47,10 @@ class ClientBar:
         holds = s.controller == self.client_id
         self.take.disabled = holds
         self.release.disabled = not holds
+        why = st.why_not_drive(
+            s.controller, self.client_id, token_required=s.token_required, trusted=s.trusted
+        )
+        set_read_only(self.client, why is not None)
 
 
 class ControlPanel:

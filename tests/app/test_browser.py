@@ -170,7 +170,32 @@ def test_second_browser_watches_and_is_refused(
         assert release.is_disabled()
         page.page.get_by_text("you hold control", exact=False).wait_for()
         assert page.page.get_by_role("button", name="Release control").is_enabled()
+        # The watcher's shared widgets show disabled; its camera buttons and the tabs do not.
+        w = second_page.page
+        w.wait_for_function("() => document.body.dataset.craftUiWatching === '1'")
+        w.get_by_role("tab", name="Route & plan").click()
+        assert bt.gui_input(w, "Route").is_disabled()
+        assert w.get_by_role("button", name="Plan", exact=True).is_disabled()
+        shot(w, "gui_second_browser_read_only.png")
+        w.get_by_role("tab", name="Control").click()
+        assert w.get_by_role("button", name="Top view").is_enabled()
+        assert w.get_by_role("button", name="Take control").is_enabled()
+        # The holder's are not.
+        h = page.page
+        assert h.evaluate("() => document.body.dataset.craftUiWatching") == "0"
+        h.get_by_role("tab", name="Route & plan").click()
+        assert bt.gui_input(h, "Route").is_enabled()
         shot(second_page.page, "gui_second_browser_refused.png")
+        # Taking control turns it round: the old holder now watches, read-only.
+        w.get_by_role("button", name="Take control").click()
+        h.wait_for_function("() => document.body.dataset.craftUiWatching === '1'")
+        w.wait_for_function("() => document.body.dataset.craftUiWatching === '0'")
+        w.get_by_role("tab", name="Route & plan").click()
+        w.wait_for_function(
+            "() => !document.querySelector('[data-craft-ui-read-only]')", timeout=5_000
+        )
+        assert bt.gui_input(w, "Route").is_enabled()
+        assert bt.gui_input(h, "Route").is_disabled()
     finally:
         second_page.close()
 
