@@ -451,3 +451,26 @@ def test_detect_grid_button_draws_the_fit_over_the_raw_photo(
     xy = T @ (uv[0] / uv[2], uv[1] / uv[2], 1.0)
     pts = np.asarray(handle.points)  # type: ignore[attr-defined]
     assert np.linalg.norm(pts[0, :2] - xy[:2] / xy[2]) < 0.001
+
+
+def test_each_arms_reach_is_outlined_where_the_planner_reaches(app: OperatorApp) -> None:
+    from craft_ui.app.reach import SAMPLE_M
+    from craft_ui.board import Z0_M
+    from craft_ui.planner._steps import Reach
+
+    b = app.state.board
+    reach = Reach(b)
+    for arm in ("left", "right"):
+        handle = node(app, f"/board/reach/{arm}")
+        assert handle is not None, arm
+        segs = np.asarray(handle.points)[:, :, :2]  # type: ignore[attr-defined]
+        poly = segs[:, 0, :].astype(np.float32).reshape(-1, 1, 2)
+        inside = outside = 0
+        for x, y in b.grid.holes_xy()[::7]:
+            d = cv2.pointPolygonTest(poly, (float(x), float(y)), True)
+            if abs(d) < 2 * SAMPLE_M:
+                continue  # on the outline itself: sampled, not exact
+            assert (d > 0) == reach.arm_contains(arm, float(x), float(y), Z0_M), (arm, x, y)
+            inside += d > 0
+            outside += d < 0
+        assert inside > 0 and outside > 0, (arm, inside, outside)

@@ -357,7 +357,7 @@ ARM_OPACITY_JS = """(name) => {
 }"""
 
 
-def test_in_a_top_view_the_arms_links_are_faint_and_the_grippers_solid(
+def test_top_view_button_fades_the_arms_links_and_reset_camera_brings_them_back(
     app: OperatorApp, page: bt.OfflinePage
 ) -> None:
     from craft_ui.app.page_script import FADED_ARM_OPACITY
@@ -366,25 +366,33 @@ def test_in_a_top_view_the_arms_links_are_faint_and_the_grippers_solid(
     p = page.page
     assert app.scene._robot is not None, "the YuMi model is not drawn"  # pyright: ignore[reportPrivateUsage]
     meshes = [m.body for m in app.scene._robot.meshes]  # pyright: ignore[reportPrivateUsage]
-    link = f"/robot/{meshes[meshes.index('yumi_link_3_r')]}/m{meshes.index('yumi_link_3_r')}"
+    link = f"/robot/yumi_link_3_r/m{meshes.index('yumi_link_3_r')}"
     gripper = f"/robot/yumi_gripper_r/m{meshes.index('yumi_gripper_r')}"
     bt.wait_node(p, link)
+    # Both arms' reach is drawn on the board.
+    bt.wait_node(p, "/board/reach/left")
+    bt.wait_node(p, "/board/reach/right")
     p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
     assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
     client = only_client(app)
-    # The Top view button's camera: straight down at the board.
-    position, look_at = top_camera(app.state.board)
-    client.camera.up_direction = (1.0, 0.0, 0.0)
-    client.camera.position = tuple(position)
-    client.camera.look_at = tuple(look_at)
+    p.get_by_role("tab", name="Control").click()
+    p.get_by_role("button", name="Top view").click()
     p.wait_for_function("() => document.body.dataset.craftUiArms === 'faded'", timeout=10_000)
+    # The button put this browser's camera straight above the board.
+    position, look_at = top_camera(app.state.board)
+    deadline = time.monotonic() + 10
+    while np.linalg.norm(np.array(client.camera.position) - position) > 0.01:
+        assert time.monotonic() < deadline, client.camera.position
+        time.sleep(0.05)
+    assert np.linalg.norm(np.array(client.camera.look_at) - look_at) < 0.01
     assert p.evaluate(ARM_OPACITY_JS, link) == pytest.approx(FADED_ARM_OPACITY)
     assert p.evaluate(ARM_OPACITY_JS, gripper) == 1.0
     shot(p, "gui_top_view_arms_faded.png")
-    # Back to the opening view (from the side): the arms are drawn solid again.
-    position, look_at = initial_camera(app.state.board)
-    client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = tuple(position)
-    client.camera.look_at = tuple(look_at)
+    # Reset camera: back to the opening view (from the side), the arms solid again.
+    p.get_by_role("button", name="Reset camera").click()
     p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
+    position, _ = initial_camera(app.state.board)
+    while np.linalg.norm(np.array(client.camera.position) - position) > 0.01:
+        assert time.monotonic() < deadline + 10, client.camera.position
+        time.sleep(0.05)
     assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
