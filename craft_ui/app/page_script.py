@@ -1,6 +1,10 @@
 """What the GUI adds to viser's page in the browser: a few behaviours viser's client does
 not have, sent once as a script that every browser (late joiners too) runs.
 
+* STOP is sent the moment its button is pressed (pointer down), straight on the socket:
+  viser sends a button on release, through a sender shared by the panel's widgets that
+  holds a message up to 50 ms and keeps only the newest (another widget's message right
+  after could replace STOP). The click that follows is then swallowed, so STOP is sent once.
 * Arrow keys on a slider (the timeline) move the slider only: viser's camera controls
   listen on the document and would also orbit the 3D view.
 * A loud banner across the page while the connection to the server is lost (viser shows
@@ -57,6 +61,24 @@ PAGE_SCRIPT = r"""
       ev.stopPropagation();
     }
   });
+  const stopButton = (t) => {
+    const b = t && t.closest && t.closest("button.mantine-Button-root");
+    return b && !b.disabled && b.textContent.trim().startsWith("STOP") ? b : null;
+  };
+  let stopSentFor = null;
+  document.addEventListener("pointerdown", (ev) => {
+    const b = ev.button === 0 ? stopButton(ev.target) : null;
+    const m = window.__viserMutable;
+    if (!b || !m || !m.sendMessage || !b.id) return;
+    m.sendMessage({ type: "GuiUpdateMessage", uuid: b.id, updates: { value: true } });
+    stopSentFor = b;
+  }, true);
+  // Capture on the document runs before React's listeners on #root.
+  document.addEventListener("click", (ev) => {
+    const b = stopButton(ev.target);
+    if (b && b === stopSentFor) ev.stopPropagation();
+    stopSentFor = null;
+  }, true);
   const banner = document.createElement("div");
   banner.id = "@BANNER@";
   banner.textContent =

@@ -107,15 +107,19 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
                 try:
                     n = len(backend.stop_calls)
                     if press == "button":
-                        # A plain click where the button is: Playwright's own click waits
-                        # for animation frames first.
-                        p.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+                        # Pressed, not yet released: STOP acts on the press. (A plain mouse
+                        # event where the button is: Playwright's own click waits for
+                        # animation frames first.)
+                        p.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+                        p.mouse.down()
                     else:
                         p.keyboard.press("Escape")
                     _wait_for_stop(backend, n)
                     # STOP arrived while the GUI loop was still held up.
                     assert len(backend.stop_calls) > n, f"STOP ({press}) never reached the backend"
                     assert not release.is_set()
+                    if press == "button":
+                        p.mouse.up()
                 finally:
                     release.set()
                 sup = panel.session.supervisor
@@ -125,6 +129,10 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
                 )
                 app.enqueue(st.SetPlaying(False))
                 app.wait_idle()
+                panel.session.wait_idle()
+                # Sent on the press, the release's click does not send STOP again.
+                stops = [x for x in panel.session.view().log if x.text.startswith("STOP")]
+                assert len(stops) == (1 if press == "button" else 2), stops
             assert "Escape" in panel.session.supervisor.snapshot().reason  # type: ignore[union-attr]
         finally:
             page.close()
