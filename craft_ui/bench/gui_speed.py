@@ -11,7 +11,9 @@ drives it from Debian's headless Chromium (Playwright), timing what an operator 
 * plan to preview: a press of Plan until the waypoints are drawn (target < 300 ms);
 * STOP click / Escape to STOP registered: while the timeline plays at 10 steps per second
   (the preview arm and the current step redrawn ten times a second), a click on the STOP
-  button, or the Escape key, until the server has called STOP (target < 250 ms).
+  button, or the Escape key, until the server has called STOP (target < 250 ms); and the
+  click again while a long request (2 s) also holds the GUI loop up, which STOP must not
+  wait for.
 
 Each figure is the median of several runs; the same steps are also timed in-process
 (intent queued → state applied and scene sent), which excludes the browser. Software
@@ -26,6 +28,7 @@ import os
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -40,6 +43,7 @@ TARGETS_S = {
     "plan to preview": 0.300,
     "STOP click to STOP": 0.250,
     "Escape to STOP": 0.250,
+    "STOP click, loop held": 0.250,
 }
 
 
@@ -176,10 +180,19 @@ def _stop_under_load(
     box = stop_button.bounding_box()
     assert box is not None
     x, y = box["x"] + box["width"] / 2.0, box["y"] + box["height"] / 2.0
-    for name in ("STOP click to STOP", "Escape to STOP"):
+    for name in ("STOP click to STOP", "Escape to STOP", "STOP click, loop held"):
         for _ in range(runs):
             app.enqueue(st.SetPlaying(True))
             time.sleep(1.0)  # the timeline is playing: the scene changes every 100 ms
+            if name.endswith("loop held"):
+                held = threading.Event()
+
+                def hold(held: threading.Event = held) -> None:
+                    held.set()
+                    time.sleep(2.0)  # a slow request (a plan, a trace) on the loop
+
+                app.call_in_loop(hold)
+                held.wait(10.0)
             n = len(stamps)
             t0 = time.perf_counter()
             if name.startswith("Escape"):
@@ -192,6 +205,7 @@ def _stop_under_load(
             if len(stamps) > n:
                 out[name].append(stamps[n] - t0)
             app.enqueue(st.SetPlaying(False))
+            app.wait_idle()
             time.sleep(0.3)
 
 

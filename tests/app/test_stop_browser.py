@@ -32,7 +32,9 @@ def backend() -> RecordingBackend:
 
 
 @pytest.fixture
-def panel(board: Board, services: st.Services, backend: RecordingBackend) -> Iterator[ExecutionPanel]:
+def panel(
+    board: Board, services: st.Services, backend: RecordingBackend
+) -> Iterator[ExecutionPanel]:
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     s, eff = st.initial_state(board, services, source_path=None)
     app = OperatorApp(server, s, services, initial_effects=eff)
@@ -88,7 +90,7 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
     panel: ExecutionPanel, backend: RecordingBackend
 ) -> None:
     app = panel.app
-    assert app.state.plan is not None
+    assert isinstance(app, OperatorApp) and app.state.plan is not None
     with bt.browser() as b:
         page = bt.OfflinePage(b, app.server.get_port())
         try:

@@ -27,11 +27,11 @@ from .effects import SendDownload as SendDownload
 from .effects import WriteBoard as WriteBoard
 from .intents import AddCalibPoint as AddCalibPoint
 from .intents import ApplyCalibration as ApplyCalibration
-from .intents import DetectGrid as DetectGrid
 from .intents import Click as Click
 from .intents import ClientJoined as ClientJoined
 from .intents import ClientLeft as ClientLeft
 from .intents import DeleteFixture as DeleteFixture
+from .intents import DetectGrid as DetectGrid
 from .intents import DownloadBoard as DownloadBoard
 from .intents import DragFixture as DragFixture
 from .intents import GiveToken as GiveToken
