@@ -142,8 +142,11 @@ PAGE_SCRIPT = r"""
   // every widget back the server's state. viser's own controls (panel header, command
   // palette) are not GUI widgets and are left alone.
   const USABLE = new Set(@USABLE@);
+  // Sliders and a number field's arrows have no ``disabled`` of their own to set: they
+  // are greyed and take no pointer instead.
+  const GREYED = ".mantine-Slider-root, .mantine-NumberInput-controls";
   const CONTROLS =
-    ".mantine-Button-root, .mantine-Input-input, .mantine-Checkbox-input, .mantine-Slider-root";
+    ".mantine-Button-root, .mantine-Input-input, .mantine-Checkbox-input, " + GREYED;
   const labelOf = (el) => {
     const box = el.closest('[class*="Flex-root"]');
     const label = box && box.querySelector("label");
@@ -161,7 +164,7 @@ PAGE_SCRIPT = r"""
     const ro = !!window.__craftUiReadOnly;
     for (const el of document.querySelectorAll(CONTROLS)) {
       if (usable(el)) continue;
-      const slider = el.classList.contains("mantine-Slider-root");
+      const slider = el.matches(GREYED);
       if (ro) {
         if (!el.dataset.craftUiReadOnly) el.dataset.craftUiReadOnly = "1";
         if (slider) {

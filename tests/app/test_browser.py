@@ -176,6 +176,9 @@ def test_second_browser_watches_and_is_refused(
         w.get_by_role("tab", name="Route & plan").click()
         assert bt.gui_input(w, "Route").is_disabled()
         assert w.get_by_role("button", name="Plan", exact=True).is_disabled()
+        timeline = w.locator(".mantine-Slider-root").first
+        assert timeline.get_attribute("data-craft-ui-read-only") == "1"
+        assert timeline.evaluate("(e) => getComputedStyle(e).pointerEvents") == "none"
         shot(w, "gui_second_browser_read_only.png")
         w.get_by_role("tab", name="Control").click()
         assert w.get_by_role("button", name="Top view").is_enabled()
