@@ -497,6 +497,7 @@ class SceneView:
                 "/board/calib/fit_holes",
                 pts.astype(np.float32),
                 colors=(0, 220, 60),
-                point_size=0.35 * s.board.grid.pitch_m,
+                point_size=0.12
+                * s.board.grid.pitch_m,  # smaller than a hole: it shows round the dot
                 point_shape="circle",
             )

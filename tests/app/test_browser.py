@@ -5,6 +5,7 @@ watches. Screenshots go to test-artifacts/."""
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -399,3 +400,41 @@ def test_top_view_button_fades_the_arms_links_and_reset_camera_brings_them_back(
         assert time.monotonic() < deadline + 10, client.camera.position
         time.sleep(0.05)
     assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
+
+
+def test_detect_grid_in_the_browser_shows_the_fit_and_apply_calibrates(
+    browser: Any, photo_board: Board, tmp_path: Path
+) -> None:
+    img = photo_board.image_path()
+    assert img is not None
+    app = build_app("demo_tier2", port=0, autosave_root=tmp_path / "state3")
+    page = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        page.open()
+        p = page.page
+        p.locator("input[type='file'][accept='image/*']").set_input_files(str(img))
+        bt.wait_node(p, "/board/raw_photo")
+        # The folder opens on a click on its title.
+        p.locator("div.mantine-Paper-root").filter(
+            has_text=re.compile(r"^Photo calibration$")
+        ).click()
+        p.get_by_role("button", name="Detect grid").click()
+        bt.wait_node(p, "/board/calib/fit_holes")
+        p.get_by_text("Grid detected", exact=False).wait_for(timeout=10_000)
+        client = only_client(app)
+        xy = app.state.board.grid.xy_of_hole((3, 3))
+        bt.set_top_view(
+            client, app.state.board.placement.robot_from_board((xy[0], xy[1], 0.0)), 0.12
+        )
+        time.sleep(0.8)
+        shot(p, "gui_detect_grid.png")
+        p.get_by_role("button", name="Apply calibration").click()
+        bt.wait_node(p, "/board/plate")
+        app.wait_idle()
+        cam = app.state.board.camera
+        assert cam is not None and app.state.mode == "annotate"
+        assert cam.reprojection_error_px is not None and cam.reprojection_error_px < 0.5
+    finally:
+        page.close()
+        app.close()
+        app.server.stop()
