@@ -5,6 +5,8 @@ not have, sent once as a script that every browser (late joiners too) runs.
   viser sends a button on release, through a sender shared by the panel's widgets that
   holds a message up to 50 ms and keeps only the newest (another widget's message right
   after could replace STOP). The click that follows is then swallowed, so STOP is sent once.
+* Escape is STOP in a text or number field too: viser's hotkeys (Mantine's) ignore keys
+  typed into an input, so there the key is passed on to the page as well.
 * Arrow keys on a slider (the timeline) move the slider only: viser's camera controls
   listen on the document and would also orbit the 3D view.
 * A loud banner across the page while the connection to the server is lost (viser shows
@@ -78,6 +80,14 @@ PAGE_SCRIPT = r"""
     const b = stopButton(ev.target);
     if (b && b === stopSentFor) ev.stopPropagation();
     stopSentFor = null;
+  }, true);
+  const TYPING = new Set(["INPUT", "TEXTAREA", "SELECT"]);
+  document.addEventListener("keydown", (ev) => {
+    const t = ev.target;
+    if (ev.key !== "Escape" || ev.craftUiPassedOn || !t || !TYPING.has(t.tagName)) return;
+    const again = new KeyboardEvent("keydown", { key: "Escape", code: "Escape", bubbles: true });
+    again.craftUiPassedOn = true;
+    document.body.dispatchEvent(again);
   }, true);
   const banner = document.createElement("div");
   banner.id = "@BANNER@";

@@ -1,6 +1,7 @@
 """STOP from a real headless Chromium while the GUI is busy: the timeline playing (the scene
 redrawn ten times a second) and the GUI loop held up by a long request. STOP, from the
-button and from the Escape key, must reach the backend without waiting for the loop.
+button and from the Escape key (also while typing in a field), must reach the backend
+without waiting for the loop.
 (How long it takes is measured by ``python -m craft_ui.bench.gui_speed``, not asserted
 here: timings on a shared machine are noise.)"""
 
@@ -101,7 +102,11 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
             stop.wait_for()
             box = stop.bounding_box()
             assert box is not None
-            for press in ("button", "Escape"):
+            route = bt.gui_input(p, "Route")
+            for press in ("button", "Escape", "Escape typing"):
+                if press == "Escape typing":
+                    p.get_by_role("tab", name="Route & plan").click()
+                    route.click()
                 _run_a_step(panel)
                 app.enqueue(st.SetPlaying(True))
                 time.sleep(0.5)  # the timeline plays: the scene changes every 100 ms
@@ -114,8 +119,10 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
                         # animation frames first.)
                         p.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
                         p.mouse.down()
-                    else:
+                    elif press == "Escape":
                         p.keyboard.press("Escape")
+                    else:
+                        route.press("Escape")  # while typing in the route field
                     _wait_for_stop(backend, n)
                     # STOP arrived while the GUI loop was still held up.
                     assert len(backend.stop_calls) > n, f"STOP ({press}) never reached the backend"
@@ -134,7 +141,7 @@ def test_stop_reaches_the_backend_while_the_gui_is_busy(
                 panel.session.wait_idle()
                 # Sent on the press, the release's click does not send STOP again.
                 stops = [x for x in panel.session.view().log if x.text.startswith("STOP")]
-                assert len(stops) == (1 if press == "button" else 2), stops
+                assert len(stops) == {"button": 1, "Escape": 2, "Escape typing": 3}[press], stops
             assert "Escape" in panel.session.supervisor.snapshot().reason  # type: ignore[union-attr]
         finally:
             page.close()
