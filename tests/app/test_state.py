@@ -386,3 +386,15 @@ def test_detect_grid_that_fails_says_why_and_keeps_the_clicks(
     assert s2.calib_fit is None
     (n,) = notes(eff)
     assert n.title == "Grid not found" and n.color == "red" and "\n" not in n.body
+
+
+def test_a_watchers_drag_is_refused_with_one_notice_at_the_drop(
+    board: Board, services: Services
+) -> None:
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.TakeControl(client_id=1))
+    moves = [st.DragFixture(1, hole_xy(board, 5 + k, 5), client_id=2) for k in range(5)]
+    drop = st.DragFixture(1, hole_xy(board, 9, 5), done=True, client_id=2)
+    s2, eff = run(s, services, *moves, drop)
+    assert s2.board == s.board and s2.drag is None
+    assert [n.title for n in notes(eff)] == ["You are watching"]

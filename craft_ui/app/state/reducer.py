@@ -12,7 +12,7 @@ from ..errors import CalibrationError
 from . import calibration, fixtures, route_plan, session
 from .control import needs_control, why_not_drive
 from .effects import Outcome, Reducer, refuse
-from .intents import Intent
+from .intents import DragFixture, Intent
 from .model import AppState, Services
 
 
@@ -42,6 +42,9 @@ def reduce(state: AppState, intent: Intent, services: Services) -> Outcome:
             state.controller, cid, token_required=state.token_required, trusted=state.trusted
         )
         if why is not None:
+            if isinstance(intent, DragFixture) and not intent.done:
+                # A drag streams its moves: the watcher is told once, at the drop.
+                return Outcome(state)
             return refuse(state, cid, "You are watching", why)
         if state.controller is None:
             state = dataclasses.replace(state, controller=cid)
