@@ -223,6 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
     )
     p.add_argument(
+        "--camera",
+        default=None,
+        metavar="DEVICE|FOLDER",
+        help="real backend: overhead camera, an OpenCV device index or URL (read with the "
+        "board's calibration), or a folder of images; its live image shows in the Execution tab",
+    )
+    p.add_argument(
         "--tracer",
         choices=("auto", "learned", "classical"),
         default="classical",
@@ -338,6 +345,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_route(p)
     _add_planner(p)
     p.add_argument("-o", "--output", required=True, metavar="PNG")
+    p.add_argument(
+        "--rehearse",
+        action="store_true",
+        help="run the plan in the simulator first (the one runner, the cable where the plan "
+        "has it), print the prediction and write it into the image; exit 1 if it fails",
+    )
     p.set_defaults(func=cmd_preview)
 
     p = sub.add_parser("bench", help="the simulated benchmark (Table II / III); `bench report DIR`")

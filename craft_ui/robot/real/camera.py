@@ -60,6 +60,15 @@ class ImageSource(Protocol):
     def close(self) -> None: ...
 
 
+@runtime_checkable
+class LiveImageSource(ImageSource, Protocol):
+    """A camera that films all the time: an image taken for display (the GUI's live view)
+    costs the run's looks nothing. A :class:`FolderImageSource` is not one: it gives each
+    of its images once."""
+
+    live: bool
+
+
 class FolderImageSource:
     """The images of a folder in name order, one per :meth:`capture`; the last one repeats.
 
@@ -105,6 +114,8 @@ class VideoCaptureSource:
     Each capture grabs a few frames first, so the image is not one the driver buffered
     before the last motion.
     """
+
+    live = True
 
     def __init__(
         self, device: int | str, camera: Camera, *, flush_frames: int = 3, timeout_s: float = 2.0
@@ -240,3 +251,24 @@ class OverheadView:
         )
         log.info("routed check of F%d from the overhead image: %s", fixture_id, check.detail)
         return check.routed
+
+
+def open_overhead_view(board: Board, spec: str) -> OverheadView:
+    """The overhead camera named on the command line (``--camera``): a folder of images, or
+    an OpenCV device index or URL read with the board's calibration.
+
+    Raises:
+        CameraError: the board has no calibration for a device, or it does not open.
+    """
+    source: ImageSource
+    if Path(spec).is_dir():
+        source = FolderImageSource(spec, board)
+    else:
+        if board.camera is None:
+            raise CameraError(
+                f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
+                "holes in the app) before running with --camera"
+            )
+        device: int | str = int(spec) if spec.isdigit() else spec
+        source = VideoCaptureSource(device, board.camera)
+    return OverheadView(board, source)
