@@ -5,8 +5,8 @@
 bimanual grasp from a fresh overhead image) and the free-end replanner (a final connector
 planned again from the cable as it lies), the move to the ready pose and the preflight
 before the first motion, and the result of the run as one frozen :class:`RunResult`, the
-``craft-ui sim`` / ``craft-ui run`` JSON. The GUI's execution panel drives the same
-supervisor with the same refiner and replanner.
+``craft-ui sim`` / ``craft-ui run`` JSON. The GUI's execution panel runs each plan through
+a :class:`Runner` too (:meth:`Runner.prepare`, then the supervisor's run or step).
 
 Perception is passed in as :class:`Perception` hooks, so the runner does not care whether
 the image comes from the simulator's render or the real robot's overhead camera

@@ -5,6 +5,7 @@ watches. Screenshots go to test-artifacts/."""
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -170,7 +171,35 @@ def test_second_browser_watches_and_is_refused(
         assert release.is_disabled()
         page.page.get_by_text("you hold control", exact=False).wait_for()
         assert page.page.get_by_role("button", name="Release control").is_enabled()
+        # The watcher's shared widgets show disabled; its camera buttons and the tabs do not.
+        w = second_page.page
+        w.wait_for_function("() => document.body.dataset.craftUiWatching === '1'")
+        w.get_by_role("tab", name="Route & plan").click()
+        assert bt.gui_input(w, "Route").is_disabled()
+        assert w.get_by_role("button", name="Plan", exact=True).is_disabled()
+        timeline = w.locator(".mantine-Slider-root").first
+        assert timeline.get_attribute("data-craft-ui-read-only") == "1"
+        assert timeline.evaluate("(e) => getComputedStyle(e).pointerEvents") == "none"
+        shot(w, "gui_second_browser_read_only.png")
+        w.get_by_role("tab", name="Control").click()
+        assert w.get_by_role("button", name="Top view").is_enabled()
+        assert w.get_by_role("button", name="Take control").is_enabled()
+        # The holder's are not.
+        h = page.page
+        assert h.evaluate("() => document.body.dataset.craftUiWatching") == "0"
+        h.get_by_role("tab", name="Route & plan").click()
+        assert bt.gui_input(h, "Route").is_enabled()
         shot(second_page.page, "gui_second_browser_refused.png")
+        # Taking control turns it round: the old holder now watches, read-only.
+        w.get_by_role("button", name="Take control").click()
+        h.wait_for_function("() => document.body.dataset.craftUiWatching === '1'")
+        w.wait_for_function("() => document.body.dataset.craftUiWatching === '0'")
+        w.get_by_role("tab", name="Route & plan").click()
+        w.wait_for_function(
+            "() => !document.querySelector('[data-craft-ui-read-only]')", timeout=5_000
+        )
+        assert bt.gui_input(w, "Route").is_enabled()
+        assert bt.gui_input(h, "Route").is_disabled()
     finally:
         second_page.close()
 
@@ -320,5 +349,92 @@ def test_without_the_token_a_browser_watches_and_is_told_why(
     finally:
         stranger.close()
         holder.close()
+        app.close()
+        app.server.stop()
+
+
+ARM_OPACITY_JS = """(name) => {
+  const o = window.__viserMutable.nodeRefFromName[name];
+  let op = null;
+  o.traverse((c) => { if (c.material && op === null) op = c.material.opacity; });
+  return op;
+}"""
+
+
+def test_top_view_button_fades_the_arms_links_and_reset_camera_brings_them_back(
+    app: OperatorApp, page: bt.OfflinePage
+) -> None:
+    from craft_ui.app.page_script import FADED_ARM_OPACITY
+    from craft_ui.app.panel_view import initial_camera, top_camera
+
+    p = page.page
+    assert app.scene._robot is not None, "the YuMi model is not drawn"  # pyright: ignore[reportPrivateUsage]
+    meshes = [m.body for m in app.scene._robot.meshes]  # pyright: ignore[reportPrivateUsage]
+    link = f"/robot/yumi_link_3_r/m{meshes.index('yumi_link_3_r')}"
+    gripper = f"/robot/yumi_gripper_r/m{meshes.index('yumi_gripper_r')}"
+    bt.wait_node(p, link)
+    # Both arms' reach is drawn on the board.
+    bt.wait_node(p, "/board/reach/left")
+    bt.wait_node(p, "/board/reach/right")
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
+    assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
+    client = only_client(app)
+    p.get_by_role("tab", name="Control").click()
+    p.get_by_role("button", name="Top view").click()
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'faded'", timeout=10_000)
+    # The button put this browser's camera straight above the board.
+    position, look_at = top_camera(app.state.board)
+    deadline = time.monotonic() + 10
+    while np.linalg.norm(np.array(client.camera.position) - position) > 0.01:
+        assert time.monotonic() < deadline, client.camera.position
+        time.sleep(0.05)
+    assert np.linalg.norm(np.array(client.camera.look_at) - look_at) < 0.01
+    assert p.evaluate(ARM_OPACITY_JS, link) == pytest.approx(FADED_ARM_OPACITY)
+    assert p.evaluate(ARM_OPACITY_JS, gripper) == 1.0
+    shot(p, "gui_top_view_arms_faded.png")
+    # Reset camera: back to the opening view (from the side), the arms solid again.
+    p.get_by_role("button", name="Reset camera").click()
+    p.wait_for_function("() => document.body.dataset.craftUiArms === 'solid'", timeout=10_000)
+    position, _ = initial_camera(app.state.board)
+    while np.linalg.norm(np.array(client.camera.position) - position) > 0.01:
+        assert time.monotonic() < deadline + 10, client.camera.position
+        time.sleep(0.05)
+    assert p.evaluate(ARM_OPACITY_JS, link) == 1.0
+
+
+def test_detect_grid_in_the_browser_shows_the_fit_and_apply_calibrates(
+    browser: Any, photo_board: Board, tmp_path: Path
+) -> None:
+    img = photo_board.image_path()
+    assert img is not None
+    app = build_app("demo_tier2", port=0, autosave_root=tmp_path / "state3")
+    page = bt.OfflinePage(browser, app.server.get_port())
+    try:
+        page.open()
+        p = page.page
+        p.locator("input[type='file'][accept='image/*']").set_input_files(str(img))
+        bt.wait_node(p, "/board/raw_photo")
+        # The folder opens on a click on its title.
+        p.locator("div.mantine-Paper-root").filter(
+            has_text=re.compile(r"^Photo calibration$")
+        ).click()
+        p.get_by_role("button", name="Detect grid").click()
+        bt.wait_node(p, "/board/calib/fit_holes")
+        p.get_by_text("Grid detected", exact=False).wait_for(timeout=10_000)
+        client = only_client(app)
+        xy = app.state.board.grid.xy_of_hole((3, 3))
+        bt.set_top_view(
+            client, app.state.board.placement.robot_from_board((xy[0], xy[1], 0.0)), 0.12
+        )
+        time.sleep(0.8)
+        shot(p, "gui_detect_grid.png")
+        p.get_by_role("button", name="Apply calibration").click()
+        bt.wait_node(p, "/board/plate")
+        app.wait_idle()
+        cam = app.state.board.camera
+        assert cam is not None and app.state.mode == "annotate"
+        assert cam.reprojection_error_px is not None and cam.reprojection_error_px < 0.5
+    finally:
+        page.close()
         app.close()
         app.server.stop()

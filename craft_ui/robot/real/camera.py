@@ -15,13 +15,16 @@ import logging
 import threading
 import time
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError
+
+if TYPE_CHECKING:
+    from craft_ui.robot.looks import Tracer
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +61,15 @@ class ImageSource(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class LiveImageSource(ImageSource, Protocol):
+    """A camera that films all the time: an image taken for display (the GUI's live view)
+    costs the run's looks nothing. A :class:`FolderImageSource` is not one: it gives each
+    of its images once."""
+
+    live: bool
 
 
 class FolderImageSource:
@@ -105,6 +117,8 @@ class VideoCaptureSource:
     Each capture grabs a few frames first, so the image is not one the driver buffered
     before the last motion.
     """
+
+    live = True
 
     def __init__(
         self, device: int | str, camera: Camera, *, flush_frames: int = 3, timeout_s: float = 2.0
@@ -180,9 +194,12 @@ class OverheadView:
     Thread-safe; :meth:`latest` is for display and never takes an image itself.
     """
 
-    def __init__(self, board: Board, source: ImageSource) -> None:
+    def __init__(self, board: Board, source: ImageSource, tracer: Tracer | None = None) -> None:
+        """``tracer``: what traces the images (annotate's :func:`trace_cable` if None; e.g.
+        ``annotate.make_tracer("learned").trace``)."""
         self.board = board
         self.source = source
+        self.tracer = tracer
         self._lock = threading.Lock()
         self._latest: OverheadImage | None = None
         self._sighting: CableSighting | None = None
@@ -212,7 +229,7 @@ class OverheadView:
         from craft_ui.annotate import trace_cable
 
         image = self.capture()
-        result = trace_cable(image.rgb, self.board, image.camera)
+        result = (self.tracer or trace_cable)(image.rgb, self.board, image.camera)
         xy = np.asarray(result.points_board_m, dtype=float)
         xyz = np.column_stack([xy, np.full(len(xy), self.board.cable.radius_m)])
         sighting = CableSighting(image, xyz, result.status == "complete")
@@ -240,3 +257,25 @@ class OverheadView:
         )
         log.info("routed check of F%d from the overhead image: %s", fixture_id, check.detail)
         return check.routed
+
+
+def open_overhead_view(board: Board, spec: str, tracer: Tracer | None = None) -> OverheadView:
+    """The overhead camera named on the command line (``--camera``): a folder of images, or
+    an OpenCV device index or URL read with the board's calibration; its images traced by
+    ``tracer`` (see :class:`OverheadView`).
+
+    Raises:
+        CameraError: the board has no calibration for a device, or it does not open.
+    """
+    source: ImageSource
+    if Path(spec).is_dir():
+        source = FolderImageSource(spec, board)
+    else:
+        if board.camera is None:
+            raise CameraError(
+                f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
+                "holes in the app) before running with --camera"
+            )
+        device: int | str = int(spec) if spec.isdigit() else spec
+        source = VideoCaptureSource(device, board.camera)
+    return OverheadView(board, source, tracer=tracer)
