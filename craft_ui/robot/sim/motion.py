@@ -82,7 +82,8 @@ class ArmMotion:
         self.cmd_yaw: dict[Arm, float] = {}
         self.q_cmd: dict[Arm, Array] = {}
         self.hold_turn: dict[Arm, HoldAhead | None] = dict.fromkeys(ARMS)
-        self._hold_chosen: dict[Arm, HoldAhead | None] = dict.fromkeys(ARMS)
+        self._hold_chosen: dict[Arm, tuple[HoldAhead, bool] | None] = dict.fromkeys(ARMS)
+        """The hold a grasp's branch was last chosen for, and whether the hold decided it."""
         """The turn the hold after the grasp an open arm is on its way to will make
         (``Step.hold_turn_rad``), set by the backend for each step; None: unknown."""
         for arm in ARMS:
@@ -181,14 +182,21 @@ class ArmMotion:
                 near = yaw0
                 allow_flip = False
             hold = self.hold_turn[arm]
-            chosen = hold is not None and hold == self._hold_chosen[arm]
+            chosen = self._hold_chosen[arm]
+            if hold is not None and chosen is not None and chosen[0] == hold:
+                # The grasp's branch is chosen for its hold once, on the way (at the travel
+                # height). Where the hold decided it, the moves down over the cable keep it
+                # (a half turn there on a fresh prediction sweeps the cable away, dev board
+                # t3_s3005); elsewhere they choose as without the hold (tier4_spiral's
+                # follower turns for its joints' margin at the cable).
+                if chosen[1]:
+                    allow_flip = False
+                hold = None
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
-            # The grasp's branch is chosen for its hold once, on the way (at the travel
-            # height); the moves down over the cable turn half a turn only where the joints
-            # need it there, not on a fresh prediction from nearer the cable (the swing
-            # sweeps the cable away).
-            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, None if chosen else hold)
-            self._hold_chosen[arm] = hold
+            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, hold)
+            if hold is not None:
+                plain, _ = self._reachable_yaw(arm, target, candidates, None)
+                self._hold_chosen[arm] = (hold, abs(plain - yaw1) > 1e-9)
         # The differential IK's null space is pulled toward the goal solution, so it stays on
         # the branch that is known to reach the target instead of running into a limit.
         if not follow and self.joint_path_stays_high(arm, q_goal, p0, target):
