@@ -668,8 +668,7 @@ def test_a_grasp_takes_the_yaw_whose_wrist_can_make_the_hold_s_turn() -> None:
 
 def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
     # Chosen for the hold at the travel height, the grasp's branch is not chosen for it
-    # again over the cable (a half turn there sweeps the cable away): the moves that follow
-    # for the same grasp choose as without the hold.
+    # again over the cable (a half turn there on a fresh prediction sweeps the cable away).
     b = SimBackend(_board(), seed=2)
     with b:
         m = b.motion
@@ -688,4 +687,6 @@ def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
         # Another grasp's hold is chosen for afresh.
         m.hold_turn["right"] = HoldAhead((math.radians(-90.0), 0.0), None)
         m.move("right", np.array([p[0], p[1], 0.06]), cable_yaw, 0.1, follow=False)
-        assert offered == [True, False, True]
+        # The first move for a hold chooses with it and compares the plain choice; the next
+        # move for the same grasp chooses plainly; a new hold is chosen for again.
+        assert offered == [True, False, False, True, False]
