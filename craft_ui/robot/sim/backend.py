@@ -72,6 +72,13 @@ LOW_APPROACH_M = 0.01
 JAW_TIME_S = 0.3
 """Time given to the jaw to close or open."""
 
+END_REGRASPS = 2
+"""A grip on the free end whose tunnel closed without that stretch of cable in it opens and
+comes down again where the end now lies, at most this many times."""
+
+REGRASP_LIFT_M = 0.03
+"""How far an open cage rises off the cable before it comes down again for a regrasp."""
+
 SETTLE_SPEED_M_S = 0.01
 """The cable counts as at rest when no vertex moves faster than this."""
 
@@ -338,7 +345,7 @@ class SimBackend(ConnectOnEnter):
             else:
                 self._approach_and_close(sc, arm, step)
             if step.action == "grip":
-                if not sc.pinch(arm):
+                if not sc.pinch(arm, step.from_end_m):
                     raise StepFailed("no free cable vertex to pinch")
                 self._grip[arm] = GripperState.GRIP
                 if step.from_end_m is not None:
@@ -380,6 +387,24 @@ class SimBackend(ConnectOnEnter):
         approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
         self._set_jaw(sc, arm, open_=False)
         self._run_for(sc, JAW_TIME_S)
+        # A cage that comes down where the free end lies across another stretch of the
+        # cable touches that stretch first and can push the light end aside (t3 boards:
+        # 5 cm), closing on the other stretch; a grip there carries a mid-cable point to
+        # the socket. As a camera-guided grasp is checked before the carry: open, look
+        # again and come down where the end now lies.
+        for _ in range(END_REGRASPS):
+            if (
+                step.from_end_m is None
+                or sc.end_stretch_in_tunnel(arm, step.from_end_m) is not None
+            ):
+                break
+            self._set_jaw(sc, arm, open_=True)
+            self._run_for(sc, JAW_TIME_S)
+            lift = self.motion.cmd_pos[arm] + np.array([0.0, 0.0, REGRASP_LIFT_M])
+            self._move(arm, lift, self.motion.cmd_yaw[arm], step.speed_m_s, follow=False)
+            approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
+            self._set_jaw(sc, arm, open_=False)
+            self._run_for(sc, JAW_TIME_S)
 
     def _other_holds(self, arm: Arm) -> bool:
         other: Arm = "left" if arm == "right" else "right"

@@ -210,14 +210,51 @@ class SimScene:
         with self.lock:
             self.data.ctrl[self.arm_act[arm]] = q_ctrl_rad
 
-    def pinch(self, arm: Arm) -> bool:
+    def end_stretch_in_tunnel(self, arm: Arm, from_end_m: float) -> int | None:
+        """The free cable vertex about ``from_end_m`` from the free end (within one element
+        of it) that lies in ``arm``'s tunnel, nearest the tunnel's centre; None where that
+        stretch of cable is not in the tunnel (the test :meth:`holds_cable` makes of a
+        pinched vertex)."""
+        lim = self.cage.inner_m / 2.0 + 0.002
+        with self.lock:
+            m = self.model
+            p, R = self.cage_pose(arm)
+            cable = self.cable_xyz()
+            s = arc_lengths(cable)
+            local = (cable - p) @ R
+            inside = (
+                (np.abs((s[-1] - s) - from_end_m) <= self.config.segment_m)
+                & (np.abs(local[:, 0]) <= lim + self.config.segment_m / 2.0)
+                & np.all(np.abs(local[:, 1:]) <= lim, axis=1)
+            )
+            best: int | None = None
+            for k in np.flatnonzero(inside):
+                body = int(self.vertex_body[k])
+                if body <= 0 or m.body_jntnum[body] != 3:
+                    continue
+                if best is None or np.linalg.norm(local[k]) < np.linalg.norm(local[best]):
+                    best = int(k)
+            return best
+
+    def pinch(self, arm: Arm, from_end_m: float | None = None) -> bool:
         """Pin the free cable vertex nearest an arm's cage to the cage (a ``grip``); False
-        where no vertex is free to pin."""
+        where no vertex is free to pin.
+
+        ``from_end_m``: the grip takes the cable this far from its free end; where that
+        stretch is in the tunnel its vertex is pinned (:meth:`end_stretch_in_tunnel`), not
+        the nearest: where the tail lies across another stretch of the cable, that one may
+        pass closer to the tunnel's centre, and pinning it carried a mid-cable point to the
+        socket, the end left behind.
+        """
         with self.lock:
             m, d = self.model, self.data
             p_cage, _ = self.cage_pose(arm)
             cable = self.cable_xyz()
             order = np.argsort(np.linalg.norm(cable - p_cage, axis=1))
+            if from_end_m is not None:
+                k_end = self.end_stretch_in_tunnel(arm, from_end_m)
+                if k_end is not None:
+                    order = np.concatenate([[k_end], order])
             for k in order:
                 body = int(self.vertex_body[k])
                 if body > 0 and m.body_jntnum[body] == 3:

@@ -608,6 +608,64 @@ def test_a_pinched_cable_folded_at_the_jaws_is_still_held() -> None:
         assert not sc.holds_cable("right")
 
 
+@pytest.mark.slow
+def test_a_grip_on_the_end_pins_the_end_stretch_not_a_nearer_one_across_it() -> None:
+    # The tail lying across the routed cable: both stretches in the tunnel, the routed one
+    # nearer its centre. A grip from the end pins the end's stretch; a plain grip the nearest.
+    board = dataclasses.replace(_board(), cable=CableSpec(0.6))
+    for from_end_m in (0.025, None):
+        sc = build_scene(board, seed=2, settle=False)
+        with sc.lock:
+            c, R = sc.cage_pose("right")
+            x, y = R[:, 0], R[:, 1]
+            n = sc.n_vertices
+            mid = n // 2
+            _place_vertex(sc, mid, c + 0.001 * y)
+            _place_vertex(sc, n - 2, c + 0.006 * x)
+            _place_vertex(sc, n - 1, c + 0.006 * x + sc.config.segment_m * y)
+            sc.forward()
+            assert sc.end_stretch_in_tunnel("right", 0.025) == n - 2
+            assert sc.pinch("right", from_end_m)
+            body = int(sc.model.eq_obj2id[sc.pinch_eq["right"]])
+        pinned = int(np.flatnonzero(sc.vertex_body == body)[0])
+        assert pinned == (n - 2 if from_end_m is not None else mid)
+
+
+@pytest.mark.slow
+def test_a_grip_on_the_end_comes_down_again_where_the_end_was_pushed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The cage coming down where the end lies across another stretch pushed the light end
+    # aside (5 cm) and closed on the other stretch: the grip opens and takes the end where
+    # it now lies, so the carry that follows takes the end, not a mid-cable point.
+    board = dataclasses.replace(_board(), cable=CableSpec(0.6))
+    b = SimBackend(board, seed=2)
+    real_approach = sim_backend.approach
+    calls: list[int] = []
+
+    def pushed_aside(sc: SimScene, *args: object, **kwargs: object) -> None:
+        real_approach(sc, *args, **kwargs)  # type: ignore[arg-type]
+        calls.append(1)
+        if len(calls) == 1:
+            with sc.lock:
+                cable = sc.cable_xyz()
+                for k in range(sc.n_vertices - 4, sc.n_vertices):
+                    _place_vertex(sc, k, cable[k] + np.array([0.0, 0.05, 0.0]))
+                sc.forward()
+
+    monkeypatch.setattr(sim_backend, "approach", pushed_aside)
+    with b:
+        end = b.cable_xyz()[-1]
+        guess = Pose(float(end[0]), float(end[1]), 0.0, 0.0)
+        grip = Step(
+            0, "right", "lead", "unimanual", 1, 1, "end", "grip", guess, 0.15, from_end_m=0.025
+        )
+        r = b.execute(grip)
+        assert r.ok, r.failure
+        assert len(calls) == 2
+        assert b.scene.end_stretch_in_tunnel("right", 0.025) is not None
+
+
 def test_a_free_joint_space_move_must_keep_to_its_line_while_it_is_among_the_cable(
     backend: SimBackend,
 ) -> None:
