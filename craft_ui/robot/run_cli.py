@@ -14,14 +14,16 @@ import argparse
 import logging
 import sys
 from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
 from craft_ui.planner.params import PlannerParams, parse_param_overrides
 from craft_ui.robot.backend import Backend, BackendError
 from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, run_route
+
+if TYPE_CHECKING:
+    from craft_ui.robot.looks import Tracer
 
 log = logging.getLogger("craft_ui.run")
 
@@ -69,6 +71,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="sim backend: how the simulator looks at the cable, as `craft-ui sim --look` "
         "(default truth); the real robot looks through --camera",
     )
+    p.add_argument(
+        "--tracer",
+        choices=("classical", "learned", "auto"),
+        default=None,
+        help="what traces the overhead images (--camera's, or the simulator's with --look "
+        "image): classical threshold (the default), learned network (the 'learned' extra) or "
+        "auto (learned where torch is installed)",
+    )
     p.add_argument("--timeout-s", type=float, default=3600.0, help="stop the run after this long")
     p.add_argument(
         "--speed-scale",
@@ -90,27 +100,15 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
     from craft_ui.robot.real import YuMiBackend, YuMiConfig
-    from craft_ui.robot.real.camera import (
-        FolderImageSource,
-        ImageSource,
-        OverheadView,
-        VideoCaptureSource,
-    )
+    from craft_ui.robot.real.camera import open_overhead_view
 
-    view = None
-    if args.camera is not None:
-        source: ImageSource
-        if Path(args.camera).is_dir():
-            source = FolderImageSource(args.camera, board)
-        else:
-            if board.camera is None:
-                raise RunCliError(
-                    f"board '{board.name}' has no camera calibration: calibrate it (click ≥ 4 "
-                    "holes in the app) before running with --camera"
-                )
-            device: int | str = int(args.camera) if args.camera.isdigit() else args.camera
-            source = VideoCaptureSource(device, board.camera)
-        view = OverheadView(board, source)
+    if args.tracer is not None and args.camera is None:
+        raise RunCliError("--tracer traces the overhead camera's images: give --camera too")
+    view = (
+        None
+        if args.camera is None
+        else open_overhead_view(board, args.camera, tracer=_tracer(args))
+    )
     backend = YuMiBackend(
         board,
         YuMiConfig.from_address(
@@ -137,7 +135,19 @@ def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perce
 
     if args.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    return sim_run_setup(board, args.route, seed=args.seed, look=args.look or "truth")
+    look = args.look or "truth"
+    if args.tracer is not None and look != "image":
+        raise RunCliError("--tracer traces the simulator's images: give --look image too")
+    return sim_run_setup(board, args.route, seed=args.seed, look=look, tracer=_tracer(args))
+
+
+def _tracer(args: argparse.Namespace) -> Tracer | None:
+    """The looks' tracer that ``--tracer`` names (None: not given)."""
+    if args.tracer is None:
+        return None
+    from craft_ui.annotate.tracers import make_tracer
+
+    return make_tracer(args.tracer).trace
 
 
 def _log_event(e: Any) -> None:

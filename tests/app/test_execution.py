@@ -7,33 +7,36 @@ import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
 
+import cv2
 import numpy as np
 import pytest
 import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, free_end_replanner, install_execution
+from craft_ui.app.execution import (
+    ExecutionPanel,
+    Rehearsal,
+    backend_perception,
+    install_execution,
+)
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
 from craft_ui.planner import (
     Plan,
     Pose,
     Step,
-    build_plan_for_board,
     difficulty,
-    free_end_step,
-    replan_free_end,
 )
 from craft_ui.planner.plan import Action
 from craft_ui.robot import yumi_kinematics as yk
-from craft_ui.robot.backend import Backend, RobotState
+from craft_ui.robot.backend import Backend
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
-from tests.boards import make_board
-from tests.robot.fakes import RecordingBackend
 
 
 def short_plan(board: Board, route: Route, trace: object) -> Plan:
@@ -65,7 +68,9 @@ def fake() -> Iterator[FakeYuMiController]:
 
 
 @contextlib.contextmanager
-def execution_panel(board: Board, fake: FakeYuMiController) -> Iterator[ExecutionPanel]:
+def execution_panel(
+    board: Board, fake: FakeYuMiController, *, rehearsal: Rehearsal | None = None, **config: Any
+) -> Iterator[ExecutionPanel]:
     """An app on ``board`` with the short plan made and the execution panel wired to the
     fake controller's real backend."""
     services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
@@ -74,7 +79,10 @@ def execution_panel(board: Board, fake: FakeYuMiController) -> Iterator[Executio
     app = OperatorApp(server, s, services, initial_effects=eff)
     # The fake's backend ignores the address: it wires itself to the fake's ports.
     p = install_execution(
-        app, backend_kind="real", factories={"real": lambda b, _addr: fake.backend(b)}
+        app,
+        backend_kind="real",
+        factories={"real": lambda b, _addr: fake.backend(b, **config)},
+        rehearsal=rehearsal,
     )
     app.enqueue(st.RequestPlan())
     app.wait_idle()
@@ -263,7 +271,6 @@ def test_overhead_refiner_moves_the_follower_grasp_onto_the_imaged_cable(board: 
 
 
 def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board: Board) -> None:
-    import dataclasses
 
     panel.connect_button.value = True
     panel.session.wait_idle()
@@ -285,7 +292,6 @@ def test_a_new_plan_during_a_paused_run_is_refused(panel: ExecutionPanel, board:
 def test_preflight_refuses_a_plan_with_an_unreachable_step(
     panel: ExecutionPanel, board: Board
 ) -> None:
-    import dataclasses
 
     panel.connect_button.value = True
     panel.session.wait_idle()
@@ -302,68 +308,91 @@ def test_preflight_refuses_a_plan_with_an_unreachable_step(
     assert sup.snapshot().next_step == 0
 
 
-def test_stop_while_connecting_leaves_the_robot_stopped(
+def test_stop_while_the_backend_is_being_made_gives_the_connect_up(
     panel: ExecutionPanel, fake: FakeYuMiController
 ) -> None:
     import threading
 
     release = threading.Event()
+    made: list[Backend] = []
 
     def slow_factory(b: Board, _a: str) -> Backend:
         release.wait(5.0)
-        return fake.backend(b)
+        made.append(fake.backend(b))
+        return made[-1]
 
     panel.session.factories["real"] = slow_factory
     panel.connect_button.value = True
-    time.sleep(0.1)
+    _until(lambda: panel.session.view().connection == "connecting")
     panel.stop_button.value = True  # while the connect is still under way
+    assert panel.session.view().connection == "failed"  # seen at once
     release.set()
     panel.session.wait_idle()
     view = panel.session.view()
-    assert view.connection == "connected" and not view.armed
-    sup = panel.session.supervisor
-    assert sup is not None and sup.state is SupervisorState.STOPPED
+    assert view.connection == "failed" and not view.armed and "STOP" in (view.problem or "")
+    assert panel.session.backend is None and not fake.rapid_running
     panel.run_button.value = True
     panel.session.wait_idle()
-    assert "press Connect to re-arm" in panel.session.view().log[-1].text
+    assert "no robot connected" in panel.session.view().log[-1].text
 
 
-class _SeeingBackend(RecordingBackend):
-    """A fake robot whose state carries a cable, as the simulator's does."""
-
-    def __init__(self, cable_xyz_m: np.ndarray | None) -> None:
-        super().__init__()
-        self.cable_xyz_m = cable_xyz_m
-
-    def state(self) -> RobotState:
-        return dataclasses.replace(super().state(), cable_xyz_m=self.cable_xyz_m)
-
-
-@pytest.mark.parametrize("sees", [True, False])
-def test_the_free_end_replanner_plans_a_final_connector_from_the_cable_the_robot_sees(
-    sees: bool,
+def test_stop_during_a_connect_stuck_in_a_hanging_rws_call_returns_control_at_once(
+    board: Board, fake: FakeYuMiController
 ) -> None:
-    board = make_board(
-        [
-            (0, "connector", (2, 20), 0.0),
-            (1, "peg", (12, 14), None),
-            (2, "connector", (20, 24), 90.0),
-        ],
-        routes={"default": "0, -1, 2"},
-    )
-    plan = build_plan_for_board(board, board.route(None))
-    seen_xy = np.array([[0.0275, 0.2375], [0.1375, 0.1625], [0.25, 0.2], [0.2, 0.35]])
-    seen_xyz = np.column_stack([seen_xy, np.zeros(len(seen_xy))])
-    replan = free_end_replanner(_SeeingBackend(seen_xyz if sees else None), board)
-    at = free_end_step(plan)
-    assert at is not None
-    assert replan(plan, at - 1) is None  # only where the connector's steps start
-    got = replan(plan, at)
-    if sees:
-        expected = replan_free_end(board, plan, seen_xy)
-        assert got is not None and expected is not None and got.steps == expected.steps
-    else:
-        assert got is None  # a robot that sees no cable runs the plan as previewed
+    with execution_panel(board, fake, rws_timeout_s=60.0) as panel:
+        fake.hang_rws()
+        panel.connect_button.value = True
+        _until(lambda: fake.hanging_rws_requests > 0)
+        panel.stop_button.value = True
+        # The connect is given up before RWS would time out (60 s): the session's queue
+        # is free again well within the bound.
+        panel.session.wait_idle(timeout_s=20.0)
+        view = panel.session.view()
+        assert view.connection == "failed" and "STOP" in (view.problem or "")
+        fake.release_rws()
+        panel.connect_button.value = True
+        panel.session.wait_idle(timeout_s=20.0)
+        assert panel.session.view().connection == "connected", panel.session.view().problem
+        assert panel.session.view().armed
+
+
+def _until(condition: Callable[[], bool], bound_s: float = 20.0) -> None:
+    """Wait for ``condition``; the bound only ends a test that would otherwise hang."""
+    deadline = time.monotonic() + bound_s
+    while not condition():
+        assert time.monotonic() < deadline, "the condition never came"
+        time.sleep(0.005)
+
+
+def test_a_backend_s_runs_see_through_its_camera_or_run_blind(
+    board: Board, fake: FakeYuMiController, tmp_path: Path
+) -> None:
+    from craft_ui.annotate import render_overhead
+    from craft_ui.robot.real.camera import FolderImageSource, OverheadView
+
+    blind = fake.backend(board)
+    try:
+        p = backend_perception("real", blind)
+        assert p.capture is None and p.cable is None  # its grasps stay as planned
+    finally:
+        blind.close()
+    r = render_overhead(board)
+    cv2.imwrite(str(tmp_path / "a.png"), cv2.cvtColor(r.image_rgb, cv2.COLOR_RGB2BGR))
+    view = OverheadView(board, FolderImageSource(tmp_path, board, r.truth.camera))
+    seeing = fake.backend(board, view=view)
+    try:
+        p = backend_perception("real", seeing)
+        assert p.capture is not None and p.cable is not None
+        rgb, camera = p.capture()
+        assert rgb.shape == r.image_rgb.shape and camera == r.truth.camera
+        line = r.truth.centreline_board_m
+        seen = p.cable()
+        assert (
+            np.median(np.min(np.linalg.norm(seen[:, None, :2] - line[None], axis=2), axis=1))
+            < 0.004
+        )
+    finally:
+        seeing.close()
 
 
 def test_only_the_browser_holding_control_may_drive_the_robot(panel: ExecutionPanel) -> None:
@@ -398,3 +427,205 @@ def test_one_toast_per_failure(panel: ExecutionPanel) -> None:
         "step 2 failed: the gripper closed on nothing",
         "another failure",
     ]
+
+
+def test_from_abb_home_the_run_moves_to_the_ready_pose_and_preflights_from_there(
+    board: Board,
+) -> None:
+    # A YuMi after power-on stands at ABB's home pose, where the plan's first step has no
+    # safe path: the run must move both arms to the ready pose first, checked before.
+    with FakeYuMiController(seed=2) as home:
+        for arm in ("left", "right"):
+            np.testing.assert_allclose(home.joints(arm), yk.HOME_RAD[arm], atol=1e-9)  # type: ignore[index]
+        with execution_panel(board, home, ready_speed_fraction=0.5, watchdog_s=2.0) as panel:
+            panel.connect_button.value = True
+            panel.session.wait_idle()
+            view = panel.session.view()
+            assert view.connection == "connected", view.problem
+            assert view.ready_move is not None and view.ready_move.needed
+            assert any("away from the ready pose" in ln.text for ln in view.log)
+            _redrawn(panel)
+            scene = panel.app.server.scene
+            assert scene.get_handle_by_name("/execution/ready_move/left") is not None
+            panel.run_button.value = True
+            panel.session.wait_idle(timeout_s=120)
+            sup = panel.session.supervisor
+            assert sup is not None, panel.session.view().log[-3:]
+            assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), 60) is (
+                SupervisorState.DONE
+            ), sup.snapshot().reason
+            view = panel.session.view()
+            assert view.ready_move is None and view.result is not None
+            assert view.result.ready_s > 0 and view.result.failure is None
+            log = [ln.text for ln in view.log]
+            assert any("moved to the ready pose" in t for t in log), log
+            _redrawn(panel)
+            assert scene.get_handle_by_name("/execution/ready_move/left") is None
+
+
+def test_a_fault_of_the_idle_arm_stops_the_run_and_the_status_names_it(
+    panel: ExecutionPanel, fake: FakeYuMiController
+) -> None:
+    panel.connect_button.value = True
+    panel.session.wait_idle()
+    panel.step_button.value = True  # the right arm's first step
+    panel.session.wait_idle()
+    sup = panel.session.supervisor
+    assert sup is not None and sup.wait(timeout_s=20) is SupervisorState.PAUSED
+    fake.silence_arm("left")  # the plan moves only the right arm
+    panel.resume_button.value = True
+    panel.session.wait_idle()
+    assert sup.wait(frozenset({SupervisorState.DONE, SupervisorState.FAILED}), 30) is (
+        SupervisorState.FAILED
+    )
+    view = panel.session.view()
+    assert view.result is not None and view.result.fault is not None
+    assert view.result.failure_category is not None
+    assert view.result.steps_done < view.result.steps_total
+    _redrawn(panel)
+    assert f"({view.result.failure_category.label})" in panel.status.content
+    assert "controller fault" in panel.status.content
+
+
+class _LiveCamera:
+    """A camera that films all the time (as a ``VideoCaptureSource``), counting its frames."""
+
+    live = True
+
+    def __init__(self, board: Board) -> None:
+        from craft_ui.annotate import render_overhead
+
+        self.render = render_overhead(board)
+        self.frames = 0
+        self.closed = False
+
+    def capture(self) -> Any:
+        from craft_ui.robot.real.camera import OverheadImage
+
+        self.frames += 1
+        return OverheadImage(
+            self.render.image_rgb, self.render.truth.camera, time.monotonic(), f"cam#{self.frames}"
+        )
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_the_live_camera_image_shows_and_is_refreshed(
+    board: Board, fake: FakeYuMiController
+) -> None:
+    from craft_ui.app.execution.panel import CAMERA_WIDTH_PX
+    from craft_ui.robot.real.camera import OverheadView
+
+    camera = _LiveCamera(board)
+    view = OverheadView(board, camera)
+    with execution_panel(board, fake) as panel:
+        panel.session.factories["real"] = lambda b, _a: fake.backend(b, view=view)
+        _redrawn(panel)
+        assert not panel.camera_image.visible and not panel.camera_folder.visible
+        panel.connect_button.value = True
+        panel.session.wait_idle()
+        assert panel.session.view().connection == "connected", panel.session.view().problem
+        seen = camera.frames  # the look on connect, and what the live view took so far
+        _until(lambda: camera.frames >= seen + 2)  # the live view keeps taking frames
+        frame = panel.session.view().camera
+        assert frame is not None
+        _redrawn(panel)
+        assert panel.camera_image.visible and panel.camera_folder.visible
+        shown = panel.camera_image.image
+        assert shown.shape[1] == CAMERA_WIDTH_PX
+        assert shown.shape[0] == round(frame.rgb.shape[0] * CAMERA_WIDTH_PX / frame.rgb.shape[1])
+        assert frame.origin in panel.camera_md.content
+        panel.disconnect_button.value = True
+        panel.session.wait_idle()
+        _redrawn(panel)
+        assert not panel.camera_image.visible and not panel.camera_folder.visible
+        assert camera.closed  # a device held open would refuse the next connect
+
+
+def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Path) -> None:
+    from craft_ui.annotate import render_overhead
+    from craft_ui.app.execution.wiring import live_camera
+    from craft_ui.robot.real.camera import FolderImageSource, OverheadView
+
+    cv2.imwrite(str(tmp_path / "a.png"), render_overhead(board).image_rgb[:, :, ::-1])
+    folder = OverheadView(board, FolderImageSource(tmp_path, board))
+    assert not live_camera(folder)  # its images are the run's, one per look
+    assert live_camera(OverheadView(board, _LiveCamera(board)))
+
+
+def test_serve_camera_opens_a_folder_for_the_real_backend_and_is_refused_for_the_sim(
+    board: Board, tmp_path: Path
+) -> None:
+    import argparse
+
+    from craft_ui.annotate import render_overhead
+    from craft_ui.app.cli import _execution_extension
+    from craft_ui.app.errors import AppError
+    from craft_ui.app.execution.wiring import real_factory
+    from craft_ui.robot.real import YuMiBackend
+    from craft_ui.robot.real.camera import FolderImageSource
+
+    cv2.imwrite(str(tmp_path / "a.png"), render_overhead(board).image_rgb[:, :, ::-1])
+    backend = real_factory(str(tmp_path))(board, "127.0.0.1:1")
+    assert isinstance(backend, YuMiBackend) and backend.view is not None
+    assert isinstance(backend.view.source, FolderImageSource)
+    assert real_factory()(board, "127.0.0.1:1").view is None  # type: ignore[attr-defined]
+    args = argparse.Namespace(backend="sim", controller="127.0.0.1", camera=str(tmp_path))
+    with pytest.raises(AppError, match="--camera is for the real backend"):
+        _execution_extension(args)
+    args.backend = "real"
+    assert _execution_extension(args) is not None
+
+
+def test_stop_during_the_move_to_the_ready_pose_holds_and_no_step_runs(board: Board) -> None:
+    with (
+        FakeYuMiController(seed=2) as home,
+        execution_panel(board, home, ready_speed_fraction=0.1, watchdog_s=2.0) as panel,
+    ):
+        panel.connect_button.value = True
+        panel.session.wait_idle()
+        assert panel.session.view().ready_move is not None
+        panel.run_button.value = True
+        _until(
+            lambda: any(
+                not np.allclose(home.joints(a), yk.HOME_RAD[a], atol=1e-3)  # type: ignore[index]
+                for a in ("left", "right")
+            )
+        )
+        panel.stop_button.value = True
+        panel.session.wait_idle()
+        log = [ln.text for ln in panel.session.view().log]
+        assert any("STOP pressed during the move to the ready pose" in t for t in log), log
+        sup = panel.session.supervisor
+        assert sup is not None and sup.state is SupervisorState.STOPPED
+        assert sup.snapshot().next_step == 0
+        panel.run_button.value = True
+        panel.session.wait_idle()
+        assert "press Connect to re-arm" in panel.session.view().log[-1].text
+
+
+def test_a_stop_as_the_connect_ends_is_not_undone_by_arming(
+    board: Board, fake: FakeYuMiController
+) -> None:
+    from craft_ui.app.execution import ExecutionSession
+    from craft_ui.robot.runner import Perception
+
+    session: list[ExecutionSession] = []
+
+    def stop_while_wiring(_kind: str, _backend: Backend) -> Perception:
+        session[0].stop("STOP pressed just as the connect ended")
+        return Perception()
+
+    s = ExecutionSession({"real": lambda b, _a: fake.backend(b)}, perceptions=stop_while_wiring)
+    session.append(s)
+    try:
+        s.connect("real", board)
+        s.wait_idle()
+        view = s.view()
+        assert view.connection == "connected" and not view.armed
+        s.run(short_plan(board, board.route(None), None), board)
+        s.wait_idle()
+        assert "press Connect to re-arm" in s.view().log[-1].text
+    finally:
+        s.close()
