@@ -11,7 +11,9 @@ What the actions do:
   nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
   makes), aligned with it, lowered over it (on the board: until its jaw is just under the
   board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the
-  cage. An open gripper sent down to the board is coming to take the cable, so it comes down
+  cage (a grip ``from_end_m``: the vertex of the end's stretch, and where that stretch is
+  not in the closed tunnel the jaw opens and the cage comes down again where the end now
+  lies). An open gripper sent down to the board is coming to take the cable, so it comes down
   over the cable the same way. ``release`` opens (and unpins) where the gripper is, then
   moves to the pose (keeping its yaw if the pose is where it opened: the open cage is still
   around the cable). ``move`` and ``slide`` only move. An open jaw touches nothing (see
