@@ -338,7 +338,9 @@ class SimBackend(ConnectOnEnter):
             else:
                 self._approach_and_close(sc, arm, step)
             if step.action == "grip":
-                if not sc.pinch(arm):
+                # G_F's initial pinch: its carry to M lifts the cable from F0's exit to it.
+                initial_follow = step.primitive == "initial" and step.role == "follow"
+                if not sc.pinch(arm, past=initial_follow and not held):
                     raise StepFailed("no free cable vertex to pinch")
                 self._grip[arm] = GripperState.GRIP
                 if step.from_end_m is not None:

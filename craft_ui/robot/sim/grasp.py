@@ -34,10 +34,6 @@ END_SEARCH_M = 0.5
 overhead camera tracing the cable would find)."""
 
 
-PINCH_TOLERANCE_M = 0.002
-"""A pinch may hold a vertex this much nearer F0 than the point it is asked for."""
-
-
 def cage_height(cable_z: float, capture: float) -> float:
     """Where an open cage's centre goes to take the cable at height ``cable_z``: on it, but
     no lower than the capture height, and at it for a cable lying on the board (the jaw goes
@@ -69,7 +65,6 @@ def grasp_point(
     held_at: Array | None,
     capture_m: float,
     cable_radius_m: float,
-    pinch_past: bool = False,
 ) -> tuple[Array, float]:
     """Where to centre an open cage to capture the cable near ``target``, and its yaw.
 
@@ -87,8 +82,6 @@ def grasp_point(
         held_at: where the other gripper holds the cable, or None.
         capture_m: the lowest a cage centre can be (its jaw's face on the board).
         cable_radius_m: the cable's radius.
-        pinch_past: centre the cage on the first cable vertex at or past that point (away
-            from F0), where a pinch will hold the cable (:func:`pinch_vertex`).
     """
     target = target.copy()
     # Nearest in 3-D, so a grasp on the board does not pick a stretch of cable in the air.
@@ -107,30 +100,10 @@ def grasp_point(
         u = tangent / max(float(np.linalg.norm(tangent)), 1e-9)
         # The point of the cable nearest the pose, no more than 2 cm from vertex k.
         along = min(max(float(np.dot(target[:2] - cable[k, :2], u)), -0.02), 0.02)
-        at = float(s[k]) + along
-        if pinch_past:
-            at = float(s[pinch_vertex(s, at)])
-        pt, _ = point_at_arc(cable, at)
+        pt, _ = point_at_arc(cable, float(s[k]) + along)
         target = np.array([pt[0], pt[1], cage_height(float(pt[2]), capture_m)])
     target[2] = max(target[2], capture_m)
     return target, yaw
-
-
-def pinch_vertex(s: Array, at_m: float) -> int:
-    """The cable vertex a pinch at arc length ``at_m`` (from F0) holds: the first at or past
-    it (away from F0).
-
-    A pinch holds one vertex of the simulated cable, elements
-    :attr:`~craft_ui.robot.sim.config.SimConfig.segment_m` apart; the nearest vertex can lie
-    half an element nearer F0 than where the plan closes the jaws. For G_F's initial grasp
-    that is cable taken from the stretch its carry to M lifts out of F0's exit: near F0
-    (F1 about 9 cm away) the plan leaves G_F only millimetres more than that lift takes,
-    and a pinch a centimetre short pulls the cable taut against the connector and tears
-    it out of the jaws. The vertex at or past the point never holds less than the plan
-    gives (a real gripper holds the cable where its jaws close), to within
-    :data:`PINCH_TOLERANCE_M` (the looks as the cage comes down find the vertex again)."""
-    k = int(np.searchsorted(s, at_m - PINCH_TOLERANCE_M, side="left"))
-    return min(k, len(s) - 1)
 
 
 def end_grasp_point(
@@ -190,10 +163,6 @@ def approach(sc: SimScene, motion: ArmMotion, arm: Arm, step: Step, *, other_hol
             held_at=held_at,
             capture_m=capture,
             cable_radius_m=sc.board.cable.radius_m,
-            # G_F's initial pinch: the carry to M lifts the cable from F0 to it.
-            pinch_past=step.action == "grip"
-            and step.primitive == "initial"
-            and step.role == "follow",
         )
 
     def move(target: Array, yaw: float, speed: float, *, allow_flip: bool = False) -> None:

@@ -210,14 +210,21 @@ class SimScene:
         with self.lock:
             self.data.ctrl[self.arm_act[arm]] = q_ctrl_rad
 
-    def pinch(self, arm: Arm) -> bool:
+    def pinch(self, arm: Arm, *, past: bool = False) -> bool:
         """Pin the free cable vertex nearest an arm's cage to the cage (a ``grip``); False
-        where no vertex is free to pin."""
+        where no vertex is free to pin.
+
+        ``past``: the vertex at or past the point of the cable in the jaws (away from F0,
+        :func:`pinch_vertex`), so the pinch never holds less cable from F0 than where the
+        jaws closed (the nearest vertex can be half an element nearer F0)."""
         with self.lock:
             m, d = self.model, self.data
             p_cage, _ = self.cage_pose(arm)
             cable = self.cable_xyz()
             order = np.argsort(np.linalg.norm(cable - p_cage, axis=1))
+            if past:
+                k = pinch_vertex(cable, p_cage)
+                order = np.concatenate([[k], order[order != k]])
             for k in order:
                 body = int(self.vertex_body[k])
                 if body > 0 and m.body_jntnum[body] == 3:
@@ -414,6 +421,34 @@ def build_scene(
     if settle:
         sc.step(round(config.settle_s / config.timestep_s))
     return sc
+
+
+PINCH_TOLERANCE_M = 0.002
+"""A pinch ``past`` the jaws' point may hold a vertex this much nearer F0 than that point."""
+
+
+def pinch_vertex(cable: Array, p: Array) -> int:
+    """The vertex of ``cable`` (N, 3), F0 first, at or past (away from F0) its point
+    nearest ``p``, within :data:`PINCH_TOLERANCE_M`.
+
+    A pinch holds one vertex of the simulated cable, elements
+    :attr:`~craft_ui.robot.sim.config.SimConfig.segment_m` apart, pulled to the jaws'
+    centre; the nearest vertex can lie half an element nearer F0 than the point the jaws
+    closed on. For G_F's initial grasp that is cable taken from the stretch its carry to M
+    lifts out of F0's exit: with F1 about 9 cm from F0 the plan leaves G_F only millimetres
+    more than that lift takes, and a pinch a centimetre short pulls the cable taut against
+    the connector and tears it out of the jaws. The vertex past the point gives G_F at
+    least the cable the plan gives it, as a real gripper holds the cable where its jaws
+    close."""
+    seg = np.diff(cable, axis=0)
+    length2 = np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12)
+    t = np.clip(np.einsum("ij,ij->i", p - cable[:-1], seg) / length2, 0.0, 1.0)
+    foot = cable[:-1] + t[:, None] * seg
+    j = int(np.argmin(np.linalg.norm(foot - p, axis=1)))
+    s = arc_lengths(cable)
+    at = float(s[j]) + float(t[j]) * math.sqrt(float(length2[j]))
+    k = int(np.searchsorted(s, at - PINCH_TOLERANCE_M, side="left"))
+    return min(k, len(cable) - 1)
 
 
 def _cable_lay(board: Board, seed: int) -> Array:

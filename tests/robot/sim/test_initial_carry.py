@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
-from craft_ui.geometry import arc_lengths
 from craft_ui.planner import build_plan_for_board
 from craft_ui.robot.sim import SimBackend
-from craft_ui.robot.sim.grasp import PINCH_TOLERANCE_M, grasp_point, pinch_vertex
+from craft_ui.robot.sim.scene import PINCH_TOLERANCE_M, pinch_vertex
 
 
 def _straight_cable(segment_m: float = 0.02, n: int = 20) -> np.ndarray:
@@ -19,30 +18,14 @@ def _straight_cable(segment_m: float = 0.02, n: int = 20) -> np.ndarray:
     return np.stack([x, np.zeros(n), np.full(n, 0.0025)], axis=1)
 
 
-def test_a_pinch_holds_the_vertex_at_or_past_the_point_not_the_nearest() -> None:
-    s = arc_lengths(_straight_cable())
-    # 45 mm: the nearest vertex is at 40 mm, 5 mm of G_F's cable short.
-    assert s[pinch_vertex(s, 0.045)] == pytest.approx(0.06)
-    assert s[pinch_vertex(s, 0.06)] == pytest.approx(0.06)
-    assert s[pinch_vertex(s, 0.06 + 0.5 * PINCH_TOLERANCE_M)] == pytest.approx(0.06)
-    assert pinch_vertex(s, 10.0) == len(s) - 1
-
-
-@pytest.mark.parametrize("pinch_past", [False, True])
-def test_g_f_s_cage_goes_where_its_pinch_will_hold(pinch_past: bool) -> None:
+def test_a_pinch_holds_the_vertex_at_or_past_the_jaws_not_the_nearest() -> None:
     cable = _straight_cable()
-    target, _ = grasp_point(
-        cable,
-        np.array([0.045, 0.003, 0.0]),
-        0.0,
-        "follow",
-        held_at=None,
-        capture_m=0.003,
-        cable_radius_m=0.0025,
-        pinch_past=pinch_past,
-    )
-    assert target[0] == pytest.approx(0.06 if pinch_past else 0.045, abs=1e-6)
-    assert target[1] == pytest.approx(0.0, abs=1e-9)
+    # Jaws at 45 mm: the nearest vertex is at 40 mm, 5 mm of G_F's cable short.
+    assert pinch_vertex(cable, np.array([0.045, 0.003, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.06, 0.0, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.06 + 0.5 * PINCH_TOLERANCE_M, 0.0, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.035, -0.002, 0.003])) == 2
+    assert pinch_vertex(cable, np.array([10.0, 0.0, 0.0])) == len(cable) - 1
 
 
 def _close_f1_board() -> Board:
