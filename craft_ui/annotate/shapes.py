@@ -116,14 +116,21 @@ def grown_footprint_m(board: Board, fixture_id: int, margin_m: float) -> Array:
 
 
 def board_masks(
-    board: Board, camera: Camera, size_px: tuple[int, int], margin_m: float
+    board: Board,
+    camera: Camera,
+    size_px: tuple[int, int],
+    margin_m: float,
+    *,
+    table_m: float = 0.0,
 ) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
-    """(roi, suppress): the plate seen by the camera, and the fixtures (grown by
+    """(roi, suppress): the plate seen by the camera, with the table ``table_m`` around it
+    (where a long cable lies beyond the plate's edge), and the fixtures (grown by
     ``margin_m``, with the parallax of their height when K and T_cam_board are known)."""
     w, h = size_px
     roi = np.zeros((h, w), np.uint8)
     lo, hi = plate_rect_m(board)
-    inset = 0.003
+    lo, hi = lo - table_m, hi + table_m
+    inset = 0.003 if table_m <= 0.0 else 0.0
     plate = np.array(
         [
             [lo[0] + inset, lo[1] + inset],

@@ -76,6 +76,8 @@ class TraceOptions:
         ambiguity_deg: two continuations whose bending differs by less than this make a
             junction ambiguous.
         tangent_half_window_m: half-length of the cable piece the grasp direction is taken from.
+        table_m: how far beyond the plate's edge the cable is followed, onto the table it
+            stands on (a long cable lies there, as on a real bench); 0: the plate only.
     """
 
     spacing_m: float = 0.002
@@ -85,6 +87,7 @@ class TraceOptions:
     length_tolerance_m: float = 0.04
     ambiguity_deg: float = 15.0
     tangent_half_window_m: float = 0.006
+    table_m: float = 0.3
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -468,9 +471,9 @@ def trace_cable(
     scale = pixel_scale_px_per_m(cam, exit_m)
     centre_scale = pixel_scale_px_per_m(cam, np.array(board.grid.size_m) / 2.0)
     width_px = 2.0 * board.cable.radius_m * centre_scale
-    roi, suppress = board_masks(board, cam, (w, h), opt.fixture_margin_m)
+    roi, suppress = board_masks(board, cam, (w, h), opt.fixture_margin_m, table_m=opt.table_m)
     holes = holes_mask(board, cam, (w, h))
-    # Everything off the plate is masked out anyway: work on the plate's bounding box.
+    # Everything beyond the plate and its table is masked out anyway: work on their box.
     x0, y0, x1, y1 = _bbox(roi, pad=int(4 * width_px))
     crop = (slice(y0, y1), slice(x0, x1))
     mask_crop = segmenter(

@@ -53,8 +53,14 @@ ROBOT_MASK_GROW_M = 0.003
 """The robot's mask is grown by this much on the board: the anti-aliased rim of a light
 link against the plate is darker than either and would read as a thin dark line."""
 
-SIM_IMAGE_SIZE_PX = (1280, 720)
-"""The simulated overhead camera's image size (width, height), as the GUI's refiner uses."""
+SIM_IMAGE_SIZE_PX = (1600, 1200)
+"""The simulated overhead camera's image size (width, height): at :data:`SIM_VIEW_MARGIN_M`
+about 1200 px per metre on the board, as a 1280×720 view of the board alone."""
+
+SIM_VIEW_MARGIN_M = 0.25
+"""How much of the table around the board the simulated overhead camera sees: a long
+cable's tail lies there (2.2 m of cable reaches 0.2 m past the plate's edge on the static
+tier-4 board), and the tracer follows it there (``TraceOptions.table_m``)."""
 
 
 class LookError(PerceptionError):
@@ -166,7 +172,11 @@ class MaskedCapture:
 
 
 def sim_capture(
-    sim: Any, board: Board, *, size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX
+    sim: Any,
+    board: Board,
+    *,
+    size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX,
+    margin_m: float = SIM_VIEW_MARGIN_M,
 ) -> MaskedCapture:
     """The simulator's overhead camera as a real one sees the board: the scene rendered from
     its present state with the arms drawn, and the arms masked from their poses.
@@ -175,17 +185,18 @@ def sim_capture(
         sim: the :class:`~craft_ui.robot.sim.backend.SimBackend` (or its scene).
         board: the board.
         size_px: (width, height) of the image.
+        margin_m: how much of the table around the board is in view.
     """
     from craft_ui.robot.sim.render import overhead_robot_mask, render_overhead
 
     w, h = size_px
 
     def take() -> tuple[npt.NDArray[np.uint8], Camera]:
-        rgb, H = render_overhead(sim, w, h, show_robot=True)
+        rgb, H = render_overhead(sim, w, h, show_robot=True, margin_m=margin_m)
         rows = tuple(tuple(float(v) for v in row) for row in H)
         return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
 
-    return MaskedCapture(take, lambda: overhead_robot_mask(sim, w, h), board)
+    return MaskedCapture(take, lambda: overhead_robot_mask(sim, w, h, margin_m=margin_m), board)
 
 
 def look_at_cable(

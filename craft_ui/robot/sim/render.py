@@ -25,16 +25,20 @@ def _scene(sim: Any) -> SimScene:
     return sim if isinstance(sim, SimScene) else sim.scene
 
 
-def _overhead_view(sc: SimScene, width: int, height: int) -> _View:
-    """The overhead camera's field of view for an image size (the whole board and its
-    margin in frame) and its homography from the board plane."""
+def _overhead_view(
+    sc: SimScene, width: int, height: int, margin_m: float = BOARD_MARGIN_M
+) -> _View:
+    """The overhead camera's field of view for an image size (the whole board and
+    ``margin_m`` around it in frame) and its homography from the board plane."""
     if not (16 <= width <= 1920 and 16 <= height <= 1440):
         raise SimError(f"render size {width}×{height} is out of range; at most 1920×1440")
+    if not 0.0 <= margin_m <= 1.0:
+        raise SimError(f"view margin {margin_m:g} m is out of range; 0 to 1 m")
     nx, ny = sc.board.grid.size_m
     cx, cy = nx / 2.0, ny / 2.0
     Z = OVERHEAD_CAMERA_HEIGHT_M
-    half_x = nx / 2.0 + BOARD_MARGIN_M
-    half_y = ny / 2.0 + BOARD_MARGIN_M
+    half_x = nx / 2.0 + margin_m
+    half_y = ny / 2.0 + margin_m
     aspect = width / height
     half_v = max(half_y, half_x / aspect)  # vertical half-extent on the board plane
     fovy_rad = 2.0 * math.atan(half_v / Z)
@@ -45,7 +49,12 @@ def _overhead_view(sc: SimScene, width: int, height: int) -> _View:
 
 
 def render_overhead(
-    sim: Any, width: int = 1280, height: int = 720, *, show_robot: bool = False
+    sim: Any,
+    width: int = 1280,
+    height: int = 720,
+    *,
+    show_robot: bool = False,
+    margin_m: float = BOARD_MARGIN_M,
 ) -> tuple[npt.NDArray[np.uint8], Array]:
     """Render the scene straight down from above the board centre.
 
@@ -57,6 +66,7 @@ def render_overhead(
             board between two arm motions, so the cable is not hidden under them; a look
             at the cable draws them, as a real camera sees them, and masks them with
             :func:`overhead_robot_mask`).
+        margin_m: how much of the table around the board is in frame.
 
     Returns:
         (rgb, H_pixel_from_board): the image (height × width × 3, uint8) and the 3×3
@@ -67,18 +77,21 @@ def render_overhead(
         SimError: no offscreen OpenGL (set MUJOCO_GL=egl or osmesa before starting).
     """
     sc = _scene(sim)
-    view = _overhead_view(sc, width, height)
+    view = _overhead_view(sc, width, height, margin_m)
     rgb = sc.render_overhead_camera(width, height, view.fovy_deg, show_robot=show_robot)
     return rgb, view.H_pixel_from_board
 
 
-def overhead_robot_mask(sim: Any, width: int = 1280, height: int = 720) -> npt.NDArray[np.bool_]:
+def overhead_robot_mask(
+    sim: Any, width: int = 1280, height: int = 720, *, margin_m: float = BOARD_MARGIN_M
+) -> npt.NDArray[np.bool_]:
     """Where the arms and grippers lie, at their present poses, in the image
-    :func:`render_overhead` takes at this size (height × width, True on the robot).
+    :func:`render_overhead` takes at this size and margin (height × width, True on the
+    robot).
 
     Raises:
         SimError: no offscreen OpenGL.
     """
     sc = _scene(sim)
-    view = _overhead_view(sc, width, height)
+    view = _overhead_view(sc, width, height, margin_m)
     return sc.robot_pixels_overhead(width, height, view.fovy_deg)

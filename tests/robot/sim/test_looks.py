@@ -16,6 +16,7 @@ from craft_ui.board import Board, Camera, load_board
 from craft_ui.errors import ParamError
 from craft_ui.geometry import arc_lengths
 from craft_ui.robot.looks import (
+    SIM_IMAGE_SIZE_PX,
     LookError,
     end_offset,
     grasp_offset,
@@ -83,7 +84,7 @@ def test_masking_the_arm_keeps_the_follower_grasp_off_the_gripper(
     # Without the mask the dark gripper reads as cable: the grasp lands on it.
     assert grasp_offset(truth, raw.xy_board_m, raw.cable_yaw_rad).off_cable_m > 0.005
     masked, cam2 = sim_capture(sc, board)()
-    assert cam2.image_size_px == (W, H)
+    assert cam2.image_size_px == SIM_IMAGE_SIZE_PX
     g = image_grasp_selector(masked, cam2, board=board)(under)
     off = grasp_offset(truth, g.xy_board_m, g.cable_yaw_rad)
     assert off.off_cable_m < 0.002
@@ -117,7 +118,7 @@ def test_a_plugged_tracer_is_used_and_its_error_is_perception_lost(
         return trace_cable(image, b, camera)
 
     look_at_cable(sim_capture(sc, board), board, tracer=tracer, reach_m=0.1)
-    assert seen_by == [(W, H)]
+    assert seen_by == [SIM_IMAGE_SIZE_PX]
 
     def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
         raise TraceError("no cable found next to F0")
