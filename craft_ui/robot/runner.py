@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -159,7 +160,10 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
 
     The follower's grasp steps arrive at the plan's predicted grasp P̃_l; the image's cable
     nearest to it (threshold, BFS, RANSAC line; :func:`craft_ui.annotate.image_grasp_selector`)
-    gives the grasp point and yaw, which every grasp step takes (heights unchanged).
+    gives the grasp point and yaw, which every grasp step takes (heights unchanged). The
+    image gives the cable's direction only modulo π (the jaws are symmetric); each step keeps
+    the half turn its plan chose (the one nearest its planned yaw), which the plan picked
+    for the wrist's room on the turn ahead.
 
     Raises (from the refiner): perception errors (no cable near P̃_l, bad image), which the
     supervisor reports before keeping the planned grasp.
@@ -173,9 +177,19 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
         first = steps[0].pose
         g = select(np.array([first.x_m, first.y_m]))
         (x, y), yaw = g.xy_board_m, g.cable_yaw_rad
-        return [dataclasses.replace(s, pose=Pose(x, y, s.pose.z_m, yaw)) for s in steps]
+        return [
+            dataclasses.replace(
+                s, pose=Pose(x, y, s.pose.z_m, s.pose.yaw_rad + _mod_pi(yaw - s.pose.yaw_rad))
+            )
+            for s in steps
+        ]
 
     return refine
+
+
+def _mod_pi(angle_rad: float) -> float:
+    """``angle_rad`` plus a multiple of π, in [−π/2, π/2)."""
+    return (angle_rad + math.pi / 2.0) % math.pi - math.pi / 2.0
 
 
 def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
