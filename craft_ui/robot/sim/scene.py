@@ -150,6 +150,11 @@ class SimScene:
         """The fixtures (connectors other than F0) that can latch the free end."""
         return tuple(self.latch_eq)
 
+    def _pinch_reach_m(self) -> float:
+        """How far along the tunnel a pinched vertex may lie from the jaws' centre and still
+        count as held (half an element past the tunnel's half width)."""
+        return self.cage.inner_m / 2.0 + 0.002 + self.config.segment_m / 2.0
+
     def holds_cable(self, arm: Arm) -> bool:
         """Whether the cable passes through the closed tunnel of an arm's cage; for a pinch,
         whether the pinched point of the cable is still in the jaws (the cable may fold at
@@ -164,7 +169,7 @@ class SimScene:
                 # The pinch pulls the vertex nearest the jaws (at most half an element away
                 # along the tunnel when it is made) to their centre.
                 pinned = (self.data.xpos[int(self.model.eq_obj2id[eq])] - p) @ R
-                along = lim + self.config.segment_m / 2.0
+                along = self._pinch_reach_m()
                 return bool(abs(pinned[0]) <= along and np.all(np.abs(pinned[1:]) <= lim))
             local = (self.cable_xyz() - p) @ R
         x = local[:, 0]
@@ -216,7 +221,8 @@ class SimScene:
 
         ``past``: the vertex at or past the point of the cable in the jaws (away from F0,
         :func:`pinch_vertex`), so the pinch never holds less cable from F0 than where the
-        jaws closed (the nearest vertex can be half an element nearer F0)."""
+        jaws closed (the nearest vertex can be half an element nearer F0); the nearest where
+        that one lies too far along for the hold, a few millimetres short at most."""
         with self.lock:
             m, d = self.model, self.data
             p_cage, _ = self.cage_pose(arm)
@@ -224,7 +230,9 @@ class SimScene:
             order = np.argsort(np.linalg.norm(cable - p_cage, axis=1))
             if past:
                 k = pinch_vertex(cable, p_cage)
-                order = np.concatenate([[k], order[order != k]])
+                # Only as far as the hold reaches (holds_cable): the jaws pull it in.
+                if float(np.linalg.norm(cable[k] - p_cage)) < self._pinch_reach_m() - 0.001:
+                    order = np.concatenate([[k], order[order != k]])
             for k in order:
                 body = int(self.vertex_body[k])
                 if body > 0 and m.body_jntnum[body] == 3:

@@ -4,11 +4,14 @@ facing F1)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
 from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
 from craft_ui.planner import build_plan_for_board
+from craft_ui.planner.plan import Step
 from craft_ui.robot.sim import SimBackend
 from craft_ui.robot.sim.scene import PINCH_TOLERANCE_M, pinch_vertex
 
@@ -29,6 +32,7 @@ def test_a_pinch_holds_the_vertex_at_or_past_the_jaws_not_the_nearest() -> None:
 
 
 def _close_f1_board() -> Board:
+    """F1 9 cm from F0, its exit facing F1 (t3 seed 3106's first fixtures)."""
     return Board(
         name="close-f1",
         grid=Grid(30, 40, 0.0125),
@@ -44,21 +48,50 @@ def _close_f1_board() -> Board:
     )
 
 
+def _pegs_board() -> Board:
+    """t2 seed 3108: G_F's jaws close just past a vertex, the next one 18 mm on."""
+    return Board(
+        name="pegs",
+        grid=Grid(30, 40, 0.0125),
+        cable=CableSpec(length_m=1.6, radius_m=0.0025),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (1, 7), 0.0),
+                Fixture(1, FixtureType.PEG, (11, 7)),
+                Fixture(2, FixtureType.PEG, (17, 13)),
+                Fixture(3, FixtureType.PEG, (8, 29)),
+                Fixture(4, FixtureType.PEG, (19, 37)),
+            )
+        ),
+        routes={"default": "0, +1, -2, +3, -4"},
+    )
+
+
+def _initial_follow(s: Step, action: str) -> bool:
+    return s.primitive == "initial" and s.role == "follow" and s.action == action
+
+
 @pytest.mark.slow
-def test_g_f_keeps_the_cable_in_its_carry_to_m_with_f1_close_to_f0() -> None:
-    board = _close_f1_board()
+@pytest.mark.parametrize(
+    ("make", "through"),
+    [
+        # The carry to M, then the leader's slide over F1, up to G_F's release at M.
+        (_close_f1_board, "release"),
+        # The pinch itself: the vertex past the jaws lies beyond what the hold reaches.
+        (_pegs_board, "grip"),
+    ],
+)
+def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
+    make: Callable[[], Board], through: str
+) -> None:
+    board = make()
     b = SimBackend(board, seed=0)
     b.connect()
     try:
         plan = build_plan_for_board(
             board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
         )
-        # Through G_F's release at M: the carry, then the leader's slide over F1.
-        last = next(
-            s.index
-            for s in plan.steps
-            if s.primitive == "initial" and s.role == "follow" and s.action == "release"
-        )
+        last = next(s.index for s in plan.steps if _initial_follow(s, through))
         for step in plan.steps[: last + 1]:
             res = b.execute(step)
             assert res.ok, res.failure
