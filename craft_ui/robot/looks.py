@@ -53,14 +53,15 @@ ROBOT_MASK_GROW_M = 0.003
 """The robot's mask is grown by this much on the board: the anti-aliased rim of a light
 link against the plate is darker than either and would read as a thin dark line."""
 
-SIM_IMAGE_SIZE_PX = (1600, 1200)
-"""The simulated overhead camera's image size (width, height): at :data:`SIM_VIEW_MARGIN_M`
-about 1200 px per metre on the board, as a 1280×720 view of the board alone."""
+SIM_IMAGE_SIZE_PX = (1280, 720)
+"""The simulated overhead camera's image size (width, height), as the GUI's refiner uses."""
 
-SIM_VIEW_MARGIN_M = 0.25
-"""How much of the table around the board the simulated overhead camera sees: a long
-cable's tail lies there (2.2 m of cable reaches 0.2 m past the plate's edge on the static
-tier-4 board), and the tracer follows it there (``TraceOptions.table_m``)."""
+SIM_VIEW_MARGIN_M = 0.06
+"""How much of the table around the board the simulated overhead camera sees by default
+(the board's own margin). A wider view (``sim_capture(margin_m=…)``) sees a long cable's
+tail beyond it, and the tracer follows it there (``TraceOptions.table_m``), but at this
+image size the board's pixels per metre fall with it, and the static boards' clip grasps
+are lost (tier2_zigzag, tier3_loop at 0.25 m and 1600×1200)."""
 
 
 class LookError(PerceptionError):

@@ -206,7 +206,7 @@ def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
     return replan
 
 
-def sim_perception(backend: Any, width: int = 1600, height: int = 1200) -> Perception:
+def sim_perception(backend: Any, width: int = 1280, height: int = 720) -> Perception:
     """The simulator's camera: its overhead render with the arms drawn and masked from their
     poses, as over a real board (:func:`craft_ui.robot.looks.sim_capture`), and its cable
     once at rest."""

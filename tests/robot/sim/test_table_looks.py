@@ -23,7 +23,7 @@ def test_the_trace_follows_the_cable_off_the_plate_onto_the_table() -> None:
     off_plate = np.any((truth[:, :2] < lo) | (truth[:, :2] > hi), axis=1)
     first_off = int(np.argmax(off_plate))
     assert off_plate.any() and first_off > 0
-    rgb, camera = sim_capture(sc, board)()
+    rgb, camera = sim_capture(sc, board, size_px=(1600, 1200), margin_m=0.25)()
 
     plate_only = trace_cable(rgb, board, camera, options=TraceOptions(table_m=0.0))
     on_table = trace_cable(rgb, board, camera)
