@@ -170,6 +170,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         overhead=args.overhead,
         json=args.json,
         look=args.look,
+        tracer=args.tracer,
     )
     return run_sim(options, print_json=_print_json)
 
@@ -221,6 +222,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--controller", default="127.0.0.1", help="YuMi controller address (real backend)"
+    )
+    p.add_argument(
+        "--camera",
+        default=None,
+        metavar="DEVICE|FOLDER",
+        help="real backend: overhead camera, an OpenCV device index or URL (read with the "
+        "board's calibration), or a folder of images; its live image shows in the Execution tab",
     )
     p.add_argument(
         "--tracer",
@@ -305,6 +313,13 @@ def build_parser() -> argparse.ArgumentParser:
         "simulator's own cable and keep planned grasps (perfect perception; the default until "
         "image looks keep every static board routed)",
     )
+    p.add_argument(
+        "--tracer",
+        choices=("classical", "learned", "auto"),
+        default=None,
+        help="with --look image: what traces the images, classical threshold (the default), "
+        "learned network (needs the 'learned' extra) or auto (learned where torch is installed)",
+    )
     p.set_defaults(func=cmd_sim)
 
     p = sub.add_parser(
@@ -338,6 +353,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_route(p)
     _add_planner(p)
     p.add_argument("-o", "--output", required=True, metavar="PNG")
+    p.add_argument(
+        "--rehearse",
+        action="store_true",
+        help="run the plan in the simulator first (the one runner, the cable where the plan "
+        "has it), print the prediction and write it into the image; exit 1 if it fails",
+    )
     p.set_defaults(func=cmd_preview)
 
     p = sub.add_parser("bench", help="the simulated benchmark (Table II / III); `bench report DIR`")
