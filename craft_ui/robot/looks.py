@@ -56,6 +56,13 @@ link against the plate is darker than either and would read as a thin dark line.
 SIM_IMAGE_SIZE_PX = (1280, 720)
 """The simulated overhead camera's image size (width, height), as the GUI's refiner uses."""
 
+SIM_VIEW_MARGIN_M = 0.06
+"""How much of the table around the board the simulated overhead camera sees by default
+(the board's own margin). A wider view (``sim_capture(margin_m=…)``) sees a long cable's
+tail beyond it, and the tracer follows it there (``TraceOptions.table_m``), but at this
+image size the board's pixels per metre fall with it, and the static boards' clip grasps
+are lost (tier2_zigzag, tier3_loop at 0.25 m and 1600×1200)."""
+
 
 class LookError(PerceptionError):
     """A look at the cable found nothing to use (perception lost): no trace from F0, a
@@ -166,7 +173,11 @@ class MaskedCapture:
 
 
 def sim_capture(
-    sim: Any, board: Board, *, size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX
+    sim: Any,
+    board: Board,
+    *,
+    size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX,
+    margin_m: float = SIM_VIEW_MARGIN_M,
 ) -> MaskedCapture:
     """The simulator's overhead camera as a real one sees the board: the scene rendered from
     its present state with the arms drawn, and the arms masked from their poses.
@@ -175,17 +186,18 @@ def sim_capture(
         sim: the :class:`~craft_ui.robot.sim.backend.SimBackend` (or its scene).
         board: the board.
         size_px: (width, height) of the image.
+        margin_m: how much of the table around the board is in view.
     """
     from craft_ui.robot.sim.render import overhead_robot_mask, render_overhead
 
     w, h = size_px
 
     def take() -> tuple[npt.NDArray[np.uint8], Camera]:
-        rgb, H = render_overhead(sim, w, h, show_robot=True)
+        rgb, H = render_overhead(sim, w, h, show_robot=True, margin_m=margin_m)
         rows = tuple(tuple(float(v) for v in row) for row in H)
         return rgb, Camera(H_pixel_from_board=rows, image_size_px=(w, h))  # type: ignore[arg-type]
 
-    return MaskedCapture(take, lambda: overhead_robot_mask(sim, w, h), board)
+    return MaskedCapture(take, lambda: overhead_robot_mask(sim, w, h, margin_m=margin_m), board)
 
 
 def look_at_cable(

@@ -156,6 +156,11 @@ class SimScene:
         """The fixtures (connectors other than F0) that can latch the free end."""
         return tuple(self.latch_eq)
 
+    def _pinch_reach_m(self) -> float:
+        """How far along the tunnel a pinched vertex may lie from the jaws' centre and still
+        count as held (half an element past the tunnel's half width)."""
+        return self.cage.inner_m / 2.0 + 0.002 + self.config.segment_m / 2.0
+
     def holds_cable(self, arm: Arm) -> bool:
         """Whether the cable passes through the closed tunnel of an arm's cage; for a pinch,
         whether the pinched point of the cable is still in the jaws (the cable may fold at
@@ -170,7 +175,7 @@ class SimScene:
                 # The pinch pulls the vertex nearest the jaws (at most half an element away
                 # along the tunnel when it is made) to their centre.
                 pinned = (self.data.xpos[int(self.model.eq_obj2id[eq])] - p) @ R
-                along = lim + self.config.segment_m / 2.0
+                along = self._pinch_reach_m()
                 return bool(abs(pinned[0]) <= along and np.all(np.abs(pinned[1:]) <= lim))
             local = (self.cable_xyz() - p) @ R
         x = local[:, 0]
@@ -242,7 +247,7 @@ class SimScene:
                     best = int(k)
             return best
 
-    def pinch(self, arm: Arm, from_end_m: float | None = None) -> bool:
+    def pinch(self, arm: Arm, from_end_m: float | None = None, *, past: bool = False) -> bool:
         """Pin the free cable vertex nearest an arm's cage to the cage (a ``grip``); False
         where no vertex is free to pin.
 
@@ -251,12 +256,21 @@ class SimScene:
         the nearest: where the tail lies across another stretch of the cable, that one may
         pass closer to the tunnel's centre, and pinning it carried a mid-cable point to the
         socket, the end left behind.
-        """
+
+        ``past``: the vertex at or past the point of the cable in the jaws (away from F0,
+        :func:`pinch_vertex`), so the pinch never holds less cable from F0 than where the
+        jaws closed (the nearest vertex can be half an element nearer F0); the nearest where
+        that one lies too far along for the hold, a few millimetres short at most."""
         with self.lock:
             m, d = self.model, self.data
             p_cage, _ = self.cage_pose(arm)
             cable = self.cable_xyz()
             order = np.argsort(np.linalg.norm(cable - p_cage, axis=1))
+            if past:
+                k = pinch_vertex(cable, p_cage)
+                # Only as far as the hold reaches (holds_cable): the jaws pull it in.
+                if float(np.linalg.norm(cable[k] - p_cage)) < self._pinch_reach_m() - 0.001:
+                    order = np.concatenate([[k], order[order != k]])
             if from_end_m is not None:
                 k_end = self.end_stretch_in_tunnel(arm, from_end_m)
                 if k_end is not None:
@@ -460,6 +474,34 @@ def build_scene(
     if settle:
         sc.step(round(config.settle_s / config.timestep_s))
     return sc
+
+
+PINCH_TOLERANCE_M = 0.002
+"""A pinch ``past`` the jaws' point may hold a vertex this much nearer F0 than that point."""
+
+
+def pinch_vertex(cable: Array, p: Array) -> int:
+    """The vertex of ``cable`` (N, 3), F0 first, at or past (away from F0) its point
+    nearest ``p``, within :data:`PINCH_TOLERANCE_M`.
+
+    A pinch holds one vertex of the simulated cable, elements
+    :attr:`~craft_ui.robot.sim.config.SimConfig.segment_m` apart, pulled to the jaws'
+    centre; the nearest vertex can lie half an element nearer F0 than the point the jaws
+    closed on. For G_F's initial grasp that is cable taken from the stretch its carry to M
+    lifts out of F0's exit: with F1 about 9 cm from F0 the plan leaves G_F only millimetres
+    more than that lift takes, and a pinch a centimetre short pulls the cable taut against
+    the connector and tears it out of the jaws. The vertex past the point gives G_F at
+    least the cable the plan gives it, as a real gripper holds the cable where its jaws
+    close."""
+    seg = np.diff(cable, axis=0)
+    length2 = np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12)
+    t = np.clip(np.einsum("ij,ij->i", p - cable[:-1], seg) / length2, 0.0, 1.0)
+    foot = cable[:-1] + t[:, None] * seg
+    j = int(np.argmin(np.linalg.norm(foot - p, axis=1)))
+    s = arc_lengths(cable)
+    at = float(s[j]) + float(t[j]) * math.sqrt(float(length2[j]))
+    k = int(np.searchsorted(s, at - PINCH_TOLERANCE_M, side="left"))
+    return min(k, len(cable) - 1)
 
 
 def _cable_lay(board: Board, seed: int) -> Array:
