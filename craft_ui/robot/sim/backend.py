@@ -11,7 +11,9 @@ What the actions do:
   nearest cable point within 3 cm of the pose (the local correction a camera-guided grasp
   makes), aligned with it, lowered over it (on the board: until its jaw is just under the
   board surface), and the jaw closes; ``grip`` then pins the nearest cable vertex to the
-  cage. An open gripper sent down to the board is coming to take the cable, so it comes down
+  cage (a grip ``from_end_m``: the vertex of the end's stretch, and where that stretch is
+  not in the closed tunnel the jaw opens and the cage comes down again where the end now
+  lies). An open gripper sent down to the board is coming to take the cable, so it comes down
   over the cable the same way. ``release`` opens (and unpins) where the gripper is, then
   moves to the pose (keeping its yaw if the pose is where it opened: the open cage is still
   around the cable). ``move`` and ``slide`` only move. An open jaw touches nothing (see
@@ -71,6 +73,13 @@ LOW_APPROACH_M = 0.01
 
 JAW_TIME_S = 0.3
 """Time given to the jaw to close or open."""
+
+END_REGRASPS = 2
+"""A grip on the free end whose tunnel closed without that stretch of cable in it opens and
+comes down again where the end now lies, at most this many times."""
+
+REGRASP_LIFT_M = 0.03
+"""How far an open cage rises off the cable before it comes down again for a regrasp."""
 
 SETTLE_SPEED_M_S = 0.01
 """The cable counts as at rest when no vertex moves faster than this."""
@@ -354,7 +363,9 @@ class SimBackend(ConnectOnEnter):
             else:
                 self._approach_and_close(sc, arm, step)
             if step.action == "grip":
-                if not sc.pinch(arm):
+                # G_F's initial pinch: its carry to M lifts the cable from F0's exit to it.
+                initial_follow = step.primitive == "initial" and step.role == "follow"
+                if not sc.pinch(arm, step.from_end_m, past=initial_follow and not held):
                     raise StepFailed("no free cable vertex to pinch")
                 self._grip[arm] = GripperState.GRIP
                 if step.from_end_m is not None:
@@ -396,6 +407,24 @@ class SimBackend(ConnectOnEnter):
         approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
         self._set_jaw(sc, arm, open_=False)
         self._run_for(sc, JAW_TIME_S)
+        # A cage that comes down where the free end lies across another stretch of the
+        # cable touches that stretch first and can push the light end aside (t3 boards:
+        # 5 cm), closing on the other stretch; a grip there carries a mid-cable point to
+        # the socket. As a camera-guided grasp is checked before the carry: open, look
+        # again and come down where the end now lies.
+        for _ in range(END_REGRASPS):
+            if (
+                step.from_end_m is None
+                or sc.end_stretch_in_tunnel(arm, step.from_end_m) is not None
+            ):
+                break
+            self._set_jaw(sc, arm, open_=True)
+            self._run_for(sc, JAW_TIME_S)
+            lift = self.motion.cmd_pos[arm] + np.array([0.0, 0.0, REGRASP_LIFT_M])
+            self._move(arm, lift, self.motion.cmd_yaw[arm], step.speed_m_s, follow=False)
+            approach(sc, self.motion, arm, step, other_holds=self._other_holds(arm))
+            self._set_jaw(sc, arm, open_=False)
+            self._run_for(sc, JAW_TIME_S)
 
     def _other_holds(self, arm: Arm) -> bool:
         other: Arm = "left" if arm == "right" else "right"

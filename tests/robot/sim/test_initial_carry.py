@@ -1,0 +1,99 @@
+"""G_F's initial pinch and its carry to M when F1 is close to F0 (a board drawn with
+``python -m craft_ui.bench.boards --tier 3 --seed 3106``: F1 9 cm from F0, its exit
+facing F1)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
+from craft_ui.planner import build_plan_for_board
+from craft_ui.planner.plan import Step
+from craft_ui.robot.sim import SimBackend
+from craft_ui.robot.sim.scene import PINCH_TOLERANCE_M, pinch_vertex
+
+
+def _straight_cable(segment_m: float = 0.02, n: int = 20) -> np.ndarray:
+    x = segment_m * np.arange(n)
+    return np.stack([x, np.zeros(n), np.full(n, 0.0025)], axis=1)
+
+
+def test_a_pinch_holds_the_vertex_at_or_past_the_jaws_not_the_nearest() -> None:
+    cable = _straight_cable()
+    # Jaws at 45 mm: the nearest vertex is at 40 mm, 5 mm of G_F's cable short.
+    assert pinch_vertex(cable, np.array([0.045, 0.003, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.06, 0.0, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.06 + 0.5 * PINCH_TOLERANCE_M, 0.0, 0.003])) == 3
+    assert pinch_vertex(cable, np.array([0.035, -0.002, 0.003])) == 2
+    assert pinch_vertex(cable, np.array([10.0, 0.0, 0.0])) == len(cable) - 1
+
+
+def _close_f1_board() -> Board:
+    """F1 9 cm from F0, its exit facing F1 (t3 seed 3106's first fixtures)."""
+    return Board(
+        name="close-f1",
+        grid=Grid(30, 40, 0.0125),
+        cable=CableSpec(length_m=2.1, radius_m=0.0025),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (8, 1), 135.0),
+                Fixture(1, FixtureType.U_CLIP, (4, 7), 75.0),
+                Fixture(2, FixtureType.U_CLIP, (16, 11), 75.0),
+            )
+        ),
+        routes={"default": "0, 1, 2"},
+    )
+
+
+def _pegs_board() -> Board:
+    """t2 seed 3108: G_F's jaws close just past a vertex, the next one 18 mm on."""
+    return Board(
+        name="pegs",
+        grid=Grid(30, 40, 0.0125),
+        cable=CableSpec(length_m=1.6, radius_m=0.0025),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (1, 7), 0.0),
+                Fixture(1, FixtureType.PEG, (11, 7)),
+                Fixture(2, FixtureType.PEG, (17, 13)),
+                Fixture(3, FixtureType.PEG, (8, 29)),
+                Fixture(4, FixtureType.PEG, (19, 37)),
+            )
+        ),
+        routes={"default": "0, +1, -2, +3, -4"},
+    )
+
+
+def _initial_follow(s: Step, action: str) -> bool:
+    return s.primitive == "initial" and s.role == "follow" and s.action == action
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("make", "through"),
+    [
+        # The carry to M, then the leader's slide over F1, up to G_F's release at M.
+        (_close_f1_board, "release"),
+        # The pinch itself: the vertex past the jaws lies beyond what the hold reaches.
+        (_pegs_board, "grip"),
+    ],
+)
+def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
+    make: Callable[[], Board], through: str
+) -> None:
+    board = make()
+    b = SimBackend(board, seed=0)
+    b.connect()
+    try:
+        plan = build_plan_for_board(
+            board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
+        )
+        last = next(s.index for s in plan.steps if _initial_follow(s, through))
+        for step in plan.steps[: last + 1]:
+            res = b.execute(step)
+            assert res.ok, res.failure
+    finally:
+        b.close()
