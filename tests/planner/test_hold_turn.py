@@ -94,3 +94,14 @@ def test_no_hold_turns_the_jaws_further_than_the_wrist_can(tier: int, seed: int)
     ]
     assert max(spans) <= math.degrees(MAX_HOLD_TURN_RAD), spans
     assert any("regrasps" in n for n in plan.notes)
+
+
+def test_the_planner_s_wrist_is_the_yumi_model_s() -> None:
+    # The planner may not import the robot layer; its copy of the last joint's range and
+    # the margin the simulator keeps must be the model's.
+    from craft_ui.planner.hold import WRIST_MARGIN_RAD, WRIST_RANGE_RAD
+    from craft_ui.robot.sim.motion import HOLD_WRIST_MARGIN_RAD
+    from craft_ui.robot.yumi.model import JOINT_LOWER_RAD, JOINT_UPPER_RAD
+
+    assert WRIST_RANGE_RAD == pytest.approx(JOINT_UPPER_RAD[-1] - JOINT_LOWER_RAD[-1], abs=1e-3)
+    assert WRIST_MARGIN_RAD == pytest.approx(HOLD_WRIST_MARGIN_RAD)
