@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board, Camera
-from craft_ui.errors import CraftError
+from craft_ui.errors import CraftError, PlanError
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Arm, Plan, Pose, Step
 from craft_ui.robot.backend import Backend, BackendError, ExplainsChecks, Preflights
@@ -446,6 +446,20 @@ def run_plan(
         runner.close()
 
 
+def _failed_before_motion(n_items: int, facts: FailureFacts) -> RunResult:
+    return RunResult(
+        routed=(False,) * (n_items - 1),
+        completion_ratio=0.0,
+        execution_time_s=0.0,
+        wall_time_s=0.0,
+        failure=facts.reason,
+        failure_category=classify_failure(facts),
+        steps_done=0,
+        steps_total=0,
+        state=SupervisorState.FAILED,
+    )
+
+
 def run_route(
     board: Board,
     route_text: str | None,
@@ -465,7 +479,9 @@ def run_route(
     (perception lost, nothing sent).
 
     Raises:
-        CraftError: a bad route, or a plan that cannot be made (what to fix is in the message).
+        CraftError: a bad route, or a plan that cannot be made from the board file alone
+            (what to fix is in the message); a plan refused for where the looked-at cable
+            lies is a failed run (planning stage), not an error.
         RunError: the move to ready or the preflight refuses (nothing was sent).
         BackendError: the backend is not connected.
     """
@@ -478,21 +494,19 @@ def run_route(
         try:
             cable = np.asarray(look(), dtype=np.float64)[:, :2]
         except CraftError as err:  # a look's error: perception lost before anything moved
-            facts = FailureFacts(FailureStage.LOOK, f"item 1: {err}")
-            return RunResult(
-                routed=(False,) * (len(route) - 1),
-                completion_ratio=0.0,
-                execution_time_s=0.0,
-                wall_time_s=0.0,
-                failure=facts.reason,
-                failure_category=classify_failure(facts),
-                steps_done=0,
-                steps_total=0,
-                state=SupervisorState.FAILED,
+            return _failed_before_motion(
+                len(route), FailureFacts(FailureStage.LOOK, f"item 1: {err}")
             )
-    plan = build_plan_for_board(
-        board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable
-    )
+    try:
+        plan = build_plan_for_board(
+            board, route, params=params or PlannerParams(), planner=planner, initial_cable=cable
+        )
+    except PlanError as err:
+        if cable is None:
+            raise  # planned from the board file alone: the board or route is what to fix
+        # Planned from this run's look at the cable: where the cable lies now makes the plan
+        # infeasible (a grasp out of the taking arm's reach), a failure of the run, not bad input.
+        return _failed_before_motion(len(route), FailureFacts(FailureStage.PLAN, str(err)))
     if max_steps is not None:
         plan = dataclasses.replace(plan, steps=plan.steps[:max_steps])
     if speed_scale != 1.0:

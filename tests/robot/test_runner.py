@@ -175,6 +175,22 @@ def test_an_initial_look_that_fails_is_a_failed_run_that_sends_nothing(
     assert result.completion_ratio == 0.0 and not any(result.routed)
 
 
+def test_a_plan_refused_for_where_the_looked_at_cable_lies_is_a_failed_run(
+    board: Board, backend: RecordingBackend
+) -> None:
+    # The cable seen running off the board's near edge puts the follower's first grasp
+    # beyond its arm's reach: the run fails at planning, with a category, instead of
+    # raising as bad input would (the board and route are fine).
+    from craft_ui.planner import default_cable_lay
+
+    start = np.asarray(default_cable_lay(board), dtype=np.float64)[0]
+    off_board = start + np.outer(np.linspace(0.0, 1.5, 100), (-1.0, 0.0))
+    result = run_route(board, None, backend, Perception(initial=lambda: off_board))
+    assert result.failure is not None and "outside the robot's reach" in result.failure
+    assert result.failure_category is FailureCategory.UNREACHABLE
+    assert result.steps_done == 0 and backend.accepted == []
+
+
 def test_the_sim_json_is_the_run_json_without_the_step_counts() -> None:
     r = RunResult(
         (True, False), 0.5, 3.0, 4.0, "x dropped the cable", FailureCategory.DROPPED, 7, 20,
