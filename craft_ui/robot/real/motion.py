@@ -94,8 +94,14 @@ class MotionPlanner:
                 options.append((d, r))
                 if gripper is not GripperState.OPEN:
                     break  # a held cable turns the short way
-        if options:
-            # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
+        if options and step.hold_turn_rad is not None and gripper is GripperState.OPEN:
+            # The grasp's hold ahead is known: of the jaws' two yaws take the one whose
+            # wrist (joint 7) keeps the most room over the whole turn the hold will make;
+            # the other can wind it into its limit mid-wrap, with nothing left to unwind it.
+            turn = step.hold_turn_rad
+            d_yaw, goal = max(options, key=lambda o: _hold_wrist_room_rad(arm, o[1].q_rad, turn))
+        elif options:
+            # An empty gripper may take either yaw: take the one leaving the wrist (joint 7)
             # the most room, so a caged wrap that follows does not run it into its limit.
             d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[6])))
         if goal is None:
@@ -277,6 +283,31 @@ class MotionPlanner:
             ticks * cfg.egm_period_s,
             {a: np.array(tcp[a]) for a in ARMS},
         )
+
+
+def _hold_wrist_room_rad(
+    arm: Arm, q_rad: npt.NDArray[np.float64], turn_rad: tuple[float, float]
+) -> float:
+    """The least room (radians; negative past a limit) joint 7 keeps to its limits from
+    ``q_rad`` through a hold that turns the tool by ``turn_rad`` (least, most).
+
+    With the tool pointing down joint 7 turns the jaws about the TCP in lock step, so the
+    joint after a turn is predicted from the turn alone, by the joint's yaw rate here."""
+    dq = 1e-3
+    q_probe = np.array(q_rad, dtype=float)
+    q_probe[6] += dq
+    rate = (
+        math.remainder(
+            yk.tool_yaw_rad(yk.fk(arm, q_probe)[:3, :3])
+            - yk.tool_yaw_rad(yk.fk(arm, q_rad)[:3, :3]),
+            2.0 * math.pi,
+        )
+        / dq
+    )
+    q7 = float(q_rad[6])
+    ends = [q7] if abs(rate) < 0.5 else [q7] + [q7 + t / rate for t in turn_rad]
+    lo, hi = float(yk.JOINT_LOWER_RAD[6]), float(yk.JOINT_UPPER_RAD[6])
+    return min(min(e - lo, hi - e) for e in ends)
 
 
 def _nearest_limit(q: npt.NDArray[np.float64]) -> str:
