@@ -33,8 +33,8 @@ def demo_with_off_route_peg() -> Board:
 
 @pytest.fixture
 def panel(tmp_path: Path) -> Iterator[ExecutionPanel]:
-    pytest.importorskip("mujoco")
-    from craft_ui.robot.sim import SimBackend
+    sim = pytest.importorskip("craft_ui.robot.sim")  # before mujoco: it picks the renderer
+    SimBackend = sim.SimBackend
 
     board = demo_with_off_route_peg()
     services = default_services()
@@ -63,6 +63,10 @@ def test_the_sim_runs_what_the_view_shows(panel: ExecutionPanel) -> None:
     panel.session.connect("sim", app.state.board)
     panel.session.wait_idle(120)
     assert panel.session.view().connection == "connected", panel.session.view().problem
+    # The backend's view reaches the app from the session's thread after the connect.
+    deadline = time.monotonic() + 120
+    while app.state.photo == photo_before and time.monotonic() < deadline:
+        time.sleep(0.05)
     app.wait_idle(120)
     s = app.state
     # The photo is now the simulator's render, with its homography; traced and planned.
@@ -73,10 +77,13 @@ def test_the_sim_runs_what_the_view_shows(panel: ExecutionPanel) -> None:
     assert any("simulator's overhead view" in n.body for n in app.notices)
     # The first steps (the initial grasps and the first peg's wrap) find the cable.
     n = 14
-    sup = panel.session.supervisor
-    assert sup is not None
     panel.session.run(s.plan, s.board)
     deadline = time.monotonic() + 240
+    # Each run is a fresh Runner (the one runner of every execution), made by the run.
+    while panel.session.supervisor is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    sup = panel.session.supervisor
+    assert sup is not None, panel.session.view().problem
     while time.monotonic() < deadline:
         snap = sup.snapshot()
         if snap.next_step >= n or sup.state in (SupervisorState.FAILED, SupervisorState.DONE):
