@@ -34,8 +34,22 @@ def step_md(s: st.AppState) -> str:
         f"**F{stp.fixture}** (route item {stp.item}) {ACTION_WORDS.get(stp.action, stp.action)}"
         "\n\n"
         f"target x = {p.x_m * 1000:.0f} mm, y = {p.y_m * 1000:.0f} mm, z = {p.z_m * 1000:.0f} mm, "
-        f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s{reach}"
+        f"yaw = {p.yaw_deg:.0f}° · {stp.speed_m_s:.2f} m/s{reach}{_predicted(s, stp.index)}"
     )
+
+
+def _predicted(s: st.AppState, index: int) -> str:
+    """What the rehearsal of this plan predicts at the timeline's step (nothing without one)."""
+    pr = s.prediction
+    if pr is None or pr.plan is not s.plan:
+        return ""
+    if pr.fail_step is None:
+        return f"\n\n{pr.summary}"
+    if index == pr.fail_step:
+        return f"\n\n**⚠ rehearsal predicts the failure at this step**: {pr.reason}"
+    if index > pr.fail_step:
+        return f"\n\nrehearsal: not reached (predicted to fail at step {pr.fail_step})"
+    return f"\n\nrehearsal: runs (predicted to fail later, at step {pr.fail_step})"
 
 
 class PlanPanel:

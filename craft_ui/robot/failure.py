@@ -86,7 +86,7 @@ _TEXT_RULES: tuple[tuple[re.Pattern[str], FailureCategory], ...] = tuple(
         ),
         (
             r"joint \S+ (and joint \S+ )?at (its|their) limits?|cannot follow the path|"
-            r"out of the (left|right) arm's reach|outside the (robot's reach|workspace)|"
+            r"out of the (left|right) arm's reach|outside the (robot's|(left|right) arm's) reach|outside the workspace|"
             r"\bIK\b|unreachable|leaves the robot's reach|joint limit",
             FailureCategory.UNREACHABLE,
         ),

@@ -26,6 +26,7 @@ from craft_ui.app.execution.rehearsal import (
     _planned_cable,
     rehearse,
 )
+from craft_ui.app.panel_plan import step_md
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, load_board
 from craft_ui.geometry import random_cable_lay
@@ -197,6 +198,13 @@ def test_the_rehearse_button_runs_the_current_plan_and_shows_the_prediction(boar
         assert f"| 2 | F{s1.fixture} | ✗ fails here |" in md
         assert "| 3 |" in md and "· not reached |" in md
         assert panel.rehearse_cancel.disabled and not panel.rehearse_button.disabled
+        # The timeline shows the prediction at the failing step.
+        panel.app.wait_idle()
+        pr = panel.app.state.prediction
+        assert pr is not None and pr.plan is plan and pr.fail_step == 1
+        panel.app.enqueue(st.SetStep(1))
+        panel.app.wait_idle()
+        assert "predicts the failure at this step" in step_md(panel.app.state)
         # Another route planned: the prediction is for an earlier plan, and says so.
         panel.app.enqueue(st.SetRouteText("0, -1, +2"))
         panel.app.enqueue(st.RequestPlan())

@@ -398,3 +398,32 @@ def test_a_watchers_drag_is_refused_with_one_notice_at_the_drop(
     s2, eff = run(s, services, *moves, drop)
     assert s2.board == s.board and s2.drag is None
     assert [n.title for n in notes(eff)] == ["You are watching"]
+
+
+def test_the_timeline_shows_a_rehearsals_prediction_at_its_step_for_that_plan_only(
+    board: Board, services: Services
+) -> None:
+    from craft_ui.app.panel_plan import step_md
+
+    s, _ = initial_state(board, services)
+    s, _ = run(s, services, st.RequestPlan())
+    plan = s.plan
+    assert plan is not None
+    fails = st.Prediction(plan, 2, "the follower closed on nothing (empty grasp)", "…")
+    s, _ = run(s, services, st.SetPrediction(fails))
+    assert s.prediction is fails
+    assert len(plan.steps) > 3
+    s, _ = run(s, services, st.SetStep(2))
+    assert "predicts the failure at this step" in step_md(s) and "closed on nothing" in step_md(s)
+    s, _ = run(s, services, st.SetStep(1))
+    assert "predicted to fail later, at step 2" in step_md(s)
+    s, _ = run(s, services, st.SetStep(3))
+    assert "not reached" in step_md(s)
+    # A prediction for a plan the timeline no longer shows is neither kept nor shown.
+    s, _ = run(s, services, st.RequestPlan())
+    assert s.plan is not plan and "rehearsal" not in step_md(s)
+    s, _ = run(s, services, st.SetPrediction(fails))
+    assert "rehearsal" not in step_md(s)
+    ok = st.Prediction(s.plan, None, None, "Rehearsal: all 3 items routed.")
+    s, _ = run(s, services, st.SetPrediction(ok))
+    assert "Rehearsal: all 3 items routed." in step_md(s)

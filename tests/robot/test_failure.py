@@ -100,6 +100,12 @@ def test_planning_errors() -> None:
         "reach; move the fixture away from the edge of the reach envelope"
     )
     assert classify_failure(FailureFacts(FailureStage.PLAN, reach)) is C.UNREACHABLE
+    # The planner checks each waypoint against the arm that takes it, at its jaws' yaw.
+    per_arm = (
+        "fixture 1 (U-clip, route item 1): the left gripper's G0 waypoint (0.310, 0.078, "
+        "0.038) m is outside the left arm's reach with the jaws at 9°; move the fixture"
+    )
+    assert classify_failure(FailureFacts(FailureStage.PLAN, per_arm)) is C.UNREACHABLE
     short = "G_L grasps the cable 0.900 m from F0, but the traced cable is only 0.400 m long"
     assert classify_failure(FailureFacts(FailureStage.PLAN, short)) is C.PERCEPTION
     assert classify_failure(FailureFacts(FailureStage.PLAN, "not routed")) is C.OTHER

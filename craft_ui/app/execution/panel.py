@@ -160,6 +160,7 @@ class ExecutionPanel:
         self.rehearse_button.on_click(self._guarded(self._rehearse))
         self.rehearse_cancel.on_click(self._guarded(lambda _c: self.rehearsal.cancel()))
         self._rehearsed_for: Any = None
+        self._predicted_outcome: Any = None
         self._toasted: deque[tuple[float, str]] = deque(maxlen=8)
         self.session.subscribe_log(self._notify_errors)
         self._views = 0
@@ -362,6 +363,11 @@ class ExecutionPanel:
         words = rv.words()
         if rv.outcome is not None:
             words += "\n\n" + prediction_md(rv.outcome)
+            fresh = rv.outcome is not self._predicted_outcome
+            if fresh and not rv.outcome.replanned and self._rehearsed_for is not None:
+                # The timeline shows the prediction at its step (for this plan only).
+                self._predicted_outcome = rv.outcome
+                self.app.enqueue(st.SetPrediction(rv.outcome.prediction(self._rehearsed_for)))
         if rv.phase in ("done", "error") and self._rehearsed_for is not self.app.state.plan:
             words += "\n\n*(for an earlier plan: rehearse again)*"
         self._set("rehearse_md", self.rehearse_md, "content", words)

@@ -29,6 +29,7 @@ from craft_ui.robot.backend import BackendError
 from craft_ui.robot.runner import RunError, Runner, RunResult, sim_perception
 from craft_ui.robot.supervisor import EventKind, SupervisorEvent
 
+from .. import state as st
 from ..loop import SerialLoop
 
 log = logging.getLogger(__name__)
@@ -95,6 +96,18 @@ class RehearsalOutcome:
             f"Rehearsal predicts a failure at {where}{kind}: {r.failure}. "
             f"{routed} of {n} items routed before it{source}."
         )
+
+    def prediction(self, shown: Plan) -> st.Prediction:
+        """The prediction as the timeline showing ``shown`` (the plan given to rehearse)
+        tells it: the step predicted to fail, and why."""
+        r = self.result
+        fail_step = None
+        reason = None
+        if r.failure is not None and self.plan.steps:
+            fail_step = min(r.steps_done, len(self.plan.steps) - 1)
+            kind = f" ({r.failure_category.label})" if r.failure_category is not None else ""
+            reason = f"{r.failure}{kind}"
+        return st.Prediction(shown, fail_step, reason, self.words())
 
 
 def _where(plan: Plan, index: int) -> str:

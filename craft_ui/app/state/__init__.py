@@ -52,6 +52,7 @@ from .intents import SetMode as SetMode
 from .intents import SetNewFixture as SetNewFixture
 from .intents import SetPhoto as SetPhoto
 from .intents import SetPlaying as SetPlaying
+from .intents import SetPrediction as SetPrediction
 from .intents import SetRouteText as SetRouteText
 from .intents import SetStep as SetStep
 from .intents import StepBy as StepBy
@@ -71,6 +72,7 @@ from .model import NoticeColor as NoticeColor
 from .model import Photo as Photo
 from .model import PhotoFn as PhotoFn
 from .model import PlanFn as PlanFn
+from .model import Prediction as Prediction
 from .model import RouteProblem as RouteProblem
 from .model import Services as Services
 from .model import TraceFn as TraceFn

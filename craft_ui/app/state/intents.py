@@ -10,7 +10,7 @@ from pathlib import Path
 from craft_ui.board import Board, Camera, FixtureType
 
 from ..arm_preview import ArmTrajectory
-from .model import ClickAction, Mode
+from .model import ClickAction, Mode, Prediction
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +110,13 @@ class StepBy(Intent):
 @dataclasses.dataclass(frozen=True)
 class SetPlaying(Intent):
     playing: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class SetPrediction(Intent):
+    """A rehearsal's prediction for a plan (ignored if the plan has changed since)."""
+
+    prediction: Prediction
 
 
 @dataclasses.dataclass(frozen=True)

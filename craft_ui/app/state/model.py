@@ -96,6 +96,23 @@ class CalibFit:
     source: CalibSource = "clicks"
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Prediction:
+    """What a rehearsal in the simulator predicts for one plan, as the timeline shows it.
+
+    Attributes:
+        plan: the plan rehearsed (the timeline shows the prediction only for this plan).
+        fail_step: index of the step predicted to fail; None where none fails.
+        reason: why it fails there (the runner's failure, with its category).
+        summary: the prediction in one sentence.
+    """
+
+    plan: Plan
+    fail_step: int | None
+    reason: str | None
+    summary: str
+
+
 @dataclasses.dataclass(frozen=True)
 class CableTrace:
     """The cable traced in the photo from F0, as the perception layer reported it.
@@ -178,6 +195,7 @@ class AppState:
     step_index: int = 0
     playing: bool = False
     arm_trajectory: ArmTrajectory | None = None
+    prediction: Prediction | None = None
     trace: CableTrace | None = None
     trace_problem: str | None = None
     trace_for: tuple[int, ...] | None = None

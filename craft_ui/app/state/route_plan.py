@@ -15,6 +15,7 @@ from .intents import (
     RequestPlan,
     SetArmTrajectory,
     SetPlaying,
+    SetPrediction,
     SetRouteText,
     SetStep,
     StepBy,
@@ -79,6 +80,12 @@ def _set_arm_trajectory(s: AppState, it: SetArmTrajectory, _services: Services) 
     return Outcome(dataclasses.replace(s, arm_trajectory=it.trajectory))
 
 
+def _set_prediction(s: AppState, it: SetPrediction, _services: Services) -> Outcome:
+    if it.prediction.plan is not s.plan:
+        return Outcome(s)
+    return Outcome(dataclasses.replace(s, prediction=it.prediction))
+
+
 def _tick(s: AppState, _it: Tick, _services: Services) -> Outcome:
     if not s.playing or s.plan is None:
         return Outcome(s)
@@ -94,5 +101,6 @@ REDUCERS: Mapping[type[Intent], Reducer] = {
     StepBy: _step_by,
     SetPlaying: _set_playing,
     SetArmTrajectory: _set_arm_trajectory,
+    SetPrediction: _set_prediction,
     Tick: _tick,
 }
