@@ -424,6 +424,7 @@ def test_the_timeline_shows_a_rehearsals_prediction_at_its_step_for_that_plan_on
     assert s.plan is not plan and "rehearsal" not in step_md(s)
     s, _ = run(s, services, st.SetPrediction(fails))
     assert "rehearsal" not in step_md(s)
+    assert s.plan is not None
     ok = st.Prediction(s.plan, None, None, "Rehearsal: all 3 items routed.")
     s, _ = run(s, services, st.SetPrediction(ok))
     assert "Rehearsal: all 3 items routed." in step_md(s)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from craft_ui.board import Board, load_board
-from craft_ui.planner.plan import Action, Arm, Pose, Step
+from craft_ui.planner.plan import ARMS, Action, Arm, Pose, Step
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import BackendError, GripperState, StepResult
 from craft_ui.robot.real import (
@@ -588,10 +588,11 @@ def test_a_grasp_takes_the_jaw_yaw_whose_wrist_has_room_for_the_hold_ahead() -> 
     steps = build_plan_for_board(pegs, pegs.route()).steps
     assert any(s.hold_turn_rad is not None for s in steps)
     b = YuMiBackend(pegs, YuMiConfig(egm_ports={"left": 0, "right": 0}))
+    ready: dict[Arm, list[float]] = {a: [float(v) for v in yk.READY_RAD[a]] for a in ARMS}
     try:
-        assert b.preflight(steps, start_rad=yk.READY_RAD) is None
+        assert b.preflight(steps, start_rad=ready) is None
         blind = [dataclasses.replace(s, hold_turn_rad=None, hold_turn_at_m=None) for s in steps]
-        reason = b.preflight(blind, start_rad=yk.READY_RAD)
+        reason = b.preflight(blind, start_rad=ready)
         assert reason is not None and reason.startswith("step 35:") and "limit" in reason
     finally:
         b.close()
