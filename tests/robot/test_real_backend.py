@@ -579,7 +579,7 @@ def test_preflight_names_the_joint_that_runs_out_when_a_caged_wrist_winds(
 
 def test_a_grasp_takes_the_jaw_yaw_whose_wrist_has_room_for_the_hold_ahead() -> None:
     # tier1_pegs: the left arm's clip grasp (Gt3) is then turned 60° round the last peg;
-    # the yaw nearest joint 7's middle wound the arm to a limit by the final lift (step 35),
+    # the yaw nearest the wrist's middle wound the arm to a limit by the final lift (step 35),
     # so the plan had no safe path on the real arm. Knowing the hold's turn, the grasp takes
     # the other of the jaws' two yaws.
     from craft_ui.planner import build_plan_for_board

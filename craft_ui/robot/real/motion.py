@@ -96,12 +96,12 @@ class MotionPlanner:
                     break  # a held cable turns the short way
         if options and step.hold_turn_rad is not None and gripper is GripperState.OPEN:
             # The grasp's hold ahead is known: of the jaws' two yaws take the one whose
-            # wrist (joint 7) keeps the most room over the whole turn the hold will make;
+            # wrist (joint 6) keeps the most room over the whole turn the hold will make;
             # the other can wind it into its limit mid-wrap, with nothing left to unwind it.
             turn = step.hold_turn_rad
             d_yaw, goal = max(options, key=lambda o: _hold_wrist_room_rad(arm, o[1].q_rad, turn))
         elif options:
-            # An empty gripper may take either yaw: take the one leaving the wrist (joint 7)
+            # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
             # the most room, so a caged wrap that follows does not run it into its limit.
             d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[6])))
         if goal is None:
@@ -288,10 +288,11 @@ class MotionPlanner:
 def _hold_wrist_room_rad(
     arm: Arm, q_rad: npt.NDArray[np.float64], turn_rad: tuple[float, float]
 ) -> float:
-    """The least room (radians; negative past a limit) joint 7 keeps to its limits from
-    ``q_rad`` through a hold that turns the tool by ``turn_rad`` (least, most).
+    """The least room (radians; negative past a limit) the wrist's joint 6 (the chain's
+    last) keeps to its limits from ``q_rad`` through a hold that turns the tool by
+    ``turn_rad`` (least, most).
 
-    With the tool pointing down joint 7 turns the jaws about the TCP in lock step, so the
+    With the tool pointing down joint 6 turns the jaws about the TCP in lock step, so the
     joint after a turn is predicted from the turn alone, by the joint's yaw rate here."""
     dq = 1e-3
     q_probe = np.array(q_rad, dtype=float)
