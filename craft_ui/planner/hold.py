@@ -61,8 +61,13 @@ def hold_turn_places(steps: list[Step], grasp: int) -> tuple[XYZ, XYZ]:
     its most turn (the grasp's own where that is 0)."""
     turns = turns_from(steps, grasp)
     arm = steps[grasp].arm
-    held = [s.pose for s in steps[grasp + 1 :] if s.arm == arm][: len(turns) - 1]
-    poses = [steps[grasp].pose, *held]
+    poses = [steps[grasp].pose]
+    # Only as far as the hold goes: a scan to the plan's end made planning quadratic.
+    for k in range(grasp + 1, len(steps)):
+        if len(poses) == len(turns):
+            break
+        if steps[k].arm == arm:
+            poses.append(steps[k].pose)
     lo = min(range(len(turns)), key=lambda k: (turns[k], k))
     hi = max(range(len(turns)), key=lambda k: (turns[k], -k))
     return (poses[lo].xyz, poses[hi].xyz)
@@ -91,7 +96,8 @@ def turns_from(steps: list[Step], grasp: int) -> list[float]:
     yaw = g.pose.yaw_rad
     turned = 0.0
     out = [0.0]
-    for s in steps[grasp + 1 :]:
+    for k in range(grasp + 1, len(steps)):
+        s = steps[k]
         if s.arm != g.arm:
             continue
         if s.action == "release":
