@@ -402,17 +402,27 @@ class _Craft:
         the routing point P_{r+1}) in ``SHORTEN_STEPS`` steps, scaling the G3 overshoot
         (α − 1)d by the same ratio (the notes: only αβ shapes the result). If even the
         shortest misses, PlanError names the fixture.
+
+        DEVIATION (orbit floor): where (αβ − 1)d is less than μr, the orbit starts at μr
+        (α − 1 and αβ − 1 scaled up by the same ratio) and is shortened from there. With
+        P_i = M for F1, d is half of d(F0, F1), and F1 four to six holes from F0 gave
+        orbits of 22–29 mm about a 12.5–14.5 mm wrap radius: a centimetre or so of cable
+        from the fixture to the jaws, less than one of the simulated cable's 20 mm links,
+        which the cage lost in the arc (random boards of seeds 3301 tier 2 and 3305 tier
+        3; both route F1 at μr). The routing point P_{r+1} is μr out, so the orbit is no
+        tighter than the cable's own path past the fixture.
         """
         p, w = self.p, self.w
         P_i, P_i1, d, e, a, s, r, z3, omega_rot, last = wrap
-        R4_nom = (p.alpha * p.beta - 1.0) * d
-        R4_min = min(R4_nom, p.mu * r)
+        R4_paper = (p.alpha * p.beta - 1.0) * d
+        R4_nom = max(R4_paper, p.mu * r)
+        R4_min = min(R4_paper, p.mu * r)
         wrap_r = r + self.cable_r
         # R4 ≤ R4_nom: the fixtures the nominal orbit's sweep can reach are all there are.
         obstacles = self._obstacles(P_i1, R4_nom + SWEEP_CLEAR_M, skip)
         for j in range(SHORTEN_STEPS, -1, -1):
             R4 = R4_min + (R4_nom - R4_min) * j / SHORTEN_STEPS
-            ratio = R4 / R4_nom if R4_nom > 0.0 else 1.0
+            ratio = R4 / R4_paper if R4_paper > 0.0 else 1.0
             alpha = 1.0 + ratio * (p.alpha - 1.0)
             alpha_beta = 1.0 + ratio * (p.alpha * p.beta - 1.0)
             beta = alpha_beta / alpha
@@ -455,9 +465,15 @@ class _Craft:
                 out.append(_Waypoint("pull", "move", G[0], G[1], g5.z_m, g5.yaw_rad))
             if all(w.reaches(w.lead, q.x_m, q.y_m, q.z_m, q.yaw_rad) for q in out):
                 w.notes.extend(f"{w.stop.where}: {n}" for n in sweep_notes)
-                if j < SHORTEN_STEPS:
+                ab_nom = 1.0 + (R4_nom / R4_paper) * (p.alpha * p.beta - 1.0)
+                if R4_nom > R4_paper and j == SHORTEN_STEPS:
                     w.notes.append(
-                        f"{w.stop.where}: overshoot αβ shortened from {p.alpha * p.beta:.3f} "
+                        f"{w.stop.where}: overshoot αβ widened from {p.alpha * p.beta:.3f} "
+                        f"to {alpha_beta:.3f} (R4 {R4_paper:.3f} → {R4:.3f} m = μr)"
+                    )
+                elif j < SHORTEN_STEPS:
+                    w.notes.append(
+                        f"{w.stop.where}: overshoot αβ shortened from {ab_nom:.3f} "
                         f"to {alpha_beta:.3f} (R4 {R4_nom:.3f} → {R4:.3f} m) to stay in reach"
                     )
                 return out

@@ -68,7 +68,8 @@ def pos(s: Step) -> np.ndarray:
 def expected_g(
     P_i: np.ndarray, P1: np.ndarray, G0: np.ndarray, s: int, psi: float, h: float, r: float
 ) -> dict[str, Any]:
-    """Eqs. 1–5 with the four fixes of notes/primitive.md, written independently."""
+    """Eqs. 1–5 with the four fixes of notes/primitive.md and the orbit floor (R4 at least
+    μr, α − 1 and αβ − 1 scaled up alike), written independently."""
     d = np.linalg.norm(P1 - P_i)
     e = (P1 - P_i) / d
     G1 = P_i + P.lam * d * (G0 - P_i) / np.linalg.norm(G0 - P_i)
@@ -76,8 +77,11 @@ def expected_g(
     Pr = P1 + P.mu * r * n
     a = (Pr - P_i) / np.linalg.norm(Pr - P_i)
     G2 = P_i + P.sigma * np.linalg.norm(G1 - P_i) * a
-    G3 = P_i + P.alpha * d * a
-    G4 = P_i + P.beta * np.linalg.norm(G3 - P_i) * e
+    widen = max(1.0, P.mu * r / ((P.alpha * P.beta - 1.0) * d))
+    alpha = 1.0 + widen * (P.alpha - 1.0)
+    beta = (1.0 + widen * (P.alpha * P.beta - 1.0)) / alpha
+    G3 = P_i + alpha * d * a
+    G4 = P_i + beta * np.linalg.norm(G3 - P_i) * e
     G5 = P1 + rot2(-s * psi / P.m) @ (G4 - P1)  # fixes 2, 3: from v to u, unwrapped
     return {"G1": G1, "G2": G2, "G3": G3, "G4": G4, "G5": G5, "n": n, "z_lift": P.omega * h}
 
@@ -241,6 +245,30 @@ def test_first_item_is_anchored_at_the_follower() -> None:
     assert len(release) == 1 and release[0].arm == gf
     assert plan.steps.index(release[0]) > plan.steps.index(steps[-1])
     assert item_steps(plan, 1)[-1].completes_item
+
+
+def test_an_orbit_tighter_than_the_routing_point_is_widened_to_it() -> None:
+    # F1 four holes from F0: d(M, F1) = 25 mm, so (αβ − 1)d = 12 mm, inside the jaws'
+    # reach of the 10 mm peg; the orbit is widened to μr, G3 and G4 scaled alike.
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (6, 20), None),
+            (2, "peg", (14, 20), None),
+            (3, "peg", (14, 12), None),
+        ]
+    )
+    plan = plan_of(board, "0, +1, +2, +3")
+    F1 = xy((6, 20))
+    arc = [t for t in item_steps(plan, 1, "unimanual") if t.phase == "G5"]
+    g4 = [t for t in item_steps(plan, 1, "unimanual") if t.phase == "G4"][-1]
+    for t in [g4, *arc]:
+        assert float(np.linalg.norm(pos(t) - F1)) == pytest.approx(P.mu * 0.010, abs=1e-12)
+    assert any("widened" in n and "fixture 1" in n for n in plan.notes)
+    # Further fixtures keep the paper's orbit.
+    arc2 = [t for t in item_steps(plan, 2, "unimanual") if t.phase == "G5"]
+    R4 = (P.alpha * P.beta - 1.0) * 0.1
+    assert float(np.linalg.norm(pos(arc2[0]) - xy((14, 20)))) == pytest.approx(R4, abs=1e-12)
 
 
 def test_follower_keeps_enough_cable_to_reach_m_when_f1_is_beside_the_connector() -> None:
@@ -561,7 +589,7 @@ def test_overshoot_is_shortened_to_stay_in_reach() -> None:
     plan = plan_of(board, "0, +1, +2, +3")
     for t in plan.steps:
         assert board.in_reach(t.pose.xyz), t
-    notes = [n for n in plan.notes if "overshoot" in n]
+    notes = [n for n in plan.notes if "overshoot" in n and "shortened" in n]
     assert len(notes) == 1 and "fixture 2" in notes[0]
     g4 = [t for t in item_steps(plan, 2) if t.phase == "G4"][-1]
     R4 = np.linalg.norm(pos(g4) - xy((30, 20)))
