@@ -35,7 +35,7 @@ def half_turn_delta(yaw_rad: float, from_rad: float) -> float:
 
 
 WRIST_RANGE_RAD = math.radians(2.0 * 229.0)
-"""The range of the YuMi's last joint (joint 6, ±229°, as ``robot.yumi.model`` has it; this
+"""The range of the YuMi's last joint (joint 6, ±229°, as ``robot.yumi.wrist`` has it; this
 layer may not import that), which turns the jaws' yaw in lock step with the tool down."""
 
 WRIST_MARGIN_RAD = math.radians(20.0)

@@ -21,6 +21,7 @@ from craft_ui.robot.profile import MIN_JERK_PEAK_TO_MEAN, min_jerk
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import angle_error_rad
 from craft_ui.robot.yumi.model import JOINT_NUMBERS
+from craft_ui.robot.yumi.wrist import hold_room_rad
 
 READY_CLEARANCE_M = 0.10
 """Least distance between the two arms' elbows, wrists and TCPs along the move to ready."""
@@ -99,7 +100,7 @@ class MotionPlanner:
             # wrist (joint 6) keeps the most room over the whole turn the hold will make;
             # the other can wind it into its limit mid-wrap, with nothing left to unwind it.
             turn = step.hold_turn_rad
-            d_yaw, goal = max(options, key=lambda o: _hold_wrist_room_rad(arm, o[1].q_rad, turn))
+            d_yaw, goal = max(options, key=lambda o: hold_wrist_room_rad(arm, o[1].q_rad, turn))
         elif options:
             # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
             # the most room, so a caged wrap that follows does not run it into its limit.
@@ -285,30 +286,14 @@ class MotionPlanner:
         )
 
 
-def _hold_wrist_room_rad(
+def hold_wrist_room_rad(
     arm: Arm, q_rad: npt.NDArray[np.float64], turn_rad: tuple[float, float]
 ) -> float:
-    """The least room (radians; negative past a limit) the wrist's joint 6 (the chain's
-    last) keeps to its limits from ``q_rad`` through a hold that turns the tool by
-    ``turn_rad`` (least, most).
-
-    With the tool pointing down joint 6 turns the jaws about the TCP in lock step, so the
-    joint after a turn is predicted from the turn alone, by the joint's yaw rate here."""
-    dq = 1e-3
-    q_probe = np.array(q_rad, dtype=float)
-    q_probe[6] += dq
-    rate = (
-        math.remainder(
-            yk.tool_yaw_rad(yk.fk(arm, q_probe)[:3, :3])
-            - yk.tool_yaw_rad(yk.fk(arm, q_rad)[:3, :3]),
-            2.0 * math.pi,
-        )
-        / dq
-    )
-    q7 = float(q_rad[6])
-    ends = [q7] if abs(rate) < 0.5 else [q7] + [q7 + t / rate for t in turn_rad]
-    lo, hi = float(yk.JOINT_LOWER_RAD[6]), float(yk.JOINT_UPPER_RAD[6])
-    return min(min(e - lo, hi - e) for e in ends)
+    """The least room (radians; negative past a limit) the wrist's joint 6 keeps to its
+    limits from ``q_rad`` through a hold that turns the tool by ``turn_rad`` (least, most)
+    (:func:`~craft_ui.robot.yumi.wrist.hold_room_rad` by the numpy chain; the joint after a
+    turn is predicted from the turn alone)."""
+    return hold_room_rad(lambda q: yk.fk(arm, q)[:3, :3], q_rad, turn_rad)
 
 
 def _nearest_limit(q: npt.NDArray[np.float64]) -> str:

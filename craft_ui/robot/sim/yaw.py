@@ -18,6 +18,7 @@ import numpy.typing as npt
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.yumi.model import tool_down_rotation, tool_yaw_rad
+from craft_ui.robot.yumi.wrist import ToolRotation, hold_room_rad, joint6_yaw_rate
 
 Array = npt.NDArray[np.float64]
 
@@ -78,17 +79,9 @@ def toward(yaw_goal: float, reference: float, *, holding_end: bool) -> float:
     return nearest_equivalent_yaw(yaw_goal, reference)
 
 
-def last_joint_yaw_rate(ik: ArmIk, q: Array) -> float | None:
-    """How fast the tunnel's yaw turns per radian of the wrist's last joint at ``q`` (about
-    ±1 with the tool pointing down); None where that joint is not about the tool axis
-    (no prediction can be made from it)."""
-    dq = 1e-3
-    q_probe = q.copy()
-    q_probe[-1] += dq
-    _, R0 = ik.fk(q)
-    _, R1 = ik.fk(q_probe)
-    rate = wrap_pi(tool_yaw_rad(R1) - tool_yaw_rad(R0)) / dq
-    return None if abs(rate) < 0.5 else rate
+def _tool_rotation(ik: ArmIk) -> ToolRotation:
+    """The TCP's rotation at given joints by the simulator's chain."""
+    return lambda q: ik.fk(q)[1]
 
 
 class HoldAhead(NamedTuple):
@@ -104,7 +97,7 @@ def _last_joint_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: fl
     (joints ``q0``) to ``yaw1`` with the arm ending at ``q1`` (an IK solution for ``yaw1``,
     on whichever winding): the last joint's share of the turn is what is left once the
     other joints' share, under half a turn between two tool-down poses, is taken out."""
-    rate = last_joint_yaw_rate(ik, q0)
+    rate = joint6_yaw_rate(_tool_rotation(ik), q0)
     if rate is None:
         return float(q1[-1])
     _, R0 = ik.fk(q0)
@@ -133,29 +126,22 @@ def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -
 def hold_wrist_margin_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> float:
     """The least room (radians, negative past a limit) the wrist's last joint keeps to its
     limits while a grasp taken at ``q`` with tunnel yaw ``yaw`` turns the tunnel through
-    ``hold.turn_rad`` (least, most) from there.
+    ``hold.turn_rad`` (least, most) from there (:func:`~craft_ui.robot.yumi.wrist.hold_room_rad`).
 
     Of the jaws' two half-turn-symmetric grasp yaws, one may leave room for a wrap that
     the other winds into the limit (tier-3 boards: a right arm's wrist at its limit
     halfway round a 270° wrap). At the hold's least and most turn the last joint is where
     the IK puts the arm at ``hold.at_m`` with the yaw turned so far, on the winding the turn
-    reaches (the rest of the arm turns the tool too as it moves across the board); where
-    that is unknown or out of reach, it is predicted from the turn alone (with the tool
-    down the last joint turns the tunnel in lock step)."""
-    lo_q, hi_q = float(ik.lower[-1]), float(ik.upper[-1])
-    rate = last_joint_yaw_rate(ik, q)
-    ends = [float(q[-1])]
+    reaches; where that is unknown or out of reach, it is predicted from the turn alone."""
+    known: list[float | None] = []
     for k, turn in enumerate(hold.turn_rad):
         end = None
         if hold.at_m is not None:
             res = ik.solve(np.array(hold.at_m[k]), tool_down_rotation(yaw + turn), q, max_iters=200)
             if res.ok:
                 end = _last_joint_as_turned(ik, q, yaw, np.asarray(res.q_rad), yaw + turn)
-        if end is None and rate is not None:
-            end = float(q[-1]) + turn / rate
-        if end is not None:
-            ends.append(end)
-    return min(min(e - lo_q, hi_q - e) for e in ends)
+        known.append(end)
+    return hold_room_rad(_tool_rotation(ik), q, hold.turn_rad, (known[0], known[1]))
 
 
 def unwound_goal(
@@ -181,7 +167,7 @@ def unwound_goal(
     """
     near = toward(yaw_goal, yaw0, holding_end=holding_end)
     period = 2.0 * math.pi if holding_end else math.pi
-    rate = last_joint_yaw_rate(ik, q)
+    rate = joint6_yaw_rate(_tool_rotation(ik), q)
     if rate is None:
         return None
 

@@ -1,0 +1,78 @@
+"""The wrist's room over a hold: how near the YuMi's joint 6 (the chain's last) comes to its
+limits while the jaws of a grasp turn with the cable they hold.
+
+With the tool pointing down, joint 6 turns the jaws about the TCP in lock step, so an arm that
+grasps with one of the jaws' two half-turn-symmetric yaws may wind it into a limit halfway
+round a wrap that the other yaw makes with room to spare. Both backends choose a grasp's yaw
+by this room; each finds joint 6 with its own kinematics (the simulator's MuJoCo chain, the
+real arm's numpy one), passed in as the TCP rotation at given joints, and the rule is here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import numpy as np
+import numpy.typing as npt
+
+from craft_ui.geometry import wrap_pi
+from craft_ui.robot.yumi.model import JOINT_LOWER_RAD, JOINT_UPPER_RAD, tool_yaw_rad
+
+Array = npt.NDArray[np.float64]
+
+ToolRotation = Callable[[Array], Array]
+"""The TCP's rotation (3×3, in a frame with z up) at joint angles (physical order), by a
+backend's forward kinematics."""
+
+JOINT6 = 6
+"""Joint 6's index in a joint vector (physical order: it is the chain's last)."""
+
+JOINT6_LOWER_RAD = float(JOINT_LOWER_RAD[JOINT6])
+JOINT6_UPPER_RAD = float(JOINT_UPPER_RAD[JOINT6])
+"""Joint 6's limits (±229°, more than a whole turn: an IK answers one of its windings)."""
+
+_PROBE_RAD = 1e-3
+_MIN_YAW_RATE = 0.5
+"""Below this the tool is too far from pointing down for joint 6 to turn its yaw."""
+
+
+def joint6_yaw_rate(tool_rotation: ToolRotation, q_rad: Array) -> float | None:
+    """How fast the tool's yaw turns per radian of joint 6 at ``q_rad`` (about ±1 with the
+    tool pointing down); None where joint 6 is not about the tool axis (no prediction can be
+    made from it)."""
+    q_probe = np.array(q_rad, dtype=float)
+    q_probe[JOINT6] += _PROBE_RAD
+    yaw0 = tool_yaw_rad(tool_rotation(np.asarray(q_rad, dtype=float)))
+    yaw1 = tool_yaw_rad(tool_rotation(q_probe))
+    rate = wrap_pi(yaw1 - yaw0) / _PROBE_RAD
+    return None if abs(rate) < _MIN_YAW_RATE else rate
+
+
+def joint6_room_rad(q6_rad: Iterable[float]) -> float:
+    """The least room (radians, negative past a limit) joint 6 keeps to its limits at the
+    angles ``q6_rad``."""
+    return min(min(q - JOINT6_LOWER_RAD, JOINT6_UPPER_RAD - q) for q in q6_rad)
+
+
+def hold_room_rad(
+    tool_rotation: ToolRotation,
+    q_rad: Array,
+    turn_rad: tuple[float, float],
+    q6_at_turn_rad: tuple[float | None, float | None] = (None, None),
+) -> float:
+    """The least room (radians, negative past a limit) joint 6 keeps to its limits from a
+    grasp at ``q_rad`` through a hold that turns the jaws by ``turn_rad`` (least, most).
+
+    At the hold's least and most turn joint 6 is at ``q6_at_turn_rad`` where the backend's
+    IK knows it (the rest of the arm turns the tool too as it moves across the board);
+    elsewhere it is predicted from the turn alone, by joint 6's yaw rate at ``q_rad``, and
+    where that rate says nothing only the grasp's own joint 6 counts."""
+    q6 = float(q_rad[JOINT6])
+    rate = joint6_yaw_rate(tool_rotation, q_rad)
+    ends = [q6]
+    for turn, known in zip(turn_rad, q6_at_turn_rad, strict=True):
+        if known is not None:
+            ends.append(known)
+        elif rate is not None:
+            ends.append(q6 + turn / rate)
+    return joint6_room_rad(ends)
