@@ -15,7 +15,7 @@ from craft_ui.planner.plan import ARMS
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import RobotState
 
-from .session import ExecutionView
+from .views import ExecutionView
 
 if TYPE_CHECKING:
     import viser

@@ -35,17 +35,24 @@ from .. import state as st
 from ..seams import ExtensionHost
 from .live_robot import ExecutionScene
 from .rehearsal import Rehearsal
-from .session import (
+from .session import ExecutionSession
+from .views import (
+    BackendView,
+    ExecutionView,
+    LogLine,
+    fixture_status_md,
+    log_md,
+    prediction_md,
+    status_md,
+)
+from .wiring import (
     BACKEND_KINDS,
     DEFAULT_FACTORIES,
     BackendFactory,
-    BackendView,
-    ExecutionSession,
-    ExecutionView,
-    LogLine,
+    PerceptionFactory,
+    backend_perception,
+    real_factory,
 )
-from .views import fixture_status_md, log_md, prediction_md, status_md
-from .wiring import PerceptionFactory, backend_perception, real_factory
 
 if TYPE_CHECKING:
     import viser

@@ -13,7 +13,6 @@ whatever is queued or running.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import threading
 import time
@@ -24,7 +23,7 @@ from typing import TYPE_CHECKING, Literal
 from craft_ui.board import Board
 from craft_ui.errors import CraftError
 from craft_ui.planner.plan import Plan
-from craft_ui.robot.backend import Backend, BackendError, Describes, HasCamera, RobotState
+from craft_ui.robot.backend import Backend, BackendError, Describes, RobotState
 from craft_ui.robot.runner import MovesToReady, Perception, RunError, Runner
 from craft_ui.robot.supervisor import (
     Supervisor,
@@ -33,33 +32,15 @@ from craft_ui.robot.supervisor import (
 )
 
 from ..loop import SerialLoop
+from .connected import close_backend, hand_over_view, offer_ready_move, poll_state
+from .intents import Connect, Disconnect, Go, Intent
 from .views import BackendView, ConnectionState, ExecutionView, LogLine, event_line
-from .wiring import (
-    BACKEND_KINDS,
-    DEFAULT_FACTORIES,
-    BackendFactory,
-    BackendKind,
-    PerceptionFactory,
-    backend_perception,
-    live_camera,
-)
+from .wiring import DEFAULT_FACTORIES, BackendFactory, PerceptionFactory, backend_perception
 
 if TYPE_CHECKING:
     from craft_ui.robot.real.camera import OverheadImage
     from craft_ui.robot.real.motion import ReadyMove
 
-__all__ = [
-    "BACKEND_KINDS",
-    "DEFAULT_FACTORIES",
-    "BackendFactory",
-    "BackendKind",
-    "BackendView",
-    "ConnectionState",
-    "ExecutionError",
-    "ExecutionSession",
-    "ExecutionView",
-    "LogLine",
-]
 
 log = logging.getLogger(__name__)
 
@@ -74,28 +55,6 @@ def same_layout(a: Board, b: Board) -> bool:
     return a.with_(image=None, camera=None, routes={}) == b.with_(
         image=None, camera=None, routes={}
     )
-
-
-@dataclasses.dataclass(frozen=True)
-class _Connect:
-    kind: str
-    board: Board
-    address: str
-
-
-@dataclasses.dataclass(frozen=True)
-class _Disconnect:
-    pass
-
-
-@dataclasses.dataclass(frozen=True)
-class _Go:
-    mode: Literal["run", "step", "resume", "pause"]
-    plan: Plan | None
-    board: Board | None
-
-
-_Intent = _Connect | _Disconnect | _Go
 
 
 _ACTIVE = frozenset({SupervisorState.RUNNING, SupervisorState.STEPPING})
@@ -129,7 +88,7 @@ class ExecutionSession:
         self._t0 = time.monotonic()
         self._lock = threading.Lock()
         self._log: deque[LogLine] = deque(maxlen=log_lines)
-        self._queue: SerialLoop[_Intent] = SerialLoop("execution", self._run_batch)
+        self._queue: SerialLoop[Intent] = SerialLoop("execution", self._run_batch)
         self._backend: Backend | None = None
         self._connecting: Backend | None = None
         self._board: Board | None = None
@@ -148,31 +107,36 @@ class ExecutionSession:
         self._listeners: list[Callable[[LogLine], None]] = []
         self._view_listeners: list[Callable[[BackendView], None]] = []
         self._queue.start()
-        self._poller = threading.Thread(target=self._poll, name="execution-state", daemon=True)
+        self._poller = threading.Thread(
+            target=poll_state,
+            args=(self._closing, self.poll_s, self.camera_s, self._connected, self._publish),
+            name="execution-state",
+            daemon=True,
+        )
         self._poller.start()
 
     # -- intents (any thread) ---------------------------------------------------------
 
     def connect(self, kind: str, board: Board, address: str = "127.0.0.1") -> None:
         """Connect a backend of ``kind`` for ``board`` (replacing the current one)."""
-        self._queue.put(_Connect(kind, board, address))
+        self._queue.put(Connect(kind, board, address))
 
     def disconnect(self) -> None:
-        self._queue.put(_Disconnect())
+        self._queue.put(Disconnect())
 
     def run(self, plan: Plan | None, board: Board) -> None:
         """Run ``plan`` from its start (or go on with the loaded one where it paused)."""
-        self._queue.put(_Go("run", plan, board))
+        self._queue.put(Go("run", plan, board))
 
     def step(self, plan: Plan | None, board: Board) -> None:
         """Send one step of ``plan`` (the first, or the next one of a paused run)."""
-        self._queue.put(_Go("step", plan, board))
+        self._queue.put(Go("step", plan, board))
 
     def resume(self) -> None:
-        self._queue.put(_Go("resume", None, None))
+        self._queue.put(Go("resume", None, None))
 
     def pause(self) -> None:
-        self._queue.put(_Go("pause", None, None))
+        self._queue.put(Go("pause", None, None))
 
     def stop(self, reason: str = "STOP pressed") -> None:
         """STOP now, on this thread: nothing is sent to the robot after this returns.
@@ -268,7 +232,7 @@ class ExecutionSession:
             except Exception:
                 log.exception("execution log listener failed")
 
-    def _run_batch(self, intents: Sequence[_Intent]) -> None:
+    def _run_batch(self, intents: Sequence[Intent]) -> None:
         for intent in intents:
             if self._closing.is_set():
                 return  # closing: what is still queued is dropped
@@ -282,19 +246,19 @@ class ExecutionSession:
                 log.exception("execution request %r failed", intent)
                 self._add_log("error", f"internal error: {err!r} (see the server log)")
 
-    def _apply(self, intent: _Intent) -> None:
+    def _apply(self, intent: Intent) -> None:
         match intent:
-            case _Connect(kind=kind, board=board, address=address):
+            case Connect(kind=kind, board=board, address=address):
                 self._do_connect(kind, board, address)
-            case _Disconnect():
+            case Disconnect():
                 self._teardown()
                 self._add_log("info", "disconnected")
-            case _Go(mode="pause"):
+            case Go(mode="pause"):
                 self._require_supervisor().pause()
-            case _Go(mode="resume"):
+            case Go(mode="resume"):
                 self._require_armed()
                 self._require_supervisor().resume()
-            case _Go(mode=mode, plan=plan, board=board):
+            case Go(mode=mode, plan=plan, board=board):
                 self._do_go(mode, plan, board)
 
     def _do_connect(self, kind: str, board: Board, address: str) -> None:
@@ -337,12 +301,15 @@ class ExecutionSession:
                     else f"{kind} backend not connected: {err}"
                 )
             if not stopped:
-                self._close_quietly(backend)
+                close_backend(backend, self._add_log)
                 raise ExecutionError(f"{kind} backend not connected: {err}") from None
             # Closing logs RWS out, and a controller that hangs would hold the session for
             # its timeout: the operator gets control back now, the close follows.
             threading.Thread(
-                target=self._close_quietly, args=(backend,), name="close-stopped", daemon=True
+                target=close_backend,
+                args=(backend, self._add_log),
+                name="close-stopped",
+                daemon=True,
             ).start()
             self._add_log("warn", "STOP came while connecting: not connected; press Connect again")
             return
@@ -359,51 +326,10 @@ class ExecutionSession:
             self._add_log("warn", "STOP came as the connect ended: press Connect to re-arm")
         detail = f" ({backend.describe()})" if isinstance(backend, Describes) else ""
         self._add_log("info", f"connected: {backend.name} backend{detail}")
-        self._offer_ready_move(backend)
-        self._look(kind, perception)
-
-    def _offer_ready_move(self, backend: Backend) -> None:
-        """Where the arms stand away from the ready pose (a real YuMi after power-on stands
-        at ABB's home pose), say so: the next run moves them there first, checked before."""
-        if not isinstance(backend, MovesToReady):
-            return
-        try:
-            move = backend.ready_move()
-        except CraftError as err:
-            self._add_log("error", f"the arms cannot move to the ready pose from here: {err}")
-            return
+        ready = offer_ready_move(backend, self._add_log)
         with self._lock:
-            self._ready = move if move.needed else None
-        if move.needed:
-            self._add_log(
-                "info",
-                f"the arms stand away from the ready pose: Run or Step moves both there first "
-                f"({move.duration_s:.1f} s, drawn in orange), then preflights the plan from there",
-            )
-
-    def _look(self, kind: str, perception: Perception) -> None:
-        """Hand the backend's overhead view to the listeners: the simulator's cable lies
-        where the simulator settled it (and a real one where the camera shows it), not where
-        the board's photo shows a cable, so the GUI must see, trace and plan from this view
-        for the run to find the cable."""
-        capture = perception.capture
-        if capture is None or not self._view_listeners:
-            return
-        try:
-            rgb, camera = capture()
-        except (CraftError, BackendError) as err:
-            self._add_log(
-                "warn",
-                f"no overhead view from the {kind} backend ({err}): the plan stays made from "
-                "the photo, whose cable may not lie where the backend's does",
-            )
-            return
-        view = BackendView(kind, rgb, camera)
-        for fn in list(self._view_listeners):
-            try:
-                fn(view)
-            except Exception:
-                log.exception("backend view listener failed")
+            self._ready = ready
+        hand_over_view(kind, perception, self._view_listeners, self._add_log)
 
     def _do_go(self, mode: str, plan: Plan | None, board: Board | None) -> None:
         backend = self._require_backend()
@@ -507,47 +433,18 @@ class ExecutionSession:
                 runner.stop("disconnecting")
             runner.close()
         if backend is not None:
-            self._close_quietly(backend)
+            close_backend(backend, self._add_log)
 
-    def _close_quietly(self, backend: Backend) -> None:
-        """Close the backend and the camera its factory opened (a device held open would
-        refuse the next connect)."""
-        try:
-            backend.close()
-        except (CraftError, BackendError) as err:
-            self._add_log("warn", f"on close: {err}")
-        if isinstance(backend, HasCamera) and backend.view is not None:
-            backend.view.source.close()
+    def _connected(self) -> Backend | None:
+        """The backend whose state is shown: the one connected, none while connecting."""
+        backend = self._backend
+        return backend if backend is not None and self._connection == "connected" else None
 
-    def _poll(self) -> None:
-        next_frame = 0.0
-        while not self._closing.is_set():
-            backend = self._backend
-            if backend is not None and self._connection == "connected":
-                try:
-                    st = backend.state()
-                except (CraftError, BackendError):
-                    st = None
-                take = time.monotonic() >= next_frame
-                if take:
-                    next_frame = time.monotonic() + self.camera_s
-                image = self._camera_frame(backend, take=take)
-                with self._lock:
-                    if self._backend is backend:
-                        self._robot = st
-                        if image is not None:
-                            self._camera = image
-            self._closing.wait(self.poll_s)
-
-    def _camera_frame(self, backend: Backend, *, take: bool) -> OverheadImage | None:
-        """The newest overhead image: a fresh one from a live camera when ``take`` (at
-        ``camera_hz``), else the last one the run's looks took."""
-        if not isinstance(backend, HasCamera) or backend.view is None:
-            return None
-        view = backend.view
-        if take and live_camera(view):
-            try:
-                return view.capture()
-            except CraftError as err:
-                log.debug("live camera frame: %s", err)
-        return view.latest()
+    def _publish(
+        self, backend: Backend, st: RobotState | None, image: OverheadImage | None
+    ) -> None:
+        with self._lock:
+            if self._backend is backend:
+                self._robot = st
+                if image is not None:
+                    self._camera = image
