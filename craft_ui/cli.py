@@ -176,21 +176,57 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from craft_ui.robot.run_cli import run_run
+    from craft_ui.robot.run_cli import RunOptions, run_run
 
-    return run_run(args, print_json=_print_json)
+    options = RunOptions(
+        backend=args.backend,
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=tuple(args.param),
+        controller=args.controller,
+        egm_ports=args.egm_ports,
+        egm_watchdog_ms=args.egm_watchdog_ms,
+        camera=args.camera,
+        seed=args.seed,
+        look=args.look,
+        tracer=args.tracer,
+        timeout_s=args.timeout_s,
+        speed_scale=args.speed_scale,
+        steps=args.steps,
+        json=args.json,
+    )
+    return run_run(options, print_json=_print_json)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from craft_ui.app.cli import run_serve
+    from craft_ui.app.cli import ServeOptions, run_serve
 
-    return run_serve(args)
+    options = ServeOptions(
+        board=args.board,
+        backend=args.backend,
+        host=args.host,
+        port=args.port,
+        token=args.token,
+        controller=args.controller,
+        camera=args.camera,
+        tracer=args.tracer,
+    )
+    return run_serve(options)
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
-    from craft_ui.app.cli import run_preview
+    from craft_ui.app.cli import PreviewOptions, run_preview
 
-    return run_preview(args)
+    options = PreviewOptions(
+        output=args.output,
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=tuple(args.param),
+        rehearse=args.rehearse,
+    )
+    return run_preview(options)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import logging
 import secrets
@@ -34,14 +33,61 @@ def _planner_params(pairs: list[str]) -> Any:
     return PlannerParams().with_(**overrides) if overrides else PlannerParams()
 
 
-def run_preview(args: argparse.Namespace) -> int:
+@dataclasses.dataclass(frozen=True)
+class PreviewOptions:
+    """What ``craft-ui preview`` was asked for.
+
+    Attributes:
+        output: the image to write (.png or .jpg).
+        board: board.json path, folder or static board name; None for the default board.
+        route: route text or name; None for the board's default route.
+        planner: ``craft`` or ``baseline``.
+        params: planner parameter overrides, ``NAME=VALUE`` each.
+        rehearse: run the plan in the simulator first and write its prediction in.
+    """
+
+    output: str
+    board: str | None = None
+    route: str | None = None
+    planner: str = "craft"
+    params: tuple[str, ...] = ()
+    rehearse: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class ServeOptions:
+    """What ``craft-ui serve`` was asked for.
+
+    Attributes:
+        board: board.json path, folder or static board name; None for the default board.
+        backend: the execution panel's backend, ``sim``, ``real`` or ``none``.
+        host: the address to serve on.
+        port: the port to serve on (0: any free one).
+        token: the secret a browser must give to take control (``auto``: a fresh one).
+        controller: the YuMi controller's address (real backend).
+        camera: the overhead camera, a device index or URL or a folder of images (real
+            backend); None: none.
+        tracer: how photos are traced, ``classical``, ``learned`` or ``auto``.
+    """
+
+    board: str | None = None
+    backend: str = "none"
+    host: str = "127.0.0.1"
+    port: int = 8080
+    token: str | None = None
+    controller: str = "127.0.0.1"
+    camera: str | None = None
+    tracer: str = "classical"
+
+
+def run_preview(options: PreviewOptions) -> int:
     """Write the pre-run plan preview (top view over the photo) as a PNG."""
     from craft_ui.planner import build_plan_for_board
 
     from .preview import render_preview, with_banner
 
-    board = load_board(args.board)
-    route = board.route(args.route)
+    board = load_board(options.board)
+    route = board.route(options.route)
     photo = None
     trace = None
     image_path = board.image_path()
@@ -60,17 +106,17 @@ def run_preview(args: argparse.Namespace) -> int:
     plan = build_plan_for_board(
         board,
         route,
-        params=_planner_params(args.param or []),
-        planner=args.planner,
+        params=_planner_params(list(options.params)),
+        planner=options.planner,
         initial_cable=initial,
     )
-    out = Path(args.output)
+    out = Path(options.output)
     if out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
         raise AppError(f"-o {out}: write a .png (or .jpg) file")
     if out.parent and not out.parent.exists():
         raise AppError(f"-o {out}: folder {str(out.parent)!r} does not exist")
     prediction = None
-    if getattr(args, "rehearse", False):
+    if options.rehearse:
         prediction = _rehearse(board, plan, initial)
     img = render_preview(board, route, plan, photo_rgb=photo.rgb if photo else None, trace=trace)
     if prediction is not None:
@@ -114,14 +160,13 @@ class _CannotStart:
         return f"Rehearsal predicts the plan cannot start: {self.reason}"
 
 
-def _execution_extension(args: argparse.Namespace) -> Callable[[ExtensionHost], None] | None:
+def _execution_extension(options: ServeOptions) -> Callable[[ExtensionHost], None] | None:
     """The execution panel for ``--backend sim|real`` (``craft_ui.app.execution``)."""
-    camera = getattr(args, "camera", None)
-    if camera is not None and args.backend != "real":
+    if options.camera is not None and options.backend != "real":
         raise AppError("--camera is for the real backend; the simulator renders its own view")
-    if args.backend == "none":
+    if options.backend == "none":
         return None
-    return execution_extension(args.backend, args.controller, camera)
+    return execution_extension(options.backend, options.controller, options.camera)
 
 
 def build_app(
@@ -199,25 +244,25 @@ def access_token(host: str, token: str | None) -> str | None:
     return token
 
 
-def run_serve(args: argparse.Namespace) -> int:
+def run_serve(options: ServeOptions) -> int:
     """Serve the operator GUI until interrupted."""
-    token = access_token(args.host, args.token)
-    if not 0 <= args.port <= 65535:
-        raise AppError(f"--port {args.port}: give a port number from 0 to 65535")
-    ext = _execution_extension(args)
+    token = access_token(options.host, options.token)
+    if not 0 <= options.port <= 65535:
+        raise AppError(f"--port {options.port}: give a port number from 0 to 65535")
+    ext = _execution_extension(options)
     app = build_app(
-        args.board,
-        host=args.host,
-        port=args.port,
+        options.board,
+        host=options.host,
+        port=options.port,
         extensions=(ext,) if ext else (),
-        backend=args.backend,
+        backend=options.backend,
         access_token=token,
-        tracer=args.tracer,
+        tracer=options.tracer,
     )
     port = app.server.get_port()
-    shown = "127.0.0.1" if args.host in _OPEN_HOSTS else args.host
-    if port != args.port:
-        sys.stderr.write(f"port {args.port} is busy; using {port}\n")
+    shown = "127.0.0.1" if options.host in _OPEN_HOSTS else options.host
+    if port != options.port:
+        sys.stderr.write(f"port {options.port} is busy; using {port}\n")
     query = f"?token={token}" if token is not None else ""
     print(
         f"craft-ui: open http://{shown}:{port}/{query}  (board {app.state.board.name}; "

@@ -11,6 +11,7 @@ line; Ctrl+C stops the robot and exits 130.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from craft_ui.robot.runner import Perception, Runner, RunResult, camera_percepti
 
 if TYPE_CHECKING:
     from craft_ui.robot.looks import Tracer
+    from craft_ui.robot.sim.harness import LookMode
 
 log = logging.getLogger("craft_ui.run")
 
@@ -32,6 +34,50 @@ EXIT_FAULT = 2
 
 class RunCliError(CraftError):
     """Bad input to ``craft-ui run`` or a controller that cannot run it (one line)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunOptions:
+    """What ``craft-ui run`` was asked for (:func:`add_run_arguments` has each flag's help).
+
+    Attributes:
+        backend: ``sim`` or ``real``.
+        board: board.json path, folder or static board name; None for the default board.
+        route: route text or name; None for the board's default route.
+        planner: ``craft`` or ``baseline``.
+        params: planner parameter overrides, ``NAME=VALUE`` each.
+        controller: the YuMi controller's RWS address, ``HOST[:PORT]`` (real backend).
+        egm_ports: the local UDP ports ROB_L and ROB_R send to, ``LEFT,RIGHT`` (real backend).
+        egm_watchdog_ms: no EGM packet for this long is a controller fault (real backend).
+        camera: the overhead camera, a device index or URL or a folder of images (real
+            backend); None: none.
+        seed: seed of the cable's lay (sim backend).
+        look: how the simulator looks at the cable, ``image`` or ``truth`` (sim backend;
+            None: truth).
+        tracer: what traces the overhead images, a name of
+            :func:`craft_ui.annotate.make_tracer`; None: classical.
+        timeout_s: stop the run after this long.
+        speed_scale: every step's speed and the real robot's joint speeds scaled by this.
+        steps: run only the plan's first this many steps; None: all.
+        json: print the result's JSON instead of the text summary.
+    """
+
+    backend: str
+    board: str | None = None
+    route: str | None = None
+    planner: str = "craft"
+    params: tuple[str, ...] = ()
+    controller: str = "192.168.125.1"
+    egm_ports: str = "6511,6512"
+    egm_watchdog_ms: float = 500.0
+    camera: str | None = None
+    seed: int = 0
+    look: LookMode | None = None
+    tracer: str | None = None
+    timeout_s: float = 3600.0
+    speed_scale: float = 1.0
+    steps: int | None = None
+    json: bool = False
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -98,25 +144,25 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true")
 
 
-def _real_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
+def _real_backend(board: Board, options: RunOptions) -> tuple[Backend, Perception]:
     from craft_ui.robot.real import YuMiBackend, YuMiConfig
     from craft_ui.robot.real.camera import open_overhead_view
 
-    if args.tracer is not None and args.camera is None:
+    if options.tracer is not None and options.camera is None:
         raise RunCliError("--tracer traces the overhead camera's images: give --camera too")
     view = (
         None
-        if args.camera is None
-        else open_overhead_view(board, args.camera, tracer=_tracer(args))
+        if options.camera is None
+        else open_overhead_view(board, options.camera, tracer=_tracer(options))
     )
     backend = YuMiBackend(
         board,
         YuMiConfig.from_address(
-            args.controller,
-            egm_ports=_egm_ports(args.egm_ports),
-            watchdog_s=args.egm_watchdog_ms / 1000.0,
-            joint_speed_fraction=YuMiConfig.joint_speed_fraction * args.speed_scale,
-            ready_speed_fraction=YuMiConfig.ready_speed_fraction * args.speed_scale,
+            options.controller,
+            egm_ports=_egm_ports(options.egm_ports),
+            watchdog_s=options.egm_watchdog_ms / 1000.0,
+            joint_speed_fraction=YuMiConfig.joint_speed_fraction * options.speed_scale,
+            ready_speed_fraction=YuMiConfig.ready_speed_fraction * options.speed_scale,
         ),
         view=view,
     )
@@ -130,24 +176,26 @@ def _egm_ports(text: str) -> dict[str, int]:
     return {"left": int(parts[0]), "right": int(parts[1])}
 
 
-def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perception]:
+def _sim_backend(board: Board, options: RunOptions) -> tuple[Backend, Perception]:
     from craft_ui.robot.sim.harness import sim_run_setup
 
-    if args.camera is not None:
+    if options.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    look = args.look or "truth"
-    if args.tracer is not None and look != "image":
+    look = options.look or "truth"
+    if options.tracer is not None and look != "image":
         raise RunCliError("--tracer traces the simulator's images: give --look image too")
-    return sim_run_setup(board, args.route, seed=args.seed, look=look, tracer=_tracer(args))
+    return sim_run_setup(
+        board, options.route, seed=options.seed, look=look, tracer=_tracer(options)
+    )
 
 
-def _tracer(args: argparse.Namespace) -> Tracer | None:
+def _tracer(options: RunOptions) -> Tracer | None:
     """The looks' tracer that ``--tracer`` names (None: not given)."""
-    if args.tracer is None:
+    if options.tracer is None:
         return None
     from craft_ui.annotate.tracers import make_tracer
 
-    return make_tracer(args.tracer).trace
+    return make_tracer(options.tracer).trace
 
 
 def _log_event(e: Any) -> None:
@@ -156,30 +204,30 @@ def _log_event(e: Any) -> None:
         log.info("%s: %s%s", e.kind.value, where, e.reason)
 
 
-def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
+def run_run(options: RunOptions, print_json: Callable[[Any], None]) -> int:
     """``craft-ui run``: see the module docstring."""
-    board = load_board(args.board)
-    board.route(args.route)  # a bad route is bad input before anything connects
-    overrides = parse_param_overrides(getattr(args, "param", []) or [])
+    board = load_board(options.board)
+    board.route(options.route)  # a bad route is bad input before anything connects
+    overrides = parse_param_overrides(list(options.params))
     params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
-    if not args.timeout_s > 0:
-        raise RunCliError(f"--timeout-s must be > 0, got {args.timeout_s}")
-    if not args.egm_watchdog_ms > 0:
-        raise RunCliError(f"--egm-watchdog-ms must be > 0, got {args.egm_watchdog_ms}")
-    if not 0 < args.speed_scale <= 1:
-        raise RunCliError(f"--speed-scale must be in (0, 1], got {args.speed_scale}")
-    if args.steps is not None and args.steps < 1:
-        raise RunCliError(f"--steps must be ≥ 1, got {args.steps}")
-    if args.backend == "real" and args.look is not None:
+    if not options.timeout_s > 0:
+        raise RunCliError(f"--timeout-s must be > 0, got {options.timeout_s}")
+    if not options.egm_watchdog_ms > 0:
+        raise RunCliError(f"--egm-watchdog-ms must be > 0, got {options.egm_watchdog_ms}")
+    if not 0 < options.speed_scale <= 1:
+        raise RunCliError(f"--speed-scale must be in (0, 1], got {options.speed_scale}")
+    if options.steps is not None and options.steps < 1:
+        raise RunCliError(f"--steps must be ≥ 1, got {options.steps}")
+    if options.backend == "real" and options.look is not None:
         raise RunCliError("--look is for the sim backend; the real robot looks through --camera")
-    make = _real_backend if args.backend == "real" else _sim_backend
-    backend, perception = make(board, args)
+    make = _real_backend if options.backend == "real" else _sim_backend
+    backend, perception = make(board, options)
     runners: list[Runner] = []
     try:
         try:
             backend.connect()
         except BackendError as err:
-            raise RunCliError(f"{args.backend} backend not connected: {err}") from None
+            raise RunCliError(f"{options.backend} backend not connected: {err}") from None
 
         def on_runner(runner: Runner) -> None:
             runners.append(runner)
@@ -188,14 +236,14 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
         try:
             result = run_route(
                 board,
-                args.route,
+                options.route,
                 backend,
                 perception,
-                planner=args.planner,
+                planner=options.planner,
                 params=params,
-                timeout_s=args.timeout_s,
-                max_steps=args.steps,
-                speed_scale=args.speed_scale,
+                timeout_s=options.timeout_s,
+                max_steps=options.steps,
+                speed_scale=options.speed_scale,
                 on_runner=on_runner,
             )
         except KeyboardInterrupt:
@@ -206,19 +254,19 @@ def run_run(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
             raise RunCliError(str(err)) from None
     finally:
         backend.close()
-    if args.json:
+    if options.json:
         print_json(result.to_json())
     else:
-        _print_text(board, args, result)
+        _print_text(board, options, result)
     if result.fault is not None:
         sys.stderr.write(f"craft-ui run: error: {' '.join(result.fault.split())}\n")
         return EXIT_FAULT
     return 0
 
 
-def _print_text(board: Board, args: argparse.Namespace, r: RunResult) -> None:
+def _print_text(board: Board, options: RunOptions, r: RunResult) -> None:
     marks = " ".join("?" if ok is None else ("✓" if ok else "✗") for ok in r.routed)
-    print(f"board {board.name}   backend {args.backend}   state {r.state.value}")
+    print(f"board {board.name}   backend {options.backend}   state {r.state.value}")
     print(f"routed: {marks}   (? nothing could look)")
     print(
         f"completion ratio {'?' if r.completion_ratio is None else f'{r.completion_ratio:.2f}'}   steps {r.steps_done}/{r.steps_total}   "

@@ -648,7 +648,7 @@ class Supervisor:
             result = StepResult(index, ok=False, failure=str(err))
         except Exception as err:
             # A bug in a backend must fail the run, not kill the worker and leave it "running".
-            log.exception("backend %s raised on step %d", getattr(self.backend, "name", "?"), index)
+            log.exception("backend %s raised on step %d", self.backend.name, index)
             result = StepResult(index, ok=False, failure=f"internal error in the backend: {err!r}")
         with self._cond:
             if self._state is S.STOPPED:

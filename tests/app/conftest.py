@@ -1,9 +1,13 @@
-"""Shared fixtures of the GUI tests: boards, a photo with a known homography, services."""
+"""Shared fixtures of the GUI tests: boards, a photo with a known homography, services, and
+the operator app with its execution panel on a viser server."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -13,6 +17,9 @@ from craft_ui.app.services import load_photo
 from craft_ui.app.state import Services
 from craft_ui.board import Board, Camera, board_from_dict, load_board, save_board
 from craft_ui.planner import Plan, Pose, Step, difficulty
+
+if TYPE_CHECKING:
+    from craft_ui.app.execution import ExecutionPanel
 
 # A camera looking straight down with the image rotated 90° against the board and
 # mildly tilted: u grows with board y, v with board x, so a wrong orientation shows.
@@ -104,3 +111,32 @@ def line_plan(board: Board, route, trace) -> Plan:
 @pytest.fixture
 def services() -> Services:
     return Services(plan=line_plan, load_photo=load_photo, trace=None)
+
+
+@contextlib.contextmanager
+def execution_app(
+    board: Board, services: Services, *, plan_first: bool = False, **install: Any
+) -> Iterator[ExecutionPanel]:
+    """The operator app on ``board`` on a viser server (on a free port) with the execution
+    panel installed (``install``: :func:`~craft_ui.app.execution.install_execution`'s
+    arguments), the plan made first where ``plan_first``; the panel, the app and the server
+    closed after."""
+    import viser
+
+    from craft_ui.app import state as st
+    from craft_ui.app.app import OperatorApp
+    from craft_ui.app.execution import install_execution
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s, eff = st.initial_state(board, services, source_path=None)
+    app = OperatorApp(server, s, services, initial_effects=eff)
+    p = install_execution(app, **install)
+    if plan_first:
+        app.enqueue(st.RequestPlan())
+        app.wait_idle()
+    try:
+        yield p
+    finally:
+        p.close()
+        app.close()
+        server.stop()

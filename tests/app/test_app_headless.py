@@ -3,7 +3,6 @@ autosave and restore, uploads, save, the preview command."""
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 from collections.abc import Iterator
@@ -17,7 +16,7 @@ import viser
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
 from craft_ui.app.autosave import AutosaveStore
-from craft_ui.app.cli import build_app, run_preview, run_serve
+from craft_ui.app.cli import PreviewOptions, ServeOptions, build_app, run_preview, run_serve
 from craft_ui.app.errors import AppError
 from craft_ui.board import Board, FixtureType, board_to_json, load_board
 
@@ -243,26 +242,19 @@ def test_preview_command_writes_png(photo_board: Board, tmp_path: Path) -> None:
     pytest.importorskip("craft_ui.planner.build")
     out = tmp_path / "preview.png"
     assert photo_board.source_dir is not None
-    args = argparse.Namespace(
-        board=str(photo_board.source_dir / "board.json"),
-        route=None,
-        planner="craft",
-        param=[],
-        output=str(out),
-    )
-    assert run_preview(args) == 0
+    options = PreviewOptions(output=str(out), board=str(photo_board.source_dir / "board.json"))
+    assert run_preview(options) == 0
     img = cv2.imread(str(out))
     assert img is not None and img.shape[0] > 700
     # The route (yellow) is drawn over the photo near F1's hole.
-    args.output = str(tmp_path / "nope" / "p.png")
+    options = dataclasses.replace(options, output=str(tmp_path / "nope" / "p.png"))
     with pytest.raises(AppError, match="does not exist"):
-        run_preview(args)
+        run_preview(options)
 
 
 def test_serve_rejects_bad_port() -> None:
-    args = argparse.Namespace(board=None, backend="none", host="127.0.0.1", port=70000, token=None)
     with pytest.raises(AppError, match="--port 70000"):
-        run_serve(args)
+        run_serve(ServeOptions(port=70000))
 
 
 def test_traced_cable_and_grasps_drawn_from_rendered_photo(tmp_path: Path) -> None:

@@ -22,7 +22,6 @@ from craft_ui.app.execution import (
     ExecutionPanel,
     Rehearsal,
     backend_perception,
-    install_execution,
 )
 from craft_ui.app.services import load_photo
 from craft_ui.board import Board, Route
@@ -37,6 +36,7 @@ from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import Backend
 from craft_ui.robot.real import FakeYuMiController
 from craft_ui.robot.supervisor import SupervisorState
+from tests.app.conftest import execution_app
 
 
 def short_plan(board: Board, route: Route, trace: object) -> Plan:
@@ -74,24 +74,16 @@ def execution_panel(
     """An app on ``board`` with the short plan made and the execution panel wired to the
     fake controller's real backend."""
     services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    s, eff = st.initial_state(board, services, source_path=None)
-    app = OperatorApp(server, s, services, initial_effects=eff)
     # The fake's backend ignores the address: it wires itself to the fake's ports.
-    p = install_execution(
-        app,
+    with execution_app(
+        board,
+        services,
+        plan_first=True,
         backend_kind="real",
         factories={"real": lambda b, _addr: fake.backend(b, **config)},
         rehearsal=rehearsal,
-    )
-    app.enqueue(st.RequestPlan())
-    app.wait_idle()
-    try:
+    ) as p:
         yield p
-    finally:
-        p.close()
-        app.close()
-        server.stop()
 
 
 @pytest.fixture
@@ -557,10 +549,8 @@ def test_a_folder_of_images_is_not_taken_for_display(board: Board, tmp_path: Pat
 def test_serve_camera_opens_a_folder_for_the_real_backend_and_is_refused_for_the_sim(
     board: Board, tmp_path: Path
 ) -> None:
-    import argparse
-
     from craft_ui.annotate import render_overhead
-    from craft_ui.app.cli import _execution_extension
+    from craft_ui.app.cli import ServeOptions, _execution_extension
     from craft_ui.app.errors import AppError
     from craft_ui.app.execution.wiring import real_factory
     from craft_ui.robot.real import YuMiBackend
@@ -571,11 +561,11 @@ def test_serve_camera_opens_a_folder_for_the_real_backend_and_is_refused_for_the
     assert isinstance(backend, YuMiBackend) and backend.view is not None
     assert isinstance(backend.view.source, FolderImageSource)
     assert real_factory()(board, "127.0.0.1:1").view is None  # type: ignore[attr-defined]
-    args = argparse.Namespace(backend="sim", controller="127.0.0.1", camera=str(tmp_path))
+    options = ServeOptions(backend="sim", controller="127.0.0.1", camera=str(tmp_path))
     with pytest.raises(AppError, match="--camera is for the real backend"):
-        _execution_extension(args)
-    args.backend = "real"
-    assert _execution_extension(args) is not None
+        _execution_extension(options)
+    options = dataclasses.replace(options, backend="real")
+    assert _execution_extension(options) is not None
 
 
 def test_stop_during_the_move_to_the_ready_pose_holds_and_no_step_runs(board: Board) -> None:

@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
-import argparse
 import contextlib
+import dataclasses
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -14,12 +14,10 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
-import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.cli import run_preview
-from craft_ui.app.execution import install_execution
+from craft_ui.app.cli import PreviewOptions, run_preview
 from craft_ui.app.execution.rehearsal import (
     Rehearsal,
     RehearsalOutcome,
@@ -36,6 +34,7 @@ from craft_ui.planner.plan import Plan
 from craft_ui.robot.failure import FailureCategory
 from craft_ui.robot.runner import RunResult
 from craft_ui.robot.supervisor import SupervisorState
+from tests.app.conftest import execution_app
 from tests.app.test_execution import short_plan
 
 
@@ -148,16 +147,8 @@ class _Scripted:
 @contextlib.contextmanager
 def _panel(board: Board, rehearsal: Rehearsal) -> Iterator[Any]:
     services = st.Services(plan=short_plan, load_photo=load_photo, trace=None)
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    s, eff = st.initial_state(board, services, source_path=None)
-    app = OperatorApp(server, s, services, initial_effects=eff)
-    p = install_execution(app, backend_kind="sim", factories={}, rehearsal=rehearsal)
-    try:
+    with execution_app(board, services, backend_kind="sim", factories={}, rehearsal=rehearsal) as p:
         yield p
-    finally:
-        p.close()
-        app.close()
-        server.stop()
 
 
 def test_the_rehearse_button_runs_the_current_plan_and_shows_the_prediction(board: Board) -> None:
@@ -236,20 +227,15 @@ def test_preview_rehearse_prints_the_prediction_and_exits_1_on_a_predicted_failu
 
     monkeypatch.setattr(rehearsal, "rehearse", predicted)
     assert photo_board.source_dir is not None
-    args = argparse.Namespace(
-        board=str(photo_board.source_dir / "board.json"),
-        route=None,
-        planner="craft",
-        param=[],
-        output=str(tmp_path / "plain.png"),
-        rehearse=False,
+    options = PreviewOptions(
+        output=str(tmp_path / "plain.png"), board=str(photo_board.source_dir / "board.json")
     )
-    assert run_preview(args) == 0 and not seen
-    plain = cv2.imread(args.output)
-    args.rehearse, args.output = True, str(tmp_path / "rehearsed.png")
-    assert run_preview(args) == 1
+    assert run_preview(options) == 0 and not seen
+    plain = cv2.imread(options.output)
+    options = dataclasses.replace(options, rehearse=True, output=str(tmp_path / "rehearsed.png"))
+    assert run_preview(options) == 1
     assert len(seen) == 1
-    img = cv2.imread(args.output)
+    img = cv2.imread(options.output)
     assert img is not None and plain is not None
     assert img.shape[1] == plain.shape[1] and img.shape[0] > plain.shape[0]  # the banner
     assert img[-5, 5, 2] > img[-5, 5, 1]  # red: a failure

@@ -9,14 +9,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import viser
 
 from craft_ui.app import state as st
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, install_execution
+from craft_ui.app.execution import ExecutionPanel
 from craft_ui.app.services import default_services
 from craft_ui.board import Arrangement, Board, Fixture, FixtureType, load_board
 from craft_ui.robot.supervisor import SupervisorState
+from tests.app.conftest import execution_app
 
 pytestmark = [pytest.mark.slow]
 
@@ -37,21 +37,13 @@ def panel(tmp_path: Path) -> Iterator[ExecutionPanel]:
     SimBackend = sim.SimBackend
 
     board = demo_with_off_route_peg()
-    services = default_services()
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    s, eff = st.initial_state(board, services, source_path=None)
-    app = OperatorApp(server, s, services, initial_effects=eff)
-    p = install_execution(
-        app,
+    with execution_app(
+        board,
+        default_services(),
         backend_kind="sim",
         factories={"sim": lambda b, _a: SimBackend(b, seed=0, realtime=False)},
-    )
-    try:
+    ) as p:
         yield p
-    finally:
-        p.close()
-        app.close()
-        server.stop()
 
 
 def test_the_sim_runs_what_the_view_shows(panel: ExecutionPanel) -> None:

@@ -13,15 +13,15 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import viser
 
 from craft_ui.app import state as st
 from craft_ui.app import testing as bt
 from craft_ui.app.app import OperatorApp
-from craft_ui.app.execution import ExecutionPanel, install_execution
+from craft_ui.app.execution import ExecutionPanel
 from craft_ui.board import Board
 from craft_ui.robot.supervisor import SupervisorState
 from tests.app.browser import BROWSER_MARKS
+from tests.app.conftest import execution_app
 from tests.robot.fakes import RecordingBackend
 
 pytestmark = BROWSER_MARKS
@@ -36,20 +36,14 @@ def backend() -> RecordingBackend:
 def panel(
     board: Board, services: st.Services, backend: RecordingBackend
 ) -> Iterator[ExecutionPanel]:
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    s, eff = st.initial_state(board, services, source_path=None)
-    app = OperatorApp(server, s, services, initial_effects=eff)
-    p = install_execution(
-        app, backend_kind="recording", factories={"recording": lambda _b, _a: backend}
-    )
-    app.enqueue(st.RequestPlan())
-    app.wait_idle()
-    try:
+    with execution_app(
+        board,
+        services,
+        plan_first=True,
+        backend_kind="recording",
+        factories={"recording": lambda _b, _a: backend},
+    ) as p:
         yield p
-    finally:
-        p.close()
-        app.close()
-        server.stop()
 
 
 def _run_a_step(panel: ExecutionPanel) -> None:
