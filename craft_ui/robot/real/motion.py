@@ -21,7 +21,7 @@ from craft_ui.robot.profile import MIN_JERK_PEAK_TO_MEAN, min_jerk
 from craft_ui.robot.real.config import YuMiConfig
 from craft_ui.robot.real.egm import angle_error_rad
 from craft_ui.robot.yumi.model import JOINT_NUMBERS
-from craft_ui.robot.yumi.wrist import hold_room_rad
+from craft_ui.robot.yumi.wrist import JOINT6, hold_room_rad
 
 READY_CLEARANCE_M = 0.10
 """Least distance between the two arms' elbows, wrists and TCPs along the move to ready."""
@@ -104,7 +104,7 @@ class MotionPlanner:
         elif options:
             # An empty gripper may take either yaw: take the one leaving the wrist (joint 6)
             # the most room, so a caged wrap that follows does not run it into its limit.
-            d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[6])))
+            d_yaw, goal = min(options, key=lambda o: abs(float(o[1].q_rad[JOINT6])))
         if goal is None:
             x, y, z = step.pose.xyz
             return (
