@@ -14,9 +14,12 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from craft_ui.errors import CraftError
+
+if TYPE_CHECKING:
+    from craft_ui.bench.cli import BenchOptions
 
 log = logging.getLogger("craft_ui")
 
@@ -135,25 +138,48 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_trace
+    from craft_ui.annotate.cli import TraceCommandOptions, run_trace
 
-    return run_trace(args, print_json=_print_json)
+    options = TraceCommandOptions(
+        board=args.board, image=args.image, tracer=args.tracer, json=args.json
+    )
+    return run_trace(options, print_json=_print_json)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_calibrate
+    from craft_ui.annotate.cli import CalibrateCommandOptions, run_calibrate
 
-    return run_calibrate(args, print_json=_print_json)
+    options = CalibrateCommandOptions(
+        image=args.image, board=args.board, output=args.output, json=args.json
+    )
+    return run_calibrate(options, print_json=_print_json)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_render
+    from craft_ui.annotate.cli import RenderCommandOptions, run_render
+    from craft_ui.annotate.render import RenderOptions
 
-    if args.engine == "mujoco":
+    options = RenderCommandOptions(
+        output=args.output,
+        board=args.board,
+        render=RenderOptions(
+            seed=args.seed,
+            width_px=args.width,
+            height_px=args.height,
+            tilt_deg=args.tilt_deg,
+            lighting=args.lighting,
+            noise=args.noise,
+            blur_px=args.blur,
+            distractor=args.distractor,
+        ),
+        engine=args.engine,
+        json=args.json,
+    )
+    if options.engine == "mujoco":
         from craft_ui.bench.sim_render import render_with_simulator
 
-        return run_render(args, print_json=_print_json, simulator=render_with_simulator)
-    return run_render(args, print_json=_print_json)
+        return run_render(options, print_json=_print_json, simulator=render_with_simulator)
+    return run_render(options, print_json=_print_json)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -230,9 +256,35 @@ def cmd_preview(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from craft_ui.bench.cli import run_bench
+    from craft_ui.bench.cli import BenchReportOptions, run_bench, run_bench_report
 
-    return run_bench(args, print_json=_print_json)
+    if args.bench_command == "report":
+        report = BenchReportOptions(dir=args.dir, json=args.json or args.report_json)
+        return run_bench_report(report, print_json=_print_json)
+    return run_bench(bench_options(args), print_json=_print_json)
+
+
+def bench_options(args: argparse.Namespace) -> BenchOptions:
+    """The options of ``craft-ui bench`` (a sweep, not ``report``) from its parsed arguments."""
+    from craft_ui.bench.cli import BenchOptions
+
+    return BenchOptions(
+        tiers=args.tiers,
+        configs=args.configs,
+        random=args.random,
+        trials=args.trials,
+        planner=args.planner,
+        gripper=args.gripper,
+        board_seed=args.board_seed,
+        seed=args.seed,
+        quick=args.quick,
+        perturb=not args.no_perturb,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        out=args.out,
+        json=args.json,
+    )
 
 
 # --------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ lay, fixture shifts, gripper friction; :mod:`craft_ui.bench.perturb`). Trials ru
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import logging
 import statistics
 import sys
@@ -42,16 +42,66 @@ from craft_ui.errors import ParamError
 log = logging.getLogger("craft_ui.bench")
 
 
-def sweep_config(args: argparse.Namespace) -> SweepConfig:
-    """The sweep the arguments ask for (``--quick`` fills what was not given)."""
-    base = QUICK if args.quick else DEFAULTS
+@dataclasses.dataclass(frozen=True)
+class BenchOptions:
+    """What ``craft-ui bench`` was asked for (:func:`craft_ui.bench.args.add_arguments` has
+    each flag's help).
+
+    Attributes:
+        tiers, configs, random, trials, planner, gripper: the sweep's options as given
+            (comma-separated names for tiers, planner and gripper); None: not given, so
+            ``--quick`` or :data:`craft_ui.bench.args.DEFAULTS` fills it.
+        board_seed: with ``random``: the first seed of the drawn boards of each tier.
+        seed: fixes every trial's perturbation.
+        quick: the :data:`craft_ui.bench.args.QUICK` preset under what is given.
+        perturb: shift the fixtures and the gripper friction between trials, not only the lay.
+        workers: parallel trials; None: all cores.
+        executor: ``process`` or ``ray``.
+        address: the Ray cluster (``ray``); None: a local one.
+        out: the results folder.
+        json: print one JSON object, no progress bar.
+    """
+
+    tiers: str | None = None
+    configs: int | None = None
+    random: int | None = None
+    trials: int | None = None
+    planner: str | None = None
+    gripper: str | None = None
+    board_seed: int = 0
+    seed: int = 0
+    quick: bool = False
+    perturb: bool = True
+    workers: int | None = None
+    executor: str = "process"
+    address: str | None = None
+    out: str = "bench-results"
+    json: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchReportOptions:
+    """What ``craft-ui bench report`` was asked for.
+
+    Attributes:
+        dir: the results folder to report on.
+        json: print one JSON object instead of the report.
+    """
+
+    dir: str
+    json: bool = False
+
+
+def sweep_config(options: BenchOptions) -> SweepConfig:
+    """The sweep the options ask for (``--quick`` fills what was not given)."""
+    base = QUICK if options.quick else DEFAULTS
     given = {
-        "tiers": args.tiers,
-        "configs": args.configs,
-        "random": args.random,
-        "trials": args.trials,
-        "planner": args.planner,
-        "gripper": args.gripper,
+        "tiers": options.tiers,
+        "configs": options.configs,
+        "random": options.random,
+        "trials": options.trials,
+        "planner": options.planner,
+        "gripper": options.gripper,
     }
 
     def pick(name: str) -> Any:
@@ -67,9 +117,9 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         trials=pick("trials"),
         planners=split_names(pick("planner"), PLANNERS, "planner"),
         grippers=split_names(pick("gripper"), GRIPPERS, "gripper"),
-        seed=args.seed,
-        perturb=not args.no_perturb,
-        first_board_seed=args.board_seed,
+        seed=options.seed,
+        perturb=options.perturb,
+        first_board_seed=options.board_seed,
     )
 
 
@@ -236,26 +286,29 @@ def _report(
     return 0
 
 
-def run_bench(args: argparse.Namespace, print_json: Callable[[Any], None]) -> int:
-    """``craft-ui bench`` and ``craft-ui bench report``: see the module docstring."""
-    if args.bench_command == "report":
-        out = Path(args.dir)
-        results = read_results(out)
-        if not results:
-            raise ParamError(f"{out / RESULTS} holds no finished trial yet")
-        return _report(out, results, args.json or args.report_json, print_json, {})
-    config = sweep_config(args)
-    workers = args.workers if args.workers is not None else all_cores()
-    out = Path(args.out)
+def run_bench_report(options: BenchReportOptions, print_json: Callable[[Any], None]) -> int:
+    """``craft-ui bench report``: the report of the trials recorded in ``options.dir``."""
+    out = Path(options.dir)
+    results = read_results(out)
+    if not results:
+        raise ParamError(f"{out / RESULTS} holds no finished trial yet")
+    return _report(out, results, options.json, print_json, {})
+
+
+def run_bench(options: BenchOptions, print_json: Callable[[Any], None]) -> int:
+    """``craft-ui bench``: see the module docstring."""
+    config = sweep_config(options)
+    workers = options.workers if options.workers is not None else all_cores()
+    out = Path(options.out)
     t0 = time.perf_counter()
     try:
         results, ran = run_sweep(
             config,
             out,
-            executor=args.executor,
+            executor=options.executor,
             workers=workers,
-            address=args.address,
-            progress=not args.json,
+            address=options.address,
+            progress=not options.json,
         )
     except KeyboardInterrupt:
         log.warning(
@@ -268,7 +321,7 @@ def run_bench(args: argparse.Namespace, print_json: Callable[[Any], None]) -> in
     return _report(
         out,
         results,
-        args.json,
+        options.json,
         print_json,
         {
             "ran": ran,

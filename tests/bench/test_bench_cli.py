@@ -12,12 +12,12 @@ import pytest
 import craft_ui.bench.cli as bench_cli
 from craft_ui.bench.results import CONFIG, RESULTS
 from craft_ui.bench.sweep import SweepConfig, trial_specs
-from craft_ui.cli import build_parser, main
+from craft_ui.cli import bench_options, build_parser, main
 from tests.bench.fake_trial import fake_trial
 
 
 def _config(*argv: str) -> SweepConfig:
-    return bench_cli.sweep_config(build_parser().parse_args(["bench", *argv]))
+    return bench_cli.sweep_config(bench_options(build_parser().parse_args(["bench", *argv])))
 
 
 def test_quick_is_one_static_board_per_tier_both_planners_and_grippers() -> None:
