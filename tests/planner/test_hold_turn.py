@@ -100,8 +100,7 @@ def test_the_planner_s_wrist_is_the_yumi_model_s() -> None:
     # The planner may not import the robot layer; its copy of the last joint's range and
     # the margin the simulator keeps must be the model's.
     from craft_ui.planner.hold import WRIST_MARGIN_RAD, WRIST_RANGE_RAD
-    from craft_ui.robot.sim.motion import HOLD_WRIST_MARGIN_RAD
-    from craft_ui.robot.yumi.wrist import JOINT6_LOWER_RAD, JOINT6_UPPER_RAD
+    from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD, JOINT6_LOWER_RAD, JOINT6_UPPER_RAD
 
     assert WRIST_RANGE_RAD == pytest.approx(JOINT6_UPPER_RAD - JOINT6_LOWER_RAD, abs=1e-3)
-    assert WRIST_MARGIN_RAD == pytest.approx(HOLD_WRIST_MARGIN_RAD)
+    assert WRIST_MARGIN_RAD == pytest.approx(HOLD_MARGIN_RAD)

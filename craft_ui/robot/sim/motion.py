@@ -36,6 +36,7 @@ from craft_ui.robot.sim.yaw import (
     wound_as_turned,
 )
 from craft_ui.robot.yumi.model import JOINT_NUMBERS, tool_down_rotation, tool_yaw_rad
+from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD
 
 Array = npt.NDArray[np.float64]
 
@@ -55,11 +56,6 @@ keeps to its straight line and its yaw, because a swinging cage rakes the cable 
 
 LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
-
-HOLD_WRIST_MARGIN_RAD = math.radians(20.0)
-"""A grasp's yaw keeps the wrist's last joint this far from its limits over the turn the
-hold ahead makes (``Step.hold_turn_rad``): the IK at the hold's extremes does not know the
-path between them, and a held tunnel follows the cable up to 60° off the plan's yaw."""
 
 
 class ArmMotion:
@@ -111,8 +107,8 @@ class ArmMotion:
         and that solution; StepFailed when none is reachable. Candidates come nearest first,
         so the tunnel turns half a turn only when the wrist needs it. With ``hold_turn`` (the
         turn the hold after this grasp makes), a candidate must also keep the wrist's last
-        joint :data:`HOLD_WRIST_MARGIN_RAD` from its limits over that turn; where none does,
-        the one that keeps the most of both."""
+        joint :data:`~craft_ui.robot.yumi.wrist.HOLD_MARGIN_RAD` from its limits over that
+        turn; where none does, the one that keeps the most of both."""
         ik = self.sc.ik[arm]
         best: tuple[float, float, Array] | None = None
         first_err = None
@@ -133,7 +129,7 @@ class ArmMotion:
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
             score = margin / JOINT_MARGIN
             if hold_turn is not None:
-                wrist = hold_wrist_margin_rad(ik, q, yaw, hold_turn) / HOLD_WRIST_MARGIN_RAD
+                wrist = hold_wrist_margin_rad(ik, q, yaw, hold_turn) / HOLD_MARGIN_RAD
                 score = min(score, wrist)
             if score >= 1.0:
                 return yaw, q

@@ -10,6 +10,7 @@ real arm's numpy one), passed in as the TCP rotation at given joints, and the ru
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -30,6 +31,11 @@ JOINT6 = 6
 JOINT6_LOWER_RAD = float(JOINT_LOWER_RAD[JOINT6])
 JOINT6_UPPER_RAD = float(JOINT_UPPER_RAD[JOINT6])
 """Joint 6's limits (±229°, more than a whole turn: an IK answers one of its windings)."""
+
+HOLD_MARGIN_RAD = math.radians(20.0)
+"""The room a grasp's yaw keeps joint 6 to each limit over the turn the hold ahead makes
+(``Step.hold_turn_rad``): the IK at the hold's extremes does not know the path between them,
+and a held tunnel follows the cable up to 60° off the plan's yaw."""
 
 _PROBE_RAD = 1e-3
 _MIN_YAW_RATE = 0.5

@@ -19,9 +19,9 @@ from craft_ui.robot.sim import backend as sim_backend
 from craft_ui.robot.sim import grasp as sim_grasp
 from craft_ui.robot.sim.grasp import stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk
-from craft_ui.robot.sim.motion import HOLD_WRIST_MARGIN_RAD
 from craft_ui.robot.sim.yaw import HoldAhead, hold_wrist_margin_rad, within_of
 from craft_ui.robot.yumi.model import HOME_RAD, JOINT_LOWER_RAD, JOINT_UPPER_RAD, tool_down_rotation
+from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD
 
 
 def _board() -> Board:
@@ -719,9 +719,9 @@ def test_a_grasp_takes_the_yaw_whose_wrist_can_make_the_hold_s_turn() -> None:
     # The turn's direction the blind grasp's wrist has the least room for.
     worst = min((-1.0, 1.0), key=lambda s: margin(q_blind, yaw_blind, (0.0, s * 3.5)))
     lo, hi = sorted((0.0, worst * math.radians(200.0)))
-    assert margin(q_blind, yaw_blind, (lo, hi)) < HOLD_WRIST_MARGIN_RAD
+    assert margin(q_blind, yaw_blind, (lo, hi)) < HOLD_MARGIN_RAD
     q_seen, yaw_seen, _ = grasp_q((lo, hi))
-    assert margin(q_seen, yaw_seen, (lo, hi)) >= HOLD_WRIST_MARGIN_RAD
+    assert margin(q_seen, yaw_seen, (lo, hi)) >= HOLD_MARGIN_RAD
 
 
 def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
