@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -23,8 +22,6 @@ LOOSE_CLEARANCE_M = 0.006
 
 OBJECT_CLEARANCE_M = 0.01
 """Closest an object comes to the cable or a fixture."""
-
-_LIGHT_DIR = np.array([-0.55, -0.35])
 
 
 def _min_distance(a: Array, b: Array) -> float:
@@ -101,9 +98,7 @@ def draw_clutter(
                 continue
             if _min_distance(poly, fixtures) < OBJECT_CLEARANCE_M:
                 continue
-            shadow = tex.mask()
-            cv2.fillPoly(shadow, [tex.px(poly + 0.006 * _LIGHT_DIR)], (255,), cv2.LINE_AA, shift=4)
-            tex.shade(shadow, 0.3, 0.004)
+            tex.flat_shadow(poly)
             tex.fill(poly, rng.uniform(0.05, 0.95, 3))
             placed.append(poly)
             break
@@ -113,17 +108,7 @@ def draw_clutter(
             continue
         line = smooth_lay(line, 0.002)
         rr = r * float(rng.uniform(0.8, 1.2))
-        shadow = tex.mask()
-        cv2.polylines(
-            shadow,
-            [tex.px(line + 0.5 * rr * _LIGHT_DIR)],
-            False,
-            (255,),
-            max(1, round(2 * rr * tex.ppm)),
-            cv2.LINE_AA,
-            shift=4,
-        )
-        tex.shade(shadow, 0.22, 0.0025)
+        tex.cable_shadow(line, rr)
         rgb = opt.loose_cable_rgb if opt.loose_cable_rgb is not None else opt.cable_rgb
         draw_cable_tube(tex, line, rr, rgb)
         placed.append(line)

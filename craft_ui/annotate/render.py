@@ -337,6 +337,27 @@ class _Texture:
         m = cv2.GaussianBlur(mask, (0, 0), k / 2.0).astype(np.float32) / 255.0
         self.img *= (1.0 - strength * m)[:, :, None]
 
+    def cable_shadow(self, line_m: Array, radius_m: float) -> None:
+        """Cast the soft shadow of a cable lying on the board away from the key light."""
+        shadow = self.mask()
+        cv2.polylines(
+            shadow,
+            [self.px(line_m + 0.5 * radius_m * _LIGHT_DIR)],
+            False,
+            (255,),
+            max(1, round(2 * radius_m * self.ppm)),
+            cv2.LINE_AA,
+            shift=4,
+        )
+        self.shade(shadow, 0.22, 0.0025)
+
+    def flat_shadow(self, poly_m: Array) -> None:
+        """Cast the soft shadow of an object lying flat on the board (a few mm high) away
+        from the key light."""
+        shadow = self.mask()
+        _mask_poly(self, shadow, poly_m + 0.006 * _LIGHT_DIR)
+        self.shade(shadow, 0.3, 0.004)
+
 
 def _c(colour: npt.ArrayLike) -> tuple[float, float, float]:
     c = np.asarray(colour, dtype=float)
@@ -667,17 +688,7 @@ def render_overhead(
     r = board.cable.radius_m
     has_cable = len(cable) >= 2
     if has_cable:
-        shadow = tex.mask()
-        cv2.polylines(
-            shadow,
-            [tex.px(cable + 0.5 * r * _LIGHT_DIR)],
-            False,
-            (255,),
-            max(1, round(2 * r * ppm)),
-            cv2.LINE_AA,
-            shift=4,
-        )
-        tex.shade(shadow, 0.22, 0.0025)
+        tex.cable_shadow(cable, r)
 
     # Distractor: a screwdriver lying clear of the cable and the fixtures.
     distractor = None
@@ -685,9 +696,7 @@ def render_overhead(
         placed = _place_distractor(board, rng, cable, lo_plate, hi_plate)
         if placed is not None:
             handle, shaft = placed
-            shadow = tex.mask()
-            _mask_poly(tex, shadow, handle + 0.006 * _LIGHT_DIR)
-            tex.shade(shadow, 0.3, 0.004)
+            tex.flat_shadow(handle)
             tex.fill(shaft, _DISTRACTOR_METAL)
             tex.fill(handle, _DISTRACTOR)
             distractor = handle
