@@ -24,11 +24,13 @@ cage never touches the board or a fixture). The arms collide with nothing.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
 import tempfile
 import threading
+from collections.abc import Iterator
 from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported (notes/mujoco.md §1.6)
@@ -305,19 +307,11 @@ class SimScene:
         Raises:
             SimError: no offscreen OpenGL.
         """
-        with self.lock:
-            self.model.cam_fovy[self.overhead_cam] = fovy_deg
-            try:
-                renderer = _renderer(self, width, height)
-                opt = mujoco.MjvOption()
-                opt.geomgroup[1] = 1 if show_robot else 0
-                renderer.update_scene(self.data, camera=self.overhead_cam, scene_option=opt)
-                return np.asarray(renderer.render(), dtype=np.uint8).copy()
-            except Exception as err:  # GL context creation fails in many ways
-                raise SimError(
-                    f"offscreen rendering failed ({type(err).__name__}: {err}); set MUJOCO_GL=egl "
-                    "(or osmesa) before starting, with Mesa's EGL installed"
-                ) from None
+        with (
+            self.lock,
+            self._overhead_view(width, height, fovy_deg, show_robot=show_robot) as renderer,
+        ):
+            return np.asarray(renderer.render(), dtype=np.uint8).copy()
 
     def robot_pixels_overhead(
         self, width: int, height: int, fovy_deg: float
@@ -332,26 +326,36 @@ class SimScene:
             SimError: no offscreen OpenGL.
         """
         with self.lock:
-            self.model.cam_fovy[self.overhead_cam] = fovy_deg
-            try:
-                renderer = _renderer(self, width, height)
-                opt = mujoco.MjvOption()
-                opt.geomgroup[1] = 1
-                renderer.update_scene(self.data, camera=self.overhead_cam, scene_option=opt)
+            with self._overhead_view(width, height, fovy_deg, show_robot=True) as renderer:
                 renderer.enable_segmentation_rendering()
                 try:
                     seg = np.asarray(renderer.render()).copy()
                 finally:
                     renderer.disable_segmentation_rendering()
-            except Exception as err:  # GL context creation fails in many ways
-                raise SimError(
-                    f"offscreen rendering failed ({type(err).__name__}: {err}); set MUJOCO_GL=egl "
-                    "(or osmesa) before starting, with Mesa's EGL installed"
-                ) from None
             robot = self._robot_geoms()
         ids, kinds = seg[:, :, 0], seg[:, :, 1]
         is_geom = (kinds == int(mujoco.mjtObj.mjOBJ_GEOM)) & (ids >= 0)
         return is_geom & robot[np.clip(ids, 0, len(robot) - 1)]
+
+    @contextlib.contextmanager
+    def _overhead_view(
+        self, width: int, height: int, fovy_deg: float, *, show_robot: bool
+    ) -> Iterator[Any]:
+        """A renderer holding the overhead camera's view at ``fovy_deg`` (call under
+        :attr:`lock`); whatever fails while it draws is the missing offscreen OpenGL, a
+        SimError."""
+        self.model.cam_fovy[self.overhead_cam] = fovy_deg
+        try:
+            renderer = _renderer(self, width, height)
+            opt = mujoco.MjvOption()
+            opt.geomgroup[1] = 1 if show_robot else 0
+            renderer.update_scene(self.data, camera=self.overhead_cam, scene_option=opt)
+            yield renderer
+        except Exception as err:  # GL context creation fails in many ways
+            raise SimError(
+                f"offscreen rendering failed ({type(err).__name__}: {err}); set MUJOCO_GL=egl "
+                "(or osmesa) before starting, with Mesa's EGL installed"
+            ) from None
 
     def _robot_geoms(self) -> npt.NDArray[np.bool_]:
         # The arms are visual group 1; the cages and their jaws are bodies of their own

@@ -233,6 +233,51 @@ def test_render_overhead_maps_fixtures_to_their_pixels() -> None:
     assert math.isfinite(float(np.sum(H)))
 
 
+class _BrokenGl:
+    """A renderer whose GL context fails once it draws."""
+
+    def update_scene(self, *_args: object, **_kwargs: object) -> None:
+        pass
+
+    def render(self) -> None:
+        raise RuntimeError("EGL_BAD_SURFACE")
+
+    def enable_segmentation_rendering(self) -> None:
+        pass
+
+    def disable_segmentation_rendering(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("fails", ["making the renderer", "drawing"])
+def test_either_overhead_render_reports_failing_gl_as_one_sim_error(
+    fails: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    from craft_ui.robot.sim import scene as sim_scene
+    from craft_ui.robot.sim.config import SimError
+
+    def renderer(*_args: object) -> _BrokenGl:
+        if fails == "making the renderer":
+            raise RuntimeError("EGL_NOT_INITIALIZED")
+        return _BrokenGl()
+
+    sc = build_scene(_board(), 0, settle=False)
+    monkeypatch.setattr(sim_scene, "_renderer", renderer)
+    hint = r"offscreen rendering failed \(RuntimeError: EGL_.*\); set MUJOCO_GL=egl"
+    with pytest.raises(SimError, match=hint):
+        sc.render_overhead_camera(64, 48, 45.0, show_robot=False)
+    with pytest.raises(SimError, match=hint):
+        sc.robot_pixels_overhead(64, 48, 45.0)
+    # The scene's lock is free again for the physics thread.
+    free: list[bool] = []
+    t = threading.Thread(target=lambda: free.append(sc.lock.acquire(blocking=False)))
+    t.start()
+    t.join()
+    assert free == [True]
+
+
 def test_rendering_in_one_thread_never_touches_another_thread_s_renderers() -> None:
     # A thread that renders keeps its GL context current; a second thread that renders more
     # sizes than the cache holds must not close (and so make current) the first one's.
