@@ -15,7 +15,7 @@ from craft_ui.planner.plan import ARMS
 from craft_ui.robot import yumi_kinematics as yk
 from craft_ui.robot.backend import RobotState
 
-from .views import ExecutionView
+from .views import ExecutionView, item_at, item_fixtures
 
 if TYPE_CHECKING:
     import viser
@@ -246,14 +246,12 @@ class ExecutionScene:
             self._status_nodes.clear()
             self._last.pop("item_status", None)
             return
-        current = plan.steps[sup.next_step].item if sup.next_step < len(plan.steps) else None
+        current = item_at(plan, sup.next_step)
         key = (id(plan), sup.item_routed, current)
         if self._last.get("item_status") == key:
             return
         self._last["item_status"] = key
-        fixture_of: dict[int, int] = {}
-        for s in plan.steps:
-            fixture_of.setdefault(s.item, s.fixture)
+        fixture_of = item_fixtures(plan)
         for k, routed in enumerate(sup.item_routed, start=1):
             fid = fixture_of.get(k)
             if fid is None or fid not in board.fixtures:

@@ -113,15 +113,26 @@ def event_line(e: SupervisorEvent) -> tuple[Literal["info", "warn", "error"], st
 # -- the panel's markdown ---------------------------------------------------------------
 
 
+def item_fixtures(plan: Plan) -> dict[int, int]:
+    """The fixture of each route item the plan's steps work on (items count from 1)."""
+    fixtures: dict[int, int] = {}
+    for s in plan.steps:
+        fixtures.setdefault(s.item, s.fixture)
+    return fixtures
+
+
+def item_at(plan: Plan, step: int) -> int | None:
+    """The route item the plan's step ``step`` works on (None: past the last step)."""
+    return plan.steps[step].item if step < len(plan.steps) else None
+
+
 def fixture_status_md(view: ExecutionView) -> str:
     """Per route item: fixture and status (routed, not routed, working, pending, unchecked)."""
     sup, plan = view.supervisor, view.plan
     if sup is None or plan is None:
         return "No run yet."
-    fixtures: dict[int, int] = {}
-    for s in plan.steps:
-        fixtures.setdefault(s.item, s.fixture)
-    current_item = plan.steps[sup.next_step].item if sup.next_step < len(plan.steps) else None
+    fixtures = item_fixtures(plan)
+    current_item = item_at(plan, sup.next_step)
     done_items = {s.item for s in plan.steps[: sup.next_step] if s.completes_item}
     rows = ["| item | fixture | status |", "|---|---|---|"]
     for k, routed in enumerate(sup.item_routed, start=1):
@@ -142,14 +153,8 @@ def fixture_status_md(view: ExecutionView) -> str:
 def prediction_md(outcome: RehearsalOutcome) -> str:
     """Per route item: what the rehearsal predicts (routed, fails here, not reached)."""
     plan, r = outcome.plan, outcome.result
-    fixtures: dict[int, int] = {}
-    for s in plan.steps:
-        fixtures.setdefault(s.item, s.fixture)
-    failing = (
-        plan.steps[r.steps_done].item
-        if r.failure is not None and r.steps_done < len(plan.steps)
-        else None
-    )
+    fixtures = item_fixtures(plan)
+    failing = item_at(plan, r.steps_done) if r.failure is not None else None
     rows = ["| item | fixture | predicted |", "|---|---|---|"]
     for k, routed in enumerate(r.routed, start=1):
         if routed is True:
