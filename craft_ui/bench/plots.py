@@ -27,6 +27,16 @@ PAPER_EDGE = {"craft": "#0b2f52", "baseline": "#8a4100"}
 DPI = 130
 
 
+def _bar_style(c: Condition) -> dict[str, Any]:
+    """How a condition's bars look in every chart: its planner's colour, hatched for the
+    caging gripper."""
+    return {
+        "color": COLOURS[c[0]],
+        "hatch": "//" if c[1] == "caging" else None,
+        "edgecolor": "white" if c[1] == "craft" else "#333333",
+    }
+
+
 def available() -> bool:
     return importlib.util.find_spec("matplotlib") is not None
 
@@ -96,9 +106,7 @@ def _per_tier(s: Summary, path: Path, what: str) -> Path:
             bx,
             heights,
             width * 0.9,
-            color=COLOURS[c[0]],
-            hatch="//" if c[1] == "caging" else None,
-            edgecolor="white" if c[1] == "craft" else "#333333",
+            **_bar_style(c),
             label=f"{label}, simulated ({c[0]} + {c[1]} gripper)",
         )
         # Error bars only where there is an interval (two trials or more).
@@ -200,9 +208,7 @@ def _failures(s: Summary, path: Path) -> Path:
             by,
             counts,
             height * 0.9,
-            color=COLOURS[c[0]],
-            hatch="//" if c[1] == "caging" else None,
-            edgecolor="white" if c[1] == "craft" else "#333333",
+            **_bar_style(c),
             alpha=1.0 if c[1] == "craft" else 0.75,
             label=f"{condition_name(c)} ({s.by_condition[c].complete} of "
             f"{s.by_condition[c].trials} complete)",
