@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
+from craft_ui.planner.hold import half_turn_delta
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.yumi.model import tool_down_rotation, tool_yaw_rad
 from craft_ui.robot.yumi.wrist import ToolRotation, hold_room_rad, joint6_yaw_rate
@@ -34,12 +35,7 @@ and following it turned a wrist into its limit (tier3_loop after the hand swap a
 def nearest_equivalent_yaw(yaw: float, reference: float) -> float:
     """``yaw`` or ``yaw + π`` (the tunnel is symmetric), whichever is nearest ``reference``,
     unwrapped to lie within π/2 of it."""
-    d = wrap_pi(yaw - reference)
-    if d > math.pi / 2:
-        d -= math.pi
-    elif d < -math.pi / 2:
-        d += math.pi
-    return reference + d
+    return reference + half_turn_delta(yaw, reference)
 
 
 def within_of(yaw: float, reference: float, limit: float) -> float:
