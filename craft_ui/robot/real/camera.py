@@ -239,22 +239,14 @@ class OverheadView:
 
     def routed(self, fixture_id: int, sign: int) -> bool | None:
         """The routed check of one fixture on a fresh trace; None when nothing could look."""
-        from craft_ui.robot.sim.checks import check_item
+        from craft_ui.robot.sim.checks import check_fixture
 
         try:
             sighting = self.look()
         except CraftError as err:
             log.warning("routed check of F%d: nothing to judge it on: %s", fixture_id, err)
             return None
-        f = self.board.fixtures.by_id(fixture_id)
-        check = check_item(
-            sighting.cable_xyz_m,
-            f,
-            self.board.grid.xy_of_hole(f.hole),
-            self.board.fixture_geometry[f.type],
-            sign,
-            self.board.cable.radius_m,
-        )
+        check = check_fixture(self.board, fixture_id, sign, sighting.cable_xyz_m)
         log.info("routed check of F%d from the overhead image: %s", fixture_id, check.detail)
         return check.routed
 

@@ -26,7 +26,7 @@ What the actions do:
 * A gripper that should hold the cable but has none inside its tunnel fails the step
   ("dropped the cable"); this is checked during and after every motion.
 * After a step with ``completes_item`` the item's routed check
-  (:func:`craft_ui.robot.sim.checks.check_item`) on the simulated cable fills ``routed``.
+  (:func:`craft_ui.robot.sim.checks.check_fixture`) on the simulated cable fills ``routed``.
 
 ``stop()`` only sets an event; the stepping loop looks at it every control period, so a
 running ``execute`` returns ``stopped=True`` within one period of simulated time, and later
@@ -54,7 +54,7 @@ from craft_ui.robot.backend import (
     StepResult,
 )
 from craft_ui.robot.sim import gripper as grip
-from craft_ui.robot.sim.checks import RoutedCheck, check_item
+from craft_ui.robot.sim.checks import RoutedCheck, check_fixture
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.failures import StepFailed, Stopped
 from craft_ui.robot.sim.grasp import approach
@@ -296,15 +296,7 @@ class SimBackend(ConnectOnEnter):
 
     def check(self, fixture_id: int, sign: int) -> RoutedCheck:
         """The routed check of a fixture on the current simulated cable."""
-        f = self.board.fixtures.by_id(fixture_id)
-        return check_item(
-            self.cable_xyz(),
-            f,
-            self.board.grid.xy_of_hole(f.hole),
-            self.board.fixture_geometry[f.type],
-            sign,
-            self.board.cable.radius_m,
-        )
+        return check_fixture(self.board, fixture_id, sign, self.cable_xyz())
 
     # -- internals ----------------------------------------------------------------------
 

@@ -22,7 +22,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.board import Fixture, FixtureGeometry, FixtureType
+from craft_ui.board import Board, Fixture, FixtureGeometry, FixtureType
 from craft_ui.geometry import resample, true_runs, winding_angle
 from craft_ui.robot.sim.shapes import c_clip_post_radius, c_clip_ring_underside
 
@@ -234,3 +234,20 @@ def check_item(
             end_may_stop_inside=True,
         )
     return check_connector(cable_xyz, center_xy_m, fixture.yaw_rad, geometry, cable_radius_m)
+
+
+def check_fixture(
+    board: Board, fixture_id: int, sign: int, cable_xyz: npt.ArrayLike
+) -> RoutedCheck:
+    """The routed check of the board's fixture ``fixture_id`` (route item sign ``sign``) on
+    a cable (board frame): :func:`check_item` at its hole, with its type's geometry and the
+    board's cable."""
+    f = board.fixtures.by_id(fixture_id)
+    return check_item(
+        cable_xyz,
+        f,
+        board.grid.xy_of_hole(f.hole),
+        board.fixture_geometry[f.type],
+        sign,
+        board.cable.radius_m,
+    )

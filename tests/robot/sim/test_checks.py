@@ -7,8 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from craft_ui.board import DEFAULT_FIXTURE_GEOMETRY, Fixture, FixtureType
-from craft_ui.robot.sim.checks import check_connector, check_item, check_slot, check_wrap
+from craft_ui.board import DEFAULT_FIXTURE_GEOMETRY, Arrangement, Board, Fixture, FixtureType, Grid
+from craft_ui.robot.sim.checks import (
+    check_connector,
+    check_fixture,
+    check_item,
+    check_slot,
+    check_wrap,
+)
 
 R_CABLE = 0.0025
 PEG = DEFAULT_FIXTURE_GEOMETRY[FixtureType.PEG]
@@ -106,6 +112,26 @@ def test_resting_on_the_walls_is_not_seated() -> None:
     res = check_slot(_through_slot(0.0, U.height_m + R_CABLE), (0.0, 0.0), 0.0, U, R_CABLE)
     assert not res.routed
     assert "on top of the walls" in res.detail
+
+
+def test_a_board_s_fixture_is_checked_at_its_hole_with_the_board_s_cable() -> None:
+    board = Board(
+        name="check-test",
+        grid=Grid(30, 40, 0.0125),
+        fixtures=Arrangement(
+            (
+                Fixture(0, FixtureType.CONNECTOR, (2, 4), 0.0),
+                Fixture(1, FixtureType.PEG, (22, 30)),
+            )
+        ),
+    )
+    r_cable = board.cable.radius_m
+    wrap = wrap_polyline(1, 180.0, board.geometry_of(1).radius_m + r_cable + 0.0005, r_cable)
+    x, y = board.xy_of(1)
+    at_peg = wrap + np.array([x, y, 0.0])
+    assert check_fixture(board, 1, 1, at_peg).routed
+    assert not check_fixture(board, 1, -1, at_peg).routed
+    assert not check_fixture(board, 1, 1, wrap).routed  # around the board's origin instead
 
 
 def test_across_the_slot_is_not_seated() -> None:
