@@ -59,14 +59,15 @@ def local_to_board(centre: npt.ArrayLike, yaw_rad: float, pts_local: npt.ArrayLi
     return p @ R.T + c
 
 
-def footprint_m(board: Board, fixture: Fixture) -> Array:
+def footprint_m(board: Board, fixture: Fixture, margin_m: float = 0.0) -> Array:
     """The convex outline of a fixture on the board plane (pegs and C-clips round; U/Y-clips
-    and connectors a rectangle of ``length_m`` along the yaw by 2·``radius_m`` across)."""
+    and connectors a rectangle of ``length_m`` along the yaw by 2·``radius_m`` across),
+    grown outward by ``margin_m``."""
     g = board.fixture_geometry[fixture.type]
     centre = board.grid.xy_of_hole(fixture.hole)
     if fixture.type in (FixtureType.PEG, FixtureType.C_CLIP):
-        return circle_m(centre, g.radius_m)
-    return box_m(centre, fixture.yaw_rad, g.length_m / 2.0, g.radius_m)
+        return circle_m(centre, g.radius_m + margin_m)
+    return box_m(centre, fixture.yaw_rad, g.length_m / 2.0 + margin_m, g.radius_m + margin_m)
 
 
 def connector_exit_m(board: Board) -> tuple[Array, Array]:
@@ -106,13 +107,8 @@ def _poly_px(camera: Camera, poly_m: Array) -> npt.NDArray[np.int32]:
 
 
 def grown_footprint_m(board: Board, fixture_id: int, margin_m: float) -> Array:
-    """A fixture's footprint grown outward by ``margin_m``."""
-    f = board.fixtures.by_id(fixture_id)
-    g = board.fixture_geometry[f.type]
-    c = board.grid.xy_of_hole(f.hole)
-    if f.type in (FixtureType.PEG, FixtureType.C_CLIP):
-        return circle_m(c, g.radius_m + margin_m, 40)
-    return box_m(c, f.yaw_rad, g.length_m / 2.0 + margin_m, g.radius_m + margin_m)
+    """The footprint of the fixture ``fixture_id`` grown outward by ``margin_m``."""
+    return footprint_m(board, board.fixtures.by_id(fixture_id), margin_m)
 
 
 def board_masks(
