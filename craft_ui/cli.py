@@ -20,6 +20,7 @@ from craft_ui.errors import CraftError
 
 if TYPE_CHECKING:
     from craft_ui.bench.cli import BenchOptions
+    from craft_ui.planner.params import PlannerParams
 
 log = logging.getLogger("craft_ui")
 
@@ -104,7 +105,9 @@ def cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
-def _planner_params(pairs: list[str]) -> Any:
+def _planner_params(pairs: list[str]) -> PlannerParams:
+    """The planner's parameters with the ``--param NAME=VALUE`` overrides, parsed here once
+    for every command that plans (a bad one: ParamError, exit 2)."""
     from craft_ui.planner.params import PlannerParams, parse_param_overrides
 
     overrides = parse_param_overrides(pairs)
@@ -189,7 +192,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         board=args.board,
         route=args.route,
         planner=args.planner,
-        params=tuple(args.param),
+        params=_planner_params(args.param),
         seed=args.seed,
         gripper=args.gripper,
         video=args.video,
@@ -209,7 +212,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         board=args.board,
         route=args.route,
         planner=args.planner,
-        params=tuple(args.param),
+        params=_planner_params(args.param),
         controller=args.controller,
         egm_ports=args.egm_ports,
         egm_watchdog_ms=args.egm_watchdog_ms,
@@ -249,7 +252,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
         board=args.board,
         route=args.route,
         planner=args.planner,
-        params=tuple(args.param),
+        params=_planner_params(args.param),
         rehearse=args.rehearse,
     )
     return run_preview(options)

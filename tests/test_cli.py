@@ -53,6 +53,11 @@ def _write(tmp_path: Path, text: str) -> str:
         (["plan", "--param", "lam=1.5"], "lam"),
         (["plan", "--param", "bogus=1"], "unknown planner parameter"),
         (["plan", "--param", "omega"], "name=value"),
+        # Every command that plans parses --param the one way, before it simulates or connects.
+        (["sim", "--param", "bogus=1"], "unknown planner parameter"),
+        (["run", "--backend", "sim", "--param", "omega"], "name=value"),
+        (["run", "--backend", "real", "--param", "lam=1.5"], "lam"),
+        (["preview", "-o", "preview.png", "--param", "bogus=1"], "unknown planner parameter"),
         (["score", "--bogus"], "unrecognized arguments"),
     ],
 )

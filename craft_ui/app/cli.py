@@ -15,6 +15,7 @@ import cv2
 
 from craft_ui.board import load_board, resolve_board_path
 from craft_ui.errors import CraftError
+from craft_ui.planner.params import PlannerParams
 
 from .errors import AppError
 from .execution import execution_extension
@@ -26,13 +27,6 @@ log = logging.getLogger("craft_ui.app")
 _OPEN_HOSTS = {"0.0.0.0", "::", ""}
 
 
-def _planner_params(pairs: list[str]) -> Any:
-    from craft_ui.planner.params import PlannerParams, parse_param_overrides
-
-    overrides = parse_param_overrides(pairs)
-    return PlannerParams().with_(**overrides) if overrides else PlannerParams()
-
-
 @dataclasses.dataclass(frozen=True)
 class PreviewOptions:
     """What ``craft-ui preview`` was asked for.
@@ -42,7 +36,7 @@ class PreviewOptions:
         board: board.json path, folder or static board name; None for the default board.
         route: route text or name; None for the board's default route.
         planner: ``craft`` or ``baseline``.
-        params: planner parameter overrides, ``NAME=VALUE`` each.
+        params: the planner's parameters.
         rehearse: run the plan in the simulator first and write its prediction in.
     """
 
@@ -50,7 +44,7 @@ class PreviewOptions:
     board: str | None = None
     route: str | None = None
     planner: str = "craft"
-    params: tuple[str, ...] = ()
+    params: PlannerParams = dataclasses.field(default_factory=PlannerParams)
     rehearse: bool = False
 
 
@@ -106,7 +100,7 @@ def run_preview(options: PreviewOptions) -> int:
     plan = build_plan_for_board(
         board,
         route,
-        params=_planner_params(list(options.params)),
+        params=options.params,
         planner=options.planner,
         initial_cable=initial,
     )

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from craft_ui.board import Board, load_board
 from craft_ui.errors import CraftError
-from craft_ui.planner.params import PlannerParams, parse_param_overrides
+from craft_ui.planner.params import PlannerParams
 from craft_ui.robot.backend import Backend, BackendError
 from craft_ui.robot.runner import Perception, Runner, RunResult, camera_perception, run_route
 
@@ -45,7 +45,7 @@ class RunOptions:
         board: board.json path, folder or static board name; None for the default board.
         route: route text or name; None for the board's default route.
         planner: ``craft`` or ``baseline``.
-        params: planner parameter overrides, ``NAME=VALUE`` each.
+        params: the planner's parameters.
         controller: the YuMi controller's RWS address, ``HOST[:PORT]`` (real backend).
         egm_ports: the local UDP ports ROB_L and ROB_R send to, ``LEFT,RIGHT`` (real backend).
         egm_watchdog_ms: no EGM packet for this long is a controller fault (real backend).
@@ -66,7 +66,7 @@ class RunOptions:
     board: str | None = None
     route: str | None = None
     planner: str = "craft"
-    params: tuple[str, ...] = ()
+    params: PlannerParams = dataclasses.field(default_factory=PlannerParams)
     controller: str = "192.168.125.1"
     egm_ports: str = "6511,6512"
     egm_watchdog_ms: float = 500.0
@@ -208,8 +208,6 @@ def run_run(options: RunOptions, print_json: Callable[[Any], None]) -> int:
     """``craft-ui run``: see the module docstring."""
     board = load_board(options.board)
     board.route(options.route)  # a bad route is bad input before anything connects
-    overrides = parse_param_overrides(list(options.params))
-    params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     if not options.timeout_s > 0:
         raise RunCliError(f"--timeout-s must be > 0, got {options.timeout_s}")
     if not options.egm_watchdog_ms > 0:
@@ -240,7 +238,7 @@ def run_run(options: RunOptions, print_json: Callable[[Any], None]) -> int:
                 backend,
                 perception,
                 planner=options.planner,
-                params=params,
+                params=options.params,
                 timeout_s=options.timeout_s,
                 max_steps=options.steps,
                 speed_scale=options.speed_scale,

@@ -13,7 +13,7 @@ from typing import Any
 
 from craft_ui.board import load_board
 from craft_ui.errors import CraftError
-from craft_ui.planner.params import PlannerParams, parse_param_overrides
+from craft_ui.planner.params import PlannerParams
 from craft_ui.robot.sim.backend import SimBackend
 from craft_ui.robot.sim.harness import LookMode, VideoWriter, simulate
 from craft_ui.robot.sim.render import render_overhead
@@ -29,7 +29,7 @@ class SimOptions:
         board: board.json path, folder or static board name; None for the default board.
         route: route text or name; None for the board's default route.
         planner: ``craft`` or ``baseline``.
-        params: planner parameter overrides, ``NAME=VALUE`` each.
+        params: the planner's parameters.
         seed: seed of the cable's initial lay.
         gripper: ``craft`` or ``caging``.
         video: where to write the run as a video (.mp4/.gif) or an image folder, or None.
@@ -44,7 +44,7 @@ class SimOptions:
     board: str | None = None
     route: str | None = None
     planner: str = "craft"
-    params: tuple[str, ...] = ()
+    params: PlannerParams = dataclasses.field(default_factory=PlannerParams)
     seed: int = 0
     gripper: str = "craft"
     video: str | None = None
@@ -66,8 +66,6 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         from craft_ui.annotate.tracers import make_tracer
 
         tracer = make_tracer(options.tracer).trace
-    overrides = parse_param_overrides(list(options.params))
-    params = PlannerParams().with_(**overrides) if overrides else PlannerParams()
     video = VideoWriter(Path(options.video)) if options.video else None
 
     def after(backend: SimBackend) -> None:
@@ -82,7 +80,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
         board,
         options.route,
         planner=options.planner,
-        params=params,
+        params=options.params,
         seed=options.seed,
         gripper=options.gripper,
         frame_sink=video,
