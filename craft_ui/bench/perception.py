@@ -39,8 +39,9 @@ from craft_ui.annotate import (
     trace_cable,
     write_rendering,
 )
+from craft_ui.annotate.render import Rendering
 from craft_ui.annotate.shapes import grown_footprint_m
-from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
+from craft_ui.annotate.trace import TraceResult, grasp_arcs_m, grasp_at
 from craft_ui.bench.sim_render import render_with_simulator
 from craft_ui.board import Board, load_board, static_board_names
 from craft_ui.errors import CraftError
@@ -106,6 +107,43 @@ def lay_through_f0(board: Board, line: Array) -> bool:
     )
 
 
+def score_trace(
+    board: Board, rendering: Rendering, result: TraceResult | None, tol_m: float
+) -> tuple[float, tuple[float, ...]]:
+    """(coverage, grasp errors in mm) of a trace against the rendering's truth; a missing
+    trace (None) covers nothing and misses every grasp."""
+    truth = rendering.truth
+    line = truth.centreline_board_m
+    samples = resample(line, 0.002)
+    # Only the cable the camera sees can be traced (the simulator's camera frames the hole
+    # pattern, and a lay may wander past it); the OpenCV engine's camera sees it all.
+    w, h = truth.image_size_px
+    uv = truth.camera.pixel_from_board(samples)
+    in_view = np.all((uv >= 2.0) & (uv <= np.array([w - 3.0, h - 3.0])), axis=1)
+    traced = result is not None and len(result.points_board_m) >= 2
+    # The grasps sit at the planner's arc lengths along the traced cable; the truth is
+    # taken at the same arc along the true cable.
+    s_f, s_l = grasp_arcs_m(board, result.points_board_m if result is not None and traced else line)
+    got_f, got_l = (None, None) if result is None else (result.grasp_follow, result.grasp_lead)
+    errors: list[float] = []
+    for s, got in ((s_f, got_f), (s_l, got_l)):
+        want = grasp_at(line, s, 0.006)
+        if want is None:
+            continue
+        errors.append(
+            math.inf
+            if got is None
+            else 1000.0
+            * math.hypot(
+                got.xy_board_m[0] - want.xy_board_m[0], got.xy_board_m[1] - want.xy_board_m[1]
+            )
+        )
+    if result is None or not traced:
+        return 0.0, tuple(errors)
+    covered = _distance_to_polyline(samples[in_view], result.points_board_m) <= tol_m
+    return (float(np.mean(covered)) if len(covered) else 0.0), tuple(errors)
+
+
 def score_image(
     board: Board,
     options: RenderOptions,
@@ -133,32 +171,8 @@ def score_image(
         trace_cpu_s = min(trace_cpu_s, time.process_time() - c0)
 
     true_line = truth.centreline_board_m
-    samples = resample(true_line, 0.002)
-    # Only the cable the camera sees can be traced (the simulator's camera frames the hole
-    # pattern, and a lay may wander past it); the OpenCV engine's camera sees it all.
     w, h = truth.image_size_px
-    uv = cam.pixel_from_board(samples)
-    in_view = np.all((uv >= 2.0) & (uv <= np.array([w - 3.0, h - 3.0])), axis=1)
-    covered = _distance_to_polyline(samples[in_view], result.points_board_m) <= tol_m
-    coverage = float(np.mean(covered)) if len(covered) else 0.0
-
-    errors = []
-    s_f, s_l = grasp_arcs_m(board, result.points_board_m)
-    for s, got in ((s_f, result.grasp_follow), (s_l, result.grasp_lead)):
-        want = grasp_at(true_line, s, 0.006)
-        if want is None:
-            continue
-        if got is None:
-            errors.append(math.inf)
-            continue
-        errors.append(
-            1000.0
-            * float(
-                np.hypot(
-                    got.xy_board_m[0] - want.xy_board_m[0], got.xy_board_m[1] - want.xy_board_m[1]
-                )
-            )
-        )
+    coverage, errors = score_trace(board, rendering, result, tol_m)
 
     select = image_grasp_selector(rendering.image_rgb, cam, board=board)
     rng = np.random.default_rng(options.seed)

@@ -46,12 +46,11 @@ import numpy.typing as npt
 from craft_ui.annotate import RenderOptions, render_overhead
 from craft_ui.annotate.learned.data import TRAIN_SEED_BASE, near_touching_lay, plate_lay
 from craft_ui.annotate.render import Rendering
-from craft_ui.annotate.trace import TraceResult, grasp_arcs_m, grasp_at
+from craft_ui.annotate.trace import TraceResult
 from craft_ui.annotate.tracers import Tracer, make_tracer
-from craft_ui.bench.perception import _distance_to_polyline as distance_to_polyline
+from craft_ui.bench.perception import score_trace
 from craft_ui.board import Board, load_board, static_board_names
 from craft_ui.errors import CraftError
-from craft_ui.geometry import resample
 
 GREY_CABLE = (135 / 255, 135 / 255, 138 / 255)
 GREY_PLATE = (205 / 255, 205 / 255, 208 / 255)
@@ -88,41 +87,6 @@ class Score:
     grasp_errors_mm: tuple[float, ...]
     trace_s: float
     trace_cpu_s: float
-
-
-def score_trace(
-    board: Board, rendering: Rendering, result: TraceResult | None, tol_m: float
-) -> tuple[float, tuple[float, ...]]:
-    """(coverage, grasp errors in mm) of a trace against the rendering's truth; a missing
-    trace (None) covers nothing and misses every grasp."""
-    truth = rendering.truth
-    line = truth.centreline_board_m
-    samples = resample(line, 0.002)
-    w, h = truth.image_size_px
-    uv = truth.camera.pixel_from_board(samples)
-    in_view = np.all((uv >= 2.0) & (uv <= np.array([w - 3.0, h - 3.0])), axis=1)
-    errors: list[float] = []
-    # The grasps sit at the planner's arc lengths along the traced cable (as in
-    # craft_ui.bench.perception); the truth is taken at the same arc along the true cable.
-    traced = result is not None and len(result.points_board_m) >= 2
-    s_f, s_l = grasp_arcs_m(board, result.points_board_m if result is not None and traced else line)
-    for s, which in ((s_f, "follow"), (s_l, "lead")):
-        want = grasp_at(line, s, 0.006)
-        if want is None:
-            continue
-        got = None if result is None else getattr(result, f"grasp_{which}")
-        errors.append(
-            math.inf
-            if got is None
-            else 1000.0
-            * math.hypot(
-                got.xy_board_m[0] - want.xy_board_m[0], got.xy_board_m[1] - want.xy_board_m[1]
-            )
-        )
-    if result is None or len(result.points_board_m) < 2:
-        return 0.0, tuple(errors)
-    covered = distance_to_polyline(samples[in_view], result.points_board_m) <= tol_m
-    return (float(np.mean(covered)) if len(covered) else 0.0), tuple(errors)
 
 
 def _trace(

@@ -21,7 +21,7 @@ from craft_ui.annotate.learned.segmenter import (  # noqa: E402
     shipped_weights,
 )
 from craft_ui.annotate.tracers import make_tracer  # noqa: E402
-from craft_ui.bench.tracer_eval import score_trace  # noqa: E402
+from craft_ui.bench.perception import score_trace  # noqa: E402
 from craft_ui.board import Board  # noqa: E402
 from tests.annotate.conftest import H, W  # noqa: E402
 
