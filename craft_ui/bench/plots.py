@@ -15,6 +15,7 @@ from craft_ui.bench.report import (
     Stat,
     Summary,
     condition_name,
+    table2_rows,
 )
 from craft_ui.robot.failure import FailureCategory
 
@@ -61,15 +62,6 @@ def _pyplot() -> Any:
     return plt
 
 
-def _table2_rows(s: Summary) -> list[tuple[str, str, Condition]]:
-    rows: list[tuple[str, str, Condition]] = []
-    if s.table2_craft:
-        rows.append(("CRAFT", "craft", s.table2_craft))
-    if s.table2_baseline:
-        rows.append(("baseline", "baseline", s.table2_baseline))
-    return rows
-
-
 def _err(stat: Stat | None, scale: float) -> tuple[float, float]:
     if stat is None or stat.lo is None or stat.hi is None:
         return (0.0, 0.0)
@@ -89,7 +81,7 @@ def _save(fig: Any, path: Path) -> Path:
 
 def _per_tier(s: Summary, path: Path, what: str) -> Path:
     plt = _pyplot()
-    rows = _table2_rows(s)
+    rows = table2_rows(s)
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     width = 0.8 / max(len(rows), 1)
     xs = list(range(len(s.tiers)))

@@ -319,13 +319,20 @@ def report_markdown(s: Summary, *, plots: Sequence[str] = (), plots_note: str | 
     return "\n".join(out)
 
 
-def _table2(s: Summary) -> list[str]:
-    out = ["## Table II: completion and execution time per tier", ""]
+def table2_rows(s: Summary) -> list[tuple[str, str, Condition]]:
+    """Table II's methods as (label, the paper's planner key, the condition that stands
+    for it), those the sweep ran."""
     rows: list[tuple[str, str, Condition]] = []
     if s.table2_craft:
         rows.append(("CRAFT", "craft", s.table2_craft))
     if s.table2_baseline:
         rows.append(("baseline", "baseline", s.table2_baseline))
+    return rows
+
+
+def _table2(s: Summary) -> list[str]:
+    out = ["## Table II: completion and execution time per tier", ""]
+    rows = table2_rows(s)
     if not rows:
         return [*out, "(no trials)", ""]
     tiers = s.tiers
