@@ -14,9 +14,13 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from craft_ui.errors import CraftError
+
+if TYPE_CHECKING:
+    from craft_ui.bench.cli import BenchOptions
+    from craft_ui.planner.params import PlannerParams
 
 log = logging.getLogger("craft_ui")
 
@@ -101,7 +105,9 @@ def cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
-def _planner_params(pairs: list[str]) -> Any:
+def _planner_params(pairs: list[str]) -> PlannerParams:
+    """The planner's parameters with the ``--param NAME=VALUE`` overrides, parsed here once
+    for every command that plans (a bad one: ParamError, exit 2)."""
     from craft_ui.planner.params import PlannerParams, parse_param_overrides
 
     overrides = parse_param_overrides(pairs)
@@ -135,25 +141,48 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_trace
+    from craft_ui.annotate.cli import TraceCommandOptions, run_trace
 
-    return run_trace(args, print_json=_print_json)
+    options = TraceCommandOptions(
+        board=args.board, image=args.image, tracer=args.tracer, json=args.json
+    )
+    return run_trace(options, print_json=_print_json)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_calibrate
+    from craft_ui.annotate.cli import CalibrateCommandOptions, run_calibrate
 
-    return run_calibrate(args, print_json=_print_json)
+    options = CalibrateCommandOptions(
+        image=args.image, board=args.board, output=args.output, json=args.json
+    )
+    return run_calibrate(options, print_json=_print_json)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from craft_ui.annotate.cli import run_render
+    from craft_ui.annotate.cli import RenderCommandOptions, run_render
+    from craft_ui.annotate.render import RenderOptions
 
-    if args.engine == "mujoco":
+    options = RenderCommandOptions(
+        output=args.output,
+        board=args.board,
+        render=RenderOptions(
+            seed=args.seed,
+            width_px=args.width,
+            height_px=args.height,
+            tilt_deg=args.tilt_deg,
+            lighting=args.lighting,
+            noise=args.noise,
+            blur_px=args.blur,
+            distractor=args.distractor,
+        ),
+        engine=args.engine,
+        json=args.json,
+    )
+    if options.engine == "mujoco":
         from craft_ui.bench.sim_render import render_with_simulator
 
-        return run_render(args, print_json=_print_json, simulator=render_with_simulator)
-    return run_render(args, print_json=_print_json)
+        return run_render(options, print_json=_print_json, simulator=render_with_simulator)
+    return run_render(options, print_json=_print_json)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -163,7 +192,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         board=args.board,
         route=args.route,
         planner=args.planner,
-        params=tuple(args.param),
+        params=_planner_params(args.param),
         seed=args.seed,
         gripper=args.gripper,
         video=args.video,
@@ -176,27 +205,89 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from craft_ui.robot.run_cli import run_run
+    from craft_ui.robot.run_cli import RunOptions, run_run
 
-    return run_run(args, print_json=_print_json)
+    options = RunOptions(
+        backend=args.backend,
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=_planner_params(args.param),
+        controller=args.controller,
+        egm_ports=args.egm_ports,
+        egm_watchdog_ms=args.egm_watchdog_ms,
+        camera=args.camera,
+        seed=args.seed,
+        look=args.look,
+        tracer=args.tracer,
+        timeout_s=args.timeout_s,
+        speed_scale=args.speed_scale,
+        steps=args.steps,
+        json=args.json,
+    )
+    return run_run(options, print_json=_print_json)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from craft_ui.app.cli import run_serve
+    from craft_ui.app.cli import ServeOptions, run_serve
 
-    return run_serve(args)
+    options = ServeOptions(
+        board=args.board,
+        backend=args.backend,
+        host=args.host,
+        port=args.port,
+        token=args.token,
+        controller=args.controller,
+        camera=args.camera,
+        tracer=args.tracer,
+    )
+    return run_serve(options)
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
-    from craft_ui.app.cli import run_preview
+    from craft_ui.app.cli import PreviewOptions, run_preview
 
-    return run_preview(args)
+    options = PreviewOptions(
+        output=args.output,
+        board=args.board,
+        route=args.route,
+        planner=args.planner,
+        params=_planner_params(args.param),
+        rehearse=args.rehearse,
+    )
+    return run_preview(options)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from craft_ui.bench.cli import run_bench
+    from craft_ui.bench.cli import BenchReportOptions, run_bench, run_bench_report
 
-    return run_bench(args, print_json=_print_json)
+    if args.bench_command == "report":
+        report = BenchReportOptions(dir=args.dir, json=args.json or args.report_json)
+        return run_bench_report(report, print_json=_print_json)
+    return run_bench(bench_options(args), print_json=_print_json)
+
+
+def bench_options(args: argparse.Namespace) -> BenchOptions:
+    """The options of ``craft-ui bench`` (a sweep, not ``report``) from its parsed arguments."""
+    from craft_ui.bench.cli import BenchOptions
+
+    return BenchOptions(
+        tiers=args.tiers,
+        configs=args.configs,
+        random=args.random,
+        trials=args.trials,
+        planner=args.planner,
+        gripper=args.gripper,
+        board_seed=args.board_seed,
+        seed=args.seed,
+        quick=args.quick,
+        perturb=not args.no_perturb,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        out=args.out,
+        json=args.json,
+    )
 
 
 # --------------------------------------------------------------------------------------

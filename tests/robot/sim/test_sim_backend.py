@@ -19,9 +19,9 @@ from craft_ui.robot.sim import backend as sim_backend
 from craft_ui.robot.sim import grasp as sim_grasp
 from craft_ui.robot.sim.grasp import stretch_nearest_along
 from craft_ui.robot.sim.ik import ArmIk
-from craft_ui.robot.sim.motion import HOLD_WRIST_MARGIN_RAD
 from craft_ui.robot.sim.yaw import HoldAhead, hold_wrist_margin_rad, within_of
 from craft_ui.robot.yumi.model import HOME_RAD, JOINT_LOWER_RAD, JOINT_UPPER_RAD, tool_down_rotation
+from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD
 
 
 def _board() -> Board:
@@ -231,6 +231,51 @@ def test_render_overhead_maps_fixtures_to_their_pixels() -> None:
     px = rgb[round(v / w), round(u / w)].astype(int)
     assert px[2] > px[0] + 40, px
     assert math.isfinite(float(np.sum(H)))
+
+
+class _BrokenGl:
+    """A renderer whose GL context fails once it draws."""
+
+    def update_scene(self, *_args: object, **_kwargs: object) -> None:
+        pass
+
+    def render(self) -> None:
+        raise RuntimeError("EGL_BAD_SURFACE")
+
+    def enable_segmentation_rendering(self) -> None:
+        pass
+
+    def disable_segmentation_rendering(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("fails", ["making the renderer", "drawing"])
+def test_either_overhead_render_reports_failing_gl_as_one_sim_error(
+    fails: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    from craft_ui.robot.sim import scene as sim_scene
+    from craft_ui.robot.sim.config import SimError
+
+    def renderer(*_args: object) -> _BrokenGl:
+        if fails == "making the renderer":
+            raise RuntimeError("EGL_NOT_INITIALIZED")
+        return _BrokenGl()
+
+    sc = build_scene(_board(), 0, settle=False)
+    monkeypatch.setattr(sim_scene, "_renderer", renderer)
+    hint = r"offscreen rendering failed \(RuntimeError: EGL_.*\); set MUJOCO_GL=egl"
+    with pytest.raises(SimError, match=hint):
+        sc.render_overhead_camera(64, 48, 45.0, show_robot=False)
+    with pytest.raises(SimError, match=hint):
+        sc.robot_pixels_overhead(64, 48, 45.0)
+    # The scene's lock is free again for the physics thread.
+    free: list[bool] = []
+    t = threading.Thread(target=lambda: free.append(sc.lock.acquire(blocking=False)))
+    t.start()
+    t.join()
+    assert free == [True]
 
 
 def test_rendering_in_one_thread_never_touches_another_thread_s_renderers() -> None:
@@ -719,9 +764,9 @@ def test_a_grasp_takes_the_yaw_whose_wrist_can_make_the_hold_s_turn() -> None:
     # The turn's direction the blind grasp's wrist has the least room for.
     worst = min((-1.0, 1.0), key=lambda s: margin(q_blind, yaw_blind, (0.0, s * 3.5)))
     lo, hi = sorted((0.0, worst * math.radians(200.0)))
-    assert margin(q_blind, yaw_blind, (lo, hi)) < HOLD_WRIST_MARGIN_RAD
+    assert margin(q_blind, yaw_blind, (lo, hi)) < HOLD_MARGIN_RAD
     q_seen, yaw_seen, _ = grasp_q((lo, hi))
-    assert margin(q_seen, yaw_seen, (lo, hi)) >= HOLD_WRIST_MARGIN_RAD
+    assert margin(q_seen, yaw_seen, (lo, hi)) >= HOLD_MARGIN_RAD
 
 
 def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
