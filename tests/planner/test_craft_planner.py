@@ -248,8 +248,8 @@ def test_first_item_is_anchored_at_the_follower() -> None:
 
 
 def test_an_orbit_tighter_than_the_routing_point_is_widened_to_it() -> None:
-    # F1 four holes from F0: d(M, F1) = 25 mm, so (αβ − 1)d = 12 mm, inside the jaws'
-    # reach of the 10 mm peg; the orbit is widened to μr, G3 and G4 scaled alike.
+    # F1 four holes from F0: d(M, F1) = 25 mm, so (αβ − 1)d = 12 mm, the jaws all but on
+    # the 10 mm peg; the orbit is widened to μr, G3 and G4 scaled alike.
     board = make_board(
         [
             (0, "connector", (2, 20), 0.0),
