@@ -307,11 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--look",
         choices=("image", "truth"),
-        default="truth",
-        help="image: trace the overhead camera's image (arms masked) before the initial grasps, "
-        "each clip's follower grasp and the free end, as on a real board; truth: read the "
-        "simulator's own cable and keep planned grasps (perfect perception; the default until "
-        "image looks keep every static board routed)",
+        default="image",
+        help="image (the default): trace the overhead camera's image (arms masked) before the "
+        "initial grasps, each clip's follower grasp and the free end, as on a real board; "
+        "truth: a diagnostic, not a run as on a robot: read the simulator's own cable and keep "
+        "planned grasps (perfect perception)",
     )
     p.add_argument(
         "--tracer",

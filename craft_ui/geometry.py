@@ -156,6 +156,8 @@ def random_cable_lay(
     clearance_m: float = 0.012,
     max_tries: int = 200,
     tight_bends: bool = False,
+    within_m: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+    allowed: Callable[[Array], bool] | None = None,
 ) -> Array:
     """A smooth, untangled random lay of the whole cable from the connector F0.
 
@@ -170,6 +172,12 @@ def random_cable_lay(
     first), as a real cable pushed against a fixture bends round it. The random bend alone turns gradually, so a
     fixture a few holes straight ahead of F0's exit blocked every try. Off by default: with
     it, a lay that fitted without it may come out different.
+
+    ``within_m``: a box (lo, hi), board frame, the lay keeps in too (a camera's view): the
+    board grown by ``margin_m`` is clipped to it, so a lay that fits inside both comes out
+    as without it. ``allowed``: where else the lay may go (a board point's test); a step it
+    refuses is drawn again, as one into a fixture is, so a lay that never tried to go
+    elsewhere comes out as without it.
 
     Returns:
         (N, 2) board-frame points, ``spacing_m`` apart, F0's exit first; the polyline's
@@ -188,6 +196,9 @@ def random_cable_lay(
     n_steps = round(board.cable.length_m / spacing_m)
     lo = np.array([-margin_m, -margin_m])
     hi = np.array(board.grid.size_m) + margin_m
+    if within_m is not None:
+        lo = np.maximum(lo, np.asarray(within_m[0], dtype=np.float64))
+        hi = np.minimum(hi, np.asarray(within_m[1], dtype=np.float64))
     centre = (lo + hi) / 2.0
     obstacles = [
         (board.grid.xy_of_hole(f.hole), board.fixture_geometry[f.type].radius_m + clearance_m)
@@ -228,6 +239,8 @@ def random_cable_lay(
                 if any(np.linalg.norm(q - c_xy) < r for c_xy, r in obstacles):
                     continue
                 if k >= exit_steps and np.linalg.norm(q - f0_xy) < f0_keepout_m:
+                    continue
+                if allowed is not None and not allowed(q):
                     continue
                 if len(pts) > 4:
                     older = np.asarray(pts[:-3])

@@ -30,7 +30,7 @@ import numpy.typing as npt
 from scipy.signal import savgol_coeffs
 
 from craft_ui.annotate.calibration import check_camera_sees_board, pixel_scale_px_per_m
-from craft_ui.annotate.errors import CalibrationError, TraceError
+from craft_ui.annotate.errors import CalibrationError, ImageError, TraceError
 from craft_ui.annotate.render import read_truth_camera
 from craft_ui.annotate.segment import Mask, Segmenter, cable_mask, check_image
 from craft_ui.annotate.shapes import board_masks, connector_exit_m, holes_mask, top_offset_m
@@ -438,6 +438,7 @@ def trace_cable(
     route: Route | None = None,
     options: TraceOptions | None = None,
     segmenter: Segmenter = cable_mask,
+    hidden: npt.NDArray[np.bool_] | None = None,
 ) -> TraceResult:
     """Trace the cable from F0 in an overhead image.
 
@@ -451,10 +452,15 @@ def trace_cable(
         segmenter: what finds the cable's pixels (default the grayscale threshold
             :func:`~craft_ui.annotate.segment.cable_mask`; the learned tracer passes its
             network's).
+        hidden: pixels the image does not show (height × width, True where something
+            known, such as the robot, was painted out): the cable may run on beneath them,
+            so a gap that ends there is bridged as one under a fixture is (further and
+            round more of a bend), not only a short straight one.
 
     Raises:
         CalibrationError: no camera, or one that does not frame the board.
-        ImageError: not an 8-bit image, or a size other than the calibration's.
+        ImageError: not an 8-bit image, or a size other than the calibration's (or than
+            ``hidden``'s).
         TraceError: no cable next to F0's cable exit.
     """
     opt = options or TraceOptions()
@@ -466,6 +472,11 @@ def trace_cable(
     check_image(image, cam.image_size_px)
     h, w = image.shape[:2]
     check_camera_sees_board(board, cam, (w, h))
+    if hidden is not None and hidden.shape != (h, w):
+        raise ImageError(
+            f"the hidden pixels are {hidden.shape[1]}×{hidden.shape[0]} but the image is "
+            f"{w}×{h} px; give both at the same size"
+        )
 
     exit_m, exit_u = connector_exit_m(board)
     scale = pixel_scale_px_per_m(cam, exit_m)
@@ -514,7 +525,7 @@ def trace_cable(
         gap_px=opt.gap_m * centre_scale,
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
-        occluders=suppress,
+        occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
     )
     path_px = np.asarray(walk.path, dtype=float)
     # Staircase out in pixels, then hole bumps out on the board with a local cubic fit

@@ -45,6 +45,7 @@ class Tracer(Protocol):
         *,
         route: Route | None = None,
         options: TraceOptions | None = None,
+        hidden: npt.NDArray[np.bool_] | None = None,
     ) -> TraceResult: ...
 
 
@@ -67,9 +68,16 @@ class SegmentingTracer:
         *,
         route: Route | None = None,
         options: TraceOptions | None = None,
+        hidden: npt.NDArray[np.bool_] | None = None,
     ) -> TraceResult:
         return trace_cable(
-            image, board, camera, route=route, options=options, segmenter=self.segmenter
+            image,
+            board,
+            camera,
+            route=route,
+            options=options,
+            segmenter=self.segmenter,
+            hidden=hidden,
         )
 
 

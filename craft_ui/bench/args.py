@@ -77,6 +77,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="preset: one static board per tier, 1 trial, both planners and grippers (16 trials)",
     )
     p.add_argument(
+        "--look",
+        choices=("image", "truth"),
+        default="image",
+        help="how the simulator looks at the cable, as `craft-ui sim --look`: image (the "
+        "default) traces its overhead camera's images as on a real board; truth, a "
+        "diagnostic, reads its own cable (perfect perception)",
+    )
+    p.add_argument(
         "--no-perturb",
         action="store_true",
         help="trials differ only in the cable lay (no fixture shift, nominal gripper friction)",

@@ -70,6 +70,7 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         seed=args.seed,
         perturb=not args.no_perturb,
         first_board_seed=args.board_seed,
+        look=args.look,
     )
 
 

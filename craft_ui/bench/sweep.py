@@ -12,13 +12,17 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from craft_ui.bench.trial import TrialSpec
 from craft_ui.errors import ParamError
 
+if TYPE_CHECKING:
+    from craft_ui.robot.sim.harness import LookMode
+
 PLANNERS = ("craft", "baseline")
 GRIPPERS = ("craft", "caging")
+LOOKS = ("image", "truth")
 CONFIG_SCHEMA = "craft_ui.bench/1"
 
 
@@ -37,6 +41,9 @@ class SweepConfig:
     first_board_seed: int = 0
     """Drawn boards are seeds ``first_board_seed`` … ``+ random - 1`` of each tier: a range
     not looked at while developing gives figures on boards the code was never fitted to."""
+    look: LookMode = "image"
+    """How the simulator looks at the cable (``craft-ui sim --look``): ``image`` as on a real
+    board, or ``truth``, its own cable (a diagnostic)."""
 
     def __post_init__(self) -> None:
         if not self.tiers or any(t not in (1, 2, 3, 4) for t in self.tiers):
@@ -55,12 +62,16 @@ class SweepConfig:
             raise ParamError(f"--board-seed: {self.first_board_seed} is negative; give 0 or more")
         if self.first_board_seed and not self.random:
             raise ParamError("--board-seed picks drawn boards: give --random K with it")
+        if self.look not in LOOKS:
+            raise ParamError(f"--look: valid options: {', '.join(LOOKS)}")
 
     def to_json(self) -> dict[str, Any]:
         # What the trials depend on, nothing about how they are run (workers, executor).
         d = dataclasses.asdict(self)
         if not d["first_board_seed"]:
             del d["first_board_seed"]  # folders written before the option resume as they were
+        if d["look"] == "truth":
+            del d["look"]  # folders written before the option looked at the simulator's cable
         return {
             "schema": CONFIG_SCHEMA,
             **{k: list(v) if isinstance(v, tuple) else v for k, v in d.items()},
@@ -141,7 +152,9 @@ def trial_specs(config: SweepConfig) -> list[TrialSpec]:
         tiers = ",".join(map(str, config.tiers))
         raise ParamError(f"no static board has a default route in tiers {tiers}; try --random 2")
     return [
-        TrialSpec(name, None, tier, score, planner, gripper, k, config.seed, config.perturb)
+        TrialSpec(
+            name, None, tier, score, planner, gripper, k, config.seed, config.perturb, config.look
+        )
         for name, tier, score in boards
         for k in range(config.trials)
         for planner in config.planners

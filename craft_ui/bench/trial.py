@@ -15,12 +15,15 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from craft_ui.bench.perturb import Perturbation, draw_perturbation, perturbed_board
 from craft_ui.board import Board
 from craft_ui.errors import CraftError
 from craft_ui.robot.failure import FailureCategory, FailureFacts, FailureStage, classify_failure
+
+if TYPE_CHECKING:
+    from craft_ui.robot.sim.harness import LookMode
 
 RANDOM_PREFIX = "random_t"
 """Names of drawn boards: ``random_t{tier}_s{seed}`` (what ``random_board`` names them)."""
@@ -40,6 +43,9 @@ class TrialSpec:
         trial: index of this trial of the configuration (0, 1, …).
         seed: the sweep's seed; with ``trial`` it fixes the perturbation.
         perturb: whether fixtures and friction are perturbed (the lay always varies).
+        look: how the simulator looks at the cable: ``image`` (traced overhead images, as
+            on a real board) or ``truth`` (its own cable, a diagnostic);
+            :mod:`craft_ui.robot.sim.harness`.
     """
 
     board: str
@@ -51,6 +57,7 @@ class TrialSpec:
     trial: int
     seed: int
     perturb: bool = True
+    look: LookMode = "image"
 
     @property
     def key(self) -> str:
@@ -62,6 +69,8 @@ class TrialSpec:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> TrialSpec:
+        # Lines written before the look was recorded ran with the simulator's own cable.
+        data = {"look": "truth", **data}
         return cls(**{f.name: data[f.name] for f in dataclasses.fields(cls)})
 
 
@@ -193,8 +202,8 @@ def code_version() -> tuple[str, str | None]:
 
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Run one trial in simulation through the one runner, as ``craft-ui sim`` runs a board
-    (:func:`craft_ui.robot.sim.harness.simulate`; perfect perception: the simulator's cable
-    is the trace), its failure category the run's own.
+    (:func:`craft_ui.robot.sim.harness.simulate`, with the spec's looks), its failure
+    category the run's own.
 
     A board, route or plan the trial cannot run is a failed trial (classified as a planning
     failure), not an error: a sweep of hundreds of trials goes on past one that cannot start.
@@ -221,6 +230,7 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             seed=p.lay_seed,
             gripper=spec.gripper,
             config=config,
+            look=spec.look,
         )
     except CraftError as err:
         reason = " ".join(str(err).split())

@@ -6,7 +6,8 @@ A look takes a fresh image with the arms in it, as a camera over a real board se
 Where the arms and grippers lie in that image is known from their poses
 (:data:`RobotPixels`); those pixels are painted the plate's colour before anything reads
 the image (:func:`mask_robot`), so no tracer takes a dark gripper or a shadowed link for
-cable. The cable under an arm becomes a gap, which the tracer bridges where it is short.
+cable. The cable under an arm becomes a gap, which the tracer, told which pixels were painted,
+bridges as it bridges one under a fixture.
 The image is then traced by a :data:`Tracer` (annotate's :func:`trace_cable` by default; a
 learned one plugs in the same way), or the follower's grasp is chosen in it by the
 refiner the GUI's supervisor and the runner use
@@ -27,7 +28,7 @@ import dataclasses
 import logging
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import cv2
 import numpy as np
@@ -42,8 +43,20 @@ log = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-Tracer = Callable[[npt.NDArray[np.uint8], Board, Camera], TraceResult]
-"""Traces the cable from F0 in an overhead image (image, board, camera)."""
+
+class Tracer(Protocol):
+    """Traces the cable from F0 in an overhead image (image, board, camera), the pixels
+    painted out of it ``hidden`` (:func:`craft_ui.annotate.trace_cable`'s arguments)."""
+
+    def __call__(
+        self,
+        image: npt.NDArray[np.uint8],
+        board: Board,
+        camera: Camera,
+        *,
+        hidden: npt.NDArray[np.bool_] | None = None,
+    ) -> TraceResult: ...
+
 
 RobotPixels = Callable[[], npt.NDArray[np.bool_]]
 """Where the arms and grippers lie, at their present poses, in the image about to be taken
@@ -52,16 +65,6 @@ RobotPixels = Callable[[], npt.NDArray[np.bool_]]
 ROBOT_MASK_GROW_M = 0.003
 """The robot's mask is grown by this much on the board: the anti-aliased rim of a light
 link against the plate is darker than either and would read as a thin dark line."""
-
-SIM_IMAGE_SIZE_PX = (1280, 720)
-"""The simulated overhead camera's image size (width, height), as the GUI's refiner uses."""
-
-SIM_VIEW_MARGIN_M = 0.06
-"""How much of the table around the board the simulated overhead camera sees by default
-(the board's own margin). A wider view (``sim_capture(margin_m=…)``) sees a long cable's
-tail beyond it, and the tracer follows it there (``TraceOptions.table_m``), but at this
-image size the board's pixels per metre fall with it, and the static boards' clip grasps
-are lost (tier2_zigzag, tier3_loop at 0.25 m and 1600×1200)."""
 
 
 class LookError(PerceptionError):
@@ -160,6 +163,12 @@ class MaskedCapture:
         log.debug("look: %d px of %d masked as robot", int(covered.sum()), covered.size)
         return out, camera
 
+    @property
+    def painted(self) -> npt.NDArray[np.bool_] | None:
+        """The pixels painted out of the last image (the robot, grown), or None before the
+        first."""
+        return None if self._last is None else self._last[0]
+
     def hides(self, xy_m: npt.ArrayLike) -> bool:
         """Whether the robot hid the board point ``xy_m`` in the last image (False before
         the first, or off the image)."""
@@ -176,8 +185,8 @@ def sim_capture(
     sim: Any,
     board: Board,
     *,
-    size_px: tuple[int, int] = SIM_IMAGE_SIZE_PX,
-    margin_m: float = SIM_VIEW_MARGIN_M,
+    size_px: tuple[int, int] | None = None,
+    margin_m: float | None = None,
 ) -> MaskedCapture:
     """The simulator's overhead camera as a real one sees the board: the scene rendered from
     its present state with the arms drawn, and the arms masked from their poses.
@@ -185,12 +194,16 @@ def sim_capture(
     Args:
         sim: the :class:`~craft_ui.robot.sim.backend.SimBackend` (or its scene).
         board: the board.
-        size_px: (width, height) of the image.
-        margin_m: how much of the table around the board is in view.
+        size_px: (width, height) of the image; None: the looks' own
+            (:data:`~craft_ui.robot.sim.world.LOOK_IMAGE_SIZE_PX`).
+        margin_m: how much of the table around the board is in view; None: the looks' own
+            (:data:`~craft_ui.robot.sim.world.LOOK_VIEW_MARGIN_M`).
     """
     from craft_ui.robot.sim.render import overhead_robot_mask, render_overhead
+    from craft_ui.robot.sim.world import LOOK_IMAGE_SIZE_PX, LOOK_VIEW_MARGIN_M
 
-    w, h = size_px
+    w, h = size_px or LOOK_IMAGE_SIZE_PX
+    margin_m = LOOK_VIEW_MARGIN_M if margin_m is None else margin_m
 
     def take() -> tuple[npt.NDArray[np.uint8], Camera]:
         rgb, H = render_overhead(sim, w, h, show_robot=True, margin_m=margin_m)
@@ -222,8 +235,11 @@ def look_at_cable(
         LookError: no trace, or one that stops short of ``reach_m`` (perception lost).
     """
     rgb, camera = capture()
+    # The cable runs on under the arms painted out: the tracer bridges there as under a
+    # fixture (an arm over a bend hides more of it than a straight gap's reach).
+    hidden = capture.painted if isinstance(capture, MaskedCapture) else None
     try:
-        trace = tracer(rgb, board, camera)
+        trace = tracer(rgb, board, camera, hidden=hidden)
     except PerceptionError as err:
         raise LookError(f"perception lost: looking for {what}: {err}") from None
     need = reach_m if reach_m is not None else trace.expected_length_m

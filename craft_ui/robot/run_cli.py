@@ -69,7 +69,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         choices=("image", "truth"),
         default=None,
         help="sim backend: how the simulator looks at the cable, as `craft-ui sim --look` "
-        "(default truth); the real robot looks through --camera",
+        "(default image; truth is a diagnostic); the real robot looks through --camera",
     )
     p.add_argument(
         "--tracer",
@@ -135,7 +135,7 @@ def _sim_backend(board: Board, args: argparse.Namespace) -> tuple[Backend, Perce
 
     if args.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    look = args.look or "truth"
+    look = args.look or "image"
     if args.tracer is not None and look != "image":
         raise RunCliError("--tracer traces the simulator's images: give --look image too")
     return sim_run_setup(board, args.route, seed=args.seed, look=look, tracer=_tracer(args))

@@ -177,14 +177,14 @@ def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
     return replan
 
 
-def sim_perception(backend: Any, width: int = 1280, height: int = 720) -> Perception:
-    """The simulator's camera: its overhead render with the arms drawn and masked from their
-    poses, as over a real board (:func:`craft_ui.robot.looks.sim_capture`), and its cable
-    once at rest."""
-    from craft_ui.robot.looks import sim_capture
+def sim_perception(backend: Any) -> Perception:
+    """The simulator's camera, as a run over a real board sees: its overhead render with
+    the arms drawn and masked from their poses (:func:`craft_ui.robot.looks.sim_capture`),
+    for the follower's grasps and, traced once the cable is at rest, the free end
+    (:func:`craft_ui.robot.sim.harness.image_looks`; the plan is made elsewhere)."""
+    from craft_ui.robot.sim.harness import image_looks
 
-    capture = sim_capture(backend, backend.board, size_px=(width, height))
-    return Perception(capture=capture, cable=backend.settled_cable)
+    return image_looks(backend, backend.board)
 
 
 def camera_perception(view: OverheadView) -> Perception:

@@ -133,6 +133,28 @@ def test_a_cut_cable_is_lost_where_it_is_cut(board: Board, clean: Rendering) -> 
     assert res.grasp_follow is not None  # the first grasps lie before the cut
 
 
+def test_a_gap_painted_out_as_hidden_is_bridged_as_under_a_fixture(
+    board: Board, clean: Rendering
+) -> None:
+    # A cut, as a look paints an arm out: told the pixels were hidden, the walk goes on
+    # beneath them; the same gap, seen as bare board, ends the trace.
+    img = clean.image_rgb.copy()
+    cam = clean.truth.camera
+    truth = clean.truth.centreline_board_m
+    p, _ = point_at_arc(truth, 0.60)
+    u, v = np.round(cam.pixel_from_board(p)).astype(int)
+    # 41 px, about 4.6 cm: longer than a bare gap's reach, shorter than one under a fixture.
+    img[v - 20 : v + 21, u - 20 : u + 21] = np.median(img.reshape(-1, 3), axis=0).astype(np.uint8)
+    hidden = np.zeros(img.shape[:2], dtype=bool)
+    hidden[v - 20 : v + 21, u - 20 : u + 21] = True
+    assert trace_cable(img, board, cam).status == "lost"
+    res = trace_cable(img, board, cam, hidden=hidden)
+    assert res.status == "complete"
+    assert _coverage(res.points_board_m, truth) > 0.9
+    with pytest.raises(ImageError, match="hidden pixels"):
+        trace_cable(img, board, cam, hidden=hidden[:-1])
+
+
 def test_json_shape(board: Board, clean: Rendering) -> None:
     d = trace_cable(clean.image_rgb, board, clean.truth.camera).to_json()
     assert set(d) == TRACE_JSON_KEYS

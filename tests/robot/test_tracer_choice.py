@@ -51,7 +51,9 @@ class _Tracer:
         self.result = _trace(board)
         self.images: list[npt.NDArray[np.uint8]] = []
 
-    def __call__(self, image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
+    def __call__(
+        self, image: npt.NDArray[np.uint8], b: Board, camera: Camera, *, hidden: object = None
+    ) -> TraceResult:
         self.images.append(image)
         return self.result
 
@@ -59,9 +61,15 @@ class _Tracer:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["sim", "tier1_clip", "--tracer", "classical"], "give --look image too"),
+        (
+            ["sim", "tier1_clip", "--look", "truth", "--tracer", "classical"],
+            "not with --look truth",
+        ),
         (["run", "tier1_clip", "--backend", "real", "--tracer", "auto"], "give --camera too"),
-        (["run", "tier1_clip", "--backend", "sim", "--tracer", "auto"], "give --look image too"),
+        (
+            ["run", "tier1_clip", "--backend", "sim", "--look", "truth", "--tracer", "auto"],
+            "give --look image too",
+        ),
     ],
 )
 def test_a_tracer_where_nothing_is_traced_is_bad_input(

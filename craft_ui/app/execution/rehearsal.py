@@ -4,8 +4,8 @@ before (or without) the real robot.
 The simulated cable starts where the plan's cable lies (the traced cable it was made
 from), so the rehearsal predicts the plan the operator sees. A plan made from no trace
 (the straight default lay) has no cable to start from: the simulator then lays its own
-seeded cable and the route is planned again on it, as ``craft-ui run --backend sim``
-plans, and the outcome says so.
+seeded cable and the route is planned again on it as its overhead camera shows it, as
+``craft-ui run --backend sim`` plans, and the outcome says so.
 
 :func:`rehearse` runs one headless (``craft-ui preview --rehearse``); :class:`Rehearsal`
 runs one at a time on a loop of its own for the GUI, with its progress.
@@ -139,6 +139,7 @@ def rehearse(
     from craft_ui.planner import build_plan_for_board
     from craft_ui.planner.params import PlannerParams
     from craft_ui.robot.sim import SimBackend
+    from craft_ui.robot.sim.harness import image_looks
 
     lay = _planned_cable(board, plan, cable_xy_m)
     backend = SimBackend(board, seed=seed, lay_xy_m=lay)
@@ -149,13 +150,16 @@ def rehearse(
     try:
         replanned = lay is None
         if replanned:
-            seen = backend.settled_cable()[:, :2]
+            # Planned on the cable as the overhead camera shows it, as a run over a real
+            # board is (`craft-ui run --backend sim`'s initial look).
+            initial = image_looks(backend, board, board.route(plan.route)).initial
+            assert initial is not None
             plan = build_plan_for_board(
                 board,
                 board.route(plan.route),
                 params=plan.inputs.params if plan.inputs is not None else PlannerParams(),
                 planner=plan.planner,
-                initial_cable=seen,
+                initial_cable=initial()[:, :2],
             )
         runner = Runner(board, backend, perception=sim_perception(backend))
         cables: dict[int, npt.NDArray[np.float64]] = {}

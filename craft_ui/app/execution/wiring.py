@@ -1,6 +1,6 @@
 """The backends the panel offers, and what a connected backend's runs can see: the
-simulator's overhead render and its cable, or the real robot's overhead camera, as the one
-runner's :class:`Perception`."""
+simulator's overhead render, or the real robot's overhead camera, as the one runner's
+:class:`Perception`."""
 
 from __future__ import annotations
 
@@ -50,9 +50,9 @@ PerceptionFactory = Callable[[str, Backend], Perception]
 
 def backend_perception(kind: str, backend: Backend) -> Perception:
     """The simulator looks at its own render (the arms drawn and masked from their poses,
-    as over a real board) and its settled cable; a real robot through its overhead camera
-    where it has one; otherwise the run is blind and its grasps stay as planned. The same
-    choice ``craft-ui run`` makes."""
+    as over a real board), the free end traced there once the cable is at rest; a real
+    robot through its overhead camera where it has one; otherwise the run is blind and its
+    grasps stay as planned. The same choice ``craft-ui run`` makes."""
     if kind == "sim" and isinstance(backend, SeesSettledCable):
         return sim_perception(backend)
     if isinstance(backend, HasCamera) and backend.view is not None:

@@ -35,8 +35,8 @@ class SimOptions:
         video: where to write the run as a video (.mp4/.gif) or an image folder, or None.
         overhead: where to write an overhead render of the final state (PNG), or None.
         json: print the DESIGN.md JSON instead of the text summary.
-        look: ``image`` (traced overhead images) or ``truth`` (the simulator's cable, the
-            default for now); see :mod:`craft_ui.robot.sim.harness`.
+        look: ``image`` (traced overhead images, the default) or ``truth`` (the
+            simulator's cable, a diagnostic); see :mod:`craft_ui.robot.sim.harness`.
         tracer: what traces the image looks, a name of :func:`craft_ui.annotate.make_tracer`
             (``classical`` if None); only with ``look="image"``.
     """
@@ -50,7 +50,7 @@ class SimOptions:
     video: str | None = None
     overhead: str | None = None
     json: bool = False
-    look: LookMode = "truth"
+    look: LookMode = "image"
     tracer: str | None = None
 
 
@@ -60,7 +60,7 @@ def run_sim(options: SimOptions, print_json: Callable[[Any], None]) -> int:
 
     board = load_board(options.board)
     if options.tracer is not None and options.look != "image":
-        raise CraftError("--tracer chooses what traces the image looks: give --look image too")
+        raise CraftError("--tracer chooses what traces the image looks: not with --look truth")
     tracer = None
     if options.tracer is not None:
         from craft_ui.annotate.tracers import make_tracer

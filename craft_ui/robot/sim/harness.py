@@ -6,21 +6,19 @@ the first failed step, look or routed check); and the video writer that records 
 ``craft-ui sim``, the bench's trials and ``craft-ui run --backend sim`` take the same
 backend and looks from here (:func:`sim_run_setup`), so they run the same.
 
-The looks (:func:`sim_looks`): ``look="image"`` looks as a run on a real board does
-(:mod:`craft_ui.robot.looks`): the initial cable is traced in the overhead camera's image
-(arms drawn, and masked from their poses), the follower's grasp for every U/Y-clip
-insertion is refined from a fresh image by the runner's refiner, and a final connector's
-free end is traced in an image once the cable is at rest. ``look="truth"`` reads the
-simulator's own cable instead and never refines a grasp (perfect perception, not a run as
-on a robot). It stays the default while image looks lose two static boards (tier4_long's
-tail lies off the plate, where the tracer does not look; tier4_spiral drops the cable after
-a 3.4° different cage).
+The looks (:func:`sim_looks`): ``look="image"``, the default, looks as a run on a real
+board does (:func:`image_looks`, :mod:`craft_ui.robot.looks`): the initial cable is traced
+in the overhead camera's image (arms drawn, and masked from their poses), the follower's
+grasp for every U/Y-clip insertion is refined from a fresh image by the runner's refiner,
+and a final connector's free end is traced in an image once the cable is at rest (the empty
+arms moved aside first). ``look="truth"`` is a diagnostic: it reads the simulator's own
+cable instead and never refines a grasp (perfect perception, not a run as on a robot), to
+tell a perception failure from one of the plan or the motion.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -58,7 +56,7 @@ def sim_looks(
     backend: SimBackend,
     board: Board,
     route: Route,
-    look: LookMode = "truth",
+    look: LookMode = "image",
     tracer: Tracer | None = None,
 ) -> Perception:
     """The simulator's looks for a run of ``route`` (see the module docstring).
@@ -70,11 +68,20 @@ def sim_looks(
         raise ParamError(f"unknown look {look!r}; use one of {', '.join(LOOK_MODES)}")
     if look == "truth":
         return Perception(cable=backend.settled_cable, initial=backend.cable_xyz)
+    return image_looks(backend, board, route, tracer)
+
+
+def image_looks(
+    backend: SimBackend, board: Board, route: Route | None = None, tracer: Tracer | None = None
+) -> Perception:
+    """The simulator's image looks (see the module docstring); with no ``route``, none
+    before the initial grasps (a plan made elsewhere, as the GUI's, from the view it was
+    shown)."""
     eyes = _Eyes(board, backend, route, tracer)
     return Perception(
         capture=eyes.capture,
         cable=eyes.free_end,
-        initial=eyes.initial_cable,
+        initial=eyes.initial_cable if route is not None else None,
         free_end_after_release=True,
     )
 
@@ -86,7 +93,7 @@ def sim_run_setup(
     seed: int = 0,
     gripper: str = "craft",
     config: SimConfig | None = None,
-    look: LookMode = "truth",
+    look: LookMode = "image",
     tracer: Tracer | None = None,
 ) -> tuple[SimBackend, Perception]:
     """The simulated backend (not connected) and its looks for one run.
@@ -108,7 +115,7 @@ def simulate(
     seed: int = 0,
     gripper: str = "craft",
     config: SimConfig | None = None,
-    look: LookMode = "truth",
+    look: LookMode = "image",
     tracer: Tracer | None = None,
     frame_sink: Callable[[SimScene], None] | None = None,
     after: Callable[[SimBackend], None] | None = None,
@@ -117,7 +124,7 @@ def simulate(
     :func:`sim_run_setup`, connect, :func:`~craft_ui.robot.runner.run_route`.
 
     Args:
-        look: ``image`` or ``truth``, see the module docstring.
+        look: ``image`` (the default) or ``truth`` (a diagnostic), see the module docstring.
         tracer: the tracer of the image looks (annotate's :func:`trace_cable` if None).
         frame_sink: called with the scene every 1 / :data:`VIDEO_FPS` s of simulated time.
         after: called with the backend once the run has ended, before it is closed.
@@ -150,7 +157,7 @@ class _Eyes:
     moment and logged."""
 
     def __init__(
-        self, board: Board, backend: SimBackend, route: Route, tracer: Tracer | None
+        self, board: Board, backend: SimBackend, route: Route | None, tracer: Tracer | None
     ) -> None:
         from craft_ui.annotate import trace_cable
         from craft_ui.robot import looks
@@ -175,6 +182,7 @@ class _Eyes:
         from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
         from craft_ui.robot.looks import LookError, grasp_offset, look_at_cable
 
+        assert self.route is not None, "an initial look needs the route"
         seen = look_at_cable(
             self.capture, self.board, tracer=self.tracer, reach_m=0.0, what="the initial grasps"
         )
@@ -193,7 +201,7 @@ class _Eyes:
 
     def clear_view(self) -> None:
         """Move the arms that hold nothing to where they were parked, beside the board, out
-        of the camera's view: a whole-cable look needs the cable from F0 to its end in view,
+        of the camera's view (their joints as parked, so each elbow is too): a whole-cable look needs the cable from F0 to its end in view,
         and an empty arm left over the board hides more of it than a trace can bridge (the
         mask says where an arm is, not where the cable runs beneath it). An arm that holds
         the cable stays where it is."""
@@ -206,12 +214,11 @@ class _Eyes:
         for arm in ARMS:
             if state.arms[arm].gripper is not GripperState.OPEN:
                 continue
-            park = park_position(self.board, arm)
-            tcp = state.arms[arm].tcp
-            if math.dist(tcp.xyz, park) < 0.02:
+            q_park = self.backend.scene.park_q_rad[arm]
+            if float(np.max(np.abs(self.backend.motion.q_cmd[arm] - q_park))) < 1e-3:
                 continue
             try:
-                self.backend.motion.move(arm, park, 0.0, PARK_SPEED_M_S, follow=False)
+                self.backend.motion.park(arm, park_position(self.board, arm), PARK_SPEED_M_S)
             except (StepFailed, Stopped, SimError) as err:
                 # The look still happens; the mask covers wherever the arm stopped.
                 log.debug("could not park the %s arm before a look: %s", arm, err)
@@ -225,7 +232,8 @@ class _Eyes:
         # What a camera waits for before it looks (a fetched tail swings for a second).
         truth = self.backend.settled_cable()
         seen = look_at_cable(self.capture, self.board, tracer=self.tracer, what="the free end")
-        self._log("free end", len(self.route) - 1, *end_offset(truth, seen.cable_xy_m))
+        last = len(self.route) - 1 if self.route is not None else -1
+        self._log("free end", last, *end_offset(truth, seen.cable_xy_m))
         return seen.cable_xy_m
 
 

@@ -228,6 +228,17 @@ class ArmMotion:
         finally:
             ik.set_posture(posture)
 
+    def park(self, arm: Arm, target: Array, speed: float) -> None:
+        """Move an empty arm to its parking pose ``target`` (the TCP, board frame, tool down)
+        and there turn its joints to the ones the scene was built with
+        (:attr:`~craft_ui.robot.sim.scene.SimScene.park_q_rad`): the straight move leaves
+        the elbow wherever the arm's last posture put it, and a raised elbow reaches into
+        the overhead camera's view, over cable the seeded lay put beside the board."""
+        self.move(arm, target, 0.0, speed, follow=False)
+        q_park = self.sc.park_q_rad[arm]
+        if float(np.max(np.abs(self.q_cmd[arm] - q_park))) > 1e-3:
+            self._move_joints(arm, q_park, target, 0.0, speed)
+
     def _move_line(
         self,
         arm: Arm,

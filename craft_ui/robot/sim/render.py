@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from craft_ui.robot.sim.config import SimError
 from craft_ui.robot.sim.scene import SimScene
-from craft_ui.robot.sim.world import BOARD_MARGIN_M, OVERHEAD_CAMERA_HEIGHT_M
+from craft_ui.robot.sim.world import BOARD_MARGIN_M, OVERHEAD_CAMERA_HEIGHT_M, overhead_view_m
 
 Array = npt.NDArray[np.float64]
 
@@ -37,10 +37,8 @@ def _overhead_view(
     nx, ny = sc.board.grid.size_m
     cx, cy = nx / 2.0, ny / 2.0
     Z = OVERHEAD_CAMERA_HEIGHT_M
-    half_x = nx / 2.0 + margin_m
-    half_y = ny / 2.0 + margin_m
-    aspect = width / height
-    half_v = max(half_y, half_x / aspect)  # vertical half-extent on the board plane
+    lo, hi = overhead_view_m(sc.board, width, height, margin_m)
+    half_v = float(hi[1] - lo[1]) / 2.0  # vertical half-extent on the board plane
     fovy_rad = 2.0 * math.atan(half_v / Z)
     f = (height / 2.0) / math.tan(fovy_rad / 2.0)
     u0, v0 = width / 2.0, height / 2.0

@@ -9,7 +9,8 @@ inverse of ``board.placement``.
 
 Cable: a 1-D ``flexcomp`` rod (MuJoCo 4 has no cable composite; notes/mujoco.md §1) with
 discrete-elastic-rod bending and torsion, inextensible edges, clamped at F0's exit by
-``pin id="0 1"`` (position and tangent), laid along ``random_cable_lay(board, seed)`` and
+``pin id="0 1"`` (position and tangent), laid along the seeded lay
+(:func:`craft_ui.robot.sim.lay.seeded_lay`: in the overhead camera's view, off the robot) and
 let settle. Integrator ``discrete`` with Newton and pyramidal cones; every constraint
 (edges, contacts, cage weld, pinch) uses solref = 2·timestep, the stiffest that stays safe,
 because the default mass-scaled softness lets a light cable tunnel through a peg.
@@ -38,15 +39,15 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.board import Board
-from craft_ui.geometry import arc_lengths, random_cable_lay
+from craft_ui.geometry import arc_lengths
 from craft_ui.planner.plan import ARMS, Arm
 from craft_ui.robot.sim import gripper as grip
 from craft_ui.robot.sim import yumi
 from craft_ui.robot.sim.config import SimConfig, SimError
 from craft_ui.robot.sim.ik import ArmIk
+from craft_ui.robot.sim.lay import given_lay, seeded_lay
 from craft_ui.robot.sim.world import (
     board_texture,
-    f0_exit,
     fixture_body_name,
     latch_name,
     scene_xml,
@@ -118,6 +119,9 @@ class SimScene:
         default_factory=lambda: np.zeros(0, dtype=np.int64)
     )
     overhead_cam: int = -1
+    park_q_rad: dict[Arm, Array] = dataclasses.field(default_factory=dict)
+    """Each arm's joints at its parking pose as the scene was built: where the lay keeps
+    the cable out of the arm's shadow (:mod:`craft_ui.robot.sim.lay`)."""
 
     # -- reading ------------------------------------------------------------------------
 
@@ -411,7 +415,8 @@ def build_scene(
     lay_xy_m: npt.ArrayLike | None = None,
 ) -> SimScene:
     """Build the simulation of a board: fixtures, the cable laid along
-    ``random_cable_lay(board, seed)``, the robot parked beside the board with open grippers.
+    ``seeded_lay(board, seed)`` (:mod:`craft_ui.robot.sim.lay`), the robot parked beside the
+    board with open grippers.
 
     Args:
         board: the board (its placement puts the robot; its cable sets length and radius).
@@ -457,7 +462,7 @@ def build_scene(
         n_vertices=n_vertices,
     )
     _index(sc)
-    lay = _cable_lay(board, seed) if lay_xy_m is None else _given_lay(board, lay_xy_m)
+    lay = seeded_lay(board, seed) if lay_xy_m is None else given_lay(board, lay_xy_m)
     _lay_cable(sc, lay)
     for arm in ARMS:
         p_board = park_position(board, arm)
@@ -467,6 +472,7 @@ def build_scene(
                 f"the {arm} arm cannot reach its parking pose; check the board placement"
             )
         iks[arm].set_posture(res.q_rad)
+        sc.park_q_rad[arm] = np.asarray(res.q_rad, dtype=np.float64).copy()
         sc.set_arm_q(arm, res.q_rad)
         sc.set_jaw(arm, open_=True)
         data.qpos[sc.jaw_qpos_adr[arm]] = spec.jaw_travel_m
@@ -502,49 +508,6 @@ def pinch_vertex(cable: Array, p: Array) -> int:
     at = float(s[j]) + float(t[j]) * math.sqrt(float(length2[j]))
     k = int(np.searchsorted(s, at - PINCH_TOLERANCE_M, side="left"))
     return min(k, len(cable) - 1)
-
-
-def _cable_lay(board: Board, seed: int) -> Array:
-    """The seeded random lay; a long cable on a crowded board may not fit within the default
-    margin, so it is then allowed to spill further onto the table around the board, as a
-    real one does; and where even that fails (a fixture a few holes straight ahead of F0's
-    exit blocks every gradual bend), the lay may bend round what it runs into tightly
-    (``tight_bends``) and lie against the fixtures, as a real cable does. The lays that
-    fitted before are kept as they were."""
-    last: ValueError | None = None
-    loose: dict[str, Any] = {}
-    tight: dict[str, Any] = {"tight_bends": True, "clearance_m": board.cable.radius_m}
-    for kind in (loose, tight):
-        for margin in (0.06, 0.12, 0.2):
-            try:
-                return random_cable_lay(board, seed, margin_m=margin, **kind)
-            except ValueError as err:
-                last = err
-    raise SimError(f"{last}; use a shorter cable or fewer fixtures")
-
-
-def _given_lay(board: Board, lay_xy_m: npt.ArrayLike) -> Array:
-    """A traced cable as a lay. It starts where the cable leaves F0, as the seeded lays do
-    (a trace may begin inside the connector: what lies before its point nearest the exit
-    is dropped). A trace ends where the camera lost the cable (or at its free end), so it
-    is carried on straight along its last direction to the cable's length; laid shorter,
-    the cable's elements would be squeezed together and spring out."""
-    xy = np.asarray(lay_xy_m, dtype=np.float64)
-    if xy.ndim != 2 or xy.shape[0] < 2 or xy.shape[1] < 2 or not np.all(np.isfinite(xy[:, :2])):
-        raise SimError(f"a cable lay must be an (N ≥ 2, 2) array of board points, not {xy.shape}")
-    exit_xy, _ = f0_exit(board)
-    xy = xy[:, :2]
-    k = int(np.argmin(np.linalg.norm(xy - exit_xy, axis=1)))
-    xy = np.vstack([exit_xy, xy[k + 1 :]])
-    if len(xy) < 2:
-        raise SimError("the cable lay ends where it leaves F0")
-    s = arc_lengths(xy)
-    short = board.cable.length_m - float(s[-1])
-    if short > 1e-6:
-        d = xy[-1] - xy[-2]
-        d = d / max(float(np.linalg.norm(d)), 1e-12)
-        xy = np.vstack([xy, xy[-1] + short * d])
-    return xy
 
 
 def _index(sc: SimScene) -> None:

@@ -29,6 +29,18 @@ Array = npt.NDArray[np.float64]
 OVERHEAD_CAMERA_HEIGHT_M = 1.2
 BOARD_MARGIN_M = 0.06
 
+LOOK_IMAGE_SIZE_PX = (1920, 1080)
+"""The simulated overhead camera's image size (width, height) for the looks at the cable
+(:func:`craft_ui.robot.looks.sim_capture`), as the GUI's refiner uses."""
+
+LOOK_VIEW_MARGIN_M = 0.2
+"""How much of the table around the board the looks' view sees (the board's own margin,
+and more along the image's longer side). A wider view (``sim_capture(margin_m=…)``) sees a
+long cable's tail beyond it, and the tracer follows it there (``TraceOptions.table_m``),
+but at this image size the board's pixels per metre fall with it, and the static boards'
+clip grasps are lost (tier2_zigzag, tier3_loop at 0.25 m and 1600×1200); the seeded lay
+keeps to this view instead (:mod:`craft_ui.robot.sim.lay`)."""
+
 
 def _fmt(v: npt.ArrayLike) -> str:
     return " ".join(f"{float(x):.9g}" for x in np.asarray(v, dtype=float).ravel())
@@ -162,6 +174,22 @@ def f0_exit(board: Board) -> tuple[Array, float]:
         [math.cos(yaw), math.sin(yaw)]
     )
     return xy, yaw
+
+
+def overhead_view_m(
+    board: Board, width: int, height: int, margin_m: float = BOARD_MARGIN_M
+) -> tuple[Array, Array]:
+    """The board-plane rectangle (lo, hi), board frame, that the overhead camera sees in an
+    image of this size framed on the board with ``margin_m`` around it: the board and its
+    margin along the image's tighter side, more table along the other."""
+    nx, ny = board.grid.size_m
+    half_x = nx / 2.0 + margin_m
+    half_y = ny / 2.0 + margin_m
+    aspect = width / height
+    half_v = max(half_y, half_x / aspect)
+    half = np.array([half_v * aspect, half_v])
+    centre = np.array([nx / 2.0, ny / 2.0])
+    return centre - half, centre + half
 
 
 def board_texture(board: Board, px_per_m: float = 2000.0) -> npt.NDArray[np.uint8]:

@@ -9,7 +9,7 @@ import pytest
 from craft_ui.board import load_board
 from craft_ui.geometry import arc_lengths, polyline_length, random_cable_lay
 from craft_ui.robot.sim import SimBackend
-from craft_ui.robot.sim.scene import _given_lay
+from craft_ui.robot.sim.lay import given_lay
 from craft_ui.robot.sim.world import f0_exit
 
 
@@ -28,7 +28,7 @@ def test_a_short_trace_is_laid_from_f0_s_exit_and_carried_on_to_the_cable_s_leng
     # A trace that starts inside the connector and loses the cable half-way.
     inside = exit_xy - 0.01 * np.array([np.cos(yaw), np.sin(yaw)])
     trace = np.vstack([inside, full[: len(full) // 2]])
-    lay = _given_lay(board, trace)
+    lay = given_lay(board, trace)
     assert lay[0] == pytest.approx(exit_xy)
     assert polyline_length(lay) == pytest.approx(board.cable.length_m, abs=1e-6)
     np.testing.assert_allclose(lay[1 : len(full) // 2], full[1 : len(full) // 2])

@@ -8,7 +8,7 @@ import pytest
 
 from craft_ui.board import Board
 from craft_ui.geometry import polyline_length, random_cable_lay
-from craft_ui.robot.sim.scene import _cable_lay
+from craft_ui.robot.sim.lay import seeded_lay
 from craft_ui.robot.sim.world import f0_exit
 from tests.boards import make_board
 
@@ -28,7 +28,7 @@ def test_a_fixture_straight_ahead_of_f0_still_gets_a_lay(kind: str) -> None:
     with pytest.raises(ValueError, match="no untangled lay"):
         for margin in (0.06, 0.12, 0.2):
             random_cable_lay(board, 0, margin_m=margin)
-    lay = _cable_lay(board, 0)
+    lay = seeded_lay(board, 0)
     exit_xy, _ = f0_exit(board)
     assert lay[0] == pytest.approx(exit_xy)
     assert polyline_length(lay) == pytest.approx(board.cable.length_m, abs=0.011)
@@ -48,4 +48,4 @@ def test_a_fixture_straight_ahead_of_f0_still_gets_a_lay(kind: str) -> None:
 
 def test_a_lay_that_fitted_before_is_unchanged() -> None:
     board = make_board([(0, "connector", (1, 20), 0.0), (1, "peg", (12, 20), None)])
-    assert np.array_equal(_cable_lay(board, 3), random_cable_lay(board, 3))
+    assert np.array_equal(seeded_lay(board, 3), random_cable_lay(board, 3))

@@ -16,7 +16,6 @@ from craft_ui.board import Board, Camera, load_board
 from craft_ui.errors import ParamError
 from craft_ui.geometry import arc_lengths
 from craft_ui.robot.looks import (
-    SIM_IMAGE_SIZE_PX,
     LookError,
     end_offset,
     grasp_offset,
@@ -26,6 +25,7 @@ from craft_ui.robot.looks import (
 )
 from craft_ui.robot.sim.render import overhead_robot_mask, render_overhead
 from craft_ui.robot.sim.scene import SimScene, build_scene
+from craft_ui.robot.sim.world import LOOK_IMAGE_SIZE_PX
 from craft_ui.robot.yumi.model import HOME_RAD, tool_down_rotation
 
 W, H = 1280, 720
@@ -81,10 +81,11 @@ def test_masking_the_arm_keeps_the_follower_grasp_off_the_gripper(
     rgb, H_px = render_overhead(sc, W, H, show_robot=True)
     camera = _camera(H_px)
     raw = image_grasp_selector(rgb, camera, board=board)(under)
-    # Without the mask the dark gripper reads as cable: the grasp lands on it.
-    assert grasp_offset(truth, raw.xy_board_m, raw.cable_yaw_rad).off_cable_m > 0.005
+    # Without the mask the dark gripper reads as cable: the grasp lands on it, or across it.
+    wrong = grasp_offset(truth, raw.xy_board_m, raw.cable_yaw_rad)
+    assert wrong.off_cable_m > 0.005 or wrong.yaw_error_deg > 45.0
     masked, cam2 = sim_capture(sc, board)()
-    assert cam2.image_size_px == SIM_IMAGE_SIZE_PX
+    assert cam2.image_size_px == LOOK_IMAGE_SIZE_PX
     g = image_grasp_selector(masked, cam2, board=board)(under)
     off = grasp_offset(truth, g.xy_board_m, g.cable_yaw_rad)
     assert off.off_cable_m < 0.002
@@ -113,14 +114,18 @@ def test_a_plugged_tracer_is_used_and_its_error_is_perception_lost(
     sc, _ = scene
     seen_by: list[tuple[int, int] | None] = []
 
-    def tracer(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
+    def tracer(
+        image: npt.NDArray[np.uint8], b: Board, camera: Camera, *, hidden: object = None
+    ) -> TraceResult:
         seen_by.append(camera.image_size_px)
         return trace_cable(image, b, camera)
 
     look_at_cable(sim_capture(sc, board), board, tracer=tracer, reach_m=0.1)
-    assert seen_by == [SIM_IMAGE_SIZE_PX]
+    assert seen_by == [LOOK_IMAGE_SIZE_PX]
 
-    def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
+    def blind(
+        image: npt.NDArray[np.uint8], b: Board, camera: Camera, *, hidden: object = None
+    ) -> TraceResult:
         raise TraceError("no cable found next to F0")
 
     with pytest.raises(LookError, match="perception lost: looking for the cable: no cable"):
@@ -191,7 +196,9 @@ def test_a_run_whose_first_look_fails_stops_as_perception_lost(board: Board) -> 
     from craft_ui.robot.failure import FailureCategory
     from craft_ui.robot.sim.harness import simulate
 
-    def blind(image: npt.NDArray[np.uint8], b: Board, camera: Camera) -> TraceResult:
+    def blind(
+        image: npt.NDArray[np.uint8], b: Board, camera: Camera, *, hidden: object = None
+    ) -> TraceResult:
         raise TraceError("no cable found next to F0")
 
     run = simulate(board, look="image", tracer=blind)
