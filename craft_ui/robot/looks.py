@@ -53,6 +53,7 @@ class Tracer(Protocol):
         image: npt.NDArray[np.uint8],
         board: Board,
         camera: Camera,
+        /,
         *,
         hidden: npt.NDArray[np.bool_] | None = None,
     ) -> TraceResult: ...
