@@ -15,6 +15,7 @@ from craft_ui.bench.report import (
     Stat,
     Summary,
     condition_name,
+    table2_rows,
 )
 from craft_ui.robot.failure import FailureCategory
 
@@ -25,6 +26,16 @@ PAPER_EDGE = {"craft": "#0b2f52", "baseline": "#8a4100"}
 """The paper's numbers: white diamonds edged in a dark shade of the planner's colour."""
 
 DPI = 130
+
+
+def _bar_style(c: Condition) -> dict[str, Any]:
+    """How a condition's bars look in every chart: its planner's colour, hatched for the
+    caging gripper."""
+    return {
+        "color": COLOURS[c[0]],
+        "hatch": "//" if c[1] == "caging" else None,
+        "edgecolor": "white" if c[1] == "craft" else "#333333",
+    }
 
 
 def available() -> bool:
@@ -51,15 +62,6 @@ def _pyplot() -> Any:
     return plt
 
 
-def _table2_rows(s: Summary) -> list[tuple[str, str, Condition]]:
-    rows: list[tuple[str, str, Condition]] = []
-    if s.table2_craft:
-        rows.append(("CRAFT", "craft", s.table2_craft))
-    if s.table2_baseline:
-        rows.append(("baseline", "baseline", s.table2_baseline))
-    return rows
-
-
 def _err(stat: Stat | None, scale: float) -> tuple[float, float]:
     if stat is None or stat.lo is None or stat.hi is None:
         return (0.0, 0.0)
@@ -79,7 +81,7 @@ def _save(fig: Any, path: Path) -> Path:
 
 def _per_tier(s: Summary, path: Path, what: str) -> Path:
     plt = _pyplot()
-    rows = _table2_rows(s)
+    rows = table2_rows(s)
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     width = 0.8 / max(len(rows), 1)
     xs = list(range(len(s.tiers)))
@@ -96,9 +98,7 @@ def _per_tier(s: Summary, path: Path, what: str) -> Path:
             bx,
             heights,
             width * 0.9,
-            color=COLOURS[c[0]],
-            hatch="//" if c[1] == "caging" else None,
-            edgecolor="white" if c[1] == "craft" else "#333333",
+            **_bar_style(c),
             label=f"{label}, simulated ({c[0]} + {c[1]} gripper)",
         )
         # Error bars only where there is an interval (two trials or more).
@@ -200,9 +200,7 @@ def _failures(s: Summary, path: Path) -> Path:
             by,
             counts,
             height * 0.9,
-            color=COLOURS[c[0]],
-            hatch="//" if c[1] == "caging" else None,
-            edgecolor="white" if c[1] == "craft" else "#333333",
+            **_bar_style(c),
             alpha=1.0 if c[1] == "craft" else 0.75,
             label=f"{condition_name(c)} ({s.by_condition[c].complete} of "
             f"{s.by_condition[c].trials} complete)",

@@ -15,7 +15,7 @@ from craft_ui.annotate import TraceError, TraceResult
 from craft_ui.bench.sweep import trial_specs
 from craft_ui.bench.trial import TrialSpec
 from craft_ui.board import Board, Camera, load_board
-from craft_ui.cli import build_parser, main
+from craft_ui.cli import bench_options, build_parser, main
 from craft_ui.errors import CraftError
 
 
@@ -54,7 +54,7 @@ def test_the_bench_looks_at_images_unless_told_truth() -> None:
     from craft_ui.bench import cli as bench_cli
 
     def config(*argv: str) -> Any:
-        return bench_cli.sweep_config(build_parser().parse_args(["bench", *argv]))
+        return bench_cli.sweep_config(bench_options(build_parser().parse_args(["bench", *argv])))
 
     image = config("--tiers", "1", "--configs", "1", "--planner", "craft")
     assert {s.look for s in trial_specs(image)} == {"image"}
