@@ -171,7 +171,7 @@ def test_caged_cable_slides_and_gripped_cable_does_not(action: str) -> None:
 def test_closing_on_nothing_is_reported(backend: SimBackend) -> None:
     # A board-level grasp far from any cable: the jaws close on air.
     cable = backend.cable_xyz()
-    spot = np.array([0.30, 0.05])
+    spot = np.array([0.20, 0.25])
     assert np.min(np.linalg.norm(cable[:, :2] - spot, axis=1)) > 0.05
     res = backend.execute(
         Step(0, "left", "follow", "initial", 1, 1, "GF", "cage", Pose(spot[0], spot[1], 0.0), 0.15)
