@@ -21,7 +21,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from craft_ui.bench.args import DEFAULTS, QUICK
 from craft_ui.bench.executors import all_cores, make_executor
@@ -39,6 +39,9 @@ from craft_ui.bench.sweep import (
 from craft_ui.bench.trial import TrialFn, TrialResult, code_version, run_trial
 from craft_ui.errors import ParamError
 
+if TYPE_CHECKING:
+    from craft_ui.robot.sim.harness import LookMode
+
 log = logging.getLogger("craft_ui.bench")
 
 
@@ -55,6 +58,7 @@ class BenchOptions:
         seed: fixes every trial's perturbation.
         quick: the :data:`craft_ui.bench.args.QUICK` preset under what is given.
         perturb: shift the fixtures and the gripper friction between trials, not only the lay.
+        look: how the simulator looks at the cable, ``image`` or ``truth`` (a diagnostic).
         workers: parallel trials; None: all cores.
         executor: ``process`` or ``ray``.
         address: the Ray cluster (``ray``); None: a local one.
@@ -72,6 +76,7 @@ class BenchOptions:
     seed: int = 0
     quick: bool = False
     perturb: bool = True
+    look: LookMode = "image"
     workers: int | None = None
     executor: str = "process"
     address: str | None = None
@@ -120,6 +125,7 @@ def sweep_config(options: BenchOptions) -> SweepConfig:
         seed=options.seed,
         perturb=options.perturb,
         first_board_seed=options.board_seed,
+        look=options.look,
     )
 
 

@@ -53,7 +53,7 @@ class RunOptions:
             backend); None: none.
         seed: seed of the cable's lay (sim backend).
         look: how the simulator looks at the cable, ``image`` or ``truth`` (sim backend;
-            None: truth).
+            None: image).
         tracer: what traces the overhead images, a name of
             :func:`craft_ui.annotate.make_tracer`; None: classical.
         timeout_s: stop the run after this long.
@@ -115,7 +115,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         choices=("image", "truth"),
         default=None,
         help="sim backend: how the simulator looks at the cable, as `craft-ui sim --look` "
-        "(default truth); the real robot looks through --camera",
+        "(default image; truth is a diagnostic); the real robot looks through --camera",
     )
     p.add_argument(
         "--tracer",
@@ -181,7 +181,7 @@ def _sim_backend(board: Board, options: RunOptions) -> tuple[Backend, Perception
 
     if options.camera is not None:
         raise RunCliError("--camera is for the real backend; the simulator renders its own view")
-    look = options.look or "truth"
+    look = options.look or "image"
     if options.tracer is not None and look != "image":
         raise RunCliError("--tracer traces the simulator's images: give --look image too")
     return sim_run_setup(
