@@ -25,6 +25,7 @@ from craft_ui.annotate.render import RenderTruth as RenderTruth
 from craft_ui.annotate.render import default_camera as default_camera
 from craft_ui.annotate.render import render_overhead as render_overhead
 from craft_ui.annotate.render import write_rendering as write_rendering
+from craft_ui.annotate.segment import SPECK_EXTENT_WIDTHS as SPECK_EXTENT_WIDTHS
 from craft_ui.annotate.segment import cable_mask as cable_mask
 from craft_ui.annotate.segment import load_image as load_image
 from craft_ui.annotate.trace import TraceOptions as TraceOptions

@@ -218,12 +218,17 @@ def cable_mask(
     return drop_specks(np.asarray(mask, dtype=np.uint8), cable_width_px)
 
 
+SPECK_EXTENT_WIDTHS = 4.0
+"""A blob less than this many cable widths across is a speck, not cable (:func:`drop_specks`);
+so is a piece of cable that an occluder cuts that short."""
+
+
 def drop_specks(mask: Mask, cable_width_px: float) -> Mask:
     """``mask`` without the blobs too small to be a piece of cable (under 5 squared cable
-    widths, or under 4 cable widths across): holes, specks."""
+    widths, or under :data:`SPECK_EXTENT_WIDTHS` cable widths across): holes, specks."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     min_area = 5.0 * cable_width_px**2
-    min_extent = 4.0 * cable_width_px
+    min_extent = SPECK_EXTENT_WIDTHS * cable_width_px
     keep = np.zeros(n, dtype=bool)
     for i in range(1, n):
         extent = max(stats[i, cv2.CC_STAT_WIDTH], stats[i, cv2.CC_STAT_HEIGHT])

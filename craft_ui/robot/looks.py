@@ -170,16 +170,22 @@ class MaskedCapture:
         first."""
         return None if self._last is None else self._last[0]
 
-    def hides(self, xy_m: npt.ArrayLike) -> bool:
-        """Whether the robot hid the board point ``xy_m`` in the last image (False before
-        the first, or off the image)."""
+    def hides(self, xy_m: npt.ArrayLike, within_m: float = 0.0) -> bool:
+        """Whether the robot hid the board point ``xy_m``, or any board point within
+        ``within_m`` of it, in the last image (False before the first, or off the image)."""
         if self._last is None:
             return False
         covered, camera = self._last
         u, v = camera.pixel_from_board(np.asarray(xy_m, dtype=np.float64)[:2])
         h, w = covered.shape
         iu, iv = round(float(u)), round(float(v))
-        return 0 <= iu < w and 0 <= iv < h and bool(covered[iv, iu])
+        r = grow_px(camera, self._board, within_m) if within_m > 0.0 else 0
+        if not (-r <= iu < w + r and -r <= iv < h + r):
+            return False
+        lo_u, lo_v = max(0, iu - r), max(0, iv - r)
+        win = covered[lo_v : min(h, iv + r + 1), lo_u : min(w, iu + r + 1)]
+        vv, uu = np.nonzero(win)
+        return bool(np.any((uu + lo_u - iu) ** 2 + (vv + lo_v - iv) ** 2 <= r * r))
 
 
 def sim_capture(

@@ -98,7 +98,7 @@ class HidesPoints(Protocol):
     """A capture that knows where the robot hid the board in its last image
     (:class:`~craft_ui.robot.looks.MaskedCapture`)."""
 
-    def hides(self, xy_m: npt.ArrayLike) -> bool: ...
+    def hides(self, xy_m: npt.ArrayLike, within_m: float = 0.0) -> bool: ...
 
 
 @runtime_checkable
@@ -350,12 +350,16 @@ class Runner:
 
     def _follower_look(self, capture: ImageCapture) -> GraspRefiner:
         """The paper's IV-B.2 (c), :func:`overhead_grasp_refiner`; a look that finds no
-        cable near P̃_l fails the run, unless the robot hid P̃_l (the leader's own forearm
-        over the cable it has just pulled): nothing then says the cable is elsewhere, and
-        the planned grasp stands."""
-        from craft_ui.annotate import GraspError
+        cable near P̃_l fails the run, unless the robot hid the board at P̃_l or close
+        enough to it to have cut the cable there short of what the image keeps as cable
+        (:data:`~craft_ui.annotate.SPECK_EXTENT_WIDTHS` cable widths: the leader's own
+        forearm over the cable it has just pulled, the stretch left between it and a
+        fixture dropped as a speck): nothing then says the cable is elsewhere, and the
+        planned grasp stands."""
+        from craft_ui.annotate import SPECK_EXTENT_WIDTHS, GraspError
 
         refine = overhead_grasp_refiner(self.board, capture)
+        unseen_within_m = SPECK_EXTENT_WIDTHS * 2.0 * self.board.cable.radius_m
 
         def look(steps: Sequence[Step]) -> Sequence[Step]:
             item = steps[0].item
@@ -363,8 +367,10 @@ class Runner:
                 return refine(steps)
             except GraspError as err:
                 q = steps[0].pose
-                if isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m)):
-                    log.debug("item %d: P̃_l hidden by the robot, planned grasp kept (%s)", item, err)  # fmt: skip
+                if isinstance(capture, HidesPoints) and capture.hides(
+                    (q.x_m, q.y_m), unseen_within_m
+                ):
+                    log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, err)  # fmt: skip
                     raise
                 reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"
                 raise self._abort(FailureStage.LOOK, reason) from None

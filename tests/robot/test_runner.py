@@ -15,7 +15,7 @@ from craft_ui.annotate import render_overhead
 from craft_ui.board import Board, Camera, load_board
 from craft_ui.planner.plan import Plan
 from craft_ui.robot.failure import FailureCategory
-from craft_ui.robot.looks import LookError
+from craft_ui.robot.looks import ROBOT_MASK_GROW_M, LookError, MaskedCapture
 from craft_ui.robot.runner import Perception, Runner, RunResult, run_route
 from craft_ui.robot.supervisor import SupervisorState
 from tests.robot.fakes import RecordingBackend, make_plan
@@ -48,7 +48,7 @@ class _BlankCamera:
         self.taken += 1
         return self.image, self.camera
 
-    def hides(self, xy_m: npt.ArrayLike) -> bool:
+    def hides(self, xy_m: npt.ArrayLike, within_m: float = 0.0) -> bool:
         return self.hidden
 
 
@@ -82,6 +82,43 @@ def test_a_follower_grasp_the_robot_hid_from_the_camera_keeps_the_planned_grasp(
     result = _run(board, backend, plan, Perception(capture=_BlankCamera(board, hidden=True)))
     assert result.state is SupervisorState.DONE and result.failure is None
     assert result.completion_ratio == 1.0 and result.steps_done == len(plan.steps)
+
+
+def _blank_with_robot(board: Board, gap_m: float, p_l: npt.NDArray[np.float64]) -> MaskedCapture:
+    """A blank image whose robot (a disc 30 mm across, masked as a look masks it) ends
+    ``gap_m`` beside ``p_l`` (the mask's rim included)."""
+    r = render_overhead(board)
+    image = np.full_like(r.image_rgb, 255)
+    camera = r.truth.camera
+    radius_m = 0.015
+    centre = p_l + np.array([gap_m + ROBOT_MASK_GROW_M + radius_m, 0.0])
+    h, w = image.shape[:2]
+    vv, uu = np.mgrid[0:h, 0:w]
+    edge = camera.pixel_from_board(np.stack([centre, centre + np.array([radius_m, 0.0])]))
+    cu, cv = edge[0]
+    r_px = float(np.linalg.norm(edge[1] - edge[0]))
+    robot = (uu - cu) ** 2 + (vv - cv) ** 2 <= r_px**2
+    return MaskedCapture(lambda: (image, camera), lambda: robot, board)
+
+
+@pytest.mark.parametrize(("gap_m", "kept"), [(0.008, True), (0.04, False)])
+def test_a_follower_grasp_beside_the_robot_keeps_the_planned_grasp_only_close_to_it(
+    gap_m: float, kept: bool, board: Board, backend: RecordingBackend
+) -> None:
+    # Between a fixture and the leader's arm a few millimetres from P̃_l, the cable's
+    # visible stretch is shorter than what the image keeps as cable: unseen, not elsewhere.
+    # Beyond a speck's reach of P̃_l the robot cannot have cut it away.
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
+    p_l = np.array([follow.pose.x_m, follow.pose.y_m])
+    capture = _blank_with_robot(board, gap_m, p_l)
+    result = _run(board, backend, plan, Perception(capture=capture))
+    if kept:
+        assert result.state is SupervisorState.DONE and result.failure is None
+        assert result.steps_done == len(plan.steps)
+    else:
+        assert result.failure_category is FailureCategory.PERCEPTION
+        assert result.failure is not None and "follower's grasp" in result.failure
 
 
 @pytest.mark.parametrize("after_release", [False, True])
