@@ -31,15 +31,18 @@ BOARD_MARGIN_M = 0.06
 
 LOOK_IMAGE_SIZE_PX = (1920, 1080)
 """The simulated overhead camera's image size (width, height) for the looks at the cable
-(:func:`craft_ui.robot.looks.sim_capture`), as the GUI's refiner uses."""
+(:func:`craft_ui.robot.looks.sim_capture`; the GUI's refiner uses it too): with
+:data:`LOOK_VIEW_MARGIN_M` of table in view the board has about the pixels per metre of a
+1280×720 view of the board and 6 cm, which the tracer's and the grasp selector's defaults
+suit (a 0.25 m view at 1600×1200, a fifth fewer, lost tier2_zigzag's and tier3_loop's clip
+grasps)."""
 
 LOOK_VIEW_MARGIN_M = 0.2
-"""How much of the table around the board the looks' view sees (the board's own margin,
-and more along the image's longer side). A wider view (``sim_capture(margin_m=…)``) sees a
-long cable's tail beyond it, and the tracer follows it there (``TraceOptions.table_m``),
-but at this image size the board's pixels per metre fall with it, and the static boards'
-clip grasps are lost (tier2_zigzag, tier3_loop at 0.25 m and 1600×1200); the seeded lay
-keeps to this view instead (:mod:`craft_ui.robot.sim.lay`)."""
+"""How much of the table around the board the looks' view sees along the image's shorter
+side (more along the longer): as far as the seeded lay spills for a long cable on a
+crowded board, which keeps to this view (:mod:`craft_ui.robot.sim.lay`); the tracer
+follows the cable onto the table there (``TraceOptions.table_m``). At 6 cm a 2.2 m cable
+(tier4_long) lay along itself in the little room left and its end grip dropped."""
 
 
 def _fmt(v: npt.ArrayLike) -> str:
