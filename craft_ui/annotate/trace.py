@@ -226,6 +226,23 @@ class _Walk:
     path: list[Array]
     ambiguous_px: list[float]
     bridged: int
+    choices: list[int] = dataclasses.field(default_factory=list)
+    """How many continuations each junction on the way offered (in the walk's order)."""
+
+    @property
+    def length_px(self) -> float:
+        p = np.asarray(self.path)
+        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) if len(p) > 1 else 0.0
+
+
+_MAX_BACKTRACKS = 16
+
+_CROSSING_WIDTHS = 8.0
+"""The longest stretch two crossing strands share (in cable widths): at a 10° crossing the
+strands overlap for about six widths."""
+"""Walks tried again from a junction when one ends short of the cable: the cable crossing
+its own tail near the free end offers the tail as the straighter way on, and the walk that
+takes it ends at the free end with most of the cable untraced."""
 
 
 def _oriented(g: CleanGraph, k: int, from_node: int) -> Array:
@@ -244,13 +261,99 @@ def _walk(
     max_len_px: float,
     ambiguity_rad: float,
     occluders: Mask | None = None,
+    want_px: float = 0.0,
+) -> _Walk:
+    """Walk the graph from the start edge (:func:`_walk_once`); where the walk ends short of
+    ``want_px``, walk again taking the next continuation at the junctions on the way, the
+    latest first (up to :data:`_MAX_BACKTRACKS` walks), and keep the longest."""
+
+    def once(forced: dict[int, int]) -> _Walk:
+        return _walk_once(
+            g,
+            start_edge,
+            start_index,
+            forward,
+            exit_px,
+            width_px,
+            gap_px,
+            max_len_px,
+            ambiguity_rad,
+            occluders,
+            forced,
+        )
+
+    def turns(w: _Walk, forced: dict[int, int]) -> list[dict[int, int]]:
+        """The walks that take the next continuation at one junction of ``w`` past the
+        ones ``forced`` already turned at, the latest first."""
+        after = max(forced, default=-1)
+        return [
+            {**forced, k: forced.get(k, 0) + 1}
+            for k in reversed(range(after + 1, len(w.choices)))
+            if w.choices[k] >= 2
+        ]
+
+    best = once({})
+    todo = turns(best, {})
+    tried = 0
+    while todo and best.length_px < want_px and tried < _MAX_BACKTRACKS:
+        forced = todo.pop(0)
+        w = once(forced)
+        tried += 1
+        if w.length_px > best.length_px:
+            best = w
+            todo = turns(w, forced) + todo
+    return best
+
+
+def _shared_stretches(g: CleanGraph, max_px: float) -> set[int]:
+    """The edges of every chain (through nodes of degree 2) that joins two junctions and is
+    at most ``max_px`` long: where two strands cross at a shallow angle they share one."""
+    inc = g.incident()
+    deg = g.degree()
+    out: set[int] = set()
+    for start, n_edges in enumerate(deg):
+        if n_edges < 3:
+            continue
+        for k0 in inc.get(start, []):
+            chain: list[int] = []
+            node, k, length = start, k0, 0.0
+            while True:
+                ea, eb, ec = g.edges[k]
+                chain.append(k)
+                length += float(np.sum(np.linalg.norm(np.diff(ec, axis=0), axis=1)))
+                node = eb if ea == node else ea
+                if length > max_px or deg[node] != 2 or ea == eb:
+                    break
+                k = next(e for e in inc[node] if e != k)
+            if length <= max_px and deg[node] >= 3 and node != start:
+                out.update(chain)
+    return out
+
+
+def _walk_once(
+    g: CleanGraph,
+    start_edge: int,
+    start_index: int,
+    forward: bool,
+    exit_px: Array,
+    width_px: float,
+    gap_px: float,
+    max_len_px: float,
+    ambiguity_rad: float,
+    occluders: Mask | None,
+    forced: dict[int, int],
 ) -> _Walk:
     """Walk the graph from the start edge, taking the least-bending continuation at each
-    junction and bridging gaps at dead ends, until the path is ``max_len_px`` long or no
-    continuation is left."""
+    junction (the ``forced[k]``-th least at the k-th junction) and bridging gaps at dead
+    ends, until the path is ``max_len_px`` long or no continuation is left."""
     inc = g.incident()
     deg = g.degree()
     used: set[int] = {start_edge}
+    # Where the cable crosses itself at a shallow angle the two strands share a stretch of
+    # skeleton between two junctions, which the cable passes twice: such a short edge
+    # between junctions may be walked a second time.
+    crossing = _shared_stretches(g, _CROSSING_WIDTHS * width_px)
+    twice: set[int] = set()
     a, b, chain = g.edges[start_edge]
     piece = chain[start_index:] if forward else chain[: start_index + 1][::-1]
     node = b if forward else a
@@ -258,10 +361,13 @@ def _walk(
     total = float(np.sum(np.linalg.norm(np.diff(np.asarray(path), axis=0), axis=1)))
     near, far = 0.5 * width_px, 2.5 * width_px
     amb: list[float] = []
+    choices: list[int] = []
     bridged = 0
     while total < max_len_px:
         d_in = _point_back(path, near) - _point_back(path, far)
-        cands = [k for k in inc.get(node, []) if k not in used]
+        cands = [
+            k for k in inc.get(node, []) if k not in used or (k in crossing and k not in twice)
+        ]
         if deg[node] >= 2 and cands:
             scored = []
             centre = g.node_xy[node]
@@ -272,9 +378,13 @@ def _walk(
             scored.sort()
             if len(scored) >= 2 and scored[1][0] - scored[0][0] < ambiguity_rad:
                 amb.append(total)
-            if scored[0][0] > math.radians(100.0):
-                break  # a hairpin at a junction is a wrong turn, not the cable
-            k = scored[0][1]
+            # A hairpin at a junction is a wrong turn, not the cable.
+            viable = [t for t in scored if t[0] <= math.radians(100.0)]
+            rank = forced.get(len(choices), 0)
+            choices.append(len(viable))
+            if rank >= len(viable):
+                break
+            k = viable[rank][1]
             c = _oriented(g, k, node)
         else:
             # A dead end: bridge a gap if a loose end lies ahead. Ending at a fixture, the
@@ -312,6 +422,8 @@ def _walk(
             c = _oriented(g, k, nd)
             node = nd
             bridged += 1
+        if k in used:
+            twice.add(k)
         used.add(k)
         ea, eb, _ = g.edges[k]
         nxt = eb if ea == node else ea
@@ -324,7 +436,7 @@ def _walk(
             )
             path.extend(seg)
         node = nxt
-    return _Walk(path=path, ambiguous_px=amb, bridged=bridged)
+    return _Walk(path=path, ambiguous_px=amb, bridged=bridged, choices=choices)
 
 
 def _find_start(
@@ -526,6 +638,7 @@ def trace_cable(
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
         occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
+        want_px=(expected - opt.length_tolerance_m) * centre_scale,
     )
     path_px = np.asarray(walk.path, dtype=float)
     # Staircase out in pixels, then hole bumps out on the board with a local cubic fit

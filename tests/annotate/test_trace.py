@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +19,7 @@ from craft_ui.annotate import (
     trace_cable,
 )
 from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
-from craft_ui.board import Board
+from craft_ui.board import Board, CableSpec, load_board
 from craft_ui.geometry import arc_lengths, point_at_arc, resample
 from craft_ui.planner import build_plan, default_cable_lay
 from tests.boards import make_board
@@ -153,6 +155,37 @@ def test_a_gap_painted_out_as_hidden_is_bridged_as_under_a_fixture(
     assert _coverage(res.points_board_m, truth) > 0.9
     with pytest.raises(ImageError, match="hidden pixels"):
         trace_cable(img, board, cam, hidden=hidden[:-1])
+
+
+def test_a_walk_onto_the_tail_at_a_shallow_crossing_is_walked_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The free end's look on a board drawn with seed 3301 (tier 2), the cable as it lay: the
+    # route's last loop crosses the tail 8 cm from the free end at a shallow angle. The
+    # tail is the straighter way on from the loop, so the greedy walk ended at the free end
+    # 0.69 m along the 1.5 m cable; walked again with the loop taken there, it came back
+    # to the crossing and stopped where the two strands share a stretch of skeleton.
+    from craft_ui.annotate import trace as trace_module
+
+    here = Path(__file__).parent / "data" / "tail_crossing"
+    line = resample(np.array(json.loads((here / "line.json").read_text())), 0.002)
+    b = load_board(here)
+    b = b.with_(cable=CableSpec(length_m=float(arc_lengths(line)[-1]), radius_m=b.cable.radius_m))
+    r = render_overhead(
+        b, RenderOptions(seed=0, width_px=1280, height_px=720), centreline_board_m=line
+    )
+
+    res = trace_cable(r.image_rgb, b, r.truth.camera)
+    assert res.status != "lost"
+    assert _coverage(res.points_board_m, line) > 0.95
+    assert np.linalg.norm(res.points_board_m[-1] - line[-1]) < 0.01  # at the free end
+    monkeypatch.setattr(trace_module, "_MAX_BACKTRACKS", 0)
+    greedy = trace_cable(r.image_rgb, b, r.truth.camera)
+    assert greedy.status == "lost" and greedy.length_m < 0.8
+    monkeypatch.setattr(trace_module, "_MAX_BACKTRACKS", 16)
+    monkeypatch.setattr(trace_module, "_CROSSING_WIDTHS", 0.0)
+    once_only = trace_cable(r.image_rgb, b, r.truth.camera)
+    assert once_only.status == "lost" and once_only.length_m < float(arc_lengths(line)[-1]) - 0.05
 
 
 def test_json_shape(board: Board, clean: Rendering) -> None:
