@@ -63,7 +63,9 @@ def test_the_sim_runs_what_the_view_shows(panel: ExecutionPanel) -> None:
     s = app.state
     # The photo is now the simulator's render, with its homography; traced and planned.
     assert s.photo is not None and s.photo != photo_before and "sim_overhead" in s.photo.path.name
-    assert s.board.camera is not None and s.board.camera.image_size_px == (1280, 720)
+    from craft_ui.robot.sim.world import LOOK_IMAGE_SIZE_PX
+
+    assert s.board.camera is not None and s.board.camera.image_size_px == LOOK_IMAGE_SIZE_PX
     assert s.trace is not None and s.trace.status == "complete", s.trace_problem
     assert s.plan is not None
     assert any("simulator's overhead view" in n.body for n in app.notices)
