@@ -131,6 +131,8 @@ class Summary:
     failures: dict[Condition, dict[FailureCategory, int]]
     seeds: tuple[int, ...]
     perturbed: bool
+    looks: tuple[str, ...]
+    """How the trials looked at the cable (``image``, ``truth``), each once."""
     mean_fixtures_shifted: float
     friction_scale_range: tuple[float, float] | None
     real_time_factor: float | None
@@ -230,6 +232,7 @@ def summarize(results: Iterable[TrialResult]) -> Summary:
         failures=failures,
         seeds=tuple(sorted({r.spec.seed for r in rs})),
         perturbed=perturbed,
+        looks=tuple(sorted({r.spec.look for r in rs})),
         mean_fixtures_shifted=(
             statistics.fmean(len(r.perturbation.fixture_shifts) for r in rs) if rs else 0.0
         ),
@@ -261,6 +264,21 @@ def _time_cell(cell: Cell | None) -> str:
     return cell.time_s.sec()
 
 
+def _looks_sentence(looks: Sequence[str]) -> str:
+    # The reader must know whether perception was in the loop: a truth look hides its failures.
+    if list(looks) == ["image"]:
+        return (
+            "Perception is in the loop: every grasp taken from the cable comes from a traced "
+            "overhead render of the simulated scene (`--look image`)."
+        )
+    if list(looks) == ["truth"]:
+        return (
+            "Perception is perfect in these runs: the planner reads the simulator's own cable "
+            "(`--look truth`, a diagnostic)."
+        )
+    return "The trials mix traced overhead renders and the simulator's own cable (`--look image` and `truth`)."
+
+
 def report_markdown(s: Summary, *, plots: Sequence[str] = (), plots_note: str | None = None) -> str:
     """``report.md``: the summary as tables, the paper's numbers beside ours."""
     out: list[str] = ["# Simulated benchmark (Table II, Table III, failure categories)", ""]
@@ -289,8 +307,8 @@ def report_markdown(s: Summary, *, plots: Sequence[str] = (), plots_note: str | 
         "Completion: fixtures routed up to the first failure over the fixtures after F0 (the "
         "paper's protocol), mean over trials with a 95 % confidence interval (Student's t) in "
         "brackets. Time: simulated robot execution time of the trials that routed every fixture "
-        "(n/a: none did), mean [95 % CI]. Perception is perfect in these runs (the planner sees "
-        "the simulated cable); the paper's numbers are from a physical YuMi.",
+        "(n/a: none did), mean [95 % CI]. " + _looks_sentence(s.looks) + " The paper's numbers "
+        "are from a physical YuMi.",
         "",
     ]
     out += _table2(s)

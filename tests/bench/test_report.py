@@ -4,6 +4,7 @@ numbers beside ours."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import random
 import shutil
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from craft_ui.bench.cli import run_sweep
-from craft_ui.bench.report import REPORT, summarize, write_report
+from craft_ui.bench.report import REPORT, report_markdown, summarize, write_report
 from craft_ui.bench.results import RESULTS, read_results
 from craft_ui.cli import main
 from craft_ui.robot.failure import FailureCategory
@@ -109,3 +110,17 @@ def test_without_matplotlib_the_report_says_so_in_one_line(
     assert len(notes) == 1 and "craft_ui[plots]" in notes[0]
     assert "## Plots" not in md
     shutil.rmtree(out)
+
+
+def test_the_report_says_whether_perception_was_in_the_loop(swept: Path) -> None:
+    results = read_results(swept)
+    assert {r.spec.look for r in results} == {"image"}  # the sweep's default look
+    md = report_markdown(summarize(results))
+    assert "Perception is in the loop" in md and "Perception is perfect" not in md
+    truth = [
+        dataclasses.replace(r, spec=dataclasses.replace(r.spec, look="truth")) for r in results
+    ]
+    md_truth = report_markdown(summarize(truth))
+    assert "Perception is perfect" in md_truth and "Perception is in the loop" not in md_truth
+    mixed = truth[: len(truth) // 2] + list(results[len(results) // 2 :])
+    assert "mix traced overhead renders" in report_markdown(summarize(mixed))
