@@ -95,7 +95,8 @@ def seeded_lay(board: Board, seed: int) -> Array:
     table around the board, as a real one does; and where even that fails (a fixture a few
     holes straight ahead of F0's exit blocks every gradual bend), the lay may bend round
     what it runs into tightly (``tight_bends``) and lie against the fixtures, as a real
-    cable does. The lays that fitted before are kept as they were.
+    cable does. Where no lay fits the view at all, the lay may leave it. The lays that
+    fitted before are kept as they were.
 
     Raises:
         SimError: no lay fits.
@@ -117,10 +118,15 @@ def seeded_lay(board: Board, seed: int) -> Array:
                 )
             except ValueError as err:
                 last = err
-    raise SimError(
-        f"{last} in the overhead camera's view, off the robot; use a shorter cable or fewer "
-        "fixtures"
-    )
+    # A cable too long for the view still lies somewhere: as on a real cell, part of it then
+    # runs where the camera does not see it, and the look, not the lay, says whether what it
+    # saw is enough (a stretch it needs and cannot see ends the run as perception lost).
+    for kind in (loose, tight):
+        try:
+            return random_cable_lay(board, seed, margin_m=0.2, **kind)
+        except ValueError as err:
+            last = err
+    raise SimError(f"{last}; use a shorter cable or fewer fixtures")
 
 
 def given_lay(board: Board, lay_xy_m: npt.ArrayLike) -> Array:

@@ -3,6 +3,8 @@ robot: a stretch laid under the robot or out of the view is one no look can trac
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -126,3 +128,18 @@ def test_an_arm_parked_for_a_look_takes_its_parking_joints_again() -> None:
         assert np.sum(after != before) < 0.02 * np.sum(before)
     finally:
         backend.close()
+
+
+def test_where_no_lay_fits_the_view_the_cable_still_lies_and_the_look_decides(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from craft_ui.robot.sim import lay as lay_module
+
+    board = load_board("tier2_zigzag")
+    region = lay_region(board)
+    # A view that holds nothing but F0's corner: no lay of the cable fits inside it.
+    shut = dataclasses.replace(region, hi_m=(region.lo_m[0] + 0.01, region.lo_m[1] + 0.01))
+    monkeypatch.setattr(lay_module, "lay_region", lambda _b: shut)
+    lay = seeded_lay(board, 0)
+    assert len(lay) >= 2 and not all(shut.contains(p) for p in lay)
+    assert np.array_equal(lay, random_cable_lay(board, 0, margin_m=0.2))
