@@ -619,3 +619,34 @@ def test_a_stop_as_the_connect_ends_is_not_undone_by_arming(
         assert "press Connect to re-arm" in s.view().log[-1].text
     finally:
         s.close()
+
+
+def test_draws_of_the_panel_do_not_interleave(panel: ExecutionPanel) -> None:
+    # The refresh thread draws while a caller may ask for a draw now; a draw marks what it
+    # drew before drawing it, so one interleaved with another skips what is not drawn yet.
+    import threading
+
+    inside, release = threading.Event(), threading.Event()
+    drawing: list[int] = []
+    real_draw = panel.live.draw
+
+    def slow_draw(view: Any, board: Board) -> None:
+        drawing.append(1)
+        inside.set()
+        release.wait(5.0)
+        real_draw(view, board)
+        drawing.pop()
+
+    panel.live.draw = slow_draw  # type: ignore[method-assign]
+    view = panel.session.view()
+    first = threading.Thread(target=panel.draw, args=(view,))
+    first.start()
+    assert inside.wait(5.0)
+    second = threading.Thread(target=panel.draw, args=(view,))
+    second.start()
+    second.join(0.3)
+    assert len(drawing) == 1, "a second draw ran while the first was still drawing"
+    release.set()
+    first.join(5.0)
+    second.join(5.0)
+    assert not first.is_alive() and not second.is_alive()

@@ -176,6 +176,7 @@ class ExecutionPanel:
         self.session.subscribe_view(self._use_view)
         self.live = ExecutionScene(app.server.scene)
         self._last: dict[str, Any] = {}
+        self._draw_lock = threading.Lock()
         self._closing = threading.Event()
         self._thread = threading.Thread(
             target=self._refresh_loop, name="execution-draw", daemon=True
@@ -311,7 +312,14 @@ class ExecutionPanel:
             setattr(handle, attr, value)
 
     def draw(self, view: ExecutionView) -> None:
-        """Mirror a view into the widgets and the scene (called by the refresh thread)."""
+        """Mirror a view into the widgets and the scene (called by the refresh thread, and
+        by whoever wants it drawn now)."""
+        # One draw at a time: a draw marks what it drew before drawing it, so a second one
+        # under way would find it marked and skip it while the first has not drawn it yet.
+        with self._draw_lock:
+            self._draw(view)
+
+    def _draw(self, view: ExecutionView) -> None:
         sup = view.supervisor
         connected = view.connection == "connected"
         active = sup is not None and sup.state in (
