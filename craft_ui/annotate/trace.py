@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -250,37 +250,30 @@ def _oriented(g: CleanGraph, k: int, from_node: int) -> Array:
     return c if a == from_node else c[::-1]
 
 
-def _walk(
-    g: CleanGraph,
-    start_edge: int,
-    start_index: int,
-    forward: bool,
-    exit_px: Array,
-    width_px: float,
-    gap_px: float,
-    max_len_px: float,
-    ambiguity_rad: float,
-    occluders: Mask | None = None,
-    want_px: float = 0.0,
-) -> _Walk:
+class _WalkFrom(NamedTuple):
+    """What a walk starts from and is bounded by: the graph, the start edge and its index
+    and direction, F0's exit, the cable's width, the gap a dead end may bridge, the longest
+    path, the bend two continuations are ambiguous within, the occluders' mask (pixels)."""
+
+    g: CleanGraph
+    start_edge: int
+    start_index: int
+    forward: bool
+    exit_px: Array
+    width_px: float
+    gap_px: float
+    max_len_px: float
+    ambiguity_rad: float
+    occluders: Mask | None
+
+
+def _walk(start: _WalkFrom, want_px: float = 0.0) -> _Walk:
     """Walk the graph from the start edge (:func:`_walk_once`); where the walk ends short of
     ``want_px``, walk again taking the next continuation at the junctions on the way, the
     latest first (up to :data:`_MAX_BACKTRACKS` walks), and keep the longest."""
 
     def once(forced: dict[int, int]) -> _Walk:
-        return _walk_once(
-            g,
-            start_edge,
-            start_index,
-            forward,
-            exit_px,
-            width_px,
-            gap_px,
-            max_len_px,
-            ambiguity_rad,
-            occluders,
-            forced,
-        )
+        return _walk_once(start, forced)
 
     def turns(w: _Walk, forced: dict[int, int]) -> list[dict[int, int]]:
         """The walks that take the next continuation at one junction of ``w`` past the
@@ -330,22 +323,12 @@ def _shared_stretches(g: CleanGraph, max_px: float) -> set[int]:
     return out
 
 
-def _walk_once(
-    g: CleanGraph,
-    start_edge: int,
-    start_index: int,
-    forward: bool,
-    exit_px: Array,
-    width_px: float,
-    gap_px: float,
-    max_len_px: float,
-    ambiguity_rad: float,
-    occluders: Mask | None,
-    forced: dict[int, int],
-) -> _Walk:
+def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
     """Walk the graph from the start edge, taking the least-bending continuation at each
     junction (the ``forced[k]``-th least at the k-th junction) and bridging gaps at dead
     ends, until the path is ``max_len_px`` long or no continuation is left."""
+    (g, start_edge, start_index, forward, exit_px, width_px, gap_px, max_len_px,
+     ambiguity_rad, occluders) = start  # fmt: skip
     inc = g.incident()
     deg = g.degree()
     used: set[int] = {start_edge}
@@ -627,7 +610,7 @@ def trace_cable(
         raise TraceError(_not_found(exit_px, opt)) from None
 
     expected = board.cable.length_m
-    walk = _walk(
+    start = _WalkFrom(
         g,
         start_edge,
         start_index,
@@ -638,8 +621,8 @@ def trace_cable(
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
         occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
-        want_px=(expected - opt.length_tolerance_m) * centre_scale,
     )
+    walk = _walk(start, want_px=(expected - opt.length_tolerance_m) * centre_scale)
     path_px = np.asarray(walk.path, dtype=float)
     # Staircase out in pixels, then hole bumps out on the board with a local cubic fit
     # (Savitzky–Golay), which unlike a moving average does not cut the cable's bends short.
