@@ -88,7 +88,9 @@ def _z_weights(z: float) -> list[tuple[int, float]]:
     return [(len(_Z) - 1, 1.0)]
 
 
-def reach_depth_m(x_robot_m: float, y_robot_m: float, z_robot_m: float, yaw_robot_rad: float) -> float:
+def reach_depth_m(
+    x_robot_m: float, y_robot_m: float, z_robot_m: float, yaw_robot_rad: float
+) -> float:
     """How far inside the left arm's reach the tool-down pose lies in y, metres (negative:
     outside; robot frame, the yaw modulo π). ``math.inf`` outside the table's x range."""
     f = (x_robot_m - _X0) / _DX

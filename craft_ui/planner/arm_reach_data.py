@@ -7,7 +7,7 @@ the jaws at yaw iyaw · YAW_STEP_DEG; an end on the grid's edge (Y_M) may go on 
 """
 
 X_M = (0.06, 0.46, 0.025)
-Y_M = (-0.4, 0.46, 0.025)
+Y_M = (-0.4, 0.45, 0.025)
 Z_M = (0.0, 0.011, 0.022, 0.033, 0.05, 0.08)
 YAW_STEP_DEG = 10
 

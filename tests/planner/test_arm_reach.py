@@ -13,6 +13,7 @@ from craft_ui.planner._steps import StepWriter, route_stops
 from craft_ui.planner.arm_reach import arm_reaches
 from craft_ui.planner.difficulty import difficulty
 from craft_ui.planner.params import PlannerParams
+from craft_ui.planner.plan import Arm
 from tests.boards import make_board
 
 
@@ -28,6 +29,44 @@ def test_an_arm_across_the_mid_plane_reaches_some_yaws_and_not_others() -> None:
     # Each arm on its own side, and beyond the table (left to the workspace box).
     assert arm_reaches("right", 0.25, -0.253, 0.004, 0.0)
     assert arm_reaches("left", 0.60, -0.253, 0.004, 0.0)
+
+
+# Poses at the edge of an arm's reach across the mid-plane that the simulator's IK does not
+# reach (robot frame, yaw in degrees; the IK's remaining position error from the ready
+# pose, ``craft_ui.robot.sim.ik.ArmIk.solve``, measured when the table was made) and that a
+# reading of the grid as "reached where any grid point around is" accepted. The first four
+# are a follower's hold beyond a U-clip, a follower's initial grasp and an insert that
+# failed in simulation after the planner had accepted them.
+_IK_REFUSES = [
+    ("right", 0.309, 0.251, 0.033, -45.0),  # 4.9 mm
+    ("left", 0.233, -0.253, 0.004, 165.0),  # 6.1 mm
+    ("right", 0.284, 0.238, 0.011, -15.0),  # 2.3 mm
+    ("right", 0.284, 0.238, 0.011, -165.0),  # 2.5 mm
+    ("left", 0.174, -0.285, 0.022, 36.0),  # 12.2 mm
+    ("right", 0.263, 0.312, 0.0, -115.0),  # 10.0 mm
+    ("right", 0.338, 0.231, 0.011, -33.0),  # 12.3 mm
+    ("left", 0.363, -0.216, 0.022, 36.0),  # 6.6 mm
+    ("left", 0.238, -0.299, 0.011, 35.0),  # 32.0 mm
+]
+
+
+@pytest.mark.parametrize(("arm", "x", "y", "z", "yaw_deg"), _IK_REFUSES)
+def test_a_pose_past_the_edge_of_the_arms_reach_is_refused(
+    arm: Arm, x: float, y: float, z: float, yaw_deg: float
+) -> None:
+    assert not arm_reaches(arm, x, y, z, math.radians(yaw_deg))
+
+
+def test_the_edge_between_grid_points_is_read_to_millimetres() -> None:
+    # The left arm at robot x 0.25 m with the jaws at 0°: the IK reaches y = −0.235 m and
+    # not −0.242 m (its edge lies between the grid's −0.225 and −0.25 m). Between grid
+    # points in x and height the edge is read off too: the right arm, halfway between
+    # grid points in x and between heights, reaches y = 0.242 m and not 0.252 m (its IK's
+    # edge: 0.248–0.250 m).
+    assert arm_reaches("left", 0.25, -0.235, 0.0, 0.0)
+    assert not arm_reaches("left", 0.25, -0.242, 0.0, 0.0)
+    assert arm_reaches("right", 0.2625, 0.242, 0.016, 0.0)
+    assert not arm_reaches("right", 0.2625, 0.252, 0.016, 0.0)
 
 
 def test_a_waypoint_the_arm_does_not_reach_at_its_yaw_is_refused() -> None:
