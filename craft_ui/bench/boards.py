@@ -2,8 +2,9 @@
 
 ``random_board(tier, seed)`` draws a board that is not in ``static_boards/``: a connector F0
 on the board's edge, then fixtures of every type at random holes, at least
-:data:`MIN_SPACING_HOLES` apart, within the part of the board both YuMi arms reach with room
-for the overshoot (columns 2–24 with the default placement, as the static boards), and a
+:data:`MIN_SPACING_HOLES` apart, within :data:`REGION_X_M` × :data:`REGION_Y_M` of the robot
+frame at the default placement (the region both YuMi arms reach with room for the
+overshoot), and a
 route through them, nearest first from F0 and not crossing itself, whose wrap signs follow
 the path's turns (the side a person routing it by hand would take, with some turns taken the
 long way round on the higher tiers); some routes end at a connector that takes the free end.
@@ -24,16 +25,34 @@ from pathlib import Path
 
 import numpy as np
 
-from craft_ui.board import Board, board_from_dict, save_board
+from craft_ui.board import Board, Grid, Placement, board_from_dict, save_board
 from craft_ui.errors import CraftError, ParamError
 
 MIN_SPACING_HOLES = 7
 """Fixtures are at least this many holes (8.75 cm at the default pitch) apart."""
 
-COLUMNS = (2, 24)
-"""Hole columns fixtures may take: the arms reach past them with the overshoot."""
+REGION_X_M = (0.10, 0.36)
+REGION_Y_M = (-0.20, 0.20)
+"""Where fixtures are drawn, robot frame: the region an operator's board is promised to work
+in (x ≤ 0.36 m, |y| ≤ 0.20 m at the default placement). Past |y| = 0.2 m a follower holding
+the cable beyond a clip is sent 0.25 m across the robot's mid-plane, where its arm's IK
+gives out."""
 
-ROWS = (3, 38)
+_PLACEMENT = Placement()
+_GRID = Grid()
+
+
+def _holes_within(lo_m: float, hi_m: float, origin_m: float) -> tuple[int, int]:
+    """The first and last hole index (1-based) whose centre lies in [lo_m, hi_m]."""
+    first = math.ceil((lo_m - origin_m) / _GRID.pitch_m - 1e-9) + 1
+    last = math.floor((hi_m - origin_m) / _GRID.pitch_m + 1e-9) + 1
+    return first, last
+
+
+COLUMNS = (2, _holes_within(*REGION_X_M, _PLACEMENT.xyz_m[0])[1])
+"""Hole columns fixtures after F0 may take (F0 may sit on column 1, the board's near edge)."""
+
+ROWS = _holes_within(*REGION_Y_M, _PLACEMENT.xyz_m[1])
 """Hole rows fixtures may take."""
 
 ITEMS = {1: (2, 3), 2: (3, 4), 3: (4, 6), 4: (6, 9)}
@@ -91,11 +110,12 @@ def _draw(
     rng: np.random.Generator, end_rng: np.random.Generator, tier: int, seed: int
 ) -> dict[str, object]:
     n = int(rng.integers(ITEMS[tier][0], ITEMS[tier][1] + 1))
-    # F0 on the left or bottom edge; its socket is turned toward F1 below (as it is mounted).
+    # F0 on the board's near edge or the region's right-hand one; its socket is turned
+    # toward F1 below (as it is mounted).
     if rng.random() < 0.5:
         f0 = (1, int(rng.integers(ROWS[0], ROWS[1] + 1)))
     else:
-        f0 = (int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)), 1)
+        f0 = (int(rng.integers(COLUMNS[0], COLUMNS[1] + 1)), ROWS[0])
     spots: list[tuple[int, int]] = []
     while len(spots) < n:
         h = (
@@ -152,13 +172,13 @@ def _draw(
         if rng.random() < LONG_WAY_P[tier]:
             sign = "-" if sign == "+" else "+"
         items.append(f"{sign}{k}")
-    path_m = sum(math.dist(holes[k], holes[k + 1]) for k in range(n)) * 0.0125
+    path_m = sum(math.dist(holes[k], holes[k + 1]) for k in range(n)) * _GRID.pitch_m
     cable_m = round(min(max(1.6 * path_m + 0.6, 1.2), 2.5), 1)
     return {
         "schema": "craft_ui.board/1",
         "name": f"random_t{tier}_s{seed}",
-        "grid": {"nx": 30, "ny": 40, "pitch_m": 0.0125},
-        "placement": {"xyz_m": [0.10, -0.24, 0.0], "yaw_deg": 0.0},
+        "grid": {"nx": _GRID.nx, "ny": _GRID.ny, "pitch_m": _GRID.pitch_m},
+        "placement": {"xyz_m": list(_PLACEMENT.xyz_m), "yaw_deg": _PLACEMENT.yaw_deg},
         "cable": {"length_m": cable_m, "radius_m": 0.0025},
         "fixtures": fixtures,
         "routes": {"default": ", ".join(items)},

@@ -7,7 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from craft_ui.bench.boards import MIN_SPACING_HOLES, main, random_board
+from craft_ui.bench.boards import (
+    MIN_SPACING_HOLES,
+    REGION_X_M,
+    REGION_Y_M,
+    main,
+    random_board,
+)
 from craft_ui.board import FixtureType, board_to_json, load_board, static_board_names
 from craft_ui.errors import ParamError
 from craft_ui.planner import build_plan_for_board, difficulty
@@ -25,6 +31,22 @@ def test_a_random_board_is_in_its_tier_and_plannable(tier: int) -> None:
         assert all(
             math.dist(a, b) >= MIN_SPACING_HOLES for i, a in enumerate(holes) for b in holes[:i]
         )
+
+
+def test_every_fixture_is_drawn_in_the_region_boards_are_promised_to_work_in() -> None:
+    # Past |y| = 0.2 m the follower holding the cable beyond a clip is sent 0.25 m across
+    # the robot's mid-plane, where its IK gives out: the benchmark measures the region an
+    # operator's board is promised (robot x ≤ 0.36 m, |y| ≤ 0.20 m), all of it.
+    ys: list[float] = []
+    for tier in (1, 2, 3, 4):
+        for seed in range(6):
+            board = random_board(tier, seed)
+            for f in board.fixtures:
+                x, y, _ = board.placement.robot_from_board([*board.grid.xy_of_hole(f.hole), 0.0])
+                assert REGION_X_M[0] - 1e-9 <= x <= REGION_X_M[1] + 1e-9, (tier, seed, f)
+                assert REGION_Y_M[0] - 1e-9 <= y <= REGION_Y_M[1] + 1e-9, (tier, seed, f)
+                ys.append(y)
+    assert min(ys) < -0.15 and max(ys) > 0.15
 
 
 def test_random_boards_are_reproducible_and_differ_by_seed() -> None:

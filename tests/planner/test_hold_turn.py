@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 
@@ -78,14 +79,13 @@ def test_a_loop_s_grasp_knows_the_wrap_ahead() -> None:
     assert back.hold_turn_rad == pytest.approx(g0.hold_turn_rad)
 
 
-@pytest.mark.parametrize(("tier", "seed"), [(3, 3006), (4, 3001), (4, 3006)])
-def test_no_hold_turns_the_jaws_further_than_the_wrist_can(tier: int, seed: int) -> None:
-    # Drawn boards whose routes wrap on and on the same way while the next fixture lies on
-    # the leader's side (no hand swap can give the cable away): the leader regrasps (two
-    # hand swaps) rather than hold on past what its last joint can turn.
-    from craft_ui.bench.boards import random_board
-
-    board = random_board(tier, seed)
+@pytest.mark.parametrize("name", ["wrapping_t3_s3006", "wrapping_t4_s3001", "wrapping_t4_s3006"])
+def test_no_hold_turns_the_jaws_further_than_the_wrist_can(name: str) -> None:
+    # Drawn boards (kept as files: the generator's draws change with its region) whose
+    # routes wrap on and on the same way while the next fixture lies on the leader's side
+    # (no hand swap can give the cable away): the leader regrasps (two hand swaps) rather
+    # than hold on past what its last joint can turn.
+    board = load_board(Path(__file__).parent / "data" / f"{name}.json")
     plan = build_plan_for_board(board, board.route(None))
     spans = [
         math.degrees(s.hold_turn_rad[1] - s.hold_turn_rad[0])
