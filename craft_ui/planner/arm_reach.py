@@ -60,32 +60,32 @@ _SPANS: tuple[tuple[tuple[float, float], ...], ...] = tuple(
 )
 
 
-def _depth(row: int, y: float) -> float:
-    """Signed distance from ``y`` to the edge of the row's reached stretches (+ inside)."""
+def _depth(spans: tuple[tuple[float, float], ...], y: float) -> float:
+    """Signed distance from ``y`` to the edge of a row's reached stretches (+ inside)."""
     best = -_FAR_M
-    for a, b in _SPANS[row]:
-        d = min(y - a, b - y)
+    for a, b in spans:
+        d = y - a if y - a < b - y else b - y
         if d > best:
             best = d
     return best
 
 
-def _weights(f: float, n: int) -> list[tuple[int, float]]:
+def _weights(f: float, n: int) -> tuple[tuple[int, float], ...]:
     """Linear-interpolation weights of grid index ``f`` (clamped into 0 … n − 1)."""
     f = min(max(f, 0.0), n - 1.0)
     lo = min(math.floor(f), n - 1)
     t = f - lo
-    return [(lo, 1.0)] if t < 1e-9 else [(lo, 1.0 - t), (lo + 1, t)]
+    return ((lo, 1.0),) if t < 1e-9 else ((lo, 1.0 - t), (lo + 1, t))
 
 
-def _z_weights(z: float) -> list[tuple[int, float]]:
+def _z_weights(z: float) -> tuple[tuple[int, float], ...]:
     if z <= _Z[0]:
-        return [(0, 1.0)]
+        return ((0, 1.0),)
     for k in range(1, len(_Z)):
         if z <= _Z[k]:
             t = (z - _Z[k - 1]) / (_Z[k] - _Z[k - 1])
-            return [(k - 1, 1.0 - t), (k, t)]
-    return [(len(_Z) - 1, 1.0)]
+            return ((k - 1, 1.0 - t), (k, t))
+    return ((len(_Z) - 1, 1.0),)
 
 
 def reach_depth_m(
@@ -100,15 +100,16 @@ def reach_depth_m(
     zs = _z_weights(z_robot_m)
     g = (math.degrees(yaw_robot_rad) % 180.0) / data.YAW_STEP_DEG
     lo = math.floor(g + 1e-9) % _NYAW
-    yaws = [lo] if abs(g - round(g)) < 1e-9 else [lo, (lo + 1) % _NYAW]
+    yaws = (lo,) if abs(g - round(g)) < 1e-9 else (lo, (lo + 1) % _NYAW)
     depth = math.inf
     for iw in yaws:
         d = 0.0
         for iz, wz in zs:
             base = (iz * _NYAW + iw) * _NX
             for ix, wx in xs:
-                d += wz * wx * _depth(base + ix, y_robot_m)
-        depth = min(depth, d)
+                d += wz * wx * _depth(_SPANS[base + ix], y_robot_m)
+        if d < depth:
+            depth = d
     return depth
 
 
