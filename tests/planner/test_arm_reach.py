@@ -35,8 +35,8 @@ def test_an_arm_across_the_mid_plane_reaches_some_yaws_and_not_others() -> None:
 # reach (robot frame, yaw in degrees; the IK's remaining position error from the ready
 # pose, ``craft_ui.robot.sim.ik.ArmIk.solve``, measured when the table was made) and that a
 # reading of the grid as "reached where any grid point around is" accepted. The first four
-# are a follower's hold beyond a U-clip, a follower's initial grasp and an insert that
-# failed in simulation after the planner had accepted them.
+# are a follower's hold beyond a U-clip, a follower's initial grasp and an insert (at two
+# yaws) that failed in simulation after the planner had accepted them.
 _IK_REFUSES = [
     ("right", 0.309, 0.251, 0.033, -45.0),  # 4.9 mm
     ("left", 0.233, -0.253, 0.004, 165.0),  # 6.1 mm

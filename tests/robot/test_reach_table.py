@@ -26,3 +26,14 @@ def test_the_table_accepts_no_pose_about_the_edge_that_the_ik_does_not_reach() -
     counts = check(30, seed=0)
     assert counts.poses - counts.ik_reached >= 5  # the draw holds unreached poses
     assert counts.false_accepts == 0
+
+
+def test_a_row_is_walked_past_a_point_the_ik_misses_between_reached_ones() -> None:
+    # With the jaws at 40°, 0.26 m out, the IK from the ready pose misses y ≈ −0.175 m
+    # (another branch) but reaches on to about −0.265 m: the stretch beyond is kept.
+    ik = ArmIk("left")
+    spans = row(0.26, 0.0, 40.0)
+    assert len(spans) == 4
+    assert spans[0] < -0.25 < spans[1] < -0.175 < spans[2]
+    assert reached(ik, 0.26, -0.25, 0.0, 40.0)
+    assert not reached(ik, 0.26, -0.175, 0.0, 40.0)

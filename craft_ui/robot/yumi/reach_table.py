@@ -83,21 +83,29 @@ def _edge(ik: ArmIk, x: float, z: float, yaw_deg: float, y_in: float, y_out: flo
 def row(x: float, z: float, yaw_deg: float) -> tuple[float, ...]:
     """The reached stretches of y at (x, z, yaw) as flat (start, end) pairs, metres.
 
-    Where the arm reaches :data:`Y_START_M` (its own half), only the stretch through it is
-    walked out, grid point by grid point to the first unreached one each way (a pocket the
-    IK reaches beyond that is left out: the table may miss reach, not invent it, and the
-    unreached grid points past an edge are the costly ones); elsewhere every grid point."""
+    Where the arm reaches :data:`Y_START_M` (its own half), the stretches are walked out
+    from there grid point by grid point each way, past a single unreached grid point (the
+    IK from the ready pose misses some points between reached ones: another branch) but
+    not past two (a pocket the IK reaches beyond that is left out: the table may miss reach,
+    not invent it, and the unreached grid points past an edge are the costly ones);
+    elsewhere every grid point is solved."""
     ik = _left_ik()
     ys = _axis(*Y_M)
-    k0 = min(range(len(ys)), key=lambda k: abs(ys[k] - Y_START_M))
+    n = len(ys)
+    k0 = min(range(n), key=lambda k: abs(ys[k] - Y_START_M))
+    hit = [False] * n
     if reached(ik, x, ys[k0], z, yaw_deg):
-        lo = k0
-        while lo > 0 and reached(ik, x, ys[lo - 1], z, yaw_deg):
-            lo -= 1
-        hi = k0
-        while hi < len(ys) - 1 and reached(ik, x, ys[hi + 1], z, yaw_deg):
-            hi += 1
-        hit = [lo <= k <= hi for k in range(len(ys))]
+        hit[k0] = True
+        for step in (-1, 1):
+            k = k0
+            while 0 <= k + step < n:
+                if reached(ik, x, ys[k + step], z, yaw_deg):
+                    k += step
+                elif 0 <= k + 2 * step < n and reached(ik, x, ys[k + 2 * step], z, yaw_deg):
+                    k += 2 * step
+                else:
+                    break
+                hit[k] = True
     else:
         hit = [reached(ik, x, y, z, yaw_deg) for y in ys]
     spans: list[float] = []
@@ -106,8 +114,8 @@ def row(x: float, z: float, yaw_deg: float) -> tuple[float, ...]:
             continue
         if k == 0 or not hit[k - 1]:
             spans.append(y if k == 0 else _edge(ik, x, z, yaw_deg, y, ys[k - 1]))
-        if k == len(ys) - 1 or not hit[k + 1]:
-            spans.append(y if k == len(ys) - 1 else _edge(ik, x, z, yaw_deg, y, ys[k + 1]))
+        if k == n - 1 or not hit[k + 1]:
+            spans.append(y if k == n - 1 else _edge(ik, x, z, yaw_deg, y, ys[k + 1]))
     return tuple(round(v, 4) for v in spans)
 
 
