@@ -9,10 +9,14 @@ waypoint is checked against the arm that takes it at its yaw.
 The table holds, for each x of its grid, height and yaw, the stretches of y the arm
 reaches, their edges found to a millimetre. A pose's depth is its signed distance in y to
 the nearest edge (positive inside), interpolated linearly across x and height, where the
-edges move smoothly; of the two table yaws around the pose's, the shallower counts, since
-across yaw an edge jumps (a joint at its limit takes a band of yaws at once) and a pose
-between the two may lie on either side of the jump. A pose is reached where its depth is
-at least :data:`MARGIN_M`. Reading the grid leniently instead (reached where any grid point
+edges move smoothly. Across yaw an edge jumps (a joint at its limit takes a band of yaws
+at once), so a pose near a table yaw (within :data:`YAW_NEAR_STEPS` of a step) is read at
+that yaw, and one further from both the shallower of the two counts: it may lie on either
+side of a jump. Taking the shallower at every yaw between table yaws refused poses the arm
+takes next to a table yaw it reaches (tier4_long's free end, taken at 88° beside 90°),
+where the other yaw's stretch was short only for the branch the IK takes from the ready
+pose (from 90°'s solution it reaches on to 75°). A pose is reached where its depth is at least
+:data:`MARGIN_M`. Reading the grid leniently instead (reached where any grid point
 around the pose was) accepted poses up to a grid step past the edge, which the arm then
 failed in simulation. The right arm is the left mirrored in the robot's x–z plane (y and
 yaw change sign).
@@ -29,6 +33,10 @@ MARGIN_M = 0.002
 """How deep inside the interpolated edge a pose must lie: what interpolating across x and
 height between edges that bend may miss (``python -m craft_ui.robot.yumi.reach_table
 --check`` measures it)."""
+
+YAW_NEAR_STEPS = 0.25
+"""A pose within this many yaw steps of a table yaw is read at that yaw alone; further from
+both, the shallower of the two counts."""
 
 _FAR_M = 1.0
 """The depth of a row where the arm reaches no y at all."""
@@ -99,8 +107,11 @@ def reach_depth_m(
     xs = _weights(f, _NX)
     zs = _z_weights(z_robot_m)
     g = (math.degrees(yaw_robot_rad) % 180.0) / data.YAW_STEP_DEG
-    lo = math.floor(g + 1e-9) % _NYAW
-    yaws = (lo,) if abs(g - round(g)) < 1e-9 else (lo, (lo + 1) % _NYAW)
+    if abs(g - round(g)) <= YAW_NEAR_STEPS:
+        yaws: tuple[int, ...] = (round(g) % _NYAW,)
+    else:
+        lo = math.floor(g) % _NYAW
+        yaws = (lo, (lo + 1) % _NYAW)
     depth = math.inf
     for iw in yaws:
         d = 0.0

@@ -69,6 +69,14 @@ def test_the_edge_between_grid_points_is_read_to_millimetres() -> None:
     assert not arm_reaches("right", 0.2625, 0.252, 0.016, 0.0)
 
 
+def test_a_pose_next_to_a_table_yaw_is_read_at_that_yaw() -> None:
+    # tier4_long's free end, which the left arm takes in simulation at 88°: the table's
+    # 90° reaches it, its 80° (the IK's branch from the ready pose) gives out 9 mm short.
+    assert arm_reaches("left", 0.377, 0.392, 0.0, math.radians(88.0))
+    assert arm_reaches("left", 0.377, 0.392, 0.0, math.radians(90.0))
+    assert not arm_reaches("left", 0.377, 0.392, 0.0, math.radians(80.0))
+
+
 def test_a_waypoint_the_arm_does_not_reach_at_its_yaw_is_refused() -> None:
     board = make_board(
         [(0, "connector", (2, 2), 0.0), (1, "peg", (10, 10), None)],
