@@ -43,6 +43,14 @@ POSITION_TOLERANCE_M = 2e-3
 ROTATION_TOLERANCE_RAD = math.radians(3.0)
 """… and within this angle of the target orientation."""
 
+SWIVEL_STEP_RAD = math.radians(2.0)
+SWIVEL_MAX_STEPS = 90
+"""The self-motion walk of :meth:`ArmIk.swivel`: the most any joint turns a step, and how
+many steps it takes at most (up to 180° of the fastest joint)."""
+
+SWIVEL_MIN_SHARE = 0.05
+"""Where the moved joint's share of the self-motion is below this, the walk stops."""
+
 
 def rotation_error_rad(R_a: Array, R_b: Array) -> float:
     """Angle of the rotation taking R_b to R_a."""
@@ -143,15 +151,19 @@ class ArmIk:
             solver = "dls"
         return np.clip(q_new, self.lower, self.upper), solver
 
-    def _dls_step(self, q: Array, p: Array, R: Array, dt: float) -> Array:
-        """Damped least squares on the 6-D pose error with a null-space pull to the posture;
-        joint speeds are scaled into the velocity limits."""
+    def _jacobian(self, q: Array) -> tuple[Array, Array, Array]:
+        """The TCP's position, rotation and 6×7 Jacobian (linear over angular) at ``q``."""
         pos, R_now = self._fk(q)
         mujoco.mj_comPos(self.model, self.data)  # the Jacobian needs the com-based frames
         jacp = np.zeros((3, self.model.nv))
         jacr = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self._site)
-        J = np.vstack([jacp, jacr])
+        return pos, R_now, np.vstack([jacp, jacr])
+
+    def _dls_step(self, q: Array, p: Array, R: Array, dt: float) -> Array:
+        """Damped least squares on the 6-D pose error with a null-space pull to the posture;
+        joint speeds are scaled into the velocity limits."""
+        pos, R_now, J = self._jacobian(q)
         e_rot = _rotation_vector(R @ R_now.T)
         err = np.concatenate([p - pos, 0.5 * e_rot])
         lam = 1e-2
@@ -163,6 +175,50 @@ class ArmIk:
         if scale > 1.0:
             dq /= scale
         return q + dq
+
+    def swivel(
+        self, q_rad: npt.ArrayLike, joint: int, goal_rad: float, margin_rad: npt.ArrayLike
+    ) -> Array:
+        """``q_rad`` moved along the arm's self-motion (the seven joints' one redundant
+        direction: the elbow swings about the shoulder–wrist line and the TCP stays put)
+        until joint ``joint`` is at ``goal_rad``, or as far as the other joints allow:
+        none may come nearer than ``margin_rad`` (per joint, or one for all) to a limit, or
+        where it already is, half that more. ``joint`` itself may start past its limits (an unwound answer a full
+        turn out) and is only walked toward ``goal_rad``.
+
+        With the tool down the self-motion turns the last joint against the arm's share of
+        the tool's yaw, so it moves that joint tens of degrees at a fixed pose: room the
+        IK's answer nearest its seed does not look for."""
+        with self._lock:
+            q = np.asarray(q_rad, dtype=float).copy()
+            p0, R0 = self._fk(q)
+            margin = np.broadcast_to(np.asarray(margin_rad, dtype=float), q.shape)
+            lower, upper = self.lower + margin, self.upper - margin
+            floor = np.minimum(np.minimum(q - lower, upper - q), 0.0) - 0.5 * margin
+            for _ in range(SWIVEL_MAX_STEPS):
+                left = goal_rad - float(q[joint])
+                if abs(left) < 1e-3:
+                    break
+                _, _, J = self._jacobian(q)
+                v = np.linalg.svd(J)[2][-1]
+                if abs(float(v[joint])) < SWIVEL_MIN_SHARE:
+                    break  # the self-motion hardly moves that joint here
+                v *= math.copysign(1.0, left * float(v[joint]))
+                dq = v * min(SWIVEL_STEP_RAD / float(np.max(np.abs(v))), abs(left / float(v[joint])))
+                q_new = q + dq
+                for _ in range(2):  # back onto the pose the step left to first order
+                    pos, R_now, J = self._jacobian(q_new)
+                    err = np.concatenate([p0 - pos, 0.5 * _rotation_vector(R0 @ R_now.T)])
+                    q_new = q_new + np.linalg.lstsq(J, err, rcond=None)[0]
+                # A joint already past the margin may lose half the margin more (the
+                # self-motion is curved: one leaving the margin at first may come back
+                # into it further on); the others keep it.
+                worse = np.minimum(q_new - lower, upper - q_new) < floor
+                worse[joint] = False
+                if np.any(worse):
+                    break
+                q = q_new
+            return q
 
     def solve(
         self,

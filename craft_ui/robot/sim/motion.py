@@ -30,10 +30,12 @@ from craft_ui.robot.sim.yaw import (
     follow_yaw,
     hold_wrist_margin_rad,
     nearest_equivalent_yaw,
+    swung_for_hold,
     toward,
     unwound_goal,
+    winding_as_turned,
+    within_limits,
     within_of,
-    wound_as_turned,
 )
 from craft_ui.robot.yumi.model import JOINT_NUMBERS, tool_down_rotation, tool_yaw_rad
 from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD
@@ -122,10 +124,17 @@ class ArmMotion:
             if hold_turn is not None:
                 # Which winding the move ends on is the turn's (half a turn either way
                 # differ by a whole turn of the last joint), and the hold starts there.
-                wound = wound_as_turned(ik, self.q_cmd[arm], self.cmd_yaw[arm], q, yaw)
-                if wound is None:
+                q = winding_as_turned(ik, self.q_cmd[arm], self.cmd_yaw[arm], q, yaw)
+                if (
+                    not within_limits(ik, q)
+                    or hold_wrist_margin_rad(ik, q, yaw, hold_turn) < HOLD_MARGIN_RAD
+                ):
+                    # Short of room as the IK answered: the elbow's swing may give it.
+                    q = swung_for_hold(
+                        ik, q, yaw, hold_turn, JOINT_MARGIN * (ik.upper - ik.lower)
+                    )
+                if not within_limits(ik, q):
                     continue
-                q = wound
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
             score = margin / JOINT_MARGIN
             if hold_turn is not None:
@@ -189,6 +198,10 @@ class ArmMotion:
                     allow_flip = False
                 hold = None
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
+            if hold is not None and allow_flip:
+                # A hold of more than a turn may fit only the last joint's other winding:
+                # the same jaws a whole turn round, which the free move turns them to.
+                candidates += [near + k * math.pi for k in (2, -2, 3, -3)]
             yaw1, q_goal = self._reachable_yaw(arm, target, candidates, hold)
             if hold is not None:
                 plain, _ = self._reachable_yaw(arm, target, candidates, None)

@@ -19,7 +19,14 @@ from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.hold import half_turn_delta
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.yumi.model import tool_down_rotation, tool_yaw_rad
-from craft_ui.robot.yumi.wrist import ToolRotation, hold_room_rad, joint6_yaw_rate
+from craft_ui.robot.yumi.wrist import (
+    JOINT6,
+    ToolRotation,
+    centred_joint6_rad,
+    hold_joint6_rad,
+    joint6_room_rad,
+    joint6_yaw_rate,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -103,10 +110,10 @@ def _last_joint_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: fl
     return float(q0[-1]) + ((yaw1 - yaw0) - wrap_pi(rest1 - rest0)) / rate
 
 
-def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> Array | None:
+def winding_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> Array:
     """``q1`` (an IK solution for tunnel yaw ``yaw1``) with its last joint on the winding
     that turning the tunnel continuously from ``yaw0`` (at joints ``q0``) to ``yaw1``
-    reaches, or None where that winding is past the joint's limits.
+    reaches, whether or not that is within the joint's limits.
 
     The IK answers one of the last joint's windings (a full turn apart: its range is more
     than one), whichever is nearest its seed; an arm turned half a turn one way or the
@@ -114,15 +121,35 @@ def wound_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -
     q_last = _last_joint_as_turned(ik, q0, yaw0, q1, yaw1)
     out = q1.copy()
     out[-1] += 2.0 * math.pi * round((q_last - float(q1[-1])) / (2.0 * math.pi))
-    if not ik.lower[-1] <= out[-1] <= ik.upper[-1]:
-        return None
     return out
+
+
+def within_limits(ik: ArmIk, q: Array) -> bool:
+    """Whether every joint of ``q`` is within the arm's limits."""
+    return bool(np.all(q >= ik.lower) and np.all(q <= ik.upper))
 
 
 def hold_wrist_margin_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> float:
     """The least room (radians, negative past a limit) the wrist's last joint keeps to its
     limits while a grasp taken at ``q`` with tunnel yaw ``yaw`` turns the tunnel through
-    ``hold.turn_rad`` (least, most) from there (:func:`~craft_ui.robot.yumi.wrist.hold_room_rad`).
+    ``hold.turn_rad`` (least, most) from there (:func:`hold_wrist_rad`)."""
+    return joint6_room_rad(hold_wrist_rad(ik, q, yaw, hold))
+
+
+def swung_for_hold(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead, margin_rad: Array) -> Array:
+    """``q`` (a grasp's joints, tunnel yaw ``yaw``) with the elbow swung along the arm's
+    self-motion (:meth:`~craft_ui.robot.sim.ik.ArmIk.swivel`) toward where the wrist's last
+    joint has the most room over ``hold`` (:func:`~craft_ui.robot.yumi.wrist.centred_joint6_rad`),
+    the other joints kept ``margin_rad`` from their limits. The hold's ends are found again
+    from the swung arm: the IK there starts from it."""
+    goal = centred_joint6_rad(float(q[JOINT6]), hold_wrist_rad(ik, q, yaw, hold))
+    return ik.swivel(q, JOINT6, goal, margin_rad)
+
+
+def hold_wrist_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> list[float]:
+    """Where the wrist's last joint is at a grasp taken at ``q`` with tunnel yaw ``yaw``
+    and at the least and most turn of ``hold`` from there
+    (:func:`~craft_ui.robot.yumi.wrist.hold_joint6_rad`).
 
     Of the jaws' two half-turn-symmetric grasp yaws, one may leave room for a wrap that
     the other winds into the limit (tier-3 boards: a right arm's wrist at its limit
@@ -137,7 +164,7 @@ def hold_wrist_margin_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> f
             if res.ok:
                 end = _last_joint_as_turned(ik, q, yaw, np.asarray(res.q_rad), yaw + turn)
         known.append(end)
-    return hold_room_rad(_tool_rotation(ik), q, hold.turn_rad, (known[0], known[1]))
+    return hold_joint6_rad(_tool_rotation(ik), q, hold.turn_rad, (known[0], known[1]))
 
 
 def unwound_goal(

@@ -60,14 +60,15 @@ def joint6_room_rad(q6_rad: Iterable[float]) -> float:
     return min(min(q - JOINT6_LOWER_RAD, JOINT6_UPPER_RAD - q) for q in q6_rad)
 
 
-def hold_room_rad(
+def hold_joint6_rad(
     tool_rotation: ToolRotation,
     q_rad: Array,
     turn_rad: tuple[float, float],
     q6_at_turn_rad: tuple[float | None, float | None] = (None, None),
-) -> float:
-    """The least room (radians, negative past a limit) joint 6 keeps to its limits from a
-    grasp at ``q_rad`` through a hold that turns the jaws by ``turn_rad`` (least, most).
+) -> list[float]:
+    """Where joint 6 is at a grasp at ``q_rad`` and, through a hold that turns the jaws by
+    ``turn_rad`` (least, most), at the hold's least and most turn (radians, on the winding
+    the turn reaches; past a limit where the hold would go there).
 
     At the hold's least and most turn joint 6 is at ``q6_at_turn_rad`` where the backend's
     IK knows it (the rest of the arm turns the tool too as it moves across the board);
@@ -81,4 +82,30 @@ def hold_room_rad(
             ends.append(known)
         elif rate is not None:
             ends.append(q6 + turn / rate)
-    return joint6_room_rad(ends)
+    return ends
+
+
+def hold_room_rad(
+    tool_rotation: ToolRotation,
+    q_rad: Array,
+    turn_rad: tuple[float, float],
+    q6_at_turn_rad: tuple[float | None, float | None] = (None, None),
+) -> float:
+    """The least room (radians, negative past a limit) joint 6 keeps to its limits from a
+    grasp at ``q_rad`` through a hold that turns the jaws by ``turn_rad`` (least, most);
+    see :func:`hold_joint6_rad`."""
+    return joint6_room_rad(hold_joint6_rad(tool_rotation, q_rad, turn_rad, q6_at_turn_rad))
+
+
+def centred_joint6_rad(q6_rad: float, hold_q6_rad: Iterable[float]) -> float:
+    """Where joint 6 should be at a grasp for the span it sweeps over the hold
+    (``hold_q6_rad``, as from a grasp with it at ``q6_rad``) to lie midway between its
+    limits, the most room either side.
+
+    Of a grasp's two yaws and its windings, a hold of more than a turn may find none that
+    fits as the IK first answers it (a tier-3 loop's 369° hold: joint 6 out of room by 20°
+    on the one winding, 16° past its limit already at the grasp on the other), while the
+    arm's self-motion at the grasp (the elbow's swing) moves joint 6 by tens of degrees:
+    a backend that can swing the elbow aims joint 6 here."""
+    qs = list(hold_q6_rad)
+    return q6_rad + 0.5 * (JOINT6_LOWER_RAD + JOINT6_UPPER_RAD) - 0.5 * (min(qs) + max(qs))
