@@ -96,20 +96,36 @@ def turns_from(steps: list[Step], grasp: int) -> list[float]:
     yaw = g.pose.yaw_rad
     turned = 0.0
     out = [0.0]
+    prev = g
     for k in range(grasp + 1, len(steps)):
         s = steps[k]
         if s.arm != g.arm:
             continue
         if s.action == "release":
             break
-        if holding_end and s.holds_yaw:
+        if (holding_end and s.holds_yaw) or sweeps_about_p_i(prev, s):
             d = wrap_pi(s.pose.yaw_rad - yaw)
         else:
             d = half_turn_delta(s.pose.yaw_rad, yaw)
         yaw += d
         turned += d
         out.append(turned)
+        prev = s
     return out
+
+
+def sweeps_about_p_i(prev: Step, s: Step) -> bool:
+    """Whether the held jaws turn from ``prev`` to ``s`` by the sweep of the cable's
+    heading from the fixture behind them, the short way modulo a whole turn.
+
+    A wrap's G1 and G2 (eqs. 1–2) both point the jaws along the cable away from P_i, the
+    last fixture routed, and the move between them is a straight line past P_i: the cable
+    from P_i to the jaws sweeps the angle between the two headings, under a half turn
+    either way, and the held tunnel follows the cable round. Modulo a half turn a sweep
+    of more than a quarter turn would count the other way round, a half turn off
+    (tier2_zigzag: G1→G2 sweeps −95°, counted +85°, the hold's turn 303° where the
+    tunnel turned 178°; a grasp yaw chosen for it winds the wrist into its limit at G2)."""
+    return prev.phase == "G1" and s.phase == "G2" and not s.holds_yaw and prev.arm == s.arm
 
 
 def with_hold_turns(steps: list[Step]) -> list[Step]:
