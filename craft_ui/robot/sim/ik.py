@@ -204,7 +204,9 @@ class ArmIk:
                 if abs(float(v[joint])) < SWIVEL_MIN_SHARE:
                     break  # the self-motion hardly moves that joint here
                 v *= math.copysign(1.0, left * float(v[joint]))
-                dq = v * min(SWIVEL_STEP_RAD / float(np.max(np.abs(v))), abs(left / float(v[joint])))
+                dq = v * min(
+                    SWIVEL_STEP_RAD / float(np.max(np.abs(v))), abs(left / float(v[joint]))
+                )
                 q_new = q + dq
                 for _ in range(2):  # back onto the pose the step left to first order
                     pos, R_now, J = self._jacobian(q_new)

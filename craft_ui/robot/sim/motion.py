@@ -130,9 +130,7 @@ class ArmMotion:
                     or hold_wrist_margin_rad(ik, q, yaw, hold_turn) < HOLD_MARGIN_RAD
                 ):
                     # Short of room as the IK answered: the elbow's swing may give it.
-                    q = swung_for_hold(
-                        ik, q, yaw, hold_turn, JOINT_MARGIN * (ik.upper - ik.lower)
-                    )
+                    q = swung_for_hold(ik, q, yaw, hold_turn, JOINT_MARGIN * (ik.upper - ik.lower))
                 if not within_limits(ik, q):
                     continue
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))

@@ -67,20 +67,24 @@ def hold_joint6_rad(
     q6_at_turn_rad: tuple[float | None, float | None] = (None, None),
 ) -> list[float]:
     """Where joint 6 is at a grasp at ``q_rad`` and, through a hold that turns the jaws by
-    ``turn_rad`` (least, most), at the hold's least and most turn (radians, on the winding
-    the turn reaches; past a limit where the hold would go there).
+    ``turn_rad`` (least, most), where it may be at the hold's least and most turn
+    (radians, on the winding the turn reaches; past a limit where the hold would go there).
 
-    At the hold's least and most turn joint 6 is at ``q6_at_turn_rad`` where the backend's
-    IK knows it (the rest of the arm turns the tool too as it moves across the board);
-    elsewhere it is predicted from the turn alone, by joint 6's yaw rate at ``q_rad``, and
-    where that rate says nothing only the grasp's own joint 6 counts."""
+    Joint 6 at the hold's least and most turn is predicted from the turn alone, by its yaw
+    rate at ``q_rad`` (where that rate says nothing only the grasp's own joint 6 counts),
+    and is also ``q6_at_turn_rad`` where the backend's IK knows it there (the rest of the
+    arm turns the tool too as it moves across the board): both count. The IK's answer at
+    a place is on whichever branch is nearest its seed, which may be one the arm following
+    the hold never reaches (a tier-4 board: the IK's arm took 165° of a 168° turn, the arm
+    that followed the wrap 28°, and joint 6 ran into its limit), while the turn alone puts
+    it all on joint 6."""
     q6 = float(q_rad[JOINT6])
     rate = joint6_yaw_rate(tool_rotation, q_rad)
     ends = [q6]
     for turn, known in zip(turn_rad, q6_at_turn_rad, strict=True):
         if known is not None:
             ends.append(known)
-        elif rate is not None:
+        if rate is not None:
             ends.append(q6 + turn / rate)
     return ends
 
