@@ -11,7 +11,8 @@ the grasp does not: :func:`with_hold_turns` writes it on the grasp's steps
 The turn follows the backends' yaw rules: a held tunnel turns with the cable, the short way
 modulo a half turn (the tunnel is symmetric), except on a ``holds_yaw`` move while it holds
 the cable's free end, where which end of the tunnel the end sticks out of matters and the
-turn is the short way modulo a whole turn.
+turn is the short way modulo a whole turn, and from a wrap's G1 to its G2, where the cable
+sweeps past P_i (:func:`sweeps_about_p_i`).
 """
 
 from __future__ import annotations

@@ -42,6 +42,27 @@ def test_holding_the_free_end_a_prescribed_yaw_turns_modulo_a_whole_turn() -> No
     assert hold_turn(plain, 0) == pytest.approx((math.radians(-60.0), 0.0))
 
 
+def _phase(step: Step, phase: str) -> Step:
+    return dataclasses.replace(step, phase=phase)
+
+
+def test_a_wrap_s_g1_to_g2_turns_by_the_sweep_of_the_heading_from_p_i() -> None:
+    # G1 and G2 point the jaws along the cable away from P_i: from 14° to −81° the cable
+    # sweeps −95° past P_i and the held tunnel with it, not +85° (modulo a half turn).
+    steps = [
+        _step(0, "cage", -36.0),
+        _phase(_step(1, "slide", 14.0), "G1"),
+        _phase(_step(2, "move", -81.0), "G2"),
+        _phase(_step(3, "move", -39.0), "G4"),
+    ]
+    lo, hi = hold_turn(steps, 0)
+    assert lo == pytest.approx(math.radians(-45.0))
+    assert hi == pytest.approx(math.radians(50.0))
+    # Elsewhere a move still turns the jaws the short way modulo a half turn.
+    steps[2] = _phase(steps[2], "G3")
+    assert hold_turn(steps, 0)[1] == pytest.approx(math.radians(50.0 + 85.0 + 42.0))
+
+
 def test_the_turn_is_written_on_the_grasp_and_its_approach_only() -> None:
     # An approach's moves and its close share the grasp's xy.
     at = _step(0, "move", 0.0).pose

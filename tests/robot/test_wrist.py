@@ -15,6 +15,8 @@ from craft_ui.robot.yumi.wrist import (
     JOINT6,
     JOINT6_LOWER_RAD,
     JOINT6_UPPER_RAD,
+    centred_joint6_rad,
+    hold_joint6_rad,
     hold_room_rad,
     joint6_room_rad,
     joint6_yaw_rate,
@@ -47,9 +49,25 @@ def test_the_turn_moves_joint6_by_its_yaw_rate() -> None:
     assert hold_room_rad(_turning_back, _q(1.0), (-3.0, 0.0)) < 0.0
 
 
-def test_where_the_ik_knows_joint6_its_angle_counts_not_the_turn_s() -> None:
+def test_where_the_ik_knows_joint6_its_angle_counts_beside_the_turn_s() -> None:
+    # The IK's arm at the hold's end may be on a branch the arm following the hold never
+    # reaches: the worse of the two counts. Turned +3 rad at rate −1 joint 6 goes to −3.0;
+    # the IK's 0.5 there leaves more room, the turn's less.
     known = hold_room_rad(_turning_back, _q(0.0), (0.0, 3.0), (None, 0.5))
-    assert known == pytest.approx(JOINT6_UPPER_RAD - 0.5)
+    assert known == pytest.approx(-3.0 - JOINT6_LOWER_RAD)
+    worse = hold_room_rad(_turning_back, _q(0.0), (0.0, 1.0), (None, JOINT6_UPPER_RAD - 0.2))
+    assert worse == pytest.approx(0.2)
+    ends = hold_joint6_rad(_turning_back, _q(0.0), (0.0, 3.0), (None, 0.5))
+    assert sorted(ends) == pytest.approx([-3.0, 0.0, 0.0, 0.5])
+
+
+def test_joint6_is_aimed_where_the_hold_s_sweep_lies_midway_between_its_limits() -> None:
+    # A hold sweeping joint 6 from −0.2 rad (the grasp) to +5.0 rad: past the upper limit
+    # as it stands; started 2.4 rad lower, it keeps the same room to both limits.
+    goal = centred_joint6_rad(-0.2, [-0.2, 5.0])
+    assert goal == pytest.approx(-2.6)
+    assert joint6_room_rad([goal, goal + 5.2]) == pytest.approx(JOINT6_UPPER_RAD - (goal + 5.2))
+    assert goal - JOINT6_LOWER_RAD == pytest.approx(JOINT6_UPPER_RAD - (goal + 5.2))
 
 
 def test_a_joint6_that_does_not_turn_the_yaw_predicts_nothing() -> None:

@@ -1,0 +1,70 @@
+"""A grasp chosen for a hold of more than a turn: the elbow's swing (the arm's self-motion)
+and the last joint's other winding give the wrist the room the IK's first answer lacks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from craft_ui.robot.sim import SimBackend
+from craft_ui.robot.sim.ik import ArmIk, rotation_error_rad
+from craft_ui.robot.sim.yaw import HoldAhead, hold_wrist_margin_rad
+from craft_ui.robot.yumi.model import READY_RAD
+from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD, JOINT6
+from tests.robot.sim.test_sim_backend import _board, _grasp_across_the_cable  # pyright: ignore[reportPrivateUsage]
+
+
+@pytest.mark.parametrize("way", [-1.0, 1.0])
+def test_the_elbow_s_swing_turns_joint6_and_keeps_the_tcp_where_it_is(way: float) -> None:
+    ik = ArmIk("right")
+    q = np.asarray(READY_RAD["right"], dtype=float)
+    margin = np.full(7, math.radians(5.0))
+    goal = float(q[JOINT6]) + way * math.radians(30.0)
+    swung = ik.swivel(q, JOINT6, goal, margin)
+    assert swung[JOINT6] == pytest.approx(goal, abs=math.radians(0.5))
+    # The other joints moved too (a swing, not a turn of joint 6 alone), within the margin.
+    others = np.delete(swung - q, JOINT6)
+    assert float(np.max(np.abs(others))) > math.radians(5.0)
+    assert np.all(swung >= ik.lower + margin - 1e-9) and np.all(swung <= ik.upper - margin + 1e-9)
+    p0, R0 = ik.fk(q)
+    p1, R1 = ik.fk(swung)
+    assert float(np.linalg.norm(p1 - p0)) < 1e-4
+    assert rotation_error_rad(R1, R0) < math.radians(0.1)
+
+
+def test_the_swing_stops_where_another_joint_would_leave_its_margin() -> None:
+    ik = ArmIk("right")
+    q = np.asarray(READY_RAD["right"], dtype=float)
+    margin = np.full(7, math.radians(5.0))
+    swung = ik.swivel(q, JOINT6, float(q[JOINT6]) + math.radians(170.0), margin)
+    assert float(swung[JOINT6] - q[JOINT6]) < math.radians(170.0)
+    room = np.minimum(swung - ik.lower, ik.upper - swung)
+    assert float(np.min(np.delete(room, JOINT6))) >= 0.5 * math.radians(5.0) - 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("turn_deg", [(-380.0, 0.0), (0.0, 380.0)])
+def test_a_grasp_for_a_hold_of_more_than_a_turn_leaves_the_wrist_room(
+    turn_deg: tuple[float, float],
+) -> None:
+    # 380° of the last joint's 458°: of the jaws' two yaws and the joint's windings, none
+    # that the IK answers nearest its seed leaves the joint 20° to each limit (a tier-3
+    # loop's grasp: joint 6 out of room halfway round); swinging the elbow moves it there.
+    hold = HoldAhead((math.radians(turn_deg[0]), math.radians(turn_deg[1])), None)
+    b = SimBackend(_board(), seed=2)
+    with b:
+        m = b.motion
+        p, cable_yaw, _ = _grasp_across_the_cable(b)
+        m.hold_turn["right"] = hold
+        m.move("right", np.array([p[0], p[1], 0.06]), cable_yaw, 0.1, follow=False)
+        ik = b.scene.ik["right"]
+        q = m.q_cmd["right"]
+        assert hold_wrist_margin_rad(ik, q, m.cmd_yaw["right"], hold) >= HOLD_MARGIN_RAD
+        assert np.all(q >= ik.lower) and np.all(q <= ik.upper)
+        # The arm is where it was sent, the jaws along the cable (either way round).
+        tcp, R = b.scene.tcp_pose("right")
+        assert float(np.linalg.norm(tcp - np.array([p[0], p[1], 0.06]))) < 0.003
+        yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
+        assert abs(math.sin(yaw - cable_yaw)) < math.sin(math.radians(5.0))
