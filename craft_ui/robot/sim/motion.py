@@ -111,6 +111,21 @@ class ArmMotion:
         turn the hold after this grasp makes), a candidate must also keep the wrist's last
         joint :data:`~craft_ui.robot.yumi.wrist.HOLD_MARGIN_RAD` from its limits over that
         turn; where none does, the one that keeps the most of both."""
+        _, yaw, q = self._choose_yaw(arm, target, yaws, hold_turn)
+        return yaw, q
+
+    def _choose_yaw(
+        self,
+        arm: Arm,
+        target: Array,
+        yaws: list[float],
+        hold_turn: HoldAhead | None,
+        *,
+        swing: bool = False,
+    ) -> tuple[float, float, Array]:
+        """:meth:`_reachable_yaw` with its score (at least 1: every margin kept; below 0:
+        the wrist's last joint would run past a limit over the hold). ``swing``: a
+        candidate short of the wrist's room for the hold swings the elbow for it first."""
         ik = self.sc.ik[arm]
         best: tuple[float, float, Array] | None = None
         first_err = None
@@ -125,11 +140,10 @@ class ArmMotion:
                 # Which winding the move ends on is the turn's (half a turn either way
                 # differ by a whole turn of the last joint), and the hold starts there.
                 q = winding_as_turned(ik, self.q_cmd[arm], self.cmd_yaw[arm], q, yaw)
-                if (
+                if swing and (
                     not within_limits(ik, q)
                     or hold_wrist_margin_rad(ik, q, yaw, hold_turn) < HOLD_MARGIN_RAD
                 ):
-                    # Short of room as the IK answered: the elbow's swing may give it.
                     q = swung_for_hold(ik, q, yaw, hold_turn, JOINT_MARGIN * (ik.upper - ik.lower))
                 if not within_limits(ik, q):
                     continue
@@ -139,7 +153,7 @@ class ArmMotion:
                 wrist = hold_wrist_margin_rad(ik, q, yaw, hold_turn) / HOLD_MARGIN_RAD
                 score = min(score, wrist)
             if score >= 1.0:
-                return yaw, q
+                return score, yaw, q
             if best is None or score > best[0]:
                 best = (score, yaw, q)
         if best is None:
@@ -149,7 +163,29 @@ class ArmMotion:
                 f"arm's reach (IK error {first_err.position_error_m * 1000:.1f} mm, "
                 f"{math.degrees(first_err.rotation_error_rad):.1f}°)"
             )
-        return best[1], best[2]
+        return best
+
+    def _choose_for_hold(
+        self, arm: Arm, target: Array, yaws: list[float], hold: HoldAhead, *, allow_flip: bool
+    ) -> tuple[float, Array]:
+        """:meth:`_reachable_yaw` for a grasp with ``hold`` ahead; where every candidate as
+        the IK answers it would wind the wrist's last joint past a limit over the hold,
+        the candidates again with the elbow swung for the hold
+        (:func:`~craft_ui.robot.sim.yaw.swung_for_hold`), and (turning allowed) the last
+        joint's other windings: the same jaws a whole turn round, which the free move turns
+        them to. A hold of more than a turn may fit only there (a tier-3 loop's 369°: joint
+        6 out of room halfway round on one winding, past its limit at the grasp on the
+        other). The swing moves the elbow off the posture the IK keeps to, so it is taken
+        only where the wrist would otherwise run out (tier4_long keeps its grasps)."""
+        score, yaw, q = self._choose_yaw(arm, target, yaws, hold)
+        if score >= 0.0:
+            return yaw, q
+        near = yaws[0]
+        more = [near + k * math.pi for k in (2, -2, 3, -3)] if allow_flip else []
+        swung = self._choose_yaw(arm, target, [*yaws, *more], hold, swing=True)
+        if swung[0] > score:
+            return swung[1], swung[2]
+        return yaw, q
 
     def move(
         self,
@@ -196,12 +232,12 @@ class ArmMotion:
                     allow_flip = False
                 hold = None
             candidates = [near, near - math.pi, near + math.pi] if allow_flip else [near]
-            if hold is not None and allow_flip:
-                # A hold of more than a turn may fit only the last joint's other winding:
-                # the same jaws a whole turn round, which the free move turns them to.
-                candidates += [near + k * math.pi for k in (2, -2, 3, -3)]
-            yaw1, q_goal = self._reachable_yaw(arm, target, candidates, hold)
-            if hold is not None:
+            if hold is None:
+                yaw1, q_goal = self._reachable_yaw(arm, target, candidates)
+            else:
+                yaw1, q_goal = self._choose_for_hold(
+                    arm, target, candidates, hold, allow_flip=allow_flip
+                )
                 plain, _ = self._reachable_yaw(arm, target, candidates, None)
                 self._hold_chosen[arm] = (hold, abs(plain - yaw1) > 1e-9)
         # The differential IK's null space is pulled toward the goal solution, so it stays on
