@@ -183,8 +183,8 @@ class ArmIk:
         direction: the elbow swings about the shoulder–wrist line and the TCP stays put)
         until joint ``joint`` is at ``goal_rad``, or as far as the other joints allow:
         none may come nearer than ``margin_rad`` (per joint, or one for all) to a limit, or
-        where it already is, half that more. ``joint`` itself may start past its limits (an unwound answer a full
-        turn out) and is only walked toward ``goal_rad``.
+        where it already is, half that more. ``joint`` itself may start past its limits (a
+        winding a whole turn out) and is only walked toward ``goal_rad``.
 
         With the tool down the self-motion turns the last joint against the arm's share of
         the tool's yaw, so it moves that joint tens of degrees at a fixed pose: room the

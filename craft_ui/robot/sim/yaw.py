@@ -155,7 +155,7 @@ def hold_wrist_rad(ik: ArmIk, q: Array, yaw: float, hold: HoldAhead) -> list[flo
     the other winds into the limit (tier-3 boards: a right arm's wrist at its limit
     halfway round a 270° wrap). At the hold's least and most turn the last joint is where
     the IK puts the arm at ``hold.at_m`` with the yaw turned so far, on the winding the turn
-    reaches; where that is unknown or out of reach, it is predicted from the turn alone."""
+    reaches, and where the turn alone takes it: both count."""
     known: list[float | None] = []
     for k, turn in enumerate(hold.turn_rad):
         end = None
