@@ -68,3 +68,28 @@ def test_a_grasp_for_a_hold_of_more_than_a_turn_leaves_the_wrist_room(
         assert float(np.linalg.norm(tcp - np.array([p[0], p[1], 0.06]))) < 0.003
         yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
         assert abs(math.sin(yaw - cable_yaw)) < math.sin(math.radians(5.0))
+
+
+@pytest.mark.slow
+def test_the_elbow_swings_only_where_the_wrist_would_run_out_without_it() -> None:
+    # The swing takes the elbow off the posture the IK keeps to, so a hold that fits as the
+    # IK answers (200°) is grasped as without it; one that fits no yaw so (380°) is swung.
+    b = SimBackend(_board(), seed=2)
+    with b:
+        m = b.motion
+        swung: list[bool] = []
+        choose = m._choose_yaw  # pyright: ignore[reportPrivateUsage]
+
+        def spy(arm, target, yaws, hold_turn, *, swing=False):  # type: ignore[no-untyped-def]
+            swung.append(swing)
+            return choose(arm, target, yaws, hold_turn, swing=swing)
+
+        m._choose_yaw = spy  # type: ignore[method-assign]  # pyright: ignore[reportPrivateUsage]
+        p, cable_yaw, _ = _grasp_across_the_cable(b)
+        for turn_deg, want in ((200.0, False), (380.0, True)):
+            swung.clear()
+            m.hold_turn["right"] = HoldAhead((0.0, math.radians(turn_deg)), None)
+            m.move(
+                "right", np.array([p[0], p[1], 0.06 + 0.01 * want]), cable_yaw, 0.1, follow=False
+            )
+            assert any(swung) == want, turn_deg

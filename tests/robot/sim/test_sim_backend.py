@@ -776,13 +776,13 @@ def test_a_grasp_s_branch_is_chosen_once_and_kept_down_to_the_cable() -> None:
     with b:
         m = b.motion
         offered: list[bool] = []
-        choose = m._reachable_yaw  # pyright: ignore[reportPrivateUsage]
+        choose = m._choose_yaw  # pyright: ignore[reportPrivateUsage]
 
-        def spy(arm, target, yaws, hold_turn=None):  # type: ignore[no-untyped-def]
+        def spy(arm, target, yaws, hold_turn, *, swing=False):  # type: ignore[no-untyped-def]
             offered.append(hold_turn is not None)
-            return choose(arm, target, yaws, hold_turn)
+            return choose(arm, target, yaws, hold_turn, swing=swing)
 
-        m._reachable_yaw = spy  # type: ignore[method-assign]  # pyright: ignore[reportPrivateUsage]
+        m._choose_yaw = spy  # type: ignore[method-assign]  # pyright: ignore[reportPrivateUsage]
         p, cable_yaw, _ = _grasp_across_the_cable(b)
         m.hold_turn["right"] = HoldAhead((0.0, math.radians(90.0)), None)
         m.move("right", np.array([p[0], p[1], 0.06]), cable_yaw, 0.1, follow=False)
