@@ -67,6 +67,15 @@ READY_TCP_ROBOT_M: dict[Arm, tuple[float, float, float]] = {
 board, out of the overhead camera's view of the cable."""
 
 
+TAUT_CAGE_LOAD_N = 8.0
+"""A cage the cable presses with more than this (summed over its walls) holds it taut: a
+cable sliding through bears a few newtons (2–5 N on a lead wrapping a peg), a bight pulled
+across the tunnel 10–30 N before it slid out."""
+
+TAUT_SUBSTEPS = 2
+"""How many shorter steps replace one physics step while a cage is pulled taut."""
+
+
 def park_position(board: Board, arm: Arm) -> Array:
     """Where an arm parks its TCP (:data:`READY_TCP_ROBOT_M`) in the board frame."""
     return np.asarray(board.placement.board_from_robot(READY_TCP_ROBOT_M[arm]), dtype=np.float64)
@@ -121,6 +130,10 @@ class SimScene:
         default_factory=lambda: np.zeros(0, dtype=np.int64)
     )
     overhead_cam: int = -1
+    cage_geoms: dict[Arm, npt.NDArray[np.int64]] = dataclasses.field(default_factory=dict)
+    """Each arm's cage geoms (its walls and jaw): what the cable bears on when caged."""
+    fine_steps: int = 0
+    """Physics steps taken in shorter steps because a cage was pulled taut (see :meth:`step`)."""
     park_q_rad: dict[Arm, Array] = dataclasses.field(default_factory=dict)
     """Each arm's joints at its parking pose as the scene was built: where the lay keeps
     the cable out of the arm's shadow (:mod:`craft_ui.robot.sim.lay`)."""
@@ -203,15 +216,45 @@ class SimScene:
             self.data.mocap_pos[mid] = self.data.site_xpos[sid]
             mujoco.mju_mat2Quat(self.data.mocap_quat[mid], self.data.site_xmat[sid])
 
+    def cage_load_n(self) -> float:
+        """The largest normal force (N) the cable bears on one arm's cage now."""
+        ncon = int(self.data.ncon)
+        if ncon == 0:
+            return 0.0
+        geoms = np.stack([self.data.contact.geom1[:ncon], self.data.contact.geom2[:ncon]], axis=1)
+        load = dict.fromkeys(ARMS, 0.0)
+        force = np.zeros(6)
+        for arm in ARMS:
+            for i in np.flatnonzero(np.isin(geoms, self.cage_geoms[arm]).any(axis=1)):
+                mujoco.mj_contactForce(self.model, self.data, int(i), force)
+                load[arm] += abs(float(force[0]))
+        return max(load.values())
+
     def step(self, n: int = 1) -> None:
         """Advance the physics ``n`` steps, the cages following the arms.
+
+        While the cable bears on a cage with more than :data:`TAUT_CAGE_LOAD_N` (a cage
+        pulling a bight, both stretches bent over its mouths), the ``n`` steps are taken as
+        :data:`TAUT_SUBSTEPS` times as many steps that short: at the full step the taut
+        cable sinks into a wall's end at the mouth until the contact normal flips to the
+        end face and the 2 cm element slides out round the corner, out of a closed tunnel
+        no real cable leaves. The constraints keep their softness (their time constants
+        are the model's), so a run that never pulls a cage taut steps as before.
 
         Raises:
             SimError: the physics diverged (MuJoCo's bad-acceleration warning fired).
         """
-        for _ in range(n):
-            self.follow_tcp()
-            mujoco.mj_step(self.model, self.data)
+        ts = float(self.model.opt.timestep)
+        fine = self.cage_load_n() > TAUT_CAGE_LOAD_N
+        if fine:
+            self.fine_steps += n
+            self.model.opt.timestep = ts / TAUT_SUBSTEPS
+        try:
+            for _ in range(n * TAUT_SUBSTEPS if fine else n):
+                self.follow_tcp()
+                mujoco.mj_step(self.model, self.data)
+        finally:
+            self.model.opt.timestep = ts
         if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise SimError(
                 "the physics diverged (MuJoCo bad-acceleration warning); try a smaller timestep_s"
@@ -541,6 +584,10 @@ def _index(sc: SimScene) -> None:
         sc.jaw_qpos_adr[arm] = int(m.jnt_qposadr[jid(grip.jaw_joint_name(arm))])
         sc.pinch_eq[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, grip.pinch_name(arm))
         sc.jaw_geom[arm] = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, grip.jaw_geom_name(arm))
+        body = np.asarray(m.geom_bodyid)
+        parent = np.asarray(m.body_parentid)[body]
+        cb = sc.cage_body[arm]
+        sc.cage_geoms[arm] = np.flatnonzero((body == cb) | (parent == cb)).astype(np.int64)
     for f in sc.board.fixtures:
         sc.fixture_body[f.id] = mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_BODY, fixture_body_name(f.id)

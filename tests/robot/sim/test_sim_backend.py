@@ -342,6 +342,41 @@ def test_a_dropped_cable_is_reported() -> None:
         assert lift.failure is not None and "dropped the cable" in lift.failure
 
 
+@pytest.mark.slow
+def test_a_cage_keeps_a_bight_pulled_taut_across_its_mouths() -> None:
+    # Both stretches leaving the tunnel pulled the same way across it, as when the cage
+    # carries a bight (the tail dragged round the last peg runs back beside the routed
+    # stretch): the cable, bent over the wall's end at both mouths, must stay caged. Stepped
+    # at the full 2 ms throughout, it slid out round a mouth's corner under 9 N a stretch.
+    b = SimBackend(_board(), seed=1)
+    with b:
+        p = _cable_point_near(b)
+        for k, (action, z) in enumerate((("cage", 0.0), ("move", 0.04))):
+            r = b.execute(
+                Step(k, "right", "lead", "initial", 1, 1, "G0", action, Pose(p[0], p[1], z), 0.15)  # type: ignore[arg-type]
+            )
+            assert r.ok, r.failure
+        sc = b.scene
+        c, R = sc.cage_pose("right")
+        local = (sc.cable_xyz() - c) @ R
+        at_jaws = [
+            k
+            for k in range(sc.n_vertices)
+            if abs(local[k, 0]) < 0.02 and np.linalg.norm(local[k, 1:]) < 0.01
+        ]
+        # Three vertices of each stretch beyond the mouths share the pull.
+        legs = [*range(min(at_jaws) - 3, min(at_jaws)), *range(max(at_jaws) + 1, max(at_jaws) + 4)]
+        across = R[:, 1]
+        period_s = 0.1
+        for pull_n in np.arange(0.25, 12.01, 0.25):
+            with sc.lock:
+                for k in legs:
+                    sc.data.xfrc_applied[int(sc.vertex_body[k]), :3] = (pull_n / 3.0) * across
+                sc.step(round(period_s / sc.config.timestep_s))
+            assert sc.holds_cable("right"), f"the cable left the cage under {pull_n:g} N a stretch"
+        assert sc.fine_steps > 0
+
+
 def _grasp_across_the_cable(b: SimBackend) -> tuple[np.ndarray, float, Step]:
     """A point of the cable (on the lay of ``_board()``), the cable's yaw there, and a step
     that grips it there."""
