@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 
@@ -39,6 +40,27 @@ def test_holding_the_free_end_a_prescribed_yaw_turns_modulo_a_whole_turn() -> No
     assert hold_turn(steps, 0) == pytest.approx((0.0, math.radians(300.0)))
     plain = [_step(0, "grip", 0.0), *steps[1:]]
     assert hold_turn(plain, 0) == pytest.approx((math.radians(-60.0), 0.0))
+
+
+def _phase(step: Step, phase: str) -> Step:
+    return dataclasses.replace(step, phase=phase)
+
+
+def test_a_wrap_s_g1_to_g2_turns_by_the_sweep_of_the_heading_from_p_i() -> None:
+    # G1 and G2 point the jaws along the cable away from P_i: from 14° to −81° the cable
+    # sweeps −95° past P_i and the held tunnel with it, not +85° (modulo a half turn).
+    steps = [
+        _step(0, "cage", -36.0),
+        _phase(_step(1, "slide", 14.0), "G1"),
+        _phase(_step(2, "move", -81.0), "G2"),
+        _phase(_step(3, "move", -39.0), "G4"),
+    ]
+    lo, hi = hold_turn(steps, 0)
+    assert lo == pytest.approx(math.radians(-45.0))
+    assert hi == pytest.approx(math.radians(50.0))
+    # Elsewhere a move still turns the jaws the short way modulo a half turn.
+    steps[2] = _phase(steps[2], "G3")
+    assert hold_turn(steps, 0)[1] == pytest.approx(math.radians(50.0 + 85.0 + 42.0))
 
 
 def test_the_turn_is_written_on_the_grasp_and_its_approach_only() -> None:
@@ -78,14 +100,13 @@ def test_a_loop_s_grasp_knows_the_wrap_ahead() -> None:
     assert back.hold_turn_rad == pytest.approx(g0.hold_turn_rad)
 
 
-@pytest.mark.parametrize(("tier", "seed"), [(3, 3006), (4, 3001), (4, 3006)])
-def test_no_hold_turns_the_jaws_further_than_the_wrist_can(tier: int, seed: int) -> None:
-    # Drawn boards whose routes wrap on and on the same way while the next fixture lies on
-    # the leader's side (no hand swap can give the cable away): the leader regrasps (two
-    # hand swaps) rather than hold on past what its last joint can turn.
-    from craft_ui.bench.boards import random_board
-
-    board = random_board(tier, seed)
+@pytest.mark.parametrize("name", ["wrapping_t3_s3006", "wrapping_t4_s3001", "wrapping_t4_s3006"])
+def test_no_hold_turns_the_jaws_further_than_the_wrist_can(name: str) -> None:
+    # Drawn boards (kept as files: the generator's draws change with its region) whose
+    # routes wrap on and on the same way while the next fixture lies on the leader's side
+    # (no hand swap can give the cable away): the leader regrasps (two hand swaps) rather
+    # than hold on past what its last joint can turn.
+    board = load_board(Path(__file__).parent / "data" / f"{name}.json")
     plan = build_plan_for_board(board, board.route(None))
     spans = [
         math.degrees(s.hold_turn_rad[1] - s.hold_turn_rad[0])
