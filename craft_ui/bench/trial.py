@@ -91,7 +91,9 @@ class TrialResult:
         wall_time_s: wall-clock time of the whole trial (scene, planning and execution).
         execution_wall_time_s: wall-clock time of the execution alone.
         cpu_time_s: CPU time of the execution.
-        physics_steps: simulation steps taken during the execution.
+        physics_steps: simulation steps of the model's timestep the execution spans (its
+            robot time over the timestep; where a taut cage steps at half length, those
+            periods' extra steps are not counted).
         version: the package version that ran it.
         commit: the git commit it ran from (``-dirty`` when modified), or None.
     """
