@@ -9,10 +9,20 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
+from craft_ui.board import (
+    Arrangement,
+    Board,
+    CableSpec,
+    Fixture,
+    FixtureType,
+    Grid,
+    Placement,
+)
 from craft_ui.planner import build_plan_for_board
 from craft_ui.planner.plan import Step
 from craft_ui.robot.sim import SimBackend
+from craft_ui.robot.sim.config import SimConfig
+from craft_ui.robot.sim.harness import sim_looks
 from craft_ui.robot.sim.scene import PINCH_TOLERANCE_M, pinch_vertex
 
 
@@ -92,6 +102,56 @@ def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
             board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
         )
         last = next(s.index for s in plan.steps if _initial_follow(s, through))
+        for step in plan.steps[: last + 1]:
+            res = b.execute(step)
+            assert res.ok, res.failure
+    finally:
+        b.close()
+
+
+def _exit_aside_board() -> Board:
+    """t4 seed 3702 as its bench trial perturbed it: F1 6 cm from F0, F0's exit 35° off the
+    way to F1 and M at F0's height, 2.4 cm from the end of the connector's straight lead."""
+    holes = ((1, 11), (6, 8), (15, 12), (8, 17), (5, 31), (9, 36), (16, 30), (22, 24))
+    kinds = (
+        (FixtureType.CONNECTOR, 315.0),
+        (FixtureType.PEG, None),
+        (FixtureType.PEG, None),
+        (FixtureType.U_CLIP, 120.0),
+        (FixtureType.PEG, None),
+        (FixtureType.C_CLIP, 90.0),
+        (FixtureType.PEG, None),
+        (FixtureType.U_CLIP, 300.0),
+    )
+    return Board(
+        name="exit-aside",
+        grid=Grid(30, 40, 0.0125),
+        placement=Placement((0.1, -0.24, 0.0), 0.0),
+        cable=CableSpec(length_m=1.9, radius_m=0.0025),
+        fixtures=Arrangement(
+            tuple(
+                Fixture(i, t, h, y) for i, (h, (t, y)) in enumerate(zip(holes, kinds, strict=True))
+            )
+        ),
+        routes={"default": "0, -1, -2, 3, -4, -5, +6, 7"},
+    )
+
+
+@pytest.mark.slow
+def test_g_f_carries_the_cable_to_m_past_the_connectors_lead_where_the_exit_faces_aside() -> None:
+    """The clamped first element leaves the exit along its yaw: G_F's cable must reach M
+    from the lead's end, not from the exit (it came 4 mm short and tore the pinch)."""
+    board = _exit_aside_board()
+    b = SimBackend(board, seed=1811923036, config=SimConfig(gripper_friction_scale=1.189399))
+    b.connect()
+    try:
+        # Planned on the traced image, as the run is (the grasp's yaw as the trace has it).
+        look = sim_looks(b, board, board.route(None), "image").initial
+        assert look is not None
+        plan = build_plan_for_board(
+            board, board.route(None), initial_cable=look()[:, :2], planner="craft"
+        )
+        last = next(s.index for s in plan.steps if _initial_follow(s, "release"))
         for step in plan.steps[: last + 1]:
             res = b.execute(step)
             assert res.ok, res.failure
