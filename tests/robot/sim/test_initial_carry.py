@@ -18,6 +18,7 @@ from craft_ui.board import (
     Grid,
     Placement,
 )
+from craft_ui.geometry import CONNECTOR_LEAD_M
 from craft_ui.planner import build_plan_for_board
 from craft_ui.planner.plan import Step
 from craft_ui.robot.sim import SimBackend
@@ -157,3 +158,9 @@ def test_g_f_carries_the_cable_to_m_past_the_connectors_lead_where_the_exit_face
             assert res.ok, res.failure
     finally:
         b.close()
+
+
+def test_the_planners_connector_lead_covers_the_simulated_clamp() -> None:
+    """The planner's lead is at least the cable the simulator clamps along F0's exit (its
+    first element, ``pin id="0 1"``), or G_F's cable comes short of M again."""
+    assert SimConfig().segment_m <= CONNECTOR_LEAD_M + 1e-9
