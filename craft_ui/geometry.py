@@ -314,12 +314,17 @@ def grasp_on_polyline(polyline: npt.ArrayLike, arc_m: float) -> Grasp:
 
 
 INITIAL_SLACK_M = 0.005
-"""Cable G_F keeps in hand beyond what the way from F0's exit to M takes."""
+"""Cable G_F keeps in hand beyond what the straight way from F0's exit to M takes."""
 
 CONNECTOR_LEAD_M = 0.02
 """How far a connector holds the cable straight along its exit (the plug's body and strain
-relief) before the cable can bend toward where it is carried; the simulated cable is clamped
-along the exit over its first element, as long."""
+relief); the simulated cable is clamped along the exit over its first element, as long."""
+
+MIN_FREE_BEND_M = 0.025
+"""The least cable G_F leaves free between the connector's lead and its grasp point: half
+its jaws' 2 cm length, which hold the cable straight too, and 1.5 cm to bend in. Closer, one
+stiff stretch runs from the connector into the jaws; the carry to M lifts and turns the
+jaws, their mouth bears on that stretch, which cannot bend, and levers it out of the grip."""
 
 MIN_GRASP_GAP_M = 0.05
 """G_L never takes the cable closer than this past G_F."""
@@ -348,10 +353,15 @@ def initial_grasp_arcs(
 
     DEVIATION: the cable starts at F0's exit, not its centre, and M is lifted to F0's
     height, so where F1 lies beside or behind the connector the paper's d(F0,F1)/2 is less
-    than the way from the exit to M: G_F would pull the cable taut against the connector
-    (in simulation it tore the pinch). That way runs :data:`CONNECTOR_LEAD_M` along the
-    cable from the exit, as the connector holds it, then straight to M; G_F then grasps that
-    way plus :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
+    than the straight way from the exit to M: G_F would pull the cable taut against the
+    connector (in simulation it tore the pinch). G_F then grasps that way plus
+    :data:`INITIAL_SLACK_M` along, and G_L as far beyond G_F as the paper puts it.
+
+    DEVIATION: G_F never grasps closer to the exit than the connector's straight lead plus
+    a free bend (:data:`CONNECTOR_LEAD_M` + :data:`MIN_FREE_BEND_M`): with F1 a few
+    centimetres from F0 its jaws would close on the stretch the connector holds straight,
+    and the carry to M levers it out of them (in simulation the pinch took the first free
+    vertex past the clamp and lost it, whatever the exit's direction).
 
     DEVIATION: where the traced cable lies out of reach at G_L's arc length (a lay that runs
     off the board), G_L takes the nearest arc length (in 1 cm steps) at which ``reachable``
@@ -362,13 +372,9 @@ def initial_grasp_arcs(
     d01 = math.hypot(f1_xy[0] - f0_xy[0], f1_xy[1] - f0_xy[1])
     d12 = math.hypot(f2_xy[0] - f1_xy[0], f2_xy[1] - f1_xy[1]) if f2_xy is not None else d01
     m_xy, m_z = initial_midpoint(f0_xy, f1_xy, f0_height_m)
-    # The cable leaves the exit along its own first stretch (held straight by the connector)
-    # and only then turns toward M: where the exit faces away from M, the straight way from
-    # the exit is centimetres short, and G_F's carry pulls the cable taut from the lead's end.
-    lead_m = min(CONNECTOR_LEAD_M, polyline_length(cable))
-    lead_xy, _ = point_at_arc(cable, lead_m)
-    to_m = lead_m + math.hypot(m_xy[0] - float(lead_xy[0]), m_xy[1] - float(lead_xy[1]), m_z)
-    arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M)
+    start = np.asarray(cable[0], dtype=np.float64)
+    to_m = math.hypot(m_xy[0] - float(start[0]), m_xy[1] - float(start[1]), m_z)
+    arc_f = max(d01 / 2.0, to_m + INITIAL_SLACK_M, CONNECTOR_LEAD_M + MIN_FREE_BEND_M)
     arc_l = arc_f + d01 / 2.0 + d12 / 2.0
     length = polyline_length(cable)
     if arc_l > length + 1e-9 or reachable(grasp_on_polyline(cable, arc_l).xy_board_m):

@@ -11,6 +11,7 @@ import pytest
 from craft_ui.geometry import (
     CONNECTOR_LEAD_M,
     INITIAL_SLACK_M,
+    MIN_FREE_BEND_M,
     MIN_GRASP_GAP_M,
     Grasp,
     arc_lengths,
@@ -148,25 +149,22 @@ def test_initial_grasp_arcs_leave_slack_to_m_when_f1_is_behind_the_connector() -
     f0, f1, f2 = (0.0, 0.0), (-0.06, 0.0), (-0.06, 0.1)
     cable = _straight_cable((0.015, 0.0), 0.0, 1.5)  # leaving F0 away from F1
     arc_f, arc_l = initial_grasp_arcs(f0, f1, f2, 0.025, cable)
-    # Along the connector's straight lead first, then straight to M.
-    to_m = CONNECTOR_LEAD_M + math.hypot(-0.03 - 0.015 - CONNECTOR_LEAD_M, 0.0, 0.025)
+    to_m = math.hypot(-0.03 - 0.015, 0.0, 0.025)
     assert arc_f == pytest.approx(to_m + INITIAL_SLACK_M) and arc_f > 0.03
     assert arc_l == pytest.approx(arc_f + 0.03 + 0.05)
 
 
-def test_initial_grasp_arcs_give_g_f_the_cable_past_the_connectors_lead_to_m() -> None:
-    # F1 6 cm off, the exit facing 45° aside: the straight way from the exit to M (3.3 cm)
-    # is 4 mm short of the way the cable takes, along the clamped lead and then to M.
+def test_initial_grasp_arcs_leave_g_f_a_free_bend_past_the_connectors_lead() -> None:
+    # F1 6 cm off, the exit facing 45° aside: d(F0, F1)/2 and the straight way to M plus
+    # slack (3.8 cm) would close G_F's jaws 8 mm past the lead's end, no room to bend.
     f0, f1, f2 = (0.0, 0.0), (0.06, 0.0), (0.15, 0.05)
     exit_xy = (0.015 / math.sqrt(2.0), -0.015 / math.sqrt(2.0))
     cable = _straight_cable(exit_xy, -math.pi / 4.0, 1.5)
-    arc_f, _ = initial_grasp_arcs(f0, f1, f2, 0.025, cable)
-    lead_xy, _ = point_at_arc(cable, CONNECTOR_LEAD_M)
+    arc_f, arc_l = initial_grasp_arcs(f0, f1, f2, 0.025, cable)
     m_xy, m_z = initial_midpoint(f0, f1, 0.025)
-    via_lead = CONNECTOR_LEAD_M + math.dist((*lead_xy, 0.0), (*m_xy, m_z))
-    straight = math.dist((*exit_xy, 0.0), (*m_xy, m_z))
-    assert via_lead > straight + 0.004
-    assert arc_f == pytest.approx(via_lead + INITIAL_SLACK_M)
+    assert max(0.03, math.dist((*exit_xy, 0.0), (*m_xy, m_z)) + INITIAL_SLACK_M) < 0.04
+    assert arc_f == pytest.approx(CONNECTOR_LEAD_M + MIN_FREE_BEND_M)
+    assert arc_l == pytest.approx(arc_f + 0.03 + math.dist(f1, f2) / 2.0)
 
 
 def test_initial_grasp_arcs_move_g_l_along_the_cable_into_reach() -> None:

@@ -139,9 +139,10 @@ def _exit_aside_board() -> Board:
 
 
 @pytest.mark.slow
-def test_g_f_carries_the_cable_to_m_past_the_connectors_lead_where_the_exit_faces_aside() -> None:
-    """The clamped first element leaves the exit along its yaw: G_F's cable must reach M
-    from the lead's end, not from the exit (it came 4 mm short and tore the pinch)."""
+def test_g_f_carries_the_cable_to_m_with_a_free_bend_past_the_connectors_lead() -> None:
+    """G_F's grasp 8 mm past the end of the clamped first element: the pinch took the first
+    free vertex, the one stiff element from the clamp into the jaws bore on their mouth as
+    the carry lifted and turned them, and levered the vertex out (step 6 dropped)."""
     board = _exit_aside_board()
     b = SimBackend(board, seed=1811923036, config=SimConfig(gripper_friction_scale=1.189399))
     b.connect()
