@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from craft_ui.geometry import (
+    CONNECTOR_LEAD_M,
     INITIAL_SLACK_M,
+    MIN_FREE_BEND_M,
     MIN_GRASP_GAP_M,
     Grasp,
     arc_lengths,
@@ -150,6 +152,19 @@ def test_initial_grasp_arcs_leave_slack_to_m_when_f1_is_behind_the_connector() -
     to_m = math.hypot(-0.03 - 0.015, 0.0, 0.025)
     assert arc_f == pytest.approx(to_m + INITIAL_SLACK_M) and arc_f > 0.03
     assert arc_l == pytest.approx(arc_f + 0.03 + 0.05)
+
+
+def test_initial_grasp_arcs_leave_g_f_a_free_bend_past_the_connectors_lead() -> None:
+    # F1 6 cm off, the exit facing 45° aside: d(F0, F1)/2 and the straight way to M plus
+    # slack (3.8 cm) would close G_F's jaws 8 mm past the lead's end, no room to bend.
+    f0, f1, f2 = (0.0, 0.0), (0.06, 0.0), (0.15, 0.05)
+    exit_xy = (0.015 / math.sqrt(2.0), -0.015 / math.sqrt(2.0))
+    cable = _straight_cable(exit_xy, -math.pi / 4.0, 1.5)
+    arc_f, arc_l = initial_grasp_arcs(f0, f1, f2, 0.025, cable)
+    m_xy, m_z = initial_midpoint(f0, f1, 0.025)
+    assert max(0.03, math.dist((*exit_xy, 0.0), (*m_xy, m_z)) + INITIAL_SLACK_M) < 0.04
+    assert arc_f == pytest.approx(CONNECTOR_LEAD_M + MIN_FREE_BEND_M)
+    assert arc_l == pytest.approx(arc_f + 0.03 + math.dist(f1, f2) / 2.0)
 
 
 def test_initial_grasp_arcs_move_g_l_along_the_cable_into_reach() -> None:

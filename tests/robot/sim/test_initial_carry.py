@@ -9,10 +9,21 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from craft_ui.board import Arrangement, Board, CableSpec, Fixture, FixtureType, Grid
+from craft_ui.board import (
+    Arrangement,
+    Board,
+    CableSpec,
+    Fixture,
+    FixtureType,
+    Grid,
+    Placement,
+)
+from craft_ui.geometry import CONNECTOR_LEAD_M
 from craft_ui.planner import build_plan_for_board
 from craft_ui.planner.plan import Step
 from craft_ui.robot.sim import SimBackend
+from craft_ui.robot.sim.config import SimConfig
+from craft_ui.robot.sim.harness import sim_looks
 from craft_ui.robot.sim.scene import PINCH_TOLERANCE_M, pinch_vertex
 
 
@@ -97,3 +108,60 @@ def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
             assert res.ok, res.failure
     finally:
         b.close()
+
+
+def _exit_aside_board() -> Board:
+    """t4 seed 3702 as its bench trial perturbed it: F1 6 cm from F0, F0's exit 35° off the
+    way to F1 and M at F0's height, 2.4 cm from the end of the connector's straight lead."""
+    holes = ((1, 11), (6, 8), (15, 12), (8, 17), (5, 31), (9, 36), (16, 30), (22, 24))
+    kinds = (
+        (FixtureType.CONNECTOR, 315.0),
+        (FixtureType.PEG, None),
+        (FixtureType.PEG, None),
+        (FixtureType.U_CLIP, 120.0),
+        (FixtureType.PEG, None),
+        (FixtureType.C_CLIP, 90.0),
+        (FixtureType.PEG, None),
+        (FixtureType.U_CLIP, 300.0),
+    )
+    return Board(
+        name="exit-aside",
+        grid=Grid(30, 40, 0.0125),
+        placement=Placement((0.1, -0.24, 0.0), 0.0),
+        cable=CableSpec(length_m=1.9, radius_m=0.0025),
+        fixtures=Arrangement(
+            tuple(
+                Fixture(i, t, h, y) for i, (h, (t, y)) in enumerate(zip(holes, kinds, strict=True))
+            )
+        ),
+        routes={"default": "0, -1, -2, 3, -4, -5, +6, 7"},
+    )
+
+
+@pytest.mark.slow
+def test_g_f_carries_the_cable_to_m_with_a_free_bend_past_the_connectors_lead() -> None:
+    """G_F's grasp 8 mm past the end of the clamped first element: the pinch took the first
+    free vertex, the one stiff element from the clamp into the jaws bore on their mouth as
+    the carry lifted and turned them, and levered the vertex out (step 6 dropped)."""
+    board = _exit_aside_board()
+    b = SimBackend(board, seed=1811923036, config=SimConfig(gripper_friction_scale=1.189399))
+    b.connect()
+    try:
+        # Planned on the traced image, as the run is (the grasp's yaw as the trace has it).
+        look = sim_looks(b, board, board.route(None), "image").initial
+        assert look is not None
+        plan = build_plan_for_board(
+            board, board.route(None), initial_cable=look()[:, :2], planner="craft"
+        )
+        last = next(s.index for s in plan.steps if _initial_follow(s, "release"))
+        for step in plan.steps[: last + 1]:
+            res = b.execute(step)
+            assert res.ok, res.failure
+    finally:
+        b.close()
+
+
+def test_the_planners_connector_lead_covers_the_simulated_clamp() -> None:
+    """The planner's lead is at least the cable the simulator clamps along F0's exit (its
+    first element, ``pin id="0 1"``), or G_F's cable comes short of M again."""
+    assert SimConfig().segment_m <= CONNECTOR_LEAD_M + 1e-9
