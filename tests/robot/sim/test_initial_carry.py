@@ -20,7 +20,7 @@ from craft_ui.board import (
 )
 from craft_ui.geometry import CONNECTOR_LEAD_M
 from craft_ui.planner import build_plan_for_board
-from craft_ui.planner.plan import Step
+from craft_ui.planner.plan import Plan, Step
 from craft_ui.robot.sim import SimBackend
 from craft_ui.robot.sim.config import SimConfig
 from craft_ui.robot.sim.harness import sim_looks
@@ -82,6 +82,14 @@ def _initial_follow(s: Step, action: str) -> bool:
     return s.primitive == "initial" and s.role == "follow" and s.action == action
 
 
+def _execute_through(b: SimBackend, plan: Plan, action: str) -> None:
+    """Execute the plan up to G_F's first initial step with ``action``; each step must hold."""
+    last = next(s.index for s in plan.steps if _initial_follow(s, action))
+    for step in plan.steps[: last + 1]:
+        res = b.execute(step)
+        assert res.ok, res.failure
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("make", "through"),
@@ -102,10 +110,7 @@ def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
         plan = build_plan_for_board(
             board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
         )
-        last = next(s.index for s in plan.steps if _initial_follow(s, through))
-        for step in plan.steps[: last + 1]:
-            res = b.execute(step)
-            assert res.ok, res.failure
+        _execute_through(b, plan, through)
     finally:
         b.close()
 
@@ -153,10 +158,7 @@ def test_g_f_carries_the_cable_to_m_with_a_free_bend_past_the_connectors_lead() 
         plan = build_plan_for_board(
             board, board.route(None), initial_cable=look()[:, :2], planner="craft"
         )
-        last = next(s.index for s in plan.steps if _initial_follow(s, "release"))
-        for step in plan.steps[: last + 1]:
-            res = b.execute(step)
-            assert res.ok, res.failure
+        _execute_through(b, plan, "release")
     finally:
         b.close()
 
