@@ -745,9 +745,19 @@ class _Craft:
             w.working_on(stop, "initial")  # stage's release, before its grasp G̃3 (which a
             w.release(follow, "GF")  # run-time refiner finds as the follower's first phase)
             w.working_on(stop, "bimanual")
-        self._follower_grasp(P_i, z_i, G2, z2, "Gt3")
         # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
+        # DEVIATION (short span): eq. 7 puts P̃_l τ(d + γ) from P_i, past G̃4 (d − γ from
+        # it, the slot along the span) wherever d = d(P_i, P_{i+1}) < γ(1 + τ)/(1 − τ), 16 cm
+        # by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away. The
+        # follower then carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d, 4 cm with F1
+        # 6 cm from M, pushing that much cable into the span behind it; for F1 that span
+        # hangs from F0's raised exit where G_F had just let it go, and stood up in a loop
+        # behind the follower's jaws, which lifted it out of the slot as they rose from the
+        # released cable (a random tier-2 board, seed 4308). The follower takes the cable no
+        # further along P_i→G2 than G̃4's foot, so its move to G̃4 feeds no cable back.
+        t_gt4 = _foot_fraction(P_i, G2, Gt4)
+        self._follower_grasp(P_i, z_i, G2, z2, "Gt3", tau=min(p.tau, t_gt4))
         w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True)
         # DEVIATION (simultaneous descent): the paper lowers both grippers together; a Step
         # is one arm's command, so the ω·h descent alternates leader and follower in
@@ -762,12 +772,22 @@ class _Craft:
         w.release(follow, "Gt4")
 
     def _follower_grasp(
-        self, a: XY, z_a: float, b: XY, z_b: float, phase: str, action: Action = "grip"
+        self,
+        a: XY,
+        z_a: float,
+        b: XY,
+        z_b: float,
+        phase: str,
+        action: Action = "grip",
+        *,
+        tau: float | None = None,
     ) -> Grasp:
-        """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
-        straight from a (height z_a) to b (z_b); its height is read off that segment."""
+        """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7; ``tau`` in place of
+        the parameter's τ where given), the cable assumed straight from a (height z_a) to b
+        (z_b); its height is read off that segment."""
         w, p = self.w, self.p
-        P_l = (a[0] + p.tau * (b[0] - a[0]), a[1] + p.tau * (b[1] - a[1]))
+        t_l = p.tau if tau is None else tau
+        P_l = (a[0] + t_l * (b[0] - a[0]), a[1] + t_l * (b[1] - a[1]))
         if self.selector is None:
             grasp = segment_grasp(P_l, a, b)
         else:
@@ -775,9 +795,7 @@ class _Craft:
         gx, gy = float(grasp.xy_board_m[0]), float(grasp.xy_board_m[1])
         if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.cable_yaw_rad)):
             raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
-        L2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
-        t = ((gx - a[0]) * (b[0] - a[0]) + (gy - a[1]) * (b[1] - a[1])) / L2 if L2 > 0 else 0.0
-        t = min(max(t, 0.0), 1.0)
+        t = _foot_fraction(a, b, (gx, gy))
         w.grasp(w.follow, phase, (gx, gy), z_a + t * (z_b - z_a), grasp.cable_yaw_rad, action)
         return grasp
 
@@ -833,6 +851,15 @@ class _Craft:
         # (G1): an open gripper waiting there would take the cable back between its fingers.
         w.release(lead, "release", above_m=SWAP_RETREAT_M)
         w.lead = w.follow
+
+
+def _foot_fraction(a: XY, b: XY, q: XY) -> float:
+    """Where the foot of ``q`` on the segment a→b lies, as a fraction of it in [0, 1]."""
+    L2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
+    if L2 <= 0.0:
+        return 0.0
+    t = ((q[0] - a[0]) * (b[0] - a[0]) + (q[1] - a[1]) * (b[1] - a[1])) / L2
+    return min(max(t, 0.0), 1.0)
 
 
 def _lift_at(turn_rad: float, windows: list[_LiftWindow]) -> float:

@@ -349,10 +349,11 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     # The clip's yaw φ on every step at the clip (G2, G̃4, the insertion), modulo 180°.
     for t in [g2, gt4, *inserts]:
         assert math.isclose(math.cos(t.pose.yaw_rad - phi) ** 2, 1.0, abs_tol=1e-12)
-    # Eq. 7: the selector gets P̃_l = P_i + τ(G2 − P_i); the follower takes its grasp, with
-    # the plan's yaw along the cable (the grasp's closing axis − 90°).
+    # Eq. 7: the selector gets P̃_l = P_i + τ(G2 − P_i), no further than G̃4's foot; the
+    # follower takes its grasp, with the plan's yaw along the cable (the grasp's closing
+    # axis − 90°).
     assert len(seen) == 1
-    assert seen[0] == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    assert seen[0] == pytest.approx(expected_p_l(P_i, pos(g2), pos(gt4)))
     take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
     assert take.arm == gt4.arm
     assert pos(take) == pytest.approx(seen[0] + [0.003, -0.002])
@@ -399,12 +400,61 @@ def test_default_selector_predicts_on_segment() -> None:
     g2 = next(t for t in steps if t.phase == "G2")
     take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
     P_i = xy((10, 20))
-    assert pos(take) == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    p_l = expected_p_l(P_i, pos(g2), pos(gt4))
+    assert pos(take) == pytest.approx(p_l)
     seg = pos(g2) - P_i
     assert take.pose.yaw_rad == pytest.approx(math.atan2(seg[1], seg[0]))
-    assert take.pose.z_m == pytest.approx(P.tau * g2.pose.z_m)
+    t = float(np.dot(p_l - P_i, seg) / np.dot(seg, seg))
+    assert take.pose.z_m == pytest.approx(t * g2.pose.z_m)
     # A Y-clip ends the route: the leader lets go last.
     assert plan.steps[-1].arm == g2.arm and plan.steps[-2].action == "release"
+
+
+def expected_p_l(P_i: np.ndarray, g2: np.ndarray, gt4: np.ndarray) -> np.ndarray:
+    """Eq. 7's P̃_l = P_i + τ(G2 − P_i), but no further along P_i→G2 than G̃4's foot."""
+    seg = g2 - P_i
+    foot = min(max(float(np.dot(gt4 - P_i, seg) / np.dot(seg, seg)), 0.0), 1.0)
+    return P_i + min(P.tau, foot) * seg
+
+
+@pytest.mark.parametrize("f1_col", [6, 8, 10, 14])
+def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
+    # F1 a U-clip 4–12 holes from F0: P_i is M, so eq. 7's P̃_l lies τ(d + γ) from M with
+    # d = d(F0, F1)/2, past G̃4 (d − γ from M) while d < γ(1 + τ)/(1 − τ). Taking the cable
+    # there and carrying it back to G̃4 pushed that much cable into the span behind the
+    # follower, which G_F had just let go at F0's height: it stood up behind the jaws and
+    # came out of the slot with them. The follower's move G̃3 → G̃4 goes back toward P_i
+    # along the span only as far as G̃4 lies behind P_i itself (F1 four holes from F0).
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "u_clip", (f1_col, 20), 0.0),
+            (2, "peg", (f1_col + 10, 24), None),
+        ]
+    )
+    plan = plan_of(board, "0, 1, -2")
+    steps = item_steps(plan, 1)
+    M = (xy((2, 20)) + xy((f1_col, 20))) / 2.0
+    g2 = next(t for t in steps if t.phase == "G2")
+    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    span = pos(g2) - M
+    behind = min(0.0, float(np.dot(pos(gt4) - M, span)))
+    assert float(np.dot(pos(gt4) - pos(take), span)) >= behind - 1e-9
+    assert pos(take) == pytest.approx(expected_p_l(M, pos(g2), pos(gt4)))
+
+
+def test_clip_far_from_its_p_i_keeps_eq_7() -> None:
+    # d(P_i, P_{i+1}) ≥ γ(1 + τ)/(1 − τ): G̃4's foot lies beyond τ, eq. 7 as printed.
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "peg", (4, 20), None), (2, "u_clip", (24, 20), 0.0)]
+    )
+    steps = item_steps(plan_of(board, "0, +1, 2"), 2, "bimanual")
+    g2 = next(t for t in steps if t.phase == "G2")
+    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    P_i = xy((4, 20))
+    assert pos(take) == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
 
 
 def test_clip_as_f1_releases_the_pin_before_the_follower_grasp() -> None:
