@@ -749,16 +749,22 @@ class _Craft:
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
         # DEVIATION (short span): eq. 7 puts P̃_l τ(d + γ) from P_i, past G̃4 (d − γ from
         # it, the slot along the span) wherever d = d(P_i, P_{i+1}) < γ(1 + τ)/(1 − τ), 16 cm
-        # by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away. The
-        # follower then carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d, 4 cm with F1
-        # 6 cm from M, pushing that much cable into the span behind it; for F1 that span
-        # hangs from F0's raised exit where G_F had just let it go, and stood up in a loop
-        # behind the follower's jaws, which lifted it out of the slot as they rose from the
-        # released cable (a random tier-2 board, seed 4308). The follower takes the cable no
-        # further along P_i→G2 than G̃4's foot, so its move to G̃4 feeds no cable back.
-        t_gt4 = _foot_fraction(P_i, G2, Gt4)
-        self._follower_grasp(P_i, z_i, G2, z2, "Gt3", tau=min(p.tau, t_gt4))
-        w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True)
+        # by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away. Gripping
+        # there, the follower carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d, 4 cm with
+        # F1 6 cm from M, pushing that much cable into the span behind it; for F1 that span
+        # hangs from F0's raised exit where G_F had just let it go, stood up in a loop behind
+        # the follower's jaws and came out of the slot with them as they rose from the
+        # released cable (a random tier-2 board, seed 4308). Taking the cable nearer P_i
+        # instead looks for it where G_F has just let it drop (a seed-4321 tier-3 board: the
+        # look found another stretch). So where G̃4 lies behind P̃_l the follower cages the
+        # cable at P̃_l, slides back along it to G̃4 (feeding none back) and grips there.
+        back = _foot_fraction(P_i, G2, Gt4) < p.tau
+        self._follower_grasp(P_i, z_i, G2, z2, "Gt3", action="cage" if back else "grip")
+        w.add(
+            follow, "Gt4", "slide" if back else "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True
+        )
+        if back:
+            w.add(follow, "Gt4", "grip", *Gt4, z2, phi, p.speed_m_s)
         # DEVIATION (simultaneous descent): the paper lowers both grippers together; a Step
         # is one arm's command, so the ω·h descent alternates leader and follower in
         # ``insert_stages`` equal stages. The cable over the slot then never tilts by more
@@ -772,22 +778,12 @@ class _Craft:
         w.release(follow, "Gt4")
 
     def _follower_grasp(
-        self,
-        a: XY,
-        z_a: float,
-        b: XY,
-        z_b: float,
-        phase: str,
-        action: Action = "grip",
-        *,
-        tau: float | None = None,
+        self, a: XY, z_a: float, b: XY, z_b: float, phase: str, action: Action = "grip"
     ) -> Grasp:
-        """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7; ``tau`` in place of
-        the parameter's τ where given), the cable assumed straight from a (height z_a) to b
-        (z_b); its height is read off that segment."""
+        """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
+        straight from a (height z_a) to b (z_b); its height is read off that segment."""
         w, p = self.w, self.p
-        t_l = p.tau if tau is None else tau
-        P_l = (a[0] + t_l * (b[0] - a[0]), a[1] + t_l * (b[1] - a[1]))
+        P_l = (a[0] + p.tau * (b[0] - a[0]), a[1] + p.tau * (b[1] - a[1]))
         if self.selector is None:
             grasp = segment_grasp(P_l, a, b)
         else:

@@ -330,7 +330,7 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     Pc, P_i = xy((20, 20)), xy((10, 20))
     phi = math.radians(210.0)
     g2 = next(t for t in steps if t.phase == "G2")
-    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action in ("move", "slide"))
     inserts = [t for t in steps if t.phase == "insert"]
     # Eq. 6: G2 = P + sign(gripper)·γ·(cos φ, sin φ), on the far side from P_i; G̃4 opposite.
     assert np.linalg.norm(pos(g2) - Pc) == pytest.approx(P.gamma_m)
@@ -349,12 +349,11 @@ def test_bimanual_uses_clip_yaw_and_selector() -> None:
     # The clip's yaw φ on every step at the clip (G2, G̃4, the insertion), modulo 180°.
     for t in [g2, gt4, *inserts]:
         assert math.isclose(math.cos(t.pose.yaw_rad - phi) ** 2, 1.0, abs_tol=1e-12)
-    # Eq. 7: the selector gets P̃_l = P_i + τ(G2 − P_i), no further than G̃4's foot; the
-    # follower takes its grasp, with the plan's yaw along the cable (the grasp's closing
-    # axis − 90°).
+    # Eq. 7: the selector gets P̃_l = P_i + τ(G2 − P_i); the follower takes its grasp, with
+    # the plan's yaw along the cable (the grasp's closing axis − 90°).
     assert len(seen) == 1
-    assert seen[0] == pytest.approx(expected_p_l(P_i, pos(g2), pos(gt4)))
-    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    assert seen[0] == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
     assert take.arm == gt4.arm
     assert pos(take) == pytest.approx(seen[0] + [0.003, -0.002])
     assert take.pose.yaw_deg == pytest.approx(10.0)
@@ -370,7 +369,7 @@ def test_clip_descent_alternates_in_stages(stages: int) -> None:
     params = P.with_(insert_stages=stages)
     steps = item_steps(plan_of(board, "0, +1, 2", params), 2, "bimanual")
     g2 = next(t for t in steps if t.phase == "G2")
-    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action in ("move", "slide"))
     inserts = [t for t in steps if t.phase == "insert"]
     assert [t.arm for t in inserts] == [g2.arm, gt4.arm] * stages
     # Leader and follower at the same height after every pair of stages: the span over the
@@ -398,34 +397,38 @@ def test_default_selector_predicts_on_segment() -> None:
     plan = plan_of(board, "0, +1, 2")
     steps = item_steps(plan, 2, "bimanual")
     g2 = next(t for t in steps if t.phase == "G2")
-    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
+    take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
     P_i = xy((10, 20))
-    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
-    p_l = expected_p_l(P_i, pos(g2), pos(gt4))
-    assert pos(take) == pytest.approx(p_l)
+    assert pos(take) == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
     seg = pos(g2) - P_i
     assert take.pose.yaw_rad == pytest.approx(math.atan2(seg[1], seg[0]))
-    t = float(np.dot(p_l - P_i, seg) / np.dot(seg, seg))
-    assert take.pose.z_m == pytest.approx(t * g2.pose.z_m)
+    assert take.pose.z_m == pytest.approx(P.tau * g2.pose.z_m)
     # A Y-clip ends the route: the leader lets go last.
     assert plan.steps[-1].arm == g2.arm and plan.steps[-2].action == "release"
 
 
-def expected_p_l(P_i: np.ndarray, g2: np.ndarray, gt4: np.ndarray) -> np.ndarray:
-    """Eq. 7's P̃_l = P_i + τ(G2 − P_i), but no further along P_i→G2 than G̃4's foot."""
-    seg = g2 - P_i
-    foot = min(max(float(np.dot(gt4 - P_i, seg) / np.dot(seg, seg)), 0.0), 1.0)
-    return P_i + min(P.tau, foot) * seg
+def follower_gripped_moves(steps: list[Step], arm: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(from, to) of each move ``arm`` makes while it grips the cable (carrying it)."""
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    gripping, at = False, None
+    for t in steps:
+        if t.arm != arm:
+            continue
+        if gripping and t.action == "move" and at is not None:
+            out.append((at, pos(t)))
+        gripping = t.action == "grip" or (gripping and t.action not in ("release", "cage"))
+        at = pos(t)
+    return out
 
 
 @pytest.mark.parametrize("f1_col", [6, 8, 10, 14])
 def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
     # F1 a U-clip 4–12 holes from F0: P_i is M, so eq. 7's P̃_l lies τ(d + γ) from M with
-    # d = d(F0, F1)/2, past G̃4 (d − γ from M) while d < γ(1 + τ)/(1 − τ). Taking the cable
-    # there and carrying it back to G̃4 pushed that much cable into the span behind the
-    # follower, which G_F had just let go at F0's height: it stood up behind the jaws and
-    # came out of the slot with them. The follower's move G̃3 → G̃4 goes back toward P_i
-    # along the span only as far as G̃4 lies behind P_i itself (F1 four holes from F0).
+    # d = d(F0, F1)/2, past G̃4 (d − γ from M) while d < γ(1 + τ)/(1 − τ). Gripped there and
+    # carried back to G̃4, the cable was pushed into the span behind the follower, which G_F
+    # had just let go at F0's height: it stood up behind the jaws and came out of the slot
+    # with them. The follower cages at P̃_l (eq. 7 unchanged), slides back to G̃4 and grips
+    # there: no move it makes gripping goes back toward P_i along the span.
     board = make_board(
         [
             (0, "connector", (2, 20), 0.0),
@@ -433,28 +436,32 @@ def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
             (2, "peg", (f1_col + 10, 24), None),
         ]
     )
-    plan = plan_of(board, "0, 1, -2")
-    steps = item_steps(plan, 1)
+    steps = item_steps(plan_of(board, "0, 1, -2"), 1)
     M = (xy((2, 20)) + xy((f1_col, 20))) / 2.0
     g2 = next(t for t in steps if t.phase == "G2")
-    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
-    gt4 = next(t for t in steps if t.phase == "Gt4" and t.action == "move")
+    take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
+    assert pos(take) == pytest.approx(M + P.tau * (pos(g2) - M))
+    assert take.action == "cage"
+    gt4 = [t for t in steps if t.phase == "Gt4" and t.arm == take.arm]
+    assert [t.action for t in gt4] == ["slide", "grip", "release", "move"]
+    assert pos(gt4[0]) == pytest.approx(pos(gt4[1]))
     span = pos(g2) - M
-    behind = min(0.0, float(np.dot(pos(gt4) - M, span)))
-    assert float(np.dot(pos(gt4) - pos(take), span)) >= behind - 1e-9
-    assert pos(take) == pytest.approx(expected_p_l(M, pos(g2), pos(gt4)))
+    bimanual = [t for t in steps if t.primitive == "bimanual"]
+    for a, b in follower_gripped_moves(bimanual, take.arm):
+        assert float(np.dot(b - a, span)) >= -1e-9
 
 
 def test_clip_far_from_its_p_i_keeps_eq_7() -> None:
-    # d(P_i, P_{i+1}) ≥ γ(1 + τ)/(1 − τ): G̃4's foot lies beyond τ, eq. 7 as printed.
+    # d(P_i, P_{i+1}) ≥ γ(1 + τ)/(1 − τ): G̃4 lies beyond P̃_l, eq. 7 as printed: the
+    # follower grips at P̃_l and carries the cable on to G̃4.
     board = make_board(
         [(0, "connector", (2, 20), 0.0), (1, "peg", (4, 20), None), (2, "u_clip", (24, 20), 0.0)]
     )
     steps = item_steps(plan_of(board, "0, +1, 2"), 2, "bimanual")
-    g2 = next(t for t in steps if t.phase == "G2")
-    take = next(t for t in steps if t.phase == "Gt3" and t.action == "grip")
-    P_i = xy((4, 20))
-    assert pos(take) == pytest.approx(P_i + P.tau * (pos(g2) - P_i))
+    take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
+    assert take.action == "grip"
+    gt4 = [t for t in steps if t.phase == "Gt4" and t.arm == take.arm]
+    assert [t.action for t in gt4] == ["move", "release", "move"]
 
 
 def test_clip_as_f1_releases_the_pin_before_the_follower_grasp() -> None:
@@ -465,12 +472,19 @@ def test_clip_as_f1_releases_the_pin_before_the_follower_grasp() -> None:
     steps = item_steps(plan, 1)
     follower = steps[0].arm
     mine = [t for t in steps if t.arm == follower]
-    assert [t.action for t in mine if t.action != "move"] == ["grip", "release", "grip", "release"]
+    # G̃4 lies behind P̃_l (F1 5 cm from M): the follower cages at G̃3, slides to G̃4, grips.
+    assert [t.action for t in mine if t.action not in ("move", "slide")] == [
+        "grip",
+        "release",
+        "cage",
+        "grip",
+        "release",
+    ]
     # The follower's first bimanual phase is its grasp G̃3 (what a run-time refiner moves):
-    # approach at the predicted grasp, descend, grip. The pin's release is the initial stage's.
+    # approach at the predicted grasp, descend, close. The pin's release is the initial stage's.
     first = [t for t in mine if t.primitive == "bimanual"]
     g3 = [t for t in first if t.phase == first[0].phase]
-    assert first[0].phase == "Gt3" and [t.action for t in g3] == ["move", "move", "grip"]
+    assert first[0].phase == "Gt3" and [t.action for t in g3] == ["move", "move", "cage"]
     assert len({(t.pose.x_m, t.pose.y_m) for t in g3}) == 1
     release = next(t for t in mine if t.action == "release")
     assert release.primitive == "initial" and release.phase == "GF"
@@ -770,7 +784,9 @@ def test_clip_steps_hold_the_slot_yaw_and_nothing_else_does() -> None:
     plan = plan_of(board, "0, +1, 2, -3")
     held = [t for t in plan.steps if t.holds_yaw]
     assert {t.phase for t in held} == {"G2", "Gt4", "insert"}
-    assert all(t.primitive == "bimanual" and t.item == 2 and t.action == "move" for t in held)
+    assert all(
+        t.primitive == "bimanual" and t.item == 2 and t.action in ("move", "slide") for t in held
+    )
     for t in held:
         assert math.isclose(math.cos(t.pose.yaw_rad - math.radians(30.0)) ** 2, 1.0, abs_tol=1e-12)
     assert sum(t.phase == "insert" for t in held) == 2 * P.insert_stages
