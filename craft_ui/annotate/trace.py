@@ -8,12 +8,16 @@ that are one crossing, then walk from the skeleton end next to F0's cable exit. 
 junction the walk takes the continuation that bends least (the mBEST idea); a gap (a
 thresholding dropout) is bridged when a loose end lies ahead within ``gap_m``, and a
 stretch hidden under a fixture (or behind its top, seen at an angle) when a loose end
-comes out at the same fixture within 2.5 · ``gap_m``. The path is smoothed (staircase in
-pixels, then a cubic Savitzky–Golay fit on the board), mapped to the board frame through
-the camera homography and resampled by arc length.
+comes out at the same fixture within 2.5 · ``gap_m``. Beneath pixels painted out as
+hidden (the robot, in a simulated or real look), the cable may run any distance and turn
+any way, back on itself too: a loose end there joins the nearest other loose end the
+hidden pixels reach; the cable coiled beneath is not in the trace, which still counts as
+complete when it ends at the free end in view and no untraced cable is left. The path is
+smoothed (staircase in pixels, then a cubic Savitzky–Golay fit on the board), mapped to the
+board frame through the camera homography and resampled by arc length.
 
 Status: ``complete`` when the traced length reaches the cable's length (within the
-tolerance), ``lost`` when the walk ended early (``lost_at_m`` says where), ``ambiguous``
+tolerance, or with the rest beneath hidden pixels as above), ``lost`` when the walk ended early (``lost_at_m`` says where), ``ambiguous``
 when a junction had two nearly equally straight continuations, or the path ran longer
 than the cable.
 """
@@ -212,13 +216,47 @@ def _bbox(mask: Mask, pad: int) -> tuple[int, int, int, int]:
     )
 
 
-def _near(mask: Mask | None, p: Array, radius_px: float) -> bool:
+def _near(mask: Mask | npt.NDArray[np.bool_] | None, p: Array, radius_px: float) -> bool:
     """Whether ``mask`` has a set pixel within a square of half-side ``radius_px`` around p."""
     if mask is None:
         return False
     r = int(radius_px) + 1
     u, v = round(float(p[0])), round(float(p[1]))
     return bool(np.any(mask[max(0, v - r) : v + r + 1, max(0, u - r) : u + r + 1]))
+
+
+def _rest_beneath(
+    g: CleanGraph,
+    walk: _Walk,
+    hidden: npt.NDArray[np.bool_] | None,
+    short_px: float,
+    width_px: float,
+) -> bool:
+    """Whether a walk that ends ``short_px`` short of the cable's length has its rest
+    beneath painted-out pixels: it went under them (a bridge there, whose straight chord
+    says nothing of how much cable lies coiled beneath), it ends at a loose end in plain
+    view (the free end, not one going under), and no skeleton it left unwalked could hold
+    half of what is missing (so the rest is nowhere in view)."""
+    if walk.beneath_px <= 0.0 or _near(hidden, walk.path[-1], 3.0 * width_px):
+        return False
+    unwalked = sum(
+        float(np.sum(np.linalg.norm(np.diff(c, axis=0), axis=1)))
+        for k, (_, _, c) in g.edges.items()
+        if k not in walk.used
+    )
+    return unwalked < 0.5 * short_px
+
+
+def _runs_beneath(
+    hidden: npt.NDArray[np.bool_] | None, a: Array, b: Array, width_px: float
+) -> bool:
+    """Whether the straight line from ``a`` to ``b`` runs beneath ``hidden`` all the way
+    (every pixel step within three cable widths of a hidden pixel): a cable that goes in
+    under a painted-out arm at one and comes out at the other may lie there unseen."""
+    if hidden is None:
+        return False
+    n = max(2, int(np.linalg.norm(b - a)) + 1)
+    return all(_near(hidden, a + (b - a) * t, 3.0 * width_px) for t in np.linspace(0.0, 1.0, n))
 
 
 @dataclasses.dataclass
@@ -228,6 +266,10 @@ class _Walk:
     bridged: int
     choices: list[int] = dataclasses.field(default_factory=list)
     """How many continuations each junction on the way offered (in the walk's order)."""
+    beneath_px: float = 0.0
+    """The summed straight length of the bridges beneath painted-out pixels."""
+    used: frozenset[int] = frozenset()
+    """The edges walked."""
 
     @property
     def length_px(self) -> float:
@@ -253,7 +295,8 @@ def _oriented(g: CleanGraph, k: int, from_node: int) -> Array:
 class _WalkFrom(NamedTuple):
     """What a walk starts from and is bounded by: the graph, the start edge and its index
     and direction, F0's exit, the cable's width, the gap a dead end may bridge, the longest
-    path, the bend two continuations are ambiguous within, the occluders' mask (pixels)."""
+    path, the bend two continuations are ambiguous within, the occluders' mask (fixtures
+    and painted-out pixels) and the painted-out pixels alone (``hidden``, None: none)."""
 
     g: CleanGraph
     start_edge: int
@@ -265,6 +308,7 @@ class _WalkFrom(NamedTuple):
     max_len_px: float
     ambiguity_rad: float
     occluders: Mask | None
+    hidden: npt.NDArray[np.bool_] | None = None
 
 
 def _walk(start: _WalkFrom, want_px: float = 0.0) -> _Walk:
@@ -328,7 +372,7 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
     junction (the ``forced[k]``-th least at the k-th junction) and bridging gaps at dead
     ends, until the path is ``max_len_px`` long or no continuation is left."""
     (g, start_edge, start_index, forward, exit_px, width_px, gap_px, max_len_px,
-     ambiguity_rad, occluders) = start  # fmt: skip
+     ambiguity_rad, occluders, hidden) = start  # fmt: skip
     inc = g.incident()
     deg = g.degree()
     used: set[int] = {start_edge}
@@ -346,6 +390,7 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
     amb: list[float] = []
     choices: list[int] = []
     bridged = 0
+    beneath_px = 0.0
     while total < max_len_px:
         d_in = _point_back(path, near) - _point_back(path, far)
         cands = [
@@ -375,10 +420,11 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
             # side: there, look further and wider, but only for loose ends at a fixture too.
             end = path[-1]
             occluded = _near(occluders, end, 3.0 * width_px)
+            under = _near(hidden, end, 3.0 * width_px)
             reach = gap_px * (2.5 if occluded else 1.0)
             cone_gap = math.radians(110.0 if occluded else 40.0)
             cone_out = math.radians(150.0 if occluded else 60.0)
-            best: tuple[float, int, int] | None = None
+            best: tuple[float, int, int, float] | None = None
             for k, (ea, eb, ec) in g.edges.items():
                 if k in used:
                     continue
@@ -387,21 +433,33 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
                         continue
                     gap = pts[0] - end
                     dist = float(np.linalg.norm(gap))
-                    if dist > reach or dist < 1e-9:
+                    if dist < 1e-9:
+                        continue
+                    d_out = _point_along(pts, far) - pts[0]
+                    if under and _runs_beneath(hidden, end, pts[0], width_px):
+                        # An arm or the robot's body hides more than a fixture does, and
+                        # the cable may turn any way beneath it, back on itself too: any
+                        # loose end the hidden pixels join this one to is a way on, the
+                        # nearest (and least bent) first.
+                        score = dist + 0.5 * width_px * _angle(d_in, d_out)
+                        if best is None or score < best[0]:
+                            best = (score, k, nd, dist)
+                        continue
+                    if dist > reach:
                         continue
                     if _angle(d_in, gap) > cone_gap:
                         continue
-                    d_out = _point_along(pts, far) - pts[0]
                     if _angle(d_in, d_out) > cone_out:
                         continue
                     if dist > gap_px and not _near(occluders, pts[0], 3.0 * width_px):
                         continue
                     score = dist + 0.5 * width_px * _angle(d_in, d_out)
                     if best is None or score < best[0]:
-                        best = (score, k, nd)
+                        best = (score, k, nd, 0.0)
             if best is None:
                 break
-            _, k, nd = best
+            _, k, nd, beneath = best
+            beneath_px += beneath
             c = _oriented(g, k, nd)
             node = nd
             bridged += 1
@@ -419,7 +477,14 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
             )
             path.extend(seg)
         node = nxt
-    return _Walk(path=path, ambiguous_px=amb, bridged=bridged, choices=choices)
+    return _Walk(
+        path=path,
+        ambiguous_px=amb,
+        bridged=bridged,
+        choices=choices,
+        beneath_px=beneath_px,
+        used=frozenset(used),
+    )
 
 
 def _find_start(
@@ -621,6 +686,7 @@ def trace_cable(
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
         occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
+        hidden=hidden,
     )
     walk = _walk(start, want_px=(expected - opt.length_tolerance_m) * centre_scale)
     path_px = np.asarray(walk.path, dtype=float)
@@ -654,7 +720,9 @@ def trace_cable(
         board_pts = board_pts[s <= expected + 1e-9]
         length = float(arc_lengths(board_pts)[-1])
         status = "ambiguous"
-    elif length < expected - opt.length_tolerance_m:
+    elif length < expected - opt.length_tolerance_m and not _rest_beneath(
+        g, walk, hidden, (expected - length) * centre_scale, width_px
+    ):
         status = "lost"
         lost_at = length
     elif amb_m:

@@ -18,6 +18,7 @@ from craft_ui.annotate import (
     render_overhead,
     trace_cable,
 )
+from craft_ui.annotate.shapes import connector_exit_m
 from craft_ui.annotate.trace import grasp_arcs_m, grasp_at
 from craft_ui.board import Board, CableSpec, load_board
 from craft_ui.geometry import arc_lengths, point_at_arc, resample
@@ -155,6 +156,40 @@ def test_a_gap_painted_out_as_hidden_is_bridged_as_under_a_fixture(
     assert _coverage(res.points_board_m, truth) > 0.9
     with pytest.raises(ImageError, match="hidden pixels"):
         trace_cable(img, board, cam, hidden=hidden[:-1])
+
+
+def test_a_cable_that_turns_back_beneath_a_painted_out_arm_is_followed_to_its_end() -> None:
+    # A long cable lies off the plate beneath the robot, as seen in the free end's looks:
+    # it goes in under the painted-out arm and comes out again after a hairpin, 10 cm
+    # along the arm's edge and heading back. A fixture's reach and cone do not bridge that;
+    # the 16 cm coiled beneath it are not in the trace, and no untraced cable is in view.
+    b = make_board([(0, "connector", (15, 3), 90.0)])
+    exit_xy, u = connector_exit_m(b)
+    n = np.array([-u[1], u[0]])
+    r_m, leg_m = 0.05, 0.25
+    out_leg = [exit_xy + u * s for s in np.linspace(0.0, leg_m, 60)]
+    centre = exit_xy + u * leg_m + n * r_m
+    turn = [
+        centre - n * r_m * math.cos(t) + u * r_m * math.sin(t) for t in np.linspace(0, math.pi, 60)
+    ]
+    back_leg = [exit_xy + n * 2 * r_m + u * s for s in np.linspace(leg_m, 0.05, 60)]
+    line = resample(np.array(out_leg + turn + back_leg), 0.002)
+    b = b.with_(cable=CableSpec(length_m=float(arc_lengths(line)[-1]), radius_m=b.cable.radius_m))
+    r = render_overhead(b, RenderOptions(seed=0, width_px=W, height_px=H), centreline_board_m=line)
+    cam = r.truth.camera
+    corners = [exit_xy + u * (leg_m - 0.03) - n * 0.03, exit_xy + u * (leg_m + 0.08) + n * 0.13]
+    (u0, v0), (u1, v1) = np.sort(cam.pixel_from_board(np.array(corners)), axis=0).astype(int)
+    img = r.image_rgb.copy()
+    img[v0:v1, u0:u1] = np.median(img.reshape(-1, 3), axis=0).astype(np.uint8)
+    hidden = np.zeros(img.shape[:2], dtype=bool)
+    hidden[v0:v1, u0:u1] = True
+
+    res = trace_cable(img, b, cam, hidden=hidden)
+    assert res.status == "complete"
+    assert np.linalg.norm(res.points_board_m[-1] - line[-1]) < 0.01  # at the free end
+    shown = line[~hidden[tuple(np.round(cam.pixel_from_board(line)[:, ::-1]).astype(int).T)]]
+    assert np.mean(distance_to(shown, res.points_board_m) < 0.003) > 0.95  # what is in view
+    assert trace_cable(img, b, cam).status == "lost"
 
 
 def test_a_walk_onto_the_tail_at_a_shallow_crossing_is_walked_again(
