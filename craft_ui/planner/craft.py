@@ -462,6 +462,10 @@ class _Craft:
                 # and tight round it.
                 g5 = out[-1]
                 G = along((g5.x_m, g5.y_m), unit_from(P_i1, (g5.x_m, g5.y_m)), LAST_PULL_M)
+                # The cage lets the cable slide through it: pulled through it, the slack
+                # the wrap dragged along (a bow 2 cm off the fixture, the cable as it lay
+                # between the fixtures) stays where it is. Gripped, the pull takes it up.
+                out.append(_Waypoint("pull", "grip", g5.x_m, g5.y_m, g5.z_m, g5.yaw_rad))
                 out.append(_Waypoint("pull", "move", G[0], G[1], g5.z_m, g5.yaw_rad))
             if all(w.reaches(w.lead, q.x_m, q.y_m, q.z_m, q.yaw_rad) for q in out):
                 w.notes.extend(f"{w.stop.where}: {n}" for n in sweep_notes)

@@ -909,10 +909,13 @@ def test_the_last_peg_is_wrapped_by_a_set_turn_and_pulled_tight(s: int) -> None:
     w = winding_angle(np.array(chain), P3)
     assert w == pytest.approx(-s * (math.pi + LAST_WRAP_RAD / P.m), abs=1e-9)
     assert all(t.pose.z_m == 0.0 for t in steps if t.phase in ("G4", "G5", "pull"))
-    # Then it pulls out from the peg, the tunnel's yaw kept, and lets go there.
+    # Then it grips the cable where it is (a pull through the cage leaves the slack the
+    # wrap dragged along), pulls out from the peg, the tunnel's yaw kept, and lets go there.
     k = next(i for i, t in enumerate(steps) if t.phase == "pull")
-    g5, pull, release = steps[k - 1 : k + 2]
-    assert (g5.phase, pull.phase, release.action) == ("G5", "pull", "release")
+    g5, grip, pull, release = steps[k - 1 : k + 3]
+    assert (g5.phase, grip.phase, pull.phase, release.action) == ("G5", "pull", "pull", "release")
+    assert (grip.action, pull.action) == ("grip", "move")
+    assert pos(grip) == pytest.approx(pos(g5)) and grip.pose.yaw_rad == g5.pose.yaw_rad
     out = pos(pull) - pos(g5)
     assert np.linalg.norm(out) == pytest.approx(LAST_PULL_M, abs=1e-12)
     radial = (pos(g5) - P3) / np.linalg.norm(pos(g5) - P3)
