@@ -579,7 +579,7 @@ def test_preflight_names_the_joint_that_runs_out_when_a_caged_wrist_winds(
 
 def test_a_grasp_takes_the_jaw_yaw_whose_wrist_has_room_for_the_hold_ahead() -> None:
     # tier1_pegs: the left arm's clip grasp (Gt3) is then turned 60° round the last peg;
-    # the yaw nearest the wrist's middle wound the arm to a limit by the final lift (step 35),
+    # the yaw nearest the wrist's middle wound the arm to a limit by the final lift (step 36),
     # so the plan had no safe path on the real arm. Knowing the hold's turn, the grasp takes
     # the other of the jaws' two yaws.
     from craft_ui.planner import build_plan_for_board
@@ -593,6 +593,6 @@ def test_a_grasp_takes_the_jaw_yaw_whose_wrist_has_room_for_the_hold_ahead() -> 
         assert b.preflight(steps, start_rad=ready) is None
         blind = [dataclasses.replace(s, hold_turn_rad=None, hold_turn_at_m=None) for s in steps]
         reason = b.preflight(blind, start_rad=ready)
-        assert reason is not None and reason.startswith("step 35:") and "limit" in reason
+        assert reason is not None and reason.startswith("step 36:") and "limit" in reason
     finally:
         b.close()
