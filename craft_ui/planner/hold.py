@@ -21,7 +21,7 @@ import dataclasses
 import math
 
 from craft_ui.geometry import wrap_pi
-from craft_ui.planner.plan import ARMS, Arm, Step
+from craft_ui.planner.plan import ARMS, Arm, HoldPose, Step
 
 
 def half_turn_delta(yaw_rad: float, from_rad: float) -> float:
@@ -72,6 +72,20 @@ def hold_turn_places(steps: list[Step], grasp: int) -> tuple[XYZ, XYZ]:
     lo = min(range(len(turns)), key=lambda k: (turns[k], k))
     hi = max(range(len(turns)), key=lambda k: (turns[k], -k))
     return (poses[lo].xyz, poses[hi].xyz)
+
+
+def hold_poses(steps: list[Step], grasp: int) -> tuple[HoldPose, ...]:
+    """Where the arm is and how far its jaws have turned at each of its steps after
+    ``steps[grasp]`` while it holds the cable from there."""
+    turns = turns_from(steps, grasp)
+    arm = steps[grasp].arm
+    out: list[HoldPose] = []
+    for k in range(grasp + 1, len(steps)):
+        if len(out) == len(turns) - 1:
+            break
+        if steps[k].arm == arm:
+            out.append(HoldPose(steps[k].pose.xyz, turns[len(out) + 1]))
+    return tuple(out)
 
 
 def current_grasp(steps: list[Step], arm: Arm) -> int | None:
@@ -130,7 +144,7 @@ def sweeps_about_p_i(prev: Step, s: Step) -> bool:
 
 
 def with_hold_turns(steps: list[Step]) -> list[Step]:
-    """``steps`` with ``hold_turn_rad`` and ``hold_turn_at_m`` set on every grasp's
+    """``steps`` with ``hold_turn_rad``, ``hold_turn_at_m`` and ``hold_poses`` set on every grasp's
     ``cage``/``grip`` and on the approach moves right before it (the arm's moves to the
     grasp's xy since it was last busy), so the yaw is chosen knowing the turn from the
     first move of the approach."""
@@ -144,8 +158,11 @@ def with_hold_turns(steps: list[Step]) -> list[Step]:
             if s.action in ("cage", "grip") and not holding:
                 turn = hold_turn(out, k)
                 at = hold_turn_places(out, k)
+                poses = hold_poses(out, k)
                 for j in [*approach, k]:
-                    out[j] = dataclasses.replace(out[j], hold_turn_rad=turn, hold_turn_at_m=at)
+                    out[j] = dataclasses.replace(
+                        out[j], hold_turn_rad=turn, hold_turn_at_m=at, hold_poses=poses
+                    )
                 holding = True
                 approach = []
             elif s.action == "release":

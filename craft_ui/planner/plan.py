@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from craft_ui.planner.difficulty import Difficulty
 from craft_ui.planner.params import PlannerParams
@@ -56,6 +56,22 @@ class Pose:
         )
 
 
+class HoldPose(NamedTuple):
+    """Where an arm holding the cable will be on one of its steps (TCP, board frame) and how
+    far its jaws' yaw will have turned from the grasp's by then (radians, unwrapped)."""
+
+    xyz_m: tuple[float, float, float]
+    turn_rad: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"xyz_m": list(self.xyz_m), "turn_deg": math.degrees(self.turn_rad)}
+
+    @staticmethod
+    def from_json(d: dict[str, Any]) -> HoldPose:
+        x, y, z = (float(v) for v in d["xyz_m"])
+        return HoldPose((x, y, z), math.radians(float(d["turn_deg"])))
+
+
 @dataclasses.dataclass(frozen=True)
 class Step:
     """One command for one gripper.
@@ -96,6 +112,10 @@ class Step:
         hold_turn_at_m: with ``hold_turn_rad``, the poses' positions (board frame, metres)
             at which the hold reaches its least and its most turn, so the wrist can be
             checked where the arm will be then (the rest of the arm turns the tool too).
+        hold_poses: with ``hold_turn_rad``, every step of the hold after the grasp: where
+            the arm will be and the jaws' turn then. The jaws' two half-turn-symmetric
+            grasp yaws stay half a turn apart all through the hold, and near the edge of
+            the reach one of them may reach a pose the other does not.
     """
 
     index: int
@@ -114,6 +134,7 @@ class Step:
     from_end_m: float | None = None
     hold_turn_rad: tuple[float, float] | None = None
     hold_turn_at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    hold_poses: tuple[HoldPose, ...] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -139,6 +160,9 @@ class Step:
             "hold_turn_at_m": (
                 None if self.hold_turn_at_m is None else [list(p) for p in self.hold_turn_at_m]
             ),
+            "hold_poses": (
+                None if self.hold_poses is None else [h.to_json() for h in self.hold_poses]
+            ),
         }
 
     @staticmethod
@@ -160,6 +184,11 @@ class Step:
             from_end_m=None if d.get("from_end_m") is None else float(d["from_end_m"]),
             hold_turn_rad=_turn_range(d.get("hold_turn_deg")),
             hold_turn_at_m=_turn_places(d.get("hold_turn_at_m")),
+            hold_poses=(
+                None
+                if d.get("hold_poses") is None
+                else tuple(HoldPose.from_json(h) for h in d["hold_poses"])
+            ),
         )
 
 

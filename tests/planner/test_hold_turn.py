@@ -7,6 +7,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from craft_ui.board.file import load_board
@@ -98,6 +99,31 @@ def test_a_loop_s_grasp_knows_the_wrap_ahead() -> None:
     # And the JSON form keeps it.
     back = Step.from_json(g0.to_json())
     assert back.hold_turn_rad == pytest.approx(g0.hold_turn_rad)
+
+
+def test_a_grasp_knows_every_pose_of_its_hold_and_the_turn_there() -> None:
+    # Which of the jaws' two grasp yaws reaches the hold's poses is known only from them:
+    # a grasp carries each of its arm's steps until it lets go, with the turn by then.
+    plan = _plan("tier3_loop")
+    steps = list(plan.steps)
+    k = next(i for i, s in enumerate(steps) if s.phase == "G0" and s.action == "cage")
+    g0 = steps[k]
+    assert g0.hold_poses is not None and g0.hold_turn_rad is not None
+    held = []
+    for s in steps[k + 1 :]:
+        if s.arm != g0.arm:
+            continue
+        if s.action == "release":
+            break
+        held.append(s)
+    assert [h.xyz_m for h in g0.hold_poses] == [s.pose.xyz for s in held]
+    turns = [0.0, *(h.turn_rad for h in g0.hold_poses)]
+    assert (min(turns), max(turns)) == pytest.approx(g0.hold_turn_rad)
+    assert all(s.hold_poses is None for s in held)
+    back = Step.from_json(g0.to_json())
+    assert back.hold_poses is not None
+    assert np.allclose([h.xyz_m for h in back.hold_poses], [h.xyz_m for h in g0.hold_poses])
+    assert [h.turn_rad for h in back.hold_poses] == pytest.approx(turns[1:])
 
 
 @pytest.mark.parametrize("name", ["wrapping_t3_s3006", "wrapping_t4_s3001", "wrapping_t4_s3006"])

@@ -326,7 +326,7 @@ class SimBackend(ConnectOnEnter):
         self.motion.hold_turn[arm] = (
             None
             if held or step.hold_turn_rad is None
-            else HoldAhead(step.hold_turn_rad, step.hold_turn_at_m)
+            else HoldAhead(step.hold_turn_rad, step.hold_turn_at_m, step.hold_poses or ())
         )
         if step.action in ("move", "slide"):
             if not held and target[2] <= LOW_APPROACH_M:

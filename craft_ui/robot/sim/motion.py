@@ -28,6 +28,7 @@ from craft_ui.robot.sim.yaw import (
     FOLLOW_PLAN_LIMIT_RAD,
     HoldAhead,
     follow_yaw,
+    hold_poses_unreached,
     hold_wrist_margin_rad,
     nearest_equivalent_yaw,
     swung_for_hold,
@@ -152,6 +153,11 @@ class ArmMotion:
             if hold_turn is not None:
                 wrist = hold_wrist_margin_rad(ik, q, yaw, hold_turn) / HOLD_MARGIN_RAD
                 score = min(score, wrist)
+                # A hold pose out of reach fails the run as surely as a wrist past its
+                # limit, and each one more is worse.
+                missed = hold_poses_unreached(ik, q, yaw, hold_turn, self.sc.cage.capture_height_m)
+                if missed:
+                    score = min(score, -1.0 - missed)
             if score >= 1.0:
                 return score, yaw, q
             if best is None or score > best[0]:

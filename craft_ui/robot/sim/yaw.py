@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from craft_ui.geometry import arc_lengths, point_at_arc, wrap_pi
 from craft_ui.planner.hold import half_turn_delta
+from craft_ui.planner.plan import HoldPose
 from craft_ui.robot.sim.ik import ArmIk
 from craft_ui.robot.yumi.model import tool_down_rotation, tool_yaw_rad
 from craft_ui.robot.yumi.wrist import (
@@ -88,11 +89,38 @@ def _tool_rotation(ik: ArmIk) -> ToolRotation:
 
 
 class HoldAhead(NamedTuple):
-    """The turn a grasp's hold will make (``Step.hold_turn_rad``) and where the arm will be
-    at its least and its most (``Step.hold_turn_at_m``, board frame; None: unknown)."""
+    """The turn a grasp's hold will make (``Step.hold_turn_rad``), where the arm will be
+    at its least and its most (``Step.hold_turn_at_m``, board frame; None: unknown) and
+    at each of its steps (``Step.hold_poses``; empty: unknown)."""
 
     turn_rad: tuple[float, float]
     at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None
+    poses: tuple[HoldPose, ...] = ()
+
+
+def hold_poses_unreached(
+    ik: ArmIk, q: Array, yaw: float, hold: HoldAhead, lowest_z_m: float
+) -> int:
+    """How many of ``hold.poses`` the arm cannot reach with the jaws turned from a grasp
+    taken at ``q`` with tunnel yaw ``yaw``, each pose's IK starting from the last one
+    reached (a pose below ``lowest_z_m``, the cage's capture height, is taken there, as
+    the moves do).
+
+    The jaws' two half-turn-symmetric grasp yaws stay half a turn apart all through the
+    hold, and near the edge of the reach one reaches a pose that the other does not (a
+    hand swap's pull on a tier-4 board: 14 mm short on the grasp's first yaw, reached on
+    the other)."""
+    q_at = q
+    missed = 0
+    for pose in hold.poses:
+        target = np.array(pose.xyz_m, dtype=np.float64)
+        target[2] = max(target[2], lowest_z_m)
+        res = ik.solve(target, tool_down_rotation(yaw + pose.turn_rad), q_at, max_iters=200)
+        if res.ok:
+            q_at = np.asarray(res.q_rad)
+        else:
+            missed += 1
+    return missed
 
 
 def _last_joint_as_turned(ik: ArmIk, q0: Array, yaw0: float, q1: Array, yaw1: float) -> float:

@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from craft_ui.planner.plan import HoldPose
 from craft_ui.robot.sim import SimBackend
 from craft_ui.robot.sim.ik import ArmIk, rotation_error_rad
-from craft_ui.robot.sim.yaw import HoldAhead, hold_wrist_margin_rad
+from craft_ui.robot.sim.yaw import HoldAhead, hold_poses_unreached, hold_wrist_margin_rad
 from craft_ui.robot.yumi.model import READY_RAD
 from craft_ui.robot.yumi.wrist import HOLD_MARGIN_RAD, JOINT6
 from tests.robot.sim.test_sim_backend import _board, _grasp_across_the_cable  # pyright: ignore[reportPrivateUsage]
@@ -93,3 +94,29 @@ def test_the_elbow_swings_only_where_the_wrist_would_run_out_without_it() -> Non
                 "right", np.array([p[0], p[1], 0.06 + 0.01 * want]), cable_yaw, 0.1, follow=False
             )
             assert any(swung) == want, turn_deg
+
+
+@pytest.mark.slow
+def test_a_grasp_takes_the_half_turn_that_reaches_every_pose_of_its_hold() -> None:
+    # The jaws' two grasp yaws stay half a turn apart all through the hold; a hold pose
+    # near the edge of the reach that the nearest yaw cannot reach (a hand swap's pull on
+    # a tier-4 board, 14 mm short) makes the grasp take the other one.
+    pose = HoldPose((0.36, -0.08, 0.01), 0.0)
+    b = SimBackend(_board(), seed=2)
+    with b:
+        m = b.motion
+        ik = b.scene.ik["right"]
+        p, cable_yaw, _ = _grasp_across_the_cable(b)
+        above = np.array([p[0], p[1], 0.06])
+        m.move("right", above, cable_yaw, 0.1, follow=False)
+        blind = HoldAhead((0.0, 0.0), None)
+        hold = HoldAhead((0.0, 0.0), None, (pose,))
+        nearest = m.cmd_yaw["right"]
+        assert math.cos(nearest - cable_yaw) > 0.99  # without the hold: the nearest yaw
+        low = b.scene.cage.capture_height_m
+        assert hold_poses_unreached(ik, m.q_cmd["right"], nearest, hold, low) == 1
+        m.hold_turn["right"] = hold
+        m.move("right", above + np.array([0.0, 0.0, 0.01]), cable_yaw, 0.1, follow=False)
+        assert math.cos(m.cmd_yaw["right"] - cable_yaw) < -0.99  # the other half-turn
+        assert hold_poses_unreached(ik, m.q_cmd["right"], m.cmd_yaw["right"], hold, low) == 0
+        assert hold_poses_unreached(ik, m.q_cmd["right"], m.cmd_yaw["right"], blind, low) == 0
