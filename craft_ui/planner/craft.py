@@ -745,24 +745,28 @@ class _Craft:
         z2 = Z0_M + p.omega * h
         w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s, holds_yaw=True)
         # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), then the follower's grasp G̃3 near it.
-        if w.holding[follow]:  # G_F still pins the cable at M (F1 is a clip): the initial
+        pinned = w.holding[follow]
+        if pinned:  # G_F still pins the cable at M (F1 is a clip): the initial
             w.working_on(stop, "initial")  # stage's release, before its grasp G̃3 (which a
             w.release(follow, "GF")  # run-time refiner finds as the follower's first phase)
             w.working_on(stop, "bimanual")
         # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
-        # DEVIATION (short span): eq. 7 puts P̃_l τ(d + γ) from P_i, past G̃4 (d − γ from
-        # it, the slot along the span) wherever d = d(P_i, P_{i+1}) < γ(1 + τ)/(1 − τ), 16 cm
-        # by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away. Gripping
-        # there, the follower carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d, 4 cm with
-        # F1 6 cm from M, pushing that much cable into the span behind it; for F1 that span
-        # hangs from F0's raised exit where G_F had just let it go, stood up in a loop behind
-        # the follower's jaws and came out of the slot with them as they rose from the
-        # released cable (a random tier-2 board, seed 4308). Taking the cable nearer P_i
-        # instead looks for it where G_F has just let it drop (a seed-4321 tier-3 board: the
-        # look found another stretch). So where G̃4 lies behind P̃_l the follower cages the
-        # cable at P̃_l, slides back along it to G̃4 (feeding none back) and grips there.
-        back = _foot_fraction(P_i, G2, Gt4) < p.tau
+        # DEVIATION (F1's short span): eq. 7 puts P̃_l τ(d + γ) from P_i, past G̃4 (d − γ
+        # from it, the slot along the span) wherever d = d(P_i, P_{i+1}) < γ(1 + τ)/(1 − τ),
+        # 16 cm by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away.
+        # Gripping there, the follower carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d,
+        # 4 cm with F1 6 cm from M, pushing that much cable into the span behind it, which
+        # for F1 hangs from F0's raised exit where G_F (this arm) had just let it go: it
+        # stood up in a loop behind the follower's jaws and came out of the slot with them
+        # as they rose from the released cable (a random tier-2 board, seed 4308). Taking
+        # the cable nearer P_i instead looks for it where G_F has just let it drop (a
+        # seed-4321 tier-3 board: the look found another stretch). So for F1, where G̃4 lies
+        # behind P̃_l, the follower cages the cable at P̃_l, slides back along it to G̃4
+        # (feeding none back) and grips there. A later clip's span behind lies on the board
+        # from the previous fixture, where a few centimetres fed back lie flat: eq. 7 as
+        # printed there.
+        back = pinned and _foot_fraction(P_i, G2, Gt4) < p.tau
         self._follower_grasp(P_i, z_i, G2, z2, "Gt3", action="cage" if back else "grip")
         w.add(
             follow, "Gt4", "slide" if back else "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True

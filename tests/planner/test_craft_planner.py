@@ -451,11 +451,18 @@ def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
         assert float(np.dot(b - a, span)) >= -1e-9
 
 
-def test_clip_far_from_its_p_i_keeps_eq_7() -> None:
-    # d(P_i, P_{i+1}) ≥ γ(1 + τ)/(1 − τ): G̃4 lies beyond P̃_l, eq. 7 as printed: the
-    # follower grips at P̃_l and carries the cable on to G̃4.
+@pytest.mark.parametrize("clip_col", [14, 24])
+def test_a_later_clip_keeps_eq_7(clip_col: int) -> None:
+    # Past F1 the span behind the follower lies on the board from the previous fixture, not
+    # from F0's raised exit: eq. 7 as printed, whether G̃4 lies behind P̃_l (a clip 12.5 cm
+    # from its P_i) or beyond it (25 cm): the follower grips at P̃_l and carries the cable
+    # on to G̃4.
     board = make_board(
-        [(0, "connector", (2, 20), 0.0), (1, "peg", (4, 20), None), (2, "u_clip", (24, 20), 0.0)]
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (4, 20), None),
+            (2, "u_clip", (clip_col, 20), 0.0),
+        ]
     )
     steps = item_steps(plan_of(board, "0, +1, 2"), 2, "bimanual")
     take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
