@@ -4,7 +4,9 @@ A plan is built item by item along the route:
 
 * **Initial stage (IV-B.1).** G_F grips the traced cable at arc length d(F0,F1)/2, G_L cages
   it at d(F0,F1) + d(F1,F2)/2, both across the cable; G_F carries its point to the midpoint
-  M of F0–F1 while G_L routes F1 with F1's primitive; then G_F releases.
+  M of F0–F1 while G_L routes F1 with F1's primitive; then G_F releases (within F1's arc
+  where a wrap of 180° or more comes round to the stretch G_F holds, see
+  :meth:`_Craft.unimanual`).
 * **Unimanual primitive (2.1, eqs. 1–5)** for pegs and C-clips, with the four fixes of
   notes/primitive.md, each marked ``DEVIATION`` where it is made.
 * **Step (f)**: the next item's primitive starts where this one ended, G0 := G5 (and
@@ -131,6 +133,8 @@ class _Waypoint(NamedTuple):
     y_m: float
     z_m: float
     yaw_rad: float
+    crosses: bool = False
+    """On the arc at or past where a wrap of 180° or more reaches the incoming stretch."""
 
 
 class _LiftWindow(NamedTuple):
@@ -384,6 +388,19 @@ class _Craft:
         skip = {stop.fixture.id} | ({nxt.fixture.id} if nxt is not None else set())
         wrap = _Wrap(P_i, P_i1, d, e, a, s, r, z1, omega_rot, last=nxt is None)
         for wp in self._overshoot_waypoints(wrap, skip):
+            if wp.crosses and w.holding[w.follow]:
+                # DEVIATION (initial loop): on F1 the incoming stretch does not lie on the
+                # board: G_F holds it up at M, h(F0) high, its gripper standing on the ray
+                # the arc crosses, d(M, F1) − R4 from the crossing (14 mm on a tier-3
+                # board, random_t3_s4113). Flown over at CROSS_LIFT_M, the leader's cage ran
+                # into G_F's and pushed its jaw open ("the other gripper dropped the cable"
+                # in G5); flown over G_F's gripper, the stretch to the leader rose over the
+                # peg's top and the wrap slipped off. The paper's "then G_F releases" comes
+                # here instead, the cable wrapped more than 100° round F1 by then: released, the
+                # stretch from F0 falls to the board and G_F rises out of the way.
+                w.working_on(stop, "initial")
+                w.release(w.follow, "GF")
+                w.working_on(stop, "unimanual")
             w.add(lead, wp.phase, wp.action, wp.x_m, wp.y_m, wp.z_m, wp.yaw_rad, p.speed_m_s)
 
     def _obstacles(self, around: XY, reach_m: float, skip: set[int]) -> list[Footprint]:
@@ -449,11 +466,13 @@ class _Craft:
             # (e) eq. 5, G5 = P_{i+1} + R(omega_rot)(G4 − P_{i+1}). DEVIATION (fix 4): the
             # straight chord G4→G5 cuts through the peg once the rotation is ≳ 160°; the
             # gripper moves on the arc of radius R4 about P_{i+1}, waypoints ≤ 45° apart.
+            cross_rad = _crossing_rad(R4)
             for turn, z in self._arc_samples(omega_rot, R4, p.mu * r, windows):
                 ang = base + turn
                 G = (P_i1[0] + R4 * math.cos(ang), P_i1[1] + R4 * math.sin(ang))
                 yaw = self._tangent_yaw(ang, R4, s, wrap_r)
-                out.append(_Waypoint("G5", "move", G[0], G[1], z, yaw))
+                crosses = abs(turn) >= cross_rad - 1e-9
+                out.append(_Waypoint("G5", "move", G[0], G[1], z, yaw, crosses))
             if last:
                 # DEVIATION (last item): the arc leaves the cable kinked at the leader's cage,
                 # the stretch back to the fixture lying where G4 laid it; let go like that,
@@ -543,7 +562,7 @@ class _Craft:
         sweep = abs(omega_rot)
         n_arc = max(1, math.ceil(sweep / ARC_STEP_RAD - 1e-9))
         turns = [omega_rot * q / n_arc for q in range(1, n_arc + 1)]
-        lo = math.pi - math.asin(min(1.0, CROSS_CLEAR_M / R4))
+        lo = _crossing_rad(R4)
         hi = math.pi + math.asin(min(1.0, (offset_m + CROSS_CLEAR_M) / R4))
         windows = [*lifts, _LiftWindow(lo, hi, Z0_M + CROSS_LIFT_M)]
         edges = {a for wdw in windows for a in (wdw.lo_rad, wdw.hi_rad) if 0.0 < a < sweep}
@@ -833,6 +852,12 @@ class _Craft:
         # (G1): an open gripper waiting there would take the cable back between its fingers.
         w.release(lead, "release", above_m=SWAP_RETREAT_M)
         w.lead = w.follow
+
+
+def _crossing_rad(R4: float) -> float:
+    """The turn from G4 at which an arc of radius ``R4`` comes within ``CROSS_CLEAR_M`` of
+    the cable's incoming stretch (the ray from the fixture back towards P_i)."""
+    return math.pi - math.asin(min(1.0, CROSS_CLEAR_M / R4))
 
 
 def _lift_at(turn_rad: float, windows: list[_LiftWindow]) -> float:

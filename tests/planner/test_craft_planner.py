@@ -104,6 +104,47 @@ def turn_board(psi_deg: int, s: int) -> Board:
 
 
 @pytest.mark.parametrize("s", [1, -1])
+def test_a_loop_at_f1_lets_go_at_m_before_the_arc_crosses_the_incoming_stretch(s: int) -> None:
+    # F1 wrapped 270°: the arc crosses the ray from F1 back to M, where G_F holds the cable
+    # up at h(F0) with its gripper, d(M, F1) − R4 = 14 mm from the crossing. Crossed with
+    # G_F still there, the leader's cage ran into G_F's and pushed its jaw open
+    # (random_t3_s4113); G_F lets go and rises out of the way first.
+    board = make_board(
+        [
+            (0, "connector", (2, 20), 0.0),
+            (1, "peg", (9, 20), None),
+            (2, "peg", (9, 20 + s * 10), None),
+            (3, "peg", (20, 20 + s * 10), None),
+        ]
+    )
+    sg = "+" if s > 0 else "-"
+    plan = plan_of(board, f"0, {sg}1, {sg}2, {sg}3")
+    gf_arm = plan.steps[0].arm
+    carry = next(t for t in plan.steps if t.arm == gf_arm and t.phase == "GF" and t.index > 2)
+    M, P1 = pos(carry), xy((9, 20))
+    release = next(t for t in plan.steps if t.arm == gf_arm and t.action == "release")
+    assert (release.primitive, release.item, release.phase) == ("initial", 1, "GF")
+    arc = [t for t in item_steps(plan, 1, "unimanual") if t.phase == "G5"]
+    before = [t for t in arc if t.index < release.index]
+    after = [t for t in arc if t.index > release.index]
+    assert before and after, "G_F lets go within F1's arc"
+    # Until then the leader keeps off the ray from F1 to M by more than CROSS_CLEAR_M...
+    back = (M - P1) / np.linalg.norm(M - P1)
+    for t in before:
+        v = pos(t) - P1
+        across = abs(float(back[0] * v[1] - back[1] * v[0]))
+        assert float(np.dot(v, back)) < 0.0 or across >= CROSS_CLEAR_M - 1e-9
+    # ... and G_F is up at the travel height before the leader comes round to M's side,
+    # where it passes within a cage's reach of where G_F stood.
+    up = plan.steps[release.index + 1]
+    assert (up.arm, up.action) == (gf_arm, "move") and up.pose.z_m > carry.pose.z_m
+    assert up.index < after[0].index
+    assert min(float(np.linalg.norm(pos(t) - M)) for t in after) < 0.03
+    # Item 2's loop has no G_F to let go of: its arc is written whole.
+    assert sum(t.action == "release" and t.arm == gf_arm for t in plan.steps if t.item == 1) == 1
+
+
+@pytest.mark.parametrize("s", [1, -1])
 @pytest.mark.parametrize("psi_deg", sorted(TURNS))
 def test_unimanual_exact_geometry_and_side(psi_deg: int, s: int) -> None:
     board = turn_board(psi_deg, s)
