@@ -200,7 +200,7 @@ def test_a_walk_onto_the_tail_at_a_shallow_crossing_is_walked_again(
     # tail is the straighter way on from the loop, so the greedy walk ended at the free end
     # 0.69 m along the 1.5 m cable; walked again with the loop taken there, it came back
     # to the crossing and stopped where the two strands share a stretch of skeleton.
-    from craft_ui.annotate import trace as trace_module
+    from craft_ui.annotate import walk as walk_module
 
     here = Path(__file__).parent / "data" / "tail_crossing"
     line = resample(np.array(json.loads((here / "line.json").read_text())), 0.002)
@@ -214,11 +214,11 @@ def test_a_walk_onto_the_tail_at_a_shallow_crossing_is_walked_again(
     assert res.status != "lost"
     assert _coverage(res.points_board_m, line) > 0.95
     assert np.linalg.norm(res.points_board_m[-1] - line[-1]) < 0.01  # at the free end
-    monkeypatch.setattr(trace_module, "_MAX_BACKTRACKS", 0)
+    monkeypatch.setattr(walk_module, "_MAX_BACKTRACKS", 0)
     greedy = trace_cable(r.image_rgb, b, r.truth.camera)
     assert greedy.status == "lost" and greedy.length_m < 0.8
-    monkeypatch.setattr(trace_module, "_MAX_BACKTRACKS", 16)
-    monkeypatch.setattr(trace_module, "_CROSSING_WIDTHS", 0.0)
+    monkeypatch.setattr(walk_module, "_MAX_BACKTRACKS", 16)
+    monkeypatch.setattr(walk_module, "_CROSSING_WIDTHS", 0.0)
     once_only = trace_cable(r.image_rgb, b, r.truth.camera)
     assert once_only.status == "lost" and once_only.length_m < float(arc_lengths(line)[-1]) - 0.05
 

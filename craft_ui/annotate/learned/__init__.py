@@ -1,5 +1,5 @@
 """The learned cable tracer: a small segmentation network (torch, CPU) whose cable mask
-feeds the skeleton-graph walk of :mod:`craft_ui.annotate.trace`.
+feeds the skeleton-graph walk of :mod:`craft_ui.annotate.walk`.
 
 - :mod:`.model`: the network (imports torch);
 - :mod:`.data`: training images from the project's renderer with randomised colours,
