@@ -98,7 +98,7 @@ def test_a_fetch_moved_into_reach_goes_where_the_arm_taking_it_reaches() -> None
     # A view of the tail far into the left arm's half (in the workspace box): the right
     # arm, which plugs the end into a socket on its side, takes it only once it has slid
     # toward the socket into its own reach, at the cable's yaw and the carry's.
-    from craft_ui.planner.craft import _Craft  # pyright: ignore[reportPrivateUsage]
+    from craft_ui.planner.free_end import FreeEnd
 
     board = make_board(
         [(0, "connector", (2, 2), 0.0), (1, "peg", (10, 10), None)],
@@ -109,9 +109,9 @@ def test_a_fetch_moved_into_reach_goes_where_the_arm_taking_it_reaches() -> None
     stops = route_stops(board, route, difficulty(board, route))
     w = StepWriter(board, PlannerParams(), stops)
     cable = np.array([[0.0, 0.0], [0.3, 0.0]])
-    craft = _Craft(board, PlannerParams(), w, stops, None, cable, [])
+    free_end = FreeEnd(PlannerParams(), w, cable, [])
     far, socket = (0.26, 0.56), (0.26, 0.10)  # robot y +0.32 and −0.14
     assert w.in_reach(*far, w.z_travel) and not w.reaches("right", *far, 0.0, 0.0)
-    c = craft._into_reach(far, socket, "right", 0.0)  # pyright: ignore[reportPrivateUsage]
+    c = free_end._into_reach(far, socket, "right", 0.0)  # pyright: ignore[reportPrivateUsage]
     assert c != far
     assert all(w.reaches("right", *c, z, 0.0) for z in (0.0, w.z_travel))

@@ -25,15 +25,9 @@ from craft_ui.planner import (
     free_end_step,
     replan_free_end,
 )
-from craft_ui.planner.craft import (
-    CROSS_CLEAR_M,
-    CROSS_LIFT_M,
-    FETCH_FROM_END_M,
-    LAST_PULL_M,
-    LAST_WRAP_RAD,
-    MAX_FETCHES,
-    SWEEP_CLEAR_M,
-)
+from craft_ui.planner.craft import LAST_WRAP_RAD
+from craft_ui.planner.free_end import FETCH_FROM_END_M, MAX_FETCHES
+from craft_ui.planner.wrap import CROSS_CLEAR_M, CROSS_LIFT_M, LAST_PULL_M, SWEEP_CLEAR_M
 from tests.boards import make_board
 
 P = PlannerParams()

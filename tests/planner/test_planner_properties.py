@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from craft_ui.board import Board, FixtureType, Route, Workspace, parse_route
 from craft_ui.geometry import random_cable_lay, winding_angle
 from craft_ui.planner import Plan, PlannerParams, build_baseline_plan, build_plan
-from craft_ui.planner.craft import END_GRIP_M, LAST_WRAP_RAD
+from craft_ui.planner.craft import LAST_WRAP_RAD
+from craft_ui.planner.free_end import END_GRIP_M
 from tests.boards import FixtureSpec, make_board
 
 # A lattice 7.5 cm apart in the middle of the default 30 × 40 board, so every fixture's
