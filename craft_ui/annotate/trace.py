@@ -37,7 +37,7 @@ from craft_ui.annotate.render import read_truth_camera
 from craft_ui.annotate.segment import Mask, Segmenter, cable_mask, check_image
 from craft_ui.annotate.shapes import board_masks, connector_exit_m, holes_mask, top_offset_m
 from craft_ui.annotate.skeleton import MERGE_WIDTHS, SPUR_WIDTHS, build_graph, clean_graph, thin
-from craft_ui.annotate.walk import _find_start, _rest_beneath, _walk, _WalkFrom
+from craft_ui.annotate.walk import WalkFrom, find_start, rest_beneath, walk_graph
 from craft_ui.board import Z0_M, Board, Camera, Route
 from craft_ui.errors import RouteError
 from craft_ui.geometry import (
@@ -315,12 +315,12 @@ def trace_cable(
     )
     g = g.shifted(float(x0), float(y0))
     try:
-        start_edge, start_index, forward = _find_start(g, exit_px, exit_dir_px, radius_px)
+        start_edge, start_index, forward = find_start(g, exit_px, exit_dir_px, radius_px)
     except TraceError:
         raise TraceError(_not_found(exit_px, opt)) from None
 
     expected = board.cable.length_m
-    start = _WalkFrom(
+    start = WalkFrom(
         g,
         start_edge,
         start_index,
@@ -333,7 +333,7 @@ def trace_cable(
         occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
         hidden=hidden,
     )
-    walk = _walk(start, want_px=(expected - opt.length_tolerance_m) * centre_scale)
+    walk = walk_graph(start, want_px=(expected - opt.length_tolerance_m) * centre_scale)
     path_px = np.asarray(walk.path, dtype=float)
     # Staircase out in pixels, then hole bumps out on the board with a local cubic fit
     # (Savitzky–Golay), which unlike a moving average does not cut the cable's bends short.
@@ -365,7 +365,7 @@ def trace_cable(
         board_pts = board_pts[s <= expected + 1e-9]
         length = float(arc_lengths(board_pts)[-1])
         status = "ambiguous"
-    elif length < expected - opt.length_tolerance_m and not _rest_beneath(
+    elif length < expected - opt.length_tolerance_m and not rest_beneath(
         g, walk, hidden, (expected - length) * centre_scale, width_px
     ):
         status = "lost"

@@ -1,7 +1,7 @@
 """Walk the cable's cleaned skeleton graph from F0's cable exit to its free end: the core
 of the classical tracer (:func:`craft_ui.annotate.trace.trace_cable`).
 
-The walk starts at the skeleton point where the cable leaves F0 (:func:`_find_start`). At a
+The walk starts at the skeleton point where the cable leaves F0 (:func:`find_start`). At a
 junction it takes the continuation that bends least (the mBEST idea); a gap (a
 thresholding dropout) is bridged when a loose end lies ahead within ``gap_m``, and a
 stretch hidden under a fixture (or behind its top, seen at an angle) when a loose end
@@ -9,9 +9,9 @@ comes out at the same fixture within 2.5 · ``gap_m``. Beneath pixels painted ou
 hidden (the robot, in a simulated or real look), the cable may run any distance and turn
 any way, back on itself too: a loose end there joins the nearest other loose end the
 hidden pixels reach; the cable coiled beneath is not in the walk, and
-:func:`_rest_beneath` says when the rest of the cable may lie there. A short stretch that
+:func:`rest_beneath` says when the rest of the cable may lie there. A short stretch that
 two strands share at a shallow crossing may be walked twice, and a walk that ends short
-of the cable is walked again with other continuations taken (:func:`_walk`).
+of the cable is walked again with other continuations taken (:func:`walk_graph`).
 """
 
 from __future__ import annotations
@@ -73,9 +73,9 @@ def _near(mask: Mask | npt.NDArray[np.bool_] | None, p: Array, radius_px: float)
     return bool(np.any(mask[max(0, v - r) : v + r + 1, max(0, u - r) : u + r + 1]))
 
 
-def _rest_beneath(
+def rest_beneath(
     g: CleanGraph,
-    walk: _Walk,
+    walk: Walk,
     hidden: npt.NDArray[np.bool_] | None,
     short_px: float,
     width_px: float,
@@ -108,7 +108,7 @@ def _runs_beneath(
 
 
 @dataclasses.dataclass
-class _Walk:
+class Walk:
     path: list[Array]
     ambiguous_px: list[float]
     bridged: int
@@ -140,7 +140,7 @@ def _oriented(g: CleanGraph, k: int, from_node: int) -> Array:
     return c if a == from_node else c[::-1]
 
 
-class _WalkFrom(NamedTuple):
+class WalkFrom(NamedTuple):
     """What a walk starts from and is bounded by: the graph, the start edge and its index
     and direction, F0's exit, the cable's width, the gap a dead end may bridge, the longest
     path, the bend two continuations are ambiguous within, the occluders' mask (fixtures
@@ -159,15 +159,15 @@ class _WalkFrom(NamedTuple):
     hidden: npt.NDArray[np.bool_] | None = None
 
 
-def _walk(start: _WalkFrom, want_px: float = 0.0) -> _Walk:
+def walk_graph(start: WalkFrom, want_px: float = 0.0) -> Walk:
     """Walk the graph from the start edge (:func:`_walk_once`); where the walk ends short of
     ``want_px``, walk again taking the next continuation at the junctions on the way, the
     latest first (up to :data:`_MAX_BACKTRACKS` walks), and keep the longest."""
 
-    def once(forced: dict[int, int]) -> _Walk:
+    def once(forced: dict[int, int]) -> Walk:
         return _walk_once(start, forced)
 
-    def turns(w: _Walk, forced: dict[int, int]) -> list[dict[int, int]]:
+    def turns(w: Walk, forced: dict[int, int]) -> list[dict[int, int]]:
         """The walks that take the next continuation at one junction of ``w`` past the
         ones ``forced`` already turned at, the latest first."""
         after = max(forced, default=-1)
@@ -215,7 +215,7 @@ def _shared_stretches(g: CleanGraph, max_px: float) -> set[int]:
     return out
 
 
-def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
+def _walk_once(start: WalkFrom, forced: dict[int, int]) -> Walk:
     """Walk the graph from the start edge, taking the least-bending continuation at each
     junction (the ``forced[k]``-th least at the k-th junction) and bridging gaps at dead
     ends, until the path is ``max_len_px`` long or no continuation is left."""
@@ -325,7 +325,7 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
             )
             path.extend(seg)
         node = nxt
-    return _Walk(
+    return Walk(
         path=path,
         ambiguous_px=amb,
         bridged=bridged,
@@ -335,7 +335,7 @@ def _walk_once(start: _WalkFrom, forced: dict[int, int]) -> _Walk:
     )
 
 
-def _find_start(
+def find_start(
     g: CleanGraph, exit_px: Array, exit_dir_px: Array, radius_px: float
 ) -> tuple[int, int, bool]:
     """(edge, index, forward) of the skeleton point where the cable leaves F0: close to the
