@@ -35,14 +35,7 @@ from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError, PlanError
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Arm, Plan, Pose, Step
-from craft_ui.robot.aside import aside_step
-from craft_ui.robot.backend import (
-    Backend,
-    BackendError,
-    ExplainsChecks,
-    GripperState,
-    Preflights,
-)
+from craft_ui.robot.backend import Backend, BackendError, ExplainsChecks, Preflights
 from craft_ui.robot.failure import FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.run_result import RunResult, completion_ratio, run_failure_category
 from craft_ui.robot.supervisor import (
@@ -371,14 +364,7 @@ class Runner:
         def look(steps: Sequence[Step]) -> Sequence[Step]:
             item = steps[0].item
             try:
-                try:
-                    return refine(steps)
-                except GraspError:
-                    # The follower's own arm, just up from G_F's release at M, stands over
-                    # P̃_l: moved aside, it uncovers the cable there for a second look.
-                    if not self._hidden_then_moved_aside(capture, steps[0], unseen_within_m):
-                        raise
-                    return refine(steps)
+                return refine(steps)
             except GraspError as err:
                 q = steps[0].pose
                 if isinstance(capture, HidesPoints) and capture.hides(
@@ -392,22 +378,6 @@ class Runner:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
 
         return look
-
-    def _hidden_then_moved_aside(self, capture: ImageCapture, step: Step, within_m: float) -> bool:
-        """Whether the last image hid ``step``'s P̃_l and its arm, open, was then moved
-        aside (:func:`~craft_ui.robot.aside.aside_step`) for another look."""
-        q = step.pose
-        if not (isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m), within_m)):
-            return False
-        arm = self.backend.state().arms[step.arm]
-        if arm.gripper is not GripperState.OPEN:
-            return False
-        move = aside_step(self.board, step, arm.tcp)
-        if move is None:
-            return False
-        result = self.backend.execute(move)
-        log.debug("item %d: %s arm moved aside for the follower's look (%s)", step.item, step.arm, result.failure or "ok")  # fmt: skip
-        return result.ok
 
     def _free_end_look(self, cable: CableLook) -> Replanner:
         """:func:`free_end_replanner`, taken after the release where the perception asks

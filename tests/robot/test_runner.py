@@ -13,8 +13,7 @@ import pytest
 
 from craft_ui.annotate import render_overhead
 from craft_ui.board import Board, Camera, load_board
-from craft_ui.planner.plan import Plan, Step
-from craft_ui.robot.backend import StepResult
+from craft_ui.planner.plan import Plan
 from craft_ui.robot.failure import FailureCategory
 from craft_ui.robot.looks import ROBOT_MASK_GROW_M, LookError, MaskedCapture
 from craft_ui.robot.runner import Perception, Runner, RunResult, run_route
@@ -83,70 +82,6 @@ def test_a_follower_grasp_the_robot_hid_from_the_camera_keeps_the_planned_grasp(
     result = _run(board, backend, plan, Perception(capture=_BlankCamera(board, hidden=True)))
     assert result.state is SupervisorState.DONE and result.failure is None
     assert result.completion_ratio == 1.0 and result.steps_done == len(plan.steps)
-
-
-class _StepsBackend(RecordingBackend):
-    """A :class:`RecordingBackend` that also keeps every step it ran."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.ran: list[Step] = []
-
-    def execute(self, step: Step) -> StepResult:
-        self.ran.append(step)
-        return super().execute(step)
-
-
-class _ArmOverPl:
-    """The follower's own arm over P̃_l until it moves aside; then the cable shows, a
-    straight dark line 10 mm beside P̃_l."""
-
-    def __init__(self, board: Board, backend: _StepsBackend, p_l: npt.NDArray[np.float64]):
-        r = render_overhead(board)
-        self.camera = r.truth.camera
-        self.blank = np.full_like(r.image_rgb, 255)
-        self.cable = self.blank.copy()
-        ends = self.camera.pixel_from_board(p_l + np.array([[-0.04, 0.01], [0.04, 0.01]]))
-        for t in np.linspace(0.0, 1.0, 400):
-            u, v = np.round(ends[0] + t * (ends[1] - ends[0])).astype(int)
-            self.cable[v - 2 : v + 3, u - 2 : u + 3] = 30
-        self.backend = backend
-        self.taken = 0
-
-    def _aside(self) -> bool:
-        return any(s.phase == "aside" for s in self.backend.ran)
-
-    def __call__(self) -> tuple[npt.NDArray[np.uint8], Camera]:
-        self.taken += 1
-        return (self.cable if self._aside() else self.blank), self.camera
-
-    def hides(self, xy_m: npt.ArrayLike, within_m: float = 0.0) -> bool:
-        return not self._aside()
-
-
-def test_a_follower_whose_own_arm_hides_p_l_moves_it_aside_and_looks_again(
-    board: Board,
-) -> None:
-    # Just up from G_F's release at M, the follower's arm stands over P̃_l: the look sees
-    # no cable there, and the plan's grasp, made before the release moved the cable,
-    # closed on nothing (step 13 of tier 1-4 boards). Moved aside, the arm uncovers the
-    # cable, and the grasp comes from the second look.
-    plan = make_plan(board, bimanual_items=frozenset({3}))
-    follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
-    p_l = np.array([follow.pose.x_m, follow.pose.y_m])
-    backend = _StepsBackend()
-    backend.connect()
-    try:
-        camera = _ArmOverPl(board, backend, p_l)
-        result = _run(board, backend, plan, Perception(capture=camera))
-    finally:
-        backend.close()
-    assert result.state is SupervisorState.DONE and result.failure is None
-    assert camera.taken == 2
-    k = next(i for i, s in enumerate(backend.ran) if s.phase == "aside")
-    aside, grasp = backend.ran[k], backend.ran[k + 1]
-    assert aside.arm == follow.arm and aside.action == "move" and grasp.index == follow.index
-    assert grasp.pose.y_m == pytest.approx(p_l[1] + 0.01, abs=0.002)  # the cable, not P̃_l
 
 
 def _blank_with_robot(board: Board, gap_m: float, p_l: npt.NDArray[np.float64]) -> MaskedCapture:
