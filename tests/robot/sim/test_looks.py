@@ -92,20 +92,25 @@ def test_masking_the_arm_keeps_the_follower_grasp_off_the_gripper(
     assert off.yaw_error_deg < 10.0
 
 
-def test_a_trace_that_stops_short_under_the_arm_is_perception_lost(
+def test_a_trace_is_followed_beneath_the_arm_to_where_the_cable_comes_out(
     scene: tuple[SimScene, object], board: Board
 ) -> None:
     sc, _ = scene
     capture = sim_capture(sc, board)
-    # Up to the arm the cable is seen: a look that needs no more than that succeeds...
-    seen = look_at_cable(capture, board, reach_m=ARC_UNDER_ARM_M - 0.05)
-    assert seen.trace.length_m > ARC_UNDER_ARM_M - 0.05
+    # The arm hovers over the cable 0.4 m from F0 (and its forearm over it again further
+    # on): beneath it the trace is a straight chord, not the cable, but where the cable
+    # comes out again it is the cable, and the whole cable's look reaches its free end.
+    seen = look_at_cable(capture, board, what="the free end")
+    assert seen.trace.status == "complete" and seen.trace.gaps_bridged >= 1
     truth = sc.cable_xyz()
-    d = [grasp_offset(truth, p, 0.0).off_cable_m for p in seen.cable_xy_m[::25]]
-    assert max(d) < 0.004
-    # ...and one that needs the whole cable fails with its own reason.
-    with pytest.raises(LookError, match=r"^perception lost: looking for the free end"):
-        look_at_cable(capture, board, what="the free end")
+    shown = [p for p in seen.cable_xy_m[::5] if not capture.hides(p, 0.01)]
+    assert len(shown) > 0.6 * len(seen.cable_xy_m[::5])
+    assert max(grasp_offset(truth, p, 0.0).off_cable_m for p in shown) < 0.004
+    assert float(np.linalg.norm(seen.cable_xy_m[-1] - truth[-1, :2])) < 0.02
+    # A look that needs only the cable up to the arm takes it as it is seen there.
+    near = look_at_cable(capture, board, reach_m=ARC_UNDER_ARM_M - 0.05)
+    up_to = near.cable_xy_m[arc_lengths(near.cable_xy_m) < ARC_UNDER_ARM_M - 0.05]
+    assert max(grasp_offset(truth, p, 0.0).off_cable_m for p in up_to[::25]) < 0.004
 
 
 def test_a_plugged_tracer_is_used_and_its_error_is_perception_lost(
