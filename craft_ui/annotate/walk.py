@@ -34,14 +34,7 @@ Array = npt.NDArray[np.float64]
 def _point_back(poly: list[Array], dist: float) -> Array:
     """The point ``dist`` back along the path from its end (path points are ≥ 1 px apart
     except at gap bridges, so the last ``dist`` + 2 points suffice)."""
-    tail = np.asarray(poly[-(int(dist) + 3) :])[::-1]
-    seg = np.linalg.norm(np.diff(tail, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if cum[-1] <= dist:
-        return tail[-1]
-    k = int(np.searchsorted(cum, dist, side="right") - 1)
-    t = (dist - cum[k]) / seg[k] if seg[k] > 0 else 0.0
-    return tail[k] + t * (tail[k + 1] - tail[k])
+    return _point_along(np.asarray(poly[-(int(dist) + 3) :])[::-1], dist)
 
 
 def _point_along(chain: Array, dist: float) -> Array:

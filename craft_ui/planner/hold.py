@@ -53,25 +53,7 @@ XYZ = tuple[float, float, float]
 def hold_turn(steps: list[Step], grasp: int) -> tuple[float, float]:
     """The least and the most the jaws turn from ``steps[grasp]``'s yaw (a ``cage`` or
     ``grip`` of an open gripper) over that arm's following steps, until it releases."""
-    turns = turns_from(steps, grasp)
-    return (min(turns), max(turns))
-
-
-def hold_turn_places(steps: list[Step], grasp: int) -> tuple[XYZ, XYZ]:
-    """Where the arm's pose is when the hold from ``steps[grasp]`` reaches its least and
-    its most turn (the grasp's own where that is 0)."""
-    turns = turns_from(steps, grasp)
-    arm = steps[grasp].arm
-    poses = [steps[grasp].pose]
-    # Only as far as the hold goes: a scan to the plan's end made planning quadratic.
-    for k in range(grasp + 1, len(steps)):
-        if len(poses) == len(turns):
-            break
-        if steps[k].arm == arm:
-            poses.append(steps[k].pose)
-    lo = min(range(len(turns)), key=lambda k: (turns[k], k))
-    hi = max(range(len(turns)), key=lambda k: (turns[k], -k))
-    return (poses[lo].xyz, poses[hi].xyz)
+    return hold_extent(steps[grasp], hold_poses(steps, grasp))[0]
 
 
 def hold_poses(steps: list[Step], grasp: int) -> tuple[HoldPose, ...]:
@@ -80,12 +62,25 @@ def hold_poses(steps: list[Step], grasp: int) -> tuple[HoldPose, ...]:
     turns = turns_from(steps, grasp)
     arm = steps[grasp].arm
     out: list[HoldPose] = []
+    # Only as far as the hold goes: a scan to the plan's end made planning quadratic.
     for k in range(grasp + 1, len(steps)):
         if len(out) == len(turns) - 1:
             break
         if steps[k].arm == arm:
             out.append(HoldPose(steps[k].pose.xyz, turns[len(out) + 1]))
     return tuple(out)
+
+
+def hold_extent(
+    grasp: Step, poses: tuple[HoldPose, ...]
+) -> tuple[tuple[float, float], tuple[XYZ, XYZ]]:
+    """The least and the most turn of the hold from ``grasp`` along ``poses``
+    (:func:`hold_poses`), and where the arm is when it reaches each (the grasp's own
+    position where that is 0; the first of equal turns)."""
+    at = [(grasp.pose.xyz, 0.0), *((p.xyz_m, p.turn_rad) for p in poses)]
+    lo = min(range(len(at)), key=lambda k: (at[k][1], k))
+    hi = max(range(len(at)), key=lambda k: (at[k][1], -k))
+    return (at[lo][1], at[hi][1]), (at[lo][0], at[hi][0])
 
 
 def current_grasp(steps: list[Step], arm: Arm) -> int | None:
@@ -156,9 +151,8 @@ def with_hold_turns(steps: list[Step]) -> list[Step]:
             if s.arm != arm:
                 continue
             if s.action in ("cage", "grip") and not holding:
-                turn = hold_turn(out, k)
-                at = hold_turn_places(out, k)
                 poses = hold_poses(out, k)
+                turn, at = hold_extent(s, poses)
                 for j in [*approach, k]:
                     out[j] = dataclasses.replace(
                         out[j], hold_turn_rad=turn, hold_turn_at_m=at, hold_poses=poses
