@@ -45,7 +45,7 @@ def test_shipped_weights_load_and_are_small() -> None:
     path = shipped_weights()
     assert path.stat().st_size <= 5_000_000
     loaded = load_net()
-    for key in ("seed", "images", "epochs", "widths"):
+    for key in ("seed", "images", "epochs", "widths", "workers", "near_touching"):
         assert key in loaded.meta
     assert not loaded.net.training
 
@@ -117,6 +117,7 @@ def test_training_script_writes_loadable_weights(tmp_path: Path) -> None:
     assert rc == 0
     loaded = load_net(out)
     assert loaded.meta["images"] == 2 and loaded.meta["seed"] == 0
+    assert loaded.meta["workers"] == 1
     assert loaded.meta["widths"] == [4, 4, 8]
     assert NET_CABLE_WIDTH_PX > 0
 

@@ -43,7 +43,9 @@ def _render_share(
 def render_dataset(
     boards: Sequence[str], n_images: int, seed: int, workers: int, near_share: float = 0.0
 ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The training images, rendered in ``workers`` processes (deterministic per seed)."""
+    """The training images, rendered in ``workers`` processes (deterministic per seed and
+    number of processes: process ``i`` draws its share as
+    :func:`~craft_ui.annotate.learned.data.make_samples` does at seed ``seed · 1000 + i``)."""
     shares = [n_images // workers + (1 if i < n_images % workers else 0) for i in range(workers)]
     jobs = [(list(boards), n, seed, i, near_share) for i, n in enumerate(shares)]
     if workers == 1:
@@ -146,6 +148,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             "seed": args.seed,
             "images": len(data),
             "near_touching": float(args.near_touching),
+            # Each rendering process draws its own samples (at seed · 1000 + process): the
+            # images, and so the weights, depend on how many processes rendered them.
+            "workers": max(1, args.workers),
             "epochs": float(args.epochs),
             "steps": steps,
             "steps_run": done,
