@@ -35,7 +35,14 @@ from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError, PlanError
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Arm, Plan, Pose, Step
-from craft_ui.robot.backend import Backend, BackendError, ExplainsChecks, Preflights
+from craft_ui.robot.aside import aside_moves
+from craft_ui.robot.backend import (
+    Backend,
+    BackendError,
+    ExplainsChecks,
+    GripperState,
+    Preflights,
+)
 from craft_ui.robot.failure import FailureFacts, FailureStage, classify_failure
 from craft_ui.robot.run_result import RunResult, completion_ratio, run_failure_category
 from craft_ui.robot.supervisor import (
@@ -355,29 +362,84 @@ class Runner:
         (:data:`~craft_ui.annotate.SPECK_EXTENT_WIDTHS` cable widths: the leader's own
         forearm over the cable it has just pulled, the stretch left between it and a
         fixture dropped as a speck): nothing then says the cable is elsewhere, and the
-        planned grasp stands."""
+        planned grasp stands, unless the open follower, moved aside and back
+        (:meth:`_look_aside`), uncovers the cable: the look taken again then decides where
+        it shows a cable and the robot hid nothing nearer P̃_l than that cable (a cable in
+        view farther than a speck's reach, beside a board still hidden nearer, is not shown
+        to be the nearest: the planned grasp stands)."""
         from craft_ui.annotate import SPECK_EXTENT_WIDTHS, GraspError
 
         refine = overhead_grasp_refiner(self.board, capture)
-        unseen_within_m = SPECK_EXTENT_WIDTHS * 2.0 * self.board.cable.radius_m
+        width_m = 2.0 * self.board.cable.radius_m
+        unseen_within_m = SPECK_EXTENT_WIDTHS * width_m
 
         def look(steps: Sequence[Step]) -> Sequence[Step]:
-            item = steps[0].item
+            item, q = steps[0].item, steps[0].pose
+
+            def hidden_within(r_m: float) -> bool:
+                return isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m), r_m)
+
+            def hidden_nearer(refined: Sequence[Step]) -> bool:
+                # The cable in view nearest P̃_l is the nearest cable only where the robot
+                # hid nothing nearer: a hidden stretch closer to P̃_l (under the leader's
+                # arm) may be it, and the one in view another span, across a fixture.
+                g = refined[0].pose
+                off_m = math.hypot(g.x_m - q.x_m, g.y_m - q.y_m)
+                return off_m > unseen_within_m and hidden_within(off_m - width_m)
+
+            def uncovered() -> Sequence[Step] | None:
+                # The look again with the follower's arm aside, where it shows a cable and
+                # the robot no longer hides the board nearer P̃_l than that cable; None
+                # otherwise (nothing new: the first look's answer stands).
+                try:
+                    again = self._look_aside(steps[0], lambda: refine(steps))
+                except GraspError:
+                    return None
+                except CraftError as err:
+                    raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
+                return None if again is None or hidden_nearer(again) else again
+
             try:
-                return refine(steps)
+                refined = refine(steps)
             except GraspError as err:
-                q = steps[0].pose
-                if isinstance(capture, HidesPoints) and capture.hides(
-                    (q.x_m, q.y_m), unseen_within_m
-                ):
+                if not hidden_within(unseen_within_m):
+                    reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"  # fmt: skip
+                    raise self._abort(FailureStage.LOOK, reason) from None
+                again = uncovered()
+                if again is None:
+                    # The caller's signal to keep the planned grasp, not a failure.
                     log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, err)  # fmt: skip
                     raise
-                reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"
-                raise self._abort(FailureStage.LOOK, reason) from None
+                return again
             except CraftError as err:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
+            return refined
 
         return look
+
+    def _look_aside(self, step: Step, look: Callable[[], Sequence[Step]]) -> Sequence[Step] | None:
+        """``look`` taken again with ``step``'s arm, open, moved aside and then back where it
+        stood (:func:`~craft_ui.robot.aside.aside_moves`): the plan's grasp then starts from
+        the pose, and the joints, the plan left the arm in. None where the arm is not open
+        or cannot move aside."""
+        arm = self.backend.state().arms[step.arm]
+        if arm.gripper is not GripperState.OPEN:
+            return None
+        moves = aside_moves(self.board, step, arm.tcp)
+        if moves is None:
+            return None
+        there, back = moves
+        result = self.backend.execute(there)
+        log.debug("item %d: %s arm moved aside for the follower's look, to %s (%s)", step.item, step.arm, there.pose, result.failure or "ok")  # fmt: skip
+        if not result.ok:
+            return None
+        try:
+            return look()
+        finally:
+            result = self.backend.execute(back)
+            if not result.ok:
+                reason = f"item {step.item}: moving the {step.arm} arm back from aside: {result.failure}"  # fmt: skip
+                raise self._abort(FailureStage.LOOK, reason) from None
 
     def _free_end_look(self, cable: CableLook) -> Replanner:
         """:func:`free_end_replanner`, taken after the release where the perception asks

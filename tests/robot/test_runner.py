@@ -7,13 +7,16 @@ import dataclasses
 from collections.abc import Iterator
 from typing import Any
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 import pytest
 
 from craft_ui.annotate import render_overhead
+from craft_ui.annotate.calibration import pixel_scale_px_per_m
 from craft_ui.board import Board, Camera, load_board
-from craft_ui.planner.plan import Plan
+from craft_ui.planner.plan import Plan, Step
+from craft_ui.robot.backend import StepResult
 from craft_ui.robot.failure import FailureCategory
 from craft_ui.robot.looks import ROBOT_MASK_GROW_M, LookError, MaskedCapture
 from craft_ui.robot.runner import Perception, Runner, RunResult, run_route
@@ -84,20 +87,28 @@ def test_a_follower_grasp_the_robot_hid_from_the_camera_keeps_the_planned_grasp(
     assert result.completion_ratio == 1.0 and result.steps_done == len(plan.steps)
 
 
-def _blank_with_robot(board: Board, gap_m: float, p_l: npt.NDArray[np.float64]) -> MaskedCapture:
-    """A blank image whose robot (a disc 30 mm across, masked as a look masks it) ends
-    ``gap_m`` beside ``p_l`` (the mask's rim included)."""
-    r = render_overhead(board)
-    image = np.full_like(r.image_rgb, 255)
-    camera = r.truth.camera
+def _robot_disc(
+    camera: Camera, shape: tuple[int, ...], gap_m: float, p_l: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """A robot in the image: a disc 30 mm across whose rim, once a look has grown it, ends
+    ``gap_m`` beside ``p_l``."""
     radius_m = 0.015
     centre = p_l + np.array([gap_m + ROBOT_MASK_GROW_M + radius_m, 0.0])
-    h, w = image.shape[:2]
+    h, w = shape[:2]
     vv, uu = np.mgrid[0:h, 0:w]
     edge = camera.pixel_from_board(np.stack([centre, centre + np.array([radius_m, 0.0])]))
     cu, cv = edge[0]
     r_px = float(np.linalg.norm(edge[1] - edge[0]))
-    robot = (uu - cu) ** 2 + (vv - cv) ** 2 <= r_px**2
+    return (uu - cu) ** 2 + (vv - cv) ** 2 <= r_px**2
+
+
+def _blank_with_robot(board: Board, gap_m: float, p_l: npt.NDArray[np.float64]) -> MaskedCapture:
+    """A blank image whose robot (:func:`_robot_disc`, masked as a look masks it) ends
+    ``gap_m`` beside ``p_l``."""
+    r = render_overhead(board)
+    image = np.full_like(r.image_rgb, 255)
+    camera = r.truth.camera
+    robot = _robot_disc(camera, image.shape, gap_m, p_l)
     return MaskedCapture(lambda: (image, camera), lambda: robot, board)
 
 
@@ -119,6 +130,64 @@ def test_a_follower_grasp_beside_the_robot_keeps_the_planned_grasp_only_close_to
     else:
         assert result.failure_category is FailureCategory.PERCEPTION
         assert result.failure is not None and "follower's grasp" in result.failure
+
+
+class _StepsBackend(RecordingBackend):
+    """A :class:`RecordingBackend` that also keeps every step it ran."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.ran: list[Step] = []
+
+    def execute(self, step: Step) -> StepResult:
+        self.ran.append(step)
+        return super().execute(step)
+
+
+def _dark_line(image: npt.NDArray[np.uint8], camera: Camera, board: Board, ends_m: Any) -> None:
+    """Draws a straight stretch of cable (board frame, metres) into ``image``."""
+    width_px = 2.0 * board.cable.radius_m * pixel_scale_px_per_m(camera, ends_m[0])
+    (u0, v0), (u1, v1) = np.round(camera.pixel_from_board(ends_m)).astype(int)
+    cv2.line(image, (u0, v0), (u1, v1), (40, 40, 40), max(2, round(width_px)), cv2.LINE_AA)
+
+
+@pytest.mark.parametrize("arm_over_p_l", [False, True])
+def test_a_look_that_finds_the_cable_at_p_l_hidden_moves_the_follower_aside_and_back(
+    arm_over_p_l: bool, board: Board
+) -> None:
+    # A stretch of cable runs from 8 mm to 34 mm from P̃_l, away from it. Where nothing
+    # hides it, the follower takes it at once. Where the follower's own arm hides it (its
+    # rim 3 mm from P̃_l), the look finds no cable: the arm moves aside, the second look
+    # shows the stretch, the arm comes back where it stood, and the follower takes that
+    # stretch (without the move aside, the planned grasp at P̃_l, on nothing).
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
+    p_l = np.array([follow.pose.x_m, follow.pose.y_m])
+    r = render_overhead(board)
+    camera = r.truth.camera
+    image = np.full_like(r.image_rgb, 255)
+    _dark_line(image, camera, board, p_l + np.array([[0.008, 0.0], [0.034, 0.0]]))
+    robot = _robot_disc(camera, image.shape, 0.003, p_l)
+    backend = _StepsBackend()
+
+    def robot_pixels() -> npt.NDArray[np.bool_]:
+        if arm_over_p_l and not any(s.phase == "aside" for s in backend.ran):
+            return robot
+        return np.zeros_like(robot)
+
+    backend.connect()
+    try:
+        capture = MaskedCapture(lambda: (image, camera), robot_pixels, board)
+        result = _run(board, backend, plan, Perception(capture=capture))
+    finally:
+        backend.close()
+    assert result.state is SupervisorState.DONE and result.failure is None
+    asides = [s for s in backend.ran if s.phase == "aside"]
+    assert len(asides) == 2 * int(arm_over_p_l)
+    if asides:  # back where the arm stood (this backend reports poses that do not move)
+        assert asides[1].pose == backend.state().arms[asides[1].arm].tcp != asides[0].pose
+    taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
+    assert taken.x_m - p_l[0] == pytest.approx(0.008, abs=0.004)
 
 
 @pytest.mark.parametrize("after_release", [False, True])
