@@ -11,7 +11,6 @@ camera tracing the cable finds), its tunnel turned so that the end sticks out ah
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -107,26 +106,11 @@ def grasp_point(
     return target, yaw
 
 
-END_BACK_STEP_M = 0.01
-"""Where the cable's end lies out of reach, an end grasp tries the cable this much further
-in at a time."""
-
-
 def end_grasp_point(
-    cable: Array,
-    pose: Array,
-    from_end_m: float,
-    *,
-    capture_m: float,
-    reaches: Callable[[Array, float], bool] | None = None,
+    cable: Array, pose: Array, from_end_m: float, *, capture_m: float
 ) -> tuple[Array, float]:
     """Where to centre an open cage to take the cable ``from_end_m`` from its free end,
     and the yaw that points the tunnel's +x toward the end.
-
-    With ``reaches`` (whether the arm reaches a cage centre at a tunnel yaw): where that
-    point lies out of reach, the cable further in, :data:`END_BACK_STEP_M` at a time, the
-    first point the arm reaches, as the planner takes a traced end it sees out of reach
-    (a tail that came to rest past the reach is still taken, only further from its end).
 
     Raises:
         StepFailed: that point of the cable is not within :data:`END_SEARCH_M` of
@@ -142,27 +126,11 @@ def end_grasp_point(
             f"plan expects it ({pose[0]:.3f}, {pose[1]:.3f}) m, beyond the "
             f"{END_SEARCH_M:.2f} m searched"
         )
-
-    def centre(at_m: float) -> tuple[Array, float]:
-        pt, _ = point_at_arc(cable, at_m)
-        ahead_pt, _ = point_at_arc(cable, min(at_m + 0.01, float(s[-1])))
-        ahead = ahead_pt[:2] - pt[:2]
-        yaw = math.atan2(float(ahead[1]), float(ahead[0]))
-        return np.array([pt[0], pt[1], cage_height(float(pt[2]), capture_m)]), yaw
-
-    first = centre(at)
-    if reaches is None:
-        return first
-    back = at
-    while (
-        back >= 0.0
-        and float(np.linalg.norm(point_at_arc(cable, back)[0][:2] - pt[:2])) <= END_SEARCH_M
-    ):
-        target, yaw = centre(back)
-        if reaches(target, yaw):
-            return target, yaw
-        back -= END_BACK_STEP_M
-    return first  # nowhere nearer reached: the move says why
+    ahead_pt, _ = point_at_arc(cable, min(at + 0.01, float(s[-1])))
+    ahead = ahead_pt[:2] - pt[:2]
+    yaw = math.atan2(float(ahead[1]), float(ahead[0]))
+    z = cage_height(float(pt[2]), capture_m)
+    return np.array([pt[0], pt[1], z]), yaw
 
 
 def approach(sc: SimScene, motion: ArmMotion, arm: Arm, step: Step, *, other_holds: bool) -> None:
@@ -185,11 +153,7 @@ def approach(sc: SimScene, motion: ArmMotion, arm: Arm, step: Step, *, other_hol
             held_at = sc.cage_pose(other)[0] if other_holds else None
         if step.from_end_m is not None:
             return end_grasp_point(
-                cable,
-                np.array(step.pose.xyz),
-                step.from_end_m,
-                capture_m=capture,
-                reaches=lambda target, yaw: motion.reaches(arm, target, yaw),
+                cable, np.array(step.pose.xyz), step.from_end_m, capture_m=capture
             )
         return grasp_point(
             cable,

@@ -115,15 +115,6 @@ class ArmMotion:
         _, yaw, q = self._choose_yaw(arm, target, yaws, hold_turn)
         return yaw, q
 
-    def reaches(self, arm: Arm, target: Array, yaw: float) -> bool:
-        """Whether the arm's IK reaches the cage centre ``target`` with the tunnel at
-        ``yaw`` or half a turn from it (the jaws are symmetric), from where it stands."""
-        ik = self.sc.ik[arm]
-        return any(
-            ik.solve(target, tool_down_rotation(y), self.q_cmd[arm], max_iters=200).ok
-            for y in (yaw, yaw + math.pi)
-        )
-
     def _choose_yaw(
         self,
         arm: Arm,
