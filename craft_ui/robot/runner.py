@@ -361,12 +361,12 @@ class Runner:
         enough to it to have cut the cable there short of what the image keeps as cable
         (:data:`~craft_ui.annotate.SPECK_EXTENT_WIDTHS` cable widths: the leader's own
         forearm over the cable it has just pulled, the stretch left between it and a
-        fixture dropped as a speck): nothing then says the cable is elsewhere, and the
-        planned grasp stands, unless the open follower, moved aside and back
-        (:meth:`_look_aside`), uncovers the cable: the look taken again then decides where
-        it shows a cable and the robot hid nothing nearer P̃_l than that cable (a cable in
-        view farther than a speck's reach, beside a board still hidden nearer, is not shown
-        to be the nearest: the planned grasp stands)."""
+        fixture dropped as a speck).
+
+        Then the open follower moves aside and back (:meth:`_look_aside`) and the look is
+        taken again. Its grasp is taken where it shows a cable and the robot hid nothing
+        nearer P̃_l than that cable; otherwise nothing says the cable is elsewhere, and
+        the planned grasp stands."""
         from craft_ui.annotate import SPECK_EXTENT_WIDTHS, GraspError
 
         refine = overhead_grasp_refiner(self.board, capture)
@@ -379,41 +379,31 @@ class Runner:
             def hidden_within(r_m: float) -> bool:
                 return isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m), r_m)
 
-            def hidden_nearer(refined: Sequence[Step]) -> bool:
-                # The cable in view nearest P̃_l is the nearest cable only where the robot
-                # hid nothing nearer: a hidden stretch closer to P̃_l (under the leader's
-                # arm) may be it, and the one in view another span, across a fixture.
-                g = refined[0].pose
-                off_m = math.hypot(g.x_m - q.x_m, g.y_m - q.y_m)
-                return off_m > unseen_within_m and hidden_within(off_m - width_m)
-
-            def uncovered() -> Sequence[Step] | None:
-                # The look again with the follower's arm aside, where it shows a cable and
-                # the robot no longer hides the board nearer P̃_l than that cable; None
-                # otherwise (nothing new: the first look's answer stands).
-                try:
-                    again = self._look_aside(steps[0], lambda: refine(steps))
-                except GraspError:
-                    return None
-                except CraftError as err:
-                    raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
-                return None if again is None or hidden_nearer(again) else again
-
             try:
-                refined = refine(steps)
+                return refine(steps)
             except GraspError as err:
                 if not hidden_within(unseen_within_m):
                     reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"  # fmt: skip
                     raise self._abort(FailureStage.LOOK, reason) from None
-                again = uncovered()
-                if again is None:
-                    # The caller's signal to keep the planned grasp, not a failure.
-                    log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, err)  # fmt: skip
-                    raise
-                return again
+                hidden = err
             except CraftError as err:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
-            return refined
+            try:
+                again = self._look_aside(steps[0], lambda: refine(steps))
+            except GraspError:
+                again = None
+            except CraftError as err:
+                raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
+            if again is not None:
+                g = again[0].pose
+                off_m = math.hypot(g.x_m - q.x_m, g.y_m - q.y_m)
+                # The cable in view nearest P̃_l is the nearest cable only where the robot
+                # hid nothing nearer: a stretch still hidden closer to P̃_l (under the
+                # leader's arm) may be it, and the one in view another span.
+                if off_m <= unseen_within_m or not hidden_within(off_m - width_m):
+                    return again
+            log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, hidden)  # fmt: skip
+            raise hidden  # the caller's signal to keep the planned grasp, not a failure
 
         return look
 

@@ -133,15 +133,21 @@ def test_a_follower_grasp_beside_the_robot_keeps_the_planned_grasp_only_close_to
 
 
 class _StepsBackend(RecordingBackend):
-    """A :class:`RecordingBackend` that also keeps every step it ran."""
+    """A :class:`RecordingBackend` that also keeps every step it ran; with
+    ``fail_back_from_aside`` an arm's move back from aside (its second) fails, out of reach."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, fail_back_from_aside: bool = False) -> None:
         super().__init__()
         self.ran: list[Step] = []
+        self.fail_back_from_aside = fail_back_from_aside
 
     def execute(self, step: Step) -> StepResult:
         self.ran.append(step)
-        return super().execute(step)
+        result = super().execute(step)
+        if self.fail_back_from_aside and sum(s.phase == "aside" for s in self.ran) == 2:
+            failure = "target (0.400, 0.300, 0.050) m is out of the left arm's reach"
+            return StepResult(step.index, ok=False, failure=failure)
+        return result
 
 
 def _dark_line(image: npt.NDArray[np.uint8], camera: Camera, board: Board, ends_m: Any) -> None:
@@ -149,6 +155,40 @@ def _dark_line(image: npt.NDArray[np.uint8], camera: Camera, board: Board, ends_
     width_px = 2.0 * board.cable.radius_m * pixel_scale_px_per_m(camera, ends_m[0])
     (u0, v0), (u1, v1) = np.round(camera.pixel_from_board(ends_m)).astype(int)
     cv2.line(image, (u0, v0), (u1, v1), (40, 40, 40), max(2, round(width_px)), cv2.LINE_AA)
+
+
+_BESIDE_P_L_M = [[0.008, 0.0], [0.034, 0.0]]
+"""A stretch of cable from 8 mm to 34 mm beside P̃_l, under :func:`_robot_disc` at 3 mm."""
+
+
+def _hidden_p_l_run(
+    board: Board, line_m: Any, robot: Any, *, fail_back: bool = False
+) -> tuple[RunResult, _StepsBackend, Step, npt.NDArray[np.float64]]:
+    """A run of the bimanual item 3 on a blank image with one stretch of cable ``line_m``
+    (ends as offsets from P̃_l, metres) and the robot's pixels from ``robot(camera, shape,
+    p_l, moved_aside)``, ``moved_aside`` once an aside step ran; with ``fail_back`` the
+    arm's move back from aside fails. Returns the result, the backend, the follower's
+    grasp step and P̃_l."""
+    plan = make_plan(board, bimanual_items=frozenset({3}))
+    follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
+    p_l = np.array([follow.pose.x_m, follow.pose.y_m])
+    r = render_overhead(board)
+    camera = r.truth.camera
+    image = np.full_like(r.image_rgb, 255)
+    _dark_line(image, camera, board, p_l + np.asarray(line_m))
+    backend = _StepsBackend(fail_back_from_aside=fail_back)
+
+    def robot_pixels() -> npt.NDArray[np.bool_]:
+        moved = any(s.phase == "aside" for s in backend.ran)
+        return robot(camera, image.shape, p_l, moved)
+
+    backend.connect()
+    try:
+        capture = MaskedCapture(lambda: (image, camera), robot_pixels, board)
+        result = _run(board, backend, plan, Perception(capture=capture))
+    finally:
+        backend.close()
+    return result, backend, follow, p_l
 
 
 @pytest.mark.parametrize("arm_over_p_l", [False, True])
@@ -160,27 +200,11 @@ def test_a_look_that_finds_the_cable_at_p_l_hidden_moves_the_follower_aside_and_
     # rim 3 mm from P̃_l), the look finds no cable: the arm moves aside, the second look
     # shows the stretch, the arm comes back where it stood, and the follower takes that
     # stretch (without the move aside, the planned grasp at P̃_l, on nothing).
-    plan = make_plan(board, bimanual_items=frozenset({3}))
-    follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
-    p_l = np.array([follow.pose.x_m, follow.pose.y_m])
-    r = render_overhead(board)
-    camera = r.truth.camera
-    image = np.full_like(r.image_rgb, 255)
-    _dark_line(image, camera, board, p_l + np.array([[0.008, 0.0], [0.034, 0.0]]))
-    robot = _robot_disc(camera, image.shape, 0.003, p_l)
-    backend = _StepsBackend()
+    def robot(camera: Camera, shape: Any, p_l: Any, moved: bool) -> npt.NDArray[np.bool_]:
+        disc = _robot_disc(camera, shape, 0.003, p_l)
+        return disc if arm_over_p_l and not moved else np.zeros_like(disc)
 
-    def robot_pixels() -> npt.NDArray[np.bool_]:
-        if arm_over_p_l and not any(s.phase == "aside" for s in backend.ran):
-            return robot
-        return np.zeros_like(robot)
-
-    backend.connect()
-    try:
-        capture = MaskedCapture(lambda: (image, camera), robot_pixels, board)
-        result = _run(board, backend, plan, Perception(capture=capture))
-    finally:
-        backend.close()
+    result, backend, follow, p_l = _hidden_p_l_run(board, _BESIDE_P_L_M, robot)
     assert result.state is SupervisorState.DONE and result.failure is None
     asides = [s for s in backend.ran if s.phase == "aside"]
     assert len(asides) == 2 * int(arm_over_p_l)
@@ -188,6 +212,28 @@ def test_a_look_that_finds_the_cable_at_p_l_hidden_moves_the_follower_aside_and_
         assert asides[1].pose == backend.state().arms[asides[1].arm].tcp != asides[0].pose
     taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
     assert taken.x_m - p_l[0] == pytest.approx(0.008, abs=0.004)
+
+
+def test_a_second_look_that_shows_a_cable_farther_than_the_board_still_hidden_keeps_the_plan(
+    board: Board,
+) -> None:
+    # The follower's arm hides a stretch 25 mm from P̃_l; the leader's, a disc whose rim
+    # ends 3 mm beside P̃_l, stays. With the follower aside the look shows that stretch,
+    # but the board nearer P̃_l is still hidden, and the stretch beneath may be the cable
+    # the plan expects: the planned grasp stands (taking the stretch in view, 25 mm off,
+    # would be the look's answer without that check).
+    line = [[-0.025, -0.01], [-0.025, 0.01]]
+
+    def robot(camera: Camera, shape: Any, p_l: Any, moved: bool) -> npt.NDArray[np.bool_]:
+        leader = _robot_disc(camera, shape, 0.003, p_l)
+        follower_at = p_l - np.array([0.025 + ROBOT_MASK_GROW_M + 0.015, 0.0])
+        return leader if moved else leader | _robot_disc(camera, shape, 0.0, follower_at)
+
+    result, backend, follow, p_l = _hidden_p_l_run(board, line, robot)
+    assert result.state is SupervisorState.DONE and result.failure is None
+    assert sum(s.phase == "aside" for s in backend.ran) == 2
+    taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
+    assert (taken.x_m, taken.y_m) == pytest.approx(tuple(p_l), abs=1e-9)
 
 
 @pytest.mark.parametrize("after_release", [False, True])
