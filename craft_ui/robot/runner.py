@@ -392,6 +392,8 @@ class Runner:
                 again = self._look_aside(steps[0], lambda: refine(steps))
             except GraspError:
                 again = None
+            except AbortRun:
+                raise  # the arm did not come back: already the run's failure
             except CraftError as err:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
             if again is not None:
@@ -429,7 +431,7 @@ class Runner:
             result = self.backend.execute(back)
             if not result.ok:
                 reason = f"item {step.item}: moving the {step.arm} arm back from aside: {result.failure}"  # fmt: skip
-                raise self._abort(FailureStage.LOOK, reason) from None
+                raise self._abort(FailureStage.STEP, reason) from None
 
     def _free_end_look(self, cable: CableLook) -> Replanner:
         """:func:`free_end_replanner`, taken after the release where the perception asks

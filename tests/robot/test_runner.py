@@ -236,6 +236,21 @@ def test_a_second_look_that_shows_a_cable_farther_than_the_board_still_hidden_ke
     assert (taken.x_m, taken.y_m) == pytest.approx(tuple(p_l), abs=1e-9)
 
 
+def test_an_arm_that_cannot_come_back_from_aside_fails_the_run_as_that_move_failed(
+    board: Board,
+) -> None:
+    def robot(camera: Camera, shape: Any, p_l: Any, moved: bool) -> npt.NDArray[np.bool_]:
+        disc = _robot_disc(camera, shape, 0.003, p_l)
+        return np.zeros_like(disc) if moved else disc
+
+    result, _, _, _ = _hidden_p_l_run(board, [[0.008, 0.0], [0.034, 0.0]], robot, fail_back=True)
+    assert result.failure == (
+        "item 3: moving the left arm back from aside: target (0.400, 0.300, 0.050) m is out "
+        "of the left arm's reach"
+    ), result.failure
+    assert result.failure_category is FailureCategory.UNREACHABLE
+
+
 @pytest.mark.parametrize("after_release", [False, True])
 def test_the_free_end_look_is_taken_after_the_release_where_the_perception_asks(
     after_release: bool, board: Board, backend: RecordingBackend, monkeypatch: pytest.MonkeyPatch
