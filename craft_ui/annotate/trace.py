@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -314,8 +315,16 @@ def trace_cable(
         build_graph(skel), spur_px=SPUR_WIDTHS * width_px, merge_px=MERGE_WIDTHS * width_px
     )
     g = g.shifted(float(x0), float(y0))
+    occluders = suppress if hidden is None else np.where(hidden, np.uint8(255), suppress)
     try:
-        start_edge, start_index, forward = find_start(g, exit_px, exit_dir_px, radius_px)
+        start_edge, start_index, forward = find_start(
+            g,
+            exit_px,
+            exit_dir_px,
+            radius_px,
+            joined=_joined_to(exit_px, mask, occluders),
+            far_px=radius_px + START_REACH_M * scale,
+        )
     except TraceError:
         raise TraceError(_not_found(exit_px, opt)) from None
 
@@ -330,7 +339,7 @@ def trace_cable(
         gap_px=opt.gap_m * centre_scale,
         max_len_px=1.15 * expected * centre_scale * 1.3 + 10.0 * width_px,
         ambiguity_rad=math.radians(opt.ambiguity_deg),
-        occluders=suppress if hidden is None else np.where(hidden, np.uint8(255), suppress),
+        occluders=occluders,
         hidden=hidden,
     )
     walk = walk_graph(start, want_px=(expected - opt.length_tolerance_m) * centre_scale)
@@ -394,6 +403,32 @@ def trace_cable(
         grasp_lead=grasp_l,
         mask=mask,
     )
+
+
+START_REACH_M = 0.05
+"""How much further than the search radius the cable's skeleton may start, where cable
+pixels join it to F0's exit (:func:`~craft_ui.annotate.walk.find_start`): twice the 2.5 cm
+thinning was seen to take off a cable's end."""
+
+
+def _joined_to(
+    exit_px: Array, cable: npt.NDArray[np.uint8], unseen: npt.NDArray[np.uint8]
+) -> Callable[[Array], bool]:
+    """Whether the straight way from F0's exit to a pixel runs on the cable's mask, or
+    where the cable cannot be seen (F0's housing, the robot)."""
+    h, w = cable.shape
+
+    def joined(p: Array) -> bool:
+        n = math.ceil(float(np.linalg.norm(p - exit_px))) + 1
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        uv = np.rint(exit_px + t * (p - exit_px)).astype(np.intp)
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        if not np.all(inside):
+            return False
+        u, v = uv[:, 0], uv[:, 1]
+        return bool(np.all((cable[v, u] > 0) | (unseen[v, u] > 0)))
+
+    return joined
 
 
 def _not_found(exit_px: Array, opt: TraceOptions) -> str:

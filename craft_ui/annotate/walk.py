@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -329,18 +330,51 @@ def _walk_once(start: WalkFrom, forced: dict[int, int]) -> Walk:
 
 
 def find_start(
-    g: CleanGraph, exit_px: Array, exit_dir_px: Array, radius_px: float
+    g: CleanGraph,
+    exit_px: Array,
+    exit_dir_px: Array,
+    radius_px: float,
+    *,
+    joined: Callable[[Array], bool] | None = None,
+    far_px: float = 0.0,
 ) -> tuple[int, int, bool]:
     """(edge, index, forward) of the skeleton point where the cable leaves F0: close to the
     exit, in front of it rather than beside it (another stretch of cable may pass by F0),
-    heading along the exit direction, preferably a skeleton end."""
+    heading along the exit direction, preferably a skeleton end.
+
+    Where no skeleton point lies within ``radius_px``, one up to ``far_px`` away counts
+    if ``joined`` says that cable pixels join it to the exit: thinning shortens a line's
+    end, by up to centimetres where the cable runs along a diagonal, which thins to a run
+    two pixels thick that loses its tip pixel on every pass (development boards
+    random_t1_s2071, random_t2_s2079: the cable in plain view, its skeleton 4 cm from
+    F0's exit)."""
+    best = _best_start(g, exit_px, exit_dir_px, radius_px, 0.0, None)
+    if best is None and joined is not None and far_px > radius_px:
+        best = _best_start(g, exit_px, exit_dir_px, far_px, radius_px, joined)
+    if best is None:
+        raise TraceError("no cable found")
+    return best[1], best[2], best[3]
+
+
+def _best_start(
+    g: CleanGraph,
+    exit_px: Array,
+    exit_dir_px: Array,
+    radius_px: float,
+    beyond_px: float,
+    joined: Callable[[Array], bool] | None,
+) -> tuple[float, int, int, bool] | None:
+    """:func:`find_start`'s choice among the skeleton points between ``beyond_px`` and
+    ``radius_px`` from the exit (those ``joined`` accepts, where given)."""
     deg = g.degree()
     ahead = unit(exit_dir_px)
     best: tuple[float, int, int, bool] | None = None
     for k, (a, b, c) in g.edges.items():
         d = np.linalg.norm(c - exit_px, axis=1)
         i = int(np.argmin(d))
-        if d[i] > radius_px:
+        if d[i] > radius_px or d[i] <= beyond_px:
+            continue
+        if joined is not None and not joined(c[i]):
             continue
         rel = c[i] - exit_px
         lateral = abs(float(rel[0] * ahead[1] - rel[1] * ahead[0]))
@@ -362,6 +396,4 @@ def find_start(
             )
             if best is None or score < best[0]:
                 best = (score, k, i, forward)
-    if best is None:
-        raise TraceError("no cable found")
-    return best[1], best[2], best[3]
+    return best

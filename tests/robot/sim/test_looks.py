@@ -210,3 +210,29 @@ def test_a_run_whose_first_look_fails_stops_as_perception_lost(board: Board) -> 
     assert run.failure is not None and run.failure.startswith("item 1: perception lost")
     assert run.failure_category is FailureCategory.PERCEPTION
     assert run.steps_done == 0 and run.completion_ratio == 0.0
+
+
+@pytest.mark.slow
+def test_the_initial_look_traces_a_cable_leaving_f0_along_a_diagonal() -> None:
+    """Development board random_t1_s2071 as its bench trial perturbed it: F0's exit faces
+    45° off the grid, and thinning took the cable's first 4 cm off its skeleton ("no cable
+    found within 15 mm of F0's exit", the cable in plain view)."""
+    from craft_ui.annotate.shapes import connector_exit_m
+    from craft_ui.bench.boards import random_board
+    from craft_ui.bench.perturb import draw_perturbation, perturbed_board
+    from craft_ui.robot.sim import SimBackend
+
+    nominal = random_board(1, 2071)
+    p = draw_perturbation(nominal, None, seed=0, trial=0, perturb=True)
+    board = perturbed_board(nominal, p)
+    b = SimBackend(board, seed=p.lay_seed)
+    b.connect()
+    try:
+        image, camera = sim_capture(b, board)()
+        seen = trace_cable(image, board, camera)
+        truth = b.cable_xyz()[:, :2]
+    finally:
+        b.close()
+    exit_xy, _ = connector_exit_m(board)
+    assert np.allclose(seen.points_board_m[0], exit_xy, atol=1e-6)
+    assert seen.length_m > 0.9 * float(arc_lengths(truth)[-1])
