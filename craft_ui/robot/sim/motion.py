@@ -147,6 +147,15 @@ class ArmMotion:
                 ):
                     q = swung_for_hold(ik, q, yaw, hold_turn, JOINT_MARGIN * (ik.upper - ik.lower))
                 if not within_limits(ik, q):
+                    # The turn from here would wind the wrist's last joint past its limit
+                    # before the grasp; the IK's own winding is reached in joint space (a
+                    # free move that runs into the limit finishes there, :meth:`move`). Worst
+                    # of all candidates, but a grasp: every candidate failing this way was
+                    # reported out of reach with the IK converged (development board
+                    # random_t4_s2062, step 3: "out of the left arm's reach (IK error 0.2 mm)").
+                    unwound = (-100.0, yaw, np.asarray(res.q_rad))
+                    if best is None or unwound[0] > best[0]:
+                        best = unwound
                     continue
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
             score = margin / JOINT_MARGIN

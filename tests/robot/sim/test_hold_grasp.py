@@ -120,3 +120,33 @@ def test_a_grasp_takes_the_half_turn_that_reaches_every_pose_of_its_hold() -> No
         assert math.cos(m.cmd_yaw["right"] - cable_yaw) < -0.99  # the other half-turn
         assert hold_poses_unreached(ik, m.q_cmd["right"], m.cmd_yaw["right"], hold, low) == 0
         assert hold_poses_unreached(ik, m.q_cmd["right"], m.cmd_yaw["right"], blind, low) == 0
+
+
+@pytest.mark.slow
+def test_a_grasp_whose_every_turn_winds_the_wrist_past_its_limit_takes_the_iks_winding(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Every candidate yaw reached, but the turn from the arm's joints to each would wind the
+    # last joint a turn past its limit: the grasp is taken on the IK's own winding (a joint
+    # move), not reported out of reach with the IK converged (development board
+    # random_t4_s2062, step 3: "out of the left arm's reach (IK error 0.2 mm)").
+    import craft_ui.robot.sim.motion as motion
+
+    def past_the_limit(ik, q0, yaw0, q1, yaw1):  # type: ignore[no-untyped-def]
+        out = np.array(q1, dtype=float)
+        out[-1] = float(ik.upper[-1]) + 1.0
+        return out
+
+    monkeypatch.setattr(motion, "winding_as_turned", past_the_limit)
+    b = SimBackend(_board(), seed=2)
+    with b:
+        m = b.motion
+        p, cable_yaw, _ = _grasp_across_the_cable(b)
+        m.hold_turn["right"] = HoldAhead((0.0, math.radians(90.0)), None)
+        target = np.array([p[0], p[1], 0.06])
+        m.move("right", target, cable_yaw, 0.1, follow=False)
+        tcp, _ = b.scene.tcp_pose("right")
+        assert float(np.linalg.norm(tcp - target)) < 0.003
+        ik = b.scene.ik["right"]
+        q = m.q_cmd["right"]
+        assert np.all(q >= ik.lower) and np.all(q <= ik.upper)
