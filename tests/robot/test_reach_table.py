@@ -37,3 +37,25 @@ def test_a_row_is_walked_past_a_point_the_ik_misses_between_reached_ones() -> No
     assert spans[0] < -0.25 < spans[1] < -0.175 < spans[2]
     assert reached(ik, 0.26, -0.25, 0.0, 40.0)
     assert not reached(ik, 0.26, -0.175, 0.0, 40.0)
+
+
+def test_the_simulators_ik_reaches_what_the_table_does_from_wherever_its_posture_is() -> None:
+    """The table counts a pose reached from the ready or the home pose; the simulator's IK
+    solves from the arm's joints and retries from its posture, which the scene sets to the
+    parking pose. Development board random_t4_s2067's last pull: the right arm 0.2 m past
+    the mid-plane, reached from the home pose only, came 15 mm short from the other two."""
+    import math
+
+    import numpy as np
+
+    from craft_ui.planner.arm_reach import arm_reaches
+    from craft_ui.robot.yumi.model import tool_down_rotation
+
+    ik = ArmIk("right")
+    q = np.array([2.84, -1.5, -2.94, -0.91, 1.41, -0.66, -3.08])  # the arm's joints then
+    ik.set_posture(q)
+    target = np.array([0.3624, 0.2042, 0.0035])  # robot frame
+    yaw = math.radians(262.1)
+    assert arm_reaches("right", *target, yaw)
+    res = ik.solve(target, tool_down_rotation(yaw), q, max_iters=200)
+    assert res.ok, res.position_error_m

@@ -31,6 +31,7 @@ from craft_ui.robot.yumi.model import (
     JOINT_LOWER_RAD,
     JOINT_UPPER_RAD,
     JOINT_VMAX_RAD_S,
+    READY_RAD,
     IkResult,
     tool_down_rotation,
 )
@@ -243,10 +244,19 @@ class ArmIk:
         res = self._solve_from(p, target_R, np.asarray(q_seed, dtype=float), max_iters, dt, use_dls)
         if res.ok:
             return res
-        # A far target may need another branch: retry from the posture the arm is pulled to.
-        alt = self._solve_from(p, target_R, self.posture_rad, max_iters, dt, use_dls)
-        if alt.ok or alt.position_error_m < res.position_error_m:
-            return alt
+        # A far target may need another branch: retry from the posture the arm is pulled to,
+        # then from the ready and the home pose, where the planner's reach table counts a
+        # point reached (:mod:`craft_ui.robot.yumi.reach_table`). The simulator's posture is
+        # the parking pose's joints, not the home pose, and without these the right arm
+        # 0.2 m past the mid-plane was sent to poses the table holds 4–6 cm deep and came
+        # 4–18 mm short (development boards random_t4_s2061: an insert; random_t4_s2067,
+        # random_t3_s2066: the last item's pull).
+        for seed in (self.posture_rad, READY_RAD[self.arm], HOME_RAD[self.arm]):
+            alt = self._solve_from(p, target_R, seed, max_iters, dt, use_dls)
+            if alt.ok:
+                return alt
+            if alt.position_error_m < res.position_error_m:
+                res = alt
         return res
 
     def _solve_from(
