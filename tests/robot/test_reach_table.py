@@ -56,6 +56,6 @@ def test_the_simulators_ik_reaches_what_the_table_does_from_wherever_its_posture
     ik.set_posture(q)
     target = np.array([0.3624, 0.2042, 0.0035])  # robot frame
     yaw = math.radians(262.1)
-    assert arm_reaches("right", *target, yaw)
+    assert arm_reaches("right", float(target[0]), float(target[1]), float(target[2]), yaw)
     res = ik.solve(target, tool_down_rotation(yaw), q, max_iters=200)
     assert res.ok, res.position_error_m
