@@ -251,7 +251,11 @@ class ArmIk:
         # 0.2 m past the mid-plane was sent to poses the table holds 4–6 cm deep and came
         # 4–18 mm short (development boards random_t4_s2061: an insert; random_t4_s2067,
         # random_t3_s2066: the last item's pull).
+        tried = [np.asarray(q_seed, dtype=float)]
         for seed in (self.posture_rad, READY_RAD[self.arm], HOME_RAD[self.arm]):
+            if any(np.allclose(seed, q) for q in tried):
+                continue  # the reach table's own solve seeds the ready pose, posture home
+            tried.append(seed)
             alt = self._solve_from(p, target_R, seed, max_iters, dt, use_dls)
             if alt.ok:
                 return alt
