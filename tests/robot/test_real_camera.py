@@ -84,7 +84,10 @@ def test_the_real_backend_reports_routed_from_its_camera_after_an_items_last_ste
         board, FolderImageSource(_folder(tmp_path, board, _wrapped_cable(board, -1)), board)
     )
     with FakeYuMiController(initial_q_rad=yk.READY_RAD, grippers_calibrated=True) as fake:
-        robot = fake.backend(board, view=view, rws_timeout_s=0.5)
+        # The look after the item traces in this process, beside the fake's EGM sender:
+        # on a loaded 2-core machine the fake once went 551 ms without a packet and the
+        # 0.5 s watchdog stopped the run. A real controller sends from its own machine.
+        robot = fake.backend(board, view=view, rws_timeout_s=0.5, watchdog_s=2.0)
         robot.connect()
         try:
             assert robot.state().cable_xyz_m is None  # nothing seen yet
