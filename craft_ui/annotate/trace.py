@@ -411,9 +411,7 @@ pixels join it to F0's exit (:func:`~craft_ui.annotate.walk.find_start`): twice 
 thinning was seen to take off a cable's end."""
 
 
-def _joined_to(
-    exit_px: Array, cable: npt.NDArray[np.uint8], unseen: npt.NDArray[np.uint8]
-) -> Callable[[Array], bool]:
+def _joined_to(exit_px: Array, cable: Mask, unseen: Mask) -> Callable[[Array], bool]:
     """Whether the straight way from F0's exit to a pixel runs on the cable's mask, or
     where the cable cannot be seen (F0's housing, the robot)."""
     h, w = cable.shape

@@ -61,6 +61,13 @@ LINE_DEVIATION_M = 0.01
 """How far a free joint-space move may stray from the straight line while it is low."""
 
 
+UNWOUND_SCORE = -100.0
+"""The score of a grasp reached only on the IK's own winding (turning to it from the arm's
+joints would wind the wrist's last joint past its limit): below any other candidate's,
+the worst of which lose about 18 a turn the wrist would run past its limit over the hold,
+or 1 a hold pose out of reach."""
+
+
 class ArmMotion:
     """The arms' commands on a scene: where each TCP was last sent (``cmd_pos``, board frame),
     its tunnel's yaw (``cmd_yaw``) and joint targets (``q_cmd``), and the moves that change
@@ -125,7 +132,8 @@ class ArmMotion:
         swing: bool = False,
     ) -> tuple[float, float, Array]:
         """:meth:`_reachable_yaw` with its score (at least 1: every margin kept; below 0:
-        the wrist's last joint would run past a limit over the hold). ``swing``: a
+        the wrist's last joint would run past a limit over the hold; :data:`UNWOUND_SCORE`:
+        reached only on the IK's own winding, in joint space). ``swing``: a
         candidate short of the wrist's room for the hold swings the elbow for it first."""
         ik = self.sc.ik[arm]
         best: tuple[float, float, Array] | None = None
@@ -153,9 +161,8 @@ class ArmMotion:
                     # of all candidates, but a grasp: every candidate failing this way was
                     # reported out of reach with the IK converged (development board
                     # random_t4_s2062, step 3: "out of the left arm's reach (IK error 0.2 mm)").
-                    unwound = (-100.0, yaw, np.asarray(res.q_rad))
-                    if best is None or unwound[0] > best[0]:
-                        best = unwound
+                    if best is None:
+                        best = (UNWOUND_SCORE, yaw, np.asarray(res.q_rad))
                     continue
             margin = float(np.min(np.minimum(q - ik.lower, ik.upper - q) / (ik.upper - ik.lower)))
             score = margin / JOINT_MARGIN
