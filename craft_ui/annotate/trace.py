@@ -407,8 +407,8 @@ def trace_cable(
 
 START_REACH_M = 0.05
 """How much further than the search radius the cable's skeleton may start, where cable
-pixels join it to F0's exit (:func:`~craft_ui.annotate.walk.find_start`): twice the 2.5 cm
-thinning was seen to take off a cable's end."""
+pixels join it to F0's exit (:func:`~craft_ui.annotate.walk.find_start`): the skeleton
+was seen to begin 4.2 cm from the exit, 1.5 cm past the 2.7 cm the search reached."""
 
 
 def _joined_to(exit_px: Array, cable: Mask, unseen: Mask) -> Callable[[Array], bool]:
