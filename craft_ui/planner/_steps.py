@@ -376,15 +376,21 @@ class StepWriter:
         action: Action,
         *,
         from_end_m: float | None = None,
+        look_line_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
     ) -> None:
         """Approach from above at the travel height, descend to the cable, close
-        (``from_end_m``: that far from the cable's free end, see :class:`Step`)."""
+        (``from_end_m``: that far from the cable's free end; ``look_line_m``: the line a
+        run-time look may slide P̃_l along; see :class:`Step`)."""
         v = self.params.approach_speed_m_s
         above = max(self.z_travel, z)
+        first = len(self.steps)
         self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v)
         if z < above:
             self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v, from_end_m=from_end_m)
         self.act(arm, phase, action, from_end_m=from_end_m)
+        if look_line_m is not None:
+            for k in range(first, len(self.steps)):
+                self.steps[k] = dataclasses.replace(self.steps[k], look_line_m=look_line_m)
 
     def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
         """Open, then retreat straight up to the travel height plus ``above_m``."""

@@ -394,7 +394,9 @@ class _Craft:
         if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.cable_yaw_rad)):
             raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
         t = _foot_fraction(a, b, (gx, gy))
-        w.grasp(w.follow, phase, (gx, gy), z_a + t * (z_b - z_a), grasp.cable_yaw_rad, action)
+        line = ((a[0], a[1], z_a), (b[0], b[1], z_b))
+        z = z_a + t * (z_b - z_a)
+        w.grasp(w.follow, phase, (gx, gy), z, grasp.cable_yaw_rad, action, look_line_m=line)
         return grasp
 
     # -- 2.3 hand swap ---------------------------------------------------------------

@@ -135,6 +135,7 @@ class Step:
     hold_turn_rad: tuple[float, float] | None = None
     hold_turn_at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     hold_poses: tuple[HoldPose, ...] | None = None
+    look_line_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -163,6 +164,9 @@ class Step:
             "hold_poses": (
                 None if self.hold_poses is None else [h.to_json() for h in self.hold_poses]
             ),
+            "look_line_m": (
+                None if self.look_line_m is None else [list(p) for p in self.look_line_m]
+            ),
         }
 
     @staticmethod
@@ -183,12 +187,13 @@ class Step:
             holds_yaw=bool(d.get("holds_yaw", False)),
             from_end_m=None if d.get("from_end_m") is None else float(d["from_end_m"]),
             hold_turn_rad=_turn_range(d.get("hold_turn_deg")),
-            hold_turn_at_m=_turn_places(d.get("hold_turn_at_m")),
+            hold_turn_at_m=_two_points(d.get("hold_turn_at_m")),
             hold_poses=(
                 None
                 if d.get("hold_poses") is None
                 else tuple(HoldPose.from_json(h) for h in d["hold_poses"])
             ),
+            look_line_m=_two_points(d.get("look_line_m")),
         )
 
 
@@ -258,10 +263,11 @@ class Plan:
         return tuple(s for s in self.steps if s.item == item)
 
 
-def _turn_places(
+def _two_points(
     v: Any,
 ) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
-    """A step's ``hold_turn_at_m`` ([[x, y, z], [x, y, z]], or null)."""
+    """Two board points ([[x, y, z], [x, y, z]], or null): a step's ``hold_turn_at_m`` or
+    ``look_line_m``."""
     if v is None:
         return None
     a, b = (tuple(float(x) for x in p) for p in v)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -34,7 +33,7 @@ import numpy.typing as npt
 from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError, PlanError
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Arm, Plan, Pose, Step
+from craft_ui.planner.plan import Arm, Plan, Step
 from craft_ui.robot.aside import aside_moves
 from craft_ui.robot.backend import (
     Backend,
@@ -44,6 +43,7 @@ from craft_ui.robot.backend import (
     Preflights,
 )
 from craft_ui.robot.failure import FailureFacts, FailureStage, classify_failure
+from craft_ui.robot.look_line import LINE_MAX_OFF_M, grasp_steps, line_candidates, line_height_m
 from craft_ui.robot.run_result import RunResult, completion_ratio, run_failure_category
 from craft_ui.robot.supervisor import (
     AbortRun,
@@ -153,21 +153,9 @@ def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
         image, camera = capture()
         select = image_grasp_selector(image, camera, board=board)
         first = steps[0].pose
-        g = select(np.array([first.x_m, first.y_m]))
-        (x, y), yaw = g.xy_board_m, g.cable_yaw_rad
-        return [
-            dataclasses.replace(
-                s, pose=Pose(x, y, s.pose.z_m, s.pose.yaw_rad + _mod_pi(yaw - s.pose.yaw_rad))
-            )
-            for s in steps
-        ]
+        return grasp_steps(steps, select(np.array([first.x_m, first.y_m])))
 
     return refine
-
-
-def _mod_pi(angle_rad: float) -> float:
-    """``angle_rad`` plus a multiple of π, in [−π/2, π/2)."""
-    return (angle_rad + math.pi / 2.0) % math.pi - math.pi / 2.0
 
 
 def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
@@ -365,8 +353,10 @@ class Runner:
 
         Then the open follower moves aside and back (:meth:`_look_aside`) and the look is
         taken again. Its grasp is taken where it shows a cable and the robot hid nothing
-        nearer P̃_l than that cable; otherwise nothing says the cable is elsewhere, and
-        the planned grasp stands."""
+        nearer P̃_l than that cable; else, where the leader's arm still hides P̃_l, at
+        another point of eq. 7's line whose nearest cable is in view (the grasp's
+        ``look_line_m``, :mod:`~craft_ui.robot.look_line`); otherwise nothing says the
+        cable is elsewhere, and the planned grasp stands."""
         from craft_ui.annotate import SPECK_EXTENT_WIDTHS, GraspError
 
         refine = overhead_grasp_refiner(self.board, capture)
@@ -389,27 +379,61 @@ class Runner:
             except CraftError as err:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
             try:
-                again = self._look_aside(steps[0], lambda: refine(steps))
-            except GraspError:
-                again = None
+                again = self._look_aside(steps[0], lambda: in_view(steps))
+                if again is None and not self._is_aside_possible(steps[0]):
+                    again = in_view(steps)
             except AbortRun:
                 raise  # the arm did not come back: already the run's failure
             except CraftError as err:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
             if again is not None:
-                g = again[0].pose
-                off_m = math.hypot(g.x_m - q.x_m, g.y_m - q.y_m)
-                # The cable in view nearest P̃_l is the nearest cable only where the robot
-                # hid nothing nearer: a stretch still hidden closer to P̃_l (under the
-                # leader's arm) may be it, and the one in view another span.
-                if off_m <= unseen_within_m or not hidden_within(off_m - width_m):
-                    return again
+                return again
             log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, hidden)  # fmt: skip
             raise hidden  # the caller's signal to keep the planned grasp, not a failure
 
+        def in_view(steps: Sequence[Step]) -> Sequence[Step] | None:
+            """One image's grasp: the cable nearest P̃_l, else nearest the look line's
+            other points (:mod:`~craft_ui.robot.look_line`), nearest τ first, at the line's
+            height there; None where the image shows neither."""
+            from craft_ui.annotate import image_grasp_selector
+
+            image, camera = capture()
+            select = image_grasp_selector(image, camera, board=self.board)
+            q = steps[0].pose
+            points = [(np.array([q.x_m, q.y_m]), False)]
+            points += [(c.xy_m, True) for c in line_candidates(steps)]
+            for p, slid in points:
+                try:
+                    g = select(p)
+                except GraspError:
+                    continue
+                off_m = float(np.linalg.norm(g.xy_board_m - p))
+                # The cable in view nearest the point is the nearest cable only where the
+                # robot hid nothing nearer: a stretch still hidden closer (under the
+                # leader's arm) may be it, and the one in view another span.
+                if isinstance(capture, HidesPoints) and off_m > unseen_within_m:
+                    if capture.hides((float(p[0]), float(p[1])), off_m - width_m):
+                        continue
+                if not slid:
+                    return grasp_steps(steps, g)
+                if off_m <= LINE_MAX_OFF_M:
+                    log.debug("item %d: P̃_l hidden; the look line's point at %s shows the cable", steps[0].item, np.round(p, 4))  # fmt: skip
+                    return grasp_steps(steps, g, z_m=line_height_m(steps[0], g.xy_board_m))
+            return None
+
         return look
 
-    def _look_aside(self, step: Step, look: Callable[[], Sequence[Step]]) -> Sequence[Step] | None:
+    def _is_aside_possible(self, step: Step) -> bool:
+        """Whether :meth:`_look_aside` can move ``step``'s arm aside (it is open and has
+        somewhere to go)."""
+        arm = self.backend.state().arms[step.arm]
+        return (
+            arm.gripper is GripperState.OPEN and aside_moves(self.board, step, arm.tcp) is not None
+        )
+
+    def _look_aside(
+        self, step: Step, look: Callable[[], Sequence[Step] | None]
+    ) -> Sequence[Step] | None:
         """``look`` taken again with ``step``'s arm, open, moved aside and then back where it
         stood (:func:`~craft_ui.robot.aside.aside_moves`): the plan's grasp then starts from
         the pose, and the joints, the plan left the arm in. None where the arm is not open
