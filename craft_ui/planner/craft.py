@@ -361,7 +361,11 @@ class _Craft:
         # from the previous fixture, where a few centimetres fed back lie flat: eq. 7 as
         # printed there.
         back = pinned and _foot_fraction(P_i, G2, Gt4) < p.tau
-        self._follower_grasp(P_i, z_i, G2, z2, "Gt3", action="cage" if back else "grip")
+        # Where G_F has just let the cable drop at M, eq. 7's line is not the cable's run
+        # nearer M (see above): no look line, the look keeps P̃_l's τ.
+        self._follower_grasp(
+            P_i, z_i, G2, z2, "Gt3", action="cage" if back else "grip", look_line=not pinned
+        )
         w.add(
             follow, "Gt4", "slide" if back else "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True
         )
@@ -380,10 +384,19 @@ class _Craft:
         w.release(follow, "Gt4")
 
     def _follower_grasp(
-        self, a: XY, z_a: float, b: XY, z_b: float, phase: str, action: Action = "grip"
+        self,
+        a: XY,
+        z_a: float,
+        b: XY,
+        z_b: float,
+        phase: str,
+        action: Action = "grip",
+        *,
+        look_line: bool = True,
     ) -> Grasp:
         """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
-        straight from a (height z_a) to b (z_b); its height is read off that segment."""
+        straight from a (height z_a) to b (z_b); its height is read off that segment, which
+        the grasp's steps carry as their look line (``look_line``; :class:`Step`)."""
         w, p = self.w, self.p
         P_l = (a[0] + p.tau * (b[0] - a[0]), a[1] + p.tau * (b[1] - a[1]))
         if self.selector is None:
@@ -394,7 +407,7 @@ class _Craft:
         if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.cable_yaw_rad)):
             raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
         t = _foot_fraction(a, b, (gx, gy))
-        line = ((a[0], a[1], z_a), (b[0], b[1], z_b))
+        line = ((a[0], a[1], z_a), (b[0], b[1], z_b)) if look_line else None
         z = z_a + t * (z_b - z_a)
         w.grasp(w.follow, phase, (gx, gy), z, grasp.cable_yaw_rad, action, look_line_m=line)
         return grasp

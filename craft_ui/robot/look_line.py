@@ -10,6 +10,10 @@ leader has pulled it round a peg or across a clip (random tier-4 boards, seeds 2
 serves the paper's construction; :func:`line_candidates` gives the line's other points,
 nearest the planned τ first, so the look takes P̃_l where the camera sees the cable and
 the grasp's height from the same line there (:func:`grasp_steps`).
+
+F1's clip has no line: its P_i is M, where G_F has just let the cable drop from F0's
+height, and a P̃_l slid along the line took the falling stretch there (dev boards t4
+s2086 and s2093: the clip missed, the cable lost in the follower's slide to G̃4).
 """
 
 from __future__ import annotations

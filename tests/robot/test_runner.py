@@ -162,16 +162,28 @@ _BESIDE_P_L_M = [[0.008, 0.0], [0.034, 0.0]]
 
 
 def _hidden_p_l_run(
-    board: Board, line_m: Any, robot: Any, *, fail_back: bool = False
+    board: Board,
+    line_m: Any,
+    robot: Any,
+    *,
+    fail_back: bool = False,
+    look_line_m: Any = None,
 ) -> tuple[RunResult, _StepsBackend, Step, npt.NDArray[np.float64]]:
     """A run of the bimanual item 3 on a blank image with one stretch of cable ``line_m``
     (ends as offsets from P̃_l, metres) and the robot's pixels from ``robot(camera, shape,
     p_l, moved_aside)``, ``moved_aside`` once an aside step ran; with ``fail_back`` the
-    arm's move back from aside fails. Returns the result, the backend, the follower's
-    grasp step and P̃_l."""
+    arm's move back from aside fails; with ``look_line_m`` (P_i and G2 as (dx, dy, z),
+    offsets from P̃_l) the follower's grasp carries that look line. Returns the result,
+    the backend, the follower's grasp step and P̃_l."""
     plan = make_plan(board, bimanual_items=frozenset({3}))
     follow = next(s for s in plan.steps if s.item == 3 and s.role == "follow")
     p_l = np.array([follow.pose.x_m, follow.pose.y_m])
+    if look_line_m is not None:
+        (ax, ay, az), (bx, by, bz) = look_line_m
+        line = ((p_l[0] + ax, p_l[1] + ay, az), (p_l[0] + bx, p_l[1] + by, bz))
+        follow = dataclasses.replace(follow, look_line_m=line)
+        steps = tuple(follow if s.index == follow.index else s for s in plan.steps)
+        plan = dataclasses.replace(plan, steps=steps)
     r = render_overhead(board)
     camera = r.truth.camera
     image = np.full_like(r.image_rgb, 255)
@@ -234,6 +246,34 @@ def test_a_second_look_that_shows_a_cable_farther_than_the_board_still_hidden_ke
     assert sum(s.phase == "aside" for s in backend.ran) == 2
     taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
     assert (taken.x_m, taken.y_m) == pytest.approx(tuple(p_l), abs=1e-9)
+
+
+@pytest.mark.parametrize(("off_line_m", "slides"), [(0.0, True), (0.03, False)])
+def test_a_p_l_the_leaders_arm_still_hides_slides_along_eq_7s_line_to_the_cable_in_view(
+    off_line_m: float, slides: bool, board: Board
+) -> None:
+    # The leader's arm (a disc 30 mm across over P̃_l) hides P̃_l in both looks; eq. 7's
+    # line runs from P_i, 12 cm before P̃_l (τ = 0.6), to G2 8 cm past it, rising from the
+    # board to 33 mm. A stretch of cable crosses the line 6 cm before P̃_l (τ = 0.3), beyond
+    # the selector's 5 cm search from P̃_l. The follower takes it there, at the line's
+    # height (10 mm): without the line, the planned grasp at P̃_l, on nothing. A stretch
+    # 3 cm beside the line is not the run the plan's line stands for: the plan stands.
+    cross = [[-0.06, off_line_m - 0.01], [-0.06, off_line_m + 0.01]]
+
+    def robot(camera: Camera, shape: Any, p_l: Any, moved: bool) -> npt.NDArray[np.bool_]:
+        return _robot_disc(camera, shape, -ROBOT_MASK_GROW_M - 0.015, p_l)  # centred on P̃_l
+
+    line = ((-0.12, 0.0, 0.0), (0.08, 0.0, 0.033))
+    result, backend, follow, p_l = _hidden_p_l_run(board, cross, robot, look_line_m=line)
+    assert result.state is SupervisorState.DONE and result.failure is None
+    assert sum(s.phase == "aside" for s in backend.ran) == 2
+    taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
+    if slides:
+        assert taken.x_m - p_l[0] == pytest.approx(-0.06, abs=0.003)
+        assert taken.y_m - p_l[1] == pytest.approx(0.0, abs=0.003)
+        assert taken.z_m == pytest.approx(0.3 * 0.033, abs=0.002)
+    else:
+        assert (taken.x_m, taken.y_m, taken.z_m) == pytest.approx(follow.pose.xyz, abs=1e-9)
 
 
 def test_an_arm_that_cannot_come_back_from_aside_fails_the_run_as_that_move_failed(
