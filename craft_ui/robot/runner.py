@@ -13,8 +13,9 @@ the image comes from the simulator's render or the real robot's overhead camera
 (:func:`sim_perception`, :func:`camera_perception`, and the simulator's looks of
 :mod:`craft_ui.robot.sim.harness`). A look that finds nothing to use fails the run for its
 own reason (perception lost; :class:`~craft_ui.robot.supervisor.AbortRun`), except a
-follower's grasp at a point the robot itself hid from the camera, which keeps the planned
-grasp. Why a run failed is recorded where it happened (:class:`FailureFacts`: a look, a
+follower's grasp at a point the robot itself hid from the camera, which takes the cable in
+view at another point of eq. 7's line (:mod:`craft_ui.robot.look_line`) or keeps the
+planned grasp. Why a run failed is recorded where it happened (:class:`FailureFacts`: a look, a
 step, a routed check, planning) and classified by :mod:`craft_ui.robot.failure`.
 """
 
