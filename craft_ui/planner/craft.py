@@ -83,21 +83,6 @@ LAST_WRAP_RAD = math.pi / 4.0
 SWAP_RETREAT_M = 0.05
 """How far above the travel height a leader that has handed the cable over waits."""
 
-PULL_CLEAR_M = 0.015
-"""How far a hand swap's pull keeps the leader's jaws from a fixture's footprint: half the
-jaws' length (10 mm) and 5 mm more."""
-
-PULL_TURNS_DEG = (0.0, 20.0, -20.0, 40.0, -40.0, 60.0, -60.0)
-"""The turns off the departing cable a hand swap's pull may take to keep its whole length
-clear of fixtures, least first. Up to 60° either way the pull still moves away from the
-fixture it leaves (the departing cable is within 30° of the way out from its centre), so
-the wrap stays taut; shortened instead, it left the new leader's eq. 7 grasp a centimetre
-from that fixture, where its cage closed on nothing (a random tier-2 board, seed 2089)."""
-
-PULL_OVER_M = 0.01
-"""A pull this far or more above a fixture's top passes over it (the closed jaws reach 8 mm
-below the TCP)."""
-
 
 def build_plan(
     board: Board,
@@ -452,14 +437,6 @@ class _Craft:
 
         DEVIATION (reach): a pull that would leave the envelope is shortened (to 3/4, 1/2,
         1/4 of it, or none at all).
-
-        DEVIATION (fixtures): a pull whose jaws would come within :data:`PULL_CLEAR_M` of
-        another fixture at its height turns off the departing cable (up to 60°,
-        :data:`PULL_TURNS_DEG`), or where no turn clears, is shortened. The pull runs on
-        from the wrap the way the cable leaves it, which is towards the next fixture: 5 cm
-        took the leader onto the next peg (a random tier-2 board, seed 2095: the old leader
-        then waited over it, the new one's wrap caught on it and the cable sprang 45 mm
-        off).
         """
         w, p = self.w, self.p
         w.working_on(nxt, "hand_swap")
@@ -468,25 +445,14 @@ class _Craft:
         assert pose is not None
         L = (pose.x_m, pose.y_m)
         out = unit_from(self._departure(done, L), L)
-        out, pull_m, turned_deg, blocker = self._clear_pull_way(done, L, out, pose.z_m)
         for frac in (1.0, 0.75, 0.5, 0.25, 0.0):  # at 0 it is L, already in reach
-            L2 = along(L, out, frac * pull_m)
+            L2 = along(L, out, frac * p.swap_pull_m)
             if w.reaches(lead, L2[0], L2[1], pose.z_m, heading(out)):
                 break
-        if turned_deg:
-            w.notes.append(
-                f"{done.where}: hand-swap pull turned {turned_deg:+.0f}° off the departing "
-                f"cable to keep clear of fixture {blocker}"
-            )
-        elif blocker is not None:
-            w.notes.append(
-                f"{done.where}: hand-swap pull shortened from {p.swap_pull_m:.3f} to "
-                f"{pull_m:.3f} m to keep clear of fixture {blocker}"
-            )
         if frac < 1.0:
             w.notes.append(
-                f"{done.where}: hand-swap pull shortened from {pull_m:.3f} to "
-                f"{frac * pull_m:.3f} m to stay in reach"
+                f"{done.where}: hand-swap pull shortened from {p.swap_pull_m:.3f} to "
+                f"{frac * p.swap_pull_m:.3f} m to stay in reach"
             )
         w.add(lead, "pull", "move", *L2, pose.z_m, heading(out), p.speed_m_s)
         # Eq. 7 on the cable's straight run: from where it leaves the fixture (the tangent
@@ -498,53 +464,6 @@ class _Craft:
         # (G1): an open gripper waiting there would take the cable back between its fingers.
         w.release(lead, "release", above_m=SWAP_RETREAT_M)
         w.lead = w.follow
-
-    def _clear_pull_way(
-        self, done: Stop, a: XY, out: XY, z_m: float
-    ) -> tuple[XY, float, float, int | None]:
-        """The way a hand swap's pull from ``a`` goes: along the departing cable ``out``
-        where its whole length keeps clear of the fixtures (:meth:`_clear_pull`), else the
-        nearest turn of it by up to :data:`PULL_TURNS_DEG` that does, else the way that
-        pulls farthest (ties to the least turn), shortened to clear. Returns the unit way,
-        the pull's length, the turn (degrees, 0 along ``out``) and the fixture that turned
-        or shortened it (None where nothing did)."""
-        length = self.p.swap_pull_m
-        first_blocker: int | None = None
-        best: tuple[XY, float, float] | None = None
-        for turn_deg in PULL_TURNS_DEG:
-            c, s_ = math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))
-            u = (c * out[0] - s_ * out[1], s_ * out[0] + c * out[1])
-            pull_m, blocker = self._clear_pull(done, a, u, length, z_m)
-            if blocker is None:
-                return u, pull_m, turn_deg, first_blocker
-            if first_blocker is None:
-                first_blocker = blocker
-            if best is None or pull_m > best[1] + 1e-9:
-                best = (u, pull_m, turn_deg)
-        assert best is not None
-        return best[0], best[1], best[2], first_blocker
-
-    def _clear_pull(
-        self, done: Stop, a: XY, u: XY, length_m: float, z_m: float
-    ) -> tuple[float, int | None]:
-        """How far jaws at ``z_m`` may pull from ``a`` along the unit ``u`` (at most
-        ``length_m``) and stay :data:`PULL_CLEAR_M` from every fixture's footprint but
-        ``done``'s, which the pull leaves; and the fixture that shortened it, or None."""
-        best, blocker = length_m, None
-        reach = length_m + self.footprints.max_radius_m + PULL_CLEAR_M
-        for f in self.footprints.near(a, reach):
-            if f.fixture_id == done.fixture.id or z_m >= f.height_m + PULL_OVER_M:
-                continue
-            cx, cy = f.xy_board_m[0] - a[0], f.xy_board_m[1] - a[1]
-            along_m = cx * u[0] + cy * u[1]  # the fixture's foot on the pull's line
-            h2 = (cx * cx + cy * cy) - along_m * along_m
-            r = f.radius_m + PULL_CLEAR_M
-            if along_m <= 0.0 or h2 >= r * r:
-                continue  # behind the pull, or beside its line by more than the clearance
-            limit = max(0.0, along_m - math.sqrt(r * r - h2))
-            if limit < best:
-                best, blocker = limit, f.fixture_id
-        return best, blocker
 
 
 def _foot_fraction(a: XY, b: XY, q: XY) -> float:

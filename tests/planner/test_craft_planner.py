@@ -705,36 +705,8 @@ def test_overshoot_is_shortened_to_stay_in_reach() -> None:
 
 
 def test_hand_swap_pull_is_shortened_to_stay_in_reach() -> None:
-    # A sharp clockwise turn at F3 (a swap after it); the pull (turned 20° clear of F4)
-    # would, at 0.3 m, run past the envelope's near edge (robot x 0.08).
-    board = make_board(
-        [
-            (0, "connector", (2, 20), 0.0),
-            (1, "peg", (10, 20), None),
-            (2, "peg", (22, 20), None),
-            (3, "peg", (18, 8), None),
-            (4, "peg", (6, 17), None),
-        ]
-    )
-    params = PlannerParams(swap_pull_m=0.3)
-    plan = plan_of(board, "0, +1, +2, +3, +4", params)
-    assert any("fixture 3" in n and "to stay in reach" in n for n in plan.notes)
-    pull = [t for t in plan.steps if t.phase == "pull"][-1]
-    before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
-    assert 0.0 < np.linalg.norm(pos(pull) - pos(before)) < params.swap_pull_m
-    assert all(board.in_reach(t.pose.xyz) for t in plan.steps)
-
-
-@pytest.mark.parametrize("pull_m", [P.swap_pull_m, 0.3])
-def test_hand_swap_pull_turns_off_the_departing_cable_to_keep_clear_of_the_next_fixture(
-    pull_m: float,
-) -> None:
-    # A sharp clockwise turn at F2 (a swap after it). The pull runs on along the cable
-    # departing F2, which heads for F3 3.5 cm past the wrap's end: along it, the jaws would
-    # reach F3 (shortened to clear it, the new leader's grasp would be a centimetre from
-    # F2). It turns instead, its whole length clear of F3, still moving away from F2.
-    from craft_ui.planner.craft import PULL_CLEAR_M
-
+    # A sharp clockwise turn at F2 (a swap after it); the pull heads along the departing
+    # cable towards F3 and, at 0.3 m, would run past the envelope's near edge (robot x 0.08).
     board = make_board(
         [
             (0, "connector", (2, 20), 0.0),
@@ -744,15 +716,13 @@ def test_hand_swap_pull_turns_off_the_departing_cable_to_keep_clear_of_the_next_
             (4, "peg", (6, 17), None),
         ]
     )
-    plan = plan_of(board, "0, +1, +2, +3, +4", PlannerParams(swap_pull_m=pull_m))
-    assert any("pull turned" in n and "keep clear of fixture 3" in n for n in plan.notes)
+    params = PlannerParams(swap_pull_m=0.3)
+    plan = plan_of(board, "0, +1, +2, +3, +4", params)
+    assert any("fixture 2" in n and "pull shortened" in n for n in plan.notes)
     pull = next(t for t in plan.steps if t.phase == "pull")
     before = [t for t in plan.steps[: plan.steps.index(pull)] if t.arm == pull.arm][-1]
-    a, b, c = pos(before), pos(pull), xy((14, 17))
-    assert np.linalg.norm(b - a) == pytest.approx(pull_m)
-    for t in np.linspace(0.0, 1.0, 21):
-        assert np.linalg.norm(a + t * (b - a) - c) >= 0.010 + PULL_CLEAR_M - 1e-9
-        assert np.linalg.norm(a + t * (b - a) - xy((22, 20))) >= np.linalg.norm(a - xy((22, 20)))
+    assert 0.0 < np.linalg.norm(pos(pull) - pos(before)) < params.swap_pull_m
+    assert all(board.in_reach(t.pose.xyz) for t in plan.steps)
 
 
 def test_a_swapped_out_leader_waits_above_where_the_new_leader_lifts_the_cable() -> None:
