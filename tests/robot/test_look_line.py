@@ -74,7 +74,7 @@ def test_the_line_is_tried_nearest_the_planned_tau_first_within_its_range() -> N
 def test_a_grasp_taken_elsewhere_on_the_line_goes_to_the_lines_height_there() -> None:
     line = ((0.0, 0.0, 0.0), (0.1, 0.0, 0.03))
     steps = _grasp(line, 0.6)
-    g = Grasp(np.array([0.03, 0.001]), -0.3 + math.pi)  # the cable's direction, modulo π
+    g = Grasp((0.03, 0.001), -0.3 + math.pi)  # the cable's direction, modulo π
     out = grasp_steps(steps, g, z_m=line_height_m(steps[0], g.xy_board_m))
     assert [s.pose.z_m for s in out] == pytest.approx([0.05, 0.009, 0.009])
     assert all((s.pose.x_m, s.pose.y_m) == (0.03, 0.001) for s in out)
