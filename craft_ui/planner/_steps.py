@@ -23,7 +23,7 @@ from craft_ui.planner.arm_reach import arm_reaches
 from craft_ui.planner.difficulty import Difficulty
 from craft_ui.planner.hold import with_hold_turns
 from craft_ui.planner.params import PlannerParams
-from craft_ui.planner.plan import Action, Arm, Plan, Pose, Primitive, Step
+from craft_ui.planner.plan import Action, Arm, LookLine, Plan, Pose, Primitive, Step
 
 XY = tuple[float, float]
 
@@ -317,6 +317,7 @@ class StepWriter:
         *,
         holds_yaw: bool = False,
         from_end_m: float | None = None,
+        look_line_m: LookLine | None = None,
     ) -> None:
         stop = self.stop
         # Each waypoint against the arm that takes it, at its yaw: the envelope box holds
@@ -351,16 +352,36 @@ class StepWriter:
                 sign=stop.sign,
                 holds_yaw=holds_yaw,
                 from_end_m=from_end_m,
+                look_line_m=look_line_m,
             )
         )
         self.pose[arm] = pose
 
-    def act(self, arm: Arm, phase: str, action: Action, *, from_end_m: float | None = None) -> None:
+    def act(
+        self,
+        arm: Arm,
+        phase: str,
+        action: Action,
+        *,
+        from_end_m: float | None = None,
+        look_line_m: LookLine | None = None,
+    ) -> None:
         """An action in place (``cage``, ``grip``, ``release``)."""
         p = self.pose[arm]
         assert p is not None, f"the {arm} arm has no pose yet"
         v = self.params.approach_speed_m_s
-        self.add(arm, phase, action, p.x_m, p.y_m, p.z_m, p.yaw_rad, v, from_end_m=from_end_m)
+        self.add(
+            arm,
+            phase,
+            action,
+            p.x_m,
+            p.y_m,
+            p.z_m,
+            p.yaw_rad,
+            v,
+            from_end_m=from_end_m,
+            look_line_m=look_line_m,
+        )
         if action in ("cage", "grip"):
             self.holding[arm] = True
         elif action == "release":
@@ -376,21 +397,29 @@ class StepWriter:
         action: Action,
         *,
         from_end_m: float | None = None,
-        look_line_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
+        look_line_m: LookLine | None = None,
     ) -> None:
         """Approach from above at the travel height, descend to the cable, close
         (``from_end_m``: that far from the cable's free end; ``look_line_m``: the line a
         run-time look may slide P̃_l along; see :class:`Step`)."""
         v = self.params.approach_speed_m_s
         above = max(self.z_travel, z)
-        first = len(self.steps)
-        self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v)
+        line = look_line_m
+        self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v, look_line_m=line)
         if z < above:
-            self.add(arm, phase, "move", xy[0], xy[1], z, cable_yaw, v, from_end_m=from_end_m)
-        self.act(arm, phase, action, from_end_m=from_end_m)
-        if look_line_m is not None:
-            for k in range(first, len(self.steps)):
-                self.steps[k] = dataclasses.replace(self.steps[k], look_line_m=look_line_m)
+            self.add(
+                arm,
+                phase,
+                "move",
+                xy[0],
+                xy[1],
+                z,
+                cable_yaw,
+                v,
+                from_end_m=from_end_m,
+                look_line_m=line,
+            )
+        self.act(arm, phase, action, from_end_m=from_end_m, look_line_m=line)
 
     def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
         """Open, then retreat straight up to the travel height plus ``above_m``."""

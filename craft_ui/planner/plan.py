@@ -15,6 +15,9 @@ Arm = Literal["left", "right"]
 Role = Literal["lead", "follow"]
 Primitive = Literal["initial", "unimanual", "bimanual", "hand_swap", "baseline"]
 Action = Literal["move", "cage", "grip", "release", "slide"]
+LookLine = tuple[tuple[float, float, float], tuple[float, float, float]]
+"""Eq. 7's straight cable from P_i to G2 (board frame, x, y, z, metres): a follower grasp's
+``look_line_m``."""
 
 ARMS: tuple[Arm, ...] = ("left", "right")
 ACTIONS: tuple[Action, ...] = ("move", "cage", "grip", "release", "slide")
@@ -135,7 +138,7 @@ class Step:
     hold_turn_rad: tuple[float, float] | None = None
     hold_turn_at_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     hold_poses: tuple[HoldPose, ...] | None = None
-    look_line_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    look_line_m: LookLine | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {

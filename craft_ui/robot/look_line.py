@@ -22,15 +22,14 @@ more than :data:`LINE_MAX_OFF_M` off it and the planned grasp still stands.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.geometry import Grasp
-from craft_ui.planner.plan import Pose, Step
+from craft_ui.geometry import Grasp, wrap_half_pi
+from craft_ui.planner.plan import LookLine, Pose, Step
 
 LINE_TAU_RANGE = (0.15, 0.85)
 """The τ a look may take on the line: short of P_i, where the cable bends round the previous
@@ -53,9 +52,7 @@ class LinePoint(NamedTuple):
     tau: float
 
 
-def _tau_of(
-    line: tuple[tuple[float, float, float], tuple[float, float, float]], xy: Sequence[float]
-) -> float:
+def _tau_of(line: LookLine, xy: Sequence[float]) -> float:
     a, b = np.array(line[0][:2]), np.array(line[1][:2])
     ab = b - a
     n2 = float(ab @ ab)
@@ -90,11 +87,6 @@ def line_height_m(step: Step, xy: Sequence[float]) -> float | None:
     return line[0][2] + t * (line[1][2] - line[0][2])
 
 
-def _mod_pi(angle_rad: float) -> float:
-    """``angle_rad`` plus a multiple of π, in [−π/2, π/2)."""
-    return (angle_rad + math.pi / 2.0) % math.pi - math.pi / 2.0
-
-
 def grasp_steps(steps: Sequence[Step], g: Grasp, *, z_m: float | None = None) -> list[Step]:
     """A follower's grasp phase taking the grasp ``g``: every step at its point, each keeping
     the half turn of the jaws its plan chose (the one nearest its planned yaw, which the plan
@@ -108,6 +100,6 @@ def grasp_steps(steps: Sequence[Step], g: Grasp, *, z_m: float | None = None) ->
         z = s.pose.z_m
         if z_m is not None:
             z = z_m if abs(z - grasp_z) < 1e-9 else max(z, z_m)
-        yaw_s = s.pose.yaw_rad + _mod_pi(yaw - s.pose.yaw_rad)
+        yaw_s = s.pose.yaw_rad + wrap_half_pi(yaw - s.pose.yaw_rad)
         out.append(dataclasses.replace(s, pose=Pose(float(x), float(y), z, yaw_s)))
     return out

@@ -364,16 +364,18 @@ class Runner:
         width_m = 2.0 * self.board.cable.radius_m
         unseen_within_m = SPECK_EXTENT_WIDTHS * width_m
 
+        def hidden_within(at: tuple[float, float], r_m: float) -> bool:
+            """Whether the last image's robot hid the board within ``r_m`` of ``at``."""
+            return isinstance(capture, HidesPoints) and capture.hides(at, r_m)
+
         def look(steps: Sequence[Step]) -> Sequence[Step]:
             item, q = steps[0].item, steps[0].pose
-
-            def hidden_within(r_m: float) -> bool:
-                return isinstance(capture, HidesPoints) and capture.hides((q.x_m, q.y_m), r_m)
+            p_l = (q.x_m, q.y_m)
 
             try:
                 return refine(steps)
             except GraspError as err:
-                if not hidden_within(unseen_within_m):
+                if not hidden_within(p_l, unseen_within_m):
                     reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"  # fmt: skip
                     raise self._abort(FailureStage.LOOK, reason) from None
                 hidden = err
@@ -381,8 +383,6 @@ class Runner:
                 raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
             try:
                 again = self._look_aside(steps[0], lambda: in_view(steps))
-                if again is None and not self._is_aside_possible(steps[0]):
-                    again = in_view(steps)
             except AbortRun:
                 raise  # the arm did not come back: already the run's failure
             except CraftError as err:
@@ -412,9 +412,9 @@ class Runner:
                 # The cable in view nearest the point is the nearest cable only where the
                 # robot hid nothing nearer: a stretch still hidden closer (under the
                 # leader's arm) may be it, and the one in view another span.
-                if isinstance(capture, HidesPoints) and off_m > unseen_within_m:
-                    if capture.hides((float(p[0]), float(p[1])), off_m - width_m):
-                        continue
+                at = (float(p[0]), float(p[1]))
+                if off_m > unseen_within_m and hidden_within(at, off_m - width_m):
+                    continue
                 if not slid:
                     return grasp_steps(steps, g)
                 if off_m <= LINE_MAX_OFF_M:
@@ -424,27 +424,18 @@ class Runner:
 
         return look
 
-    def _is_aside_possible(self, step: Step) -> bool:
-        """Whether :meth:`_look_aside` can move ``step``'s arm aside (it is open and has
-        somewhere to go)."""
-        arm = self.backend.state().arms[step.arm]
-        return (
-            arm.gripper is GripperState.OPEN and aside_moves(self.board, step, arm.tcp) is not None
-        )
-
     def _look_aside(
         self, step: Step, look: Callable[[], Sequence[Step] | None]
     ) -> Sequence[Step] | None:
         """``look`` taken again with ``step``'s arm, open, moved aside and then back where it
         stood (:func:`~craft_ui.robot.aside.aside_moves`): the plan's grasp then starts from
-        the pose, and the joints, the plan left the arm in. None where the arm is not open
-        or cannot move aside."""
+        the pose, and the joints, the plan left the arm in. Where the arm is not open or
+        has nowhere to go, ``look`` is taken again where it stands; None where its move
+        aside fails."""
         arm = self.backend.state().arms[step.arm]
-        if arm.gripper is not GripperState.OPEN:
-            return None
-        moves = aside_moves(self.board, step, arm.tcp)
+        moves = aside_moves(self.board, step, arm.tcp) if arm.gripper is GripperState.OPEN else None
         if moves is None:
-            return None
+            return look()
         there, back = moves
         result = self.backend.execute(there)
         log.debug("item %d: %s arm moved aside for the follower's look, to %s (%s)", step.item, step.arm, there.pose, result.failure or "ok")  # fmt: skip
