@@ -11,7 +11,7 @@ bridges as it bridges one under a fixture.
 The image is then traced by a :data:`Tracer` (annotate's :func:`trace_cable` by default; a
 learned one plugs in the same way), or the follower's grasp is chosen in it by the
 refiner the GUI's supervisor and the runner use
-(:func:`craft_ui.robot.runner.overhead_grasp_refiner`).
+(:func:`craft_ui.robot.follower_look.overhead_grasp_refiner`).
 
 A look that finds nothing to use raises :class:`LookError`, whose message starts with
 "perception lost": the run stops there for its own reason instead of grasping where the

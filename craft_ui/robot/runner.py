@@ -14,8 +14,8 @@ the image comes from the simulator's render or the real robot's overhead camera
 :mod:`craft_ui.robot.sim.harness`). A look that finds nothing to use fails the run for its
 own reason (perception lost; :class:`~craft_ui.robot.supervisor.AbortRun`), except a
 follower's grasp at a point the robot itself hid from the camera, which takes the cable in
-view at another point of eq. 7's line (:mod:`craft_ui.robot.look_line`) or keeps the
-planned grasp. Why a run failed is recorded where it happened (:class:`FailureFacts`: a look, a
+view at another point of eq. 7's line or keeps the planned grasp
+(:mod:`craft_ui.robot.follower_look`). Why a run failed is recorded where it happened (:class:`FailureFacts`: a look, a
 step, a routed check, planning) and classified by :mod:`craft_ui.robot.failure`.
 """
 
@@ -35,21 +35,23 @@ from craft_ui.board import Board, Camera
 from craft_ui.errors import CraftError, PlanError
 from craft_ui.planner.params import PlannerParams
 from craft_ui.planner.plan import Arm, Plan, Step
-from craft_ui.robot.aside import aside_moves
 from craft_ui.robot.backend import (
     Backend,
     BackendError,
     ExplainsChecks,
-    GripperState,
     Preflights,
 )
 from craft_ui.robot.failure import FailureFacts, FailureStage, classify_failure
-from craft_ui.robot.look_line import LINE_MAX_OFF_M, grasp_steps, line_candidates, line_height_m
+from craft_ui.robot.follower_look import (
+    HidesPoints,
+    ImageCapture,
+    follower_look,
+    overhead_grasp_refiner,
+)
 from craft_ui.robot.run_result import RunResult, completion_ratio, run_failure_category
 from craft_ui.robot.supervisor import (
     AbortRun,
     EventKind,
-    GraspRefiner,
     Replanner,
     Supervisor,
     SupervisorEvent,
@@ -63,9 +65,6 @@ if TYPE_CHECKING:
     from craft_ui.robot.real.motion import ReadyMove
 
 log = logging.getLogger(__name__)
-
-ImageCapture = Callable[[], tuple[npt.NDArray[np.uint8], Camera]]
-"""A fresh overhead image of the board and the camera that took it."""
 
 CableLook = Callable[[], npt.NDArray[np.float64]]
 """The cable as it lies now, board frame, (N, 2) or (N, 3), F0 first."""
@@ -102,14 +101,6 @@ class Perception:
 
 
 @runtime_checkable
-class HidesPoints(Protocol):
-    """A capture that knows where the robot hid the board in its last image
-    (:class:`~craft_ui.robot.looks.MaskedCapture`)."""
-
-    def hides(self, xy_m: npt.ArrayLike, within_m: float = 0.0) -> bool: ...
-
-
-@runtime_checkable
 class MovesToReady(Protocol):
     """A backend that brings its arms to the ready pose from wherever they stand."""
 
@@ -132,31 +123,6 @@ class ReportsFault(Protocol):
 
     @property
     def fault(self) -> str | None: ...
-
-
-def overhead_grasp_refiner(board: Board, capture: ImageCapture) -> GraspRefiner:
-    """The paper's run-time follower grasp: perception on a fresh overhead image.
-
-    The follower's grasp steps arrive at the plan's predicted grasp P̃_l; the image's cable
-    nearest to it (threshold, BFS, RANSAC line; :func:`craft_ui.annotate.image_grasp_selector`)
-    gives the grasp point and yaw, which every grasp step takes (heights unchanged). The
-    image gives the cable's direction only modulo π (the jaws are symmetric); each step keeps
-    the half turn its plan chose (the one nearest its planned yaw), which the plan picked
-    for the wrist's room on the turn ahead.
-
-    Raises (from the refiner): perception errors (no cable near P̃_l, bad image), which the
-    supervisor reports before keeping the planned grasp.
-    """
-
-    def refine(steps: Sequence[Step]) -> Sequence[Step]:
-        from craft_ui.annotate import image_grasp_selector
-
-        image, camera = capture()
-        select = image_grasp_selector(image, camera, board=board)
-        first = steps[0].pose
-        return grasp_steps(steps, select(np.array([first.x_m, first.y_m])))
-
-    return refine
 
 
 def free_end_replanner(board: Board, cable: CableLook) -> Replanner:
@@ -219,7 +185,9 @@ class Runner:
             backend,
             board,
             limits=limits,
-            refine_grasp=None if p.capture is None else self._follower_look(p.capture),
+            refine_grasp=None
+            if p.capture is None
+            else follower_look(board, backend, p.capture, self._abort),
             replan=None if p.cable is None else self._free_end_look(p.cable),
         )
         self._completed: set[int] = set()
@@ -343,111 +311,6 @@ class Runner:
         with self._lock:
             self._facts = FailureFacts(stage, reason)
         return AbortRun(reason)
-
-    def _follower_look(self, capture: ImageCapture) -> GraspRefiner:
-        """The paper's IV-B.2 (c), :func:`overhead_grasp_refiner`; a look that finds no
-        cable near P̃_l fails the run, unless the robot hid the board at P̃_l or close
-        enough to it to have cut the cable there short of what the image keeps as cable
-        (:data:`~craft_ui.annotate.SPECK_EXTENT_WIDTHS` cable widths: the leader's own
-        forearm over the cable it has just pulled, the stretch left between it and a
-        fixture dropped as a speck).
-
-        Then the open follower moves aside and back (:meth:`_look_aside`) and the look is
-        taken again. Its grasp is taken where it shows a cable and the robot hid nothing
-        nearer P̃_l than that cable; else, where the leader's arm still hides P̃_l, at
-        another point of eq. 7's line whose nearest cable is in view (the grasp's
-        ``look_line_m``, :mod:`~craft_ui.robot.look_line`); otherwise nothing says the
-        cable is elsewhere, and the planned grasp stands."""
-        from craft_ui.annotate import SPECK_EXTENT_WIDTHS, GraspError
-
-        refine = overhead_grasp_refiner(self.board, capture)
-        width_m = 2.0 * self.board.cable.radius_m
-        unseen_within_m = SPECK_EXTENT_WIDTHS * width_m
-
-        def hidden_within(at: tuple[float, float], r_m: float) -> bool:
-            """Whether the last image's robot hid the board within ``r_m`` of ``at``."""
-            return isinstance(capture, HidesPoints) and capture.hides(at, r_m)
-
-        def look(steps: Sequence[Step]) -> Sequence[Step]:
-            item, q = steps[0].item, steps[0].pose
-            p_l = (q.x_m, q.y_m)
-
-            try:
-                return refine(steps)
-            except GraspError as err:
-                if not hidden_within(p_l, unseen_within_m):
-                    reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"  # fmt: skip
-                    raise self._abort(FailureStage.LOOK, reason) from None
-                hidden = err
-            except CraftError as err:
-                raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
-            try:
-                again = self._look_aside(steps[0], lambda: in_view(steps))
-            except AbortRun:
-                raise  # the arm did not come back: already the run's failure
-            except CraftError as err:
-                raise self._abort(FailureStage.LOOK, f"item {item}: {err}") from None
-            if again is not None:
-                return again
-            log.debug("item %d: the robot hid the cable at P̃_l, planned grasp kept (%s)", item, hidden)  # fmt: skip
-            raise hidden  # the caller's signal to keep the planned grasp, not a failure
-
-        def in_view(steps: Sequence[Step]) -> Sequence[Step] | None:
-            """One image's grasp: the cable nearest P̃_l, else nearest the look line's
-            other points (:mod:`~craft_ui.robot.look_line`), nearest τ first, at the line's
-            height there; None where the image shows neither."""
-            from craft_ui.annotate import image_grasp_selector
-
-            image, camera = capture()
-            select = image_grasp_selector(image, camera, board=self.board)
-            q = steps[0].pose
-            points = [(np.array([q.x_m, q.y_m]), False)]
-            points += [(c.xy_m, True) for c in line_candidates(steps)]
-            for p, slid in points:
-                try:
-                    g = select(p)
-                except GraspError:
-                    continue
-                off_m = float(np.linalg.norm(g.xy_board_m - p))
-                # The cable in view nearest the point is the nearest cable only where the
-                # robot hid nothing nearer: a stretch still hidden closer (under the
-                # leader's arm) may be it, and the one in view another span.
-                at = (float(p[0]), float(p[1]))
-                if off_m > unseen_within_m and hidden_within(at, off_m - width_m):
-                    continue
-                if not slid:
-                    return grasp_steps(steps, g)
-                if off_m <= LINE_MAX_OFF_M:
-                    log.debug("item %d: P̃_l hidden; the look line's point at %s shows the cable", steps[0].item, np.round(p, 4))  # fmt: skip
-                    return grasp_steps(steps, g, z_m=line_height_m(steps[0], g.xy_board_m))
-            return None
-
-        return look
-
-    def _look_aside(
-        self, step: Step, look: Callable[[], Sequence[Step] | None]
-    ) -> Sequence[Step] | None:
-        """``look`` taken again with ``step``'s arm, open, moved aside and then back where it
-        stood (:func:`~craft_ui.robot.aside.aside_moves`): the plan's grasp then starts from
-        the pose, and the joints, the plan left the arm in. Where the arm is not open or
-        has nowhere to go, ``look`` is taken again where it stands; None where its move
-        aside fails."""
-        arm = self.backend.state().arms[step.arm]
-        moves = aside_moves(self.board, step, arm.tcp) if arm.gripper is GripperState.OPEN else None
-        if moves is None:
-            return look()
-        there, back = moves
-        result = self.backend.execute(there)
-        log.debug("item %d: %s arm moved aside for the follower's look, to %s (%s)", step.item, step.arm, there.pose, result.failure or "ok")  # fmt: skip
-        if not result.ok:
-            return None
-        try:
-            return look()
-        finally:
-            result = self.backend.execute(back)
-            if not result.ok:
-                reason = f"item {step.item}: moving the {step.arm} arm back from aside: {result.failure}"  # fmt: skip
-                raise self._abort(FailureStage.STEP, reason) from None
 
     def _free_end_look(self, cable: CableLook) -> Replanner:
         """:func:`free_end_replanner`, taken after the release where the perception asks
