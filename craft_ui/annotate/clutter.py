@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 from craft_ui.annotate.shapes import box_m, footprint_m, plate_rect_m
 from craft_ui.board import Board
+from craft_ui.geometry import resample
 
 if TYPE_CHECKING:
     from craft_ui.annotate.render import RenderOptions, _Texture
@@ -28,6 +29,23 @@ def _min_distance(a: Array, b: Array) -> float:
     if len(a) == 0 or len(b) == 0:
         return math.inf
     return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))
+
+
+def clearance_m(poly: Array, pts: Array) -> float:
+    """How far the points lie from the filled polygon ``poly`` (0 where one is inside it).
+    Its corners alone do not tell: a 4 × 3 cm box lies across a cable with every corner
+    more than a centimetre from it."""
+    if len(poly) == 0 or len(pts) == 0:
+        return math.inf
+    outline = resample(np.vstack([poly, poly[:1]]), 0.001)
+    x, y = pts[:, 0:1], pts[:, 1:2]
+    (x0, y0), (x1, y1) = poly.T[:, None, :], np.roll(poly, -1, axis=0).T[:, None, :]
+    # Even-odd rule: a point is inside where a ray to +x crosses the outline an odd number
+    # of times.
+    crosses = ((y0 > y) != (y1 > y)) & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0 + 1e-300))
+    if np.any(np.count_nonzero(crosses, axis=1) % 2 == 1):
+        return 0.0
+    return _min_distance(outline, pts)
 
 
 def _obstacles(board: Board) -> Array:
@@ -94,9 +112,9 @@ def draw_clutter(
             poly = _object_outline(rng, centre)
             if np.any(poly < lo + 0.005) or np.any(poly > hi - 0.005):
                 continue
-            if _min_distance(poly, np.concatenate(placed)) < OBJECT_CLEARANCE_M + r:
+            if clearance_m(poly, np.concatenate(placed)) < OBJECT_CLEARANCE_M + r:
                 continue
-            if _min_distance(poly, fixtures) < OBJECT_CLEARANCE_M:
+            if clearance_m(poly, fixtures) < OBJECT_CLEARANCE_M:
                 continue
             tex.flat_shadow(poly)
             tex.fill(poly, rng.uniform(0.05, 0.95, 3))

@@ -171,6 +171,14 @@ def walk_graph(start: WalkFrom, want_px: float = 0.0) -> Walk:
             if w.choices[k] >= 2
         ]
 
+    def sibling(w: Walk, forced: dict[int, int]) -> list[dict[int, int]]:
+        """The walk that takes the continuation after ``forced``'s at its latest junction,
+        where that junction offers one."""
+        k = max(forced)
+        if k < len(w.choices) and forced[k] + 1 < w.choices[k]:
+            return [{**forced, k: forced[k] + 1}]
+        return []
+
     best = once({})
     todo = turns(best, {})
     tried = 0
@@ -178,9 +186,14 @@ def walk_graph(start: WalkFrom, want_px: float = 0.0) -> Walk:
         forced = todo.pop(0)
         w = once(forced)
         tried += 1
+        # Every continuation of a junction gets its turn, not just the second: a side lobe
+        # beside the cable (the plate's bevel where the cable bends close to the edge)
+        # offers two ways into itself that bend less than the cable's own.
         if w.length_px > best.length_px:
             best = w
-            todo = turns(w, forced) + todo
+            todo = turns(w, forced) + sibling(w, forced) + todo
+        else:
+            todo = sibling(w, forced) + todo
     return best
 
 

@@ -16,7 +16,9 @@ Conditions: dark (the default cable), grey (cable ≈ 135/255 on a ≈ 205/255 p
 colour (saturated), distractors (a loose piece of the same cable, a screwdriver and two
 objects), shadows (a cast shadow and a lighting gradient), noise (σ 10 and a blur),
 near_touch (the dark cable with its tail folded back alongside itself, 1–4 mm apart:
-:func:`~craft_ui.annotate.learned.data.near_touching_lay`).
+:func:`~craft_ui.annotate.learned.data.near_touching_lay`), taut (the dark cable in straight
+stretches with rounded corners, as one pulled taut between fixtures lies:
+:func:`~craft_ui.annotate.learned.data.taut_lay`).
 
 Image k of a condition is of board k mod (number of boards), so with ``--images`` a
 multiple of 8 every static board has as many; its lay is the first seed from
@@ -44,7 +46,12 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.annotate import RenderOptions, render_overhead
-from craft_ui.annotate.learned.data import TRAIN_SEED_BASE, near_touching_lay, plate_lay
+from craft_ui.annotate.learned.data import (
+    TRAIN_SEED_BASE,
+    near_touching_lay,
+    plate_lay,
+    taut_lay,
+)
 from craft_ui.annotate.render import Rendering
 from craft_ui.annotate.trace import TraceResult
 from craft_ui.annotate.tracers import Tracer, make_tracer
@@ -71,6 +78,7 @@ CONDITIONS: dict[str, Callable[[int], dict[str, object]]] = {
     "shadows": lambda s: {"shadow": 0.5, "lighting": 0.5},
     "noise": lambda s: {"noise": 10.0, "blur_px": 1.0},
     "near_touch": lambda s: {},
+    "taut": lambda s: {},
 }
 
 
@@ -109,6 +117,7 @@ def _trace(
 
 LAYS: dict[str, Callable[[Board, int], tuple[npt.NDArray[np.float64], int]]] = {
     "near_touch": lambda board, seed: (near_touching_lay(board, seed), seed),
+    "taut": lambda board, seed: (taut_lay(board, seed), seed),
 }
 """Conditions whose cable is not the plain random lay: (lay, seed) of (board, image seed)."""
 

@@ -45,7 +45,7 @@ def test_shipped_weights_load_and_are_small() -> None:
     path = shipped_weights()
     assert path.stat().st_size <= 5_000_000
     loaded = load_net()
-    for key in ("seed", "images", "epochs", "widths", "workers", "near_touching"):
+    for key in ("seed", "images", "epochs", "widths", "workers", "near_touching", "taut"):
         assert key in loaded.meta
     assert not loaded.net.training
 

@@ -96,6 +96,20 @@ def test_clutter_colours_and_shadow_change_the_image(board: Board) -> None:
     assert float(np.mean(np.abs(a.image_rgb.astype(int) - b.image_rgb.astype(int)))) > 10.0
 
 
+def test_an_object_lying_across_the_cable_is_not_clear_of_it() -> None:
+    """A box's corners may all lie a centimetre and more from a cable that runs under its
+    middle: the clutter's clearance is from the filled outline."""
+    from craft_ui.annotate.clutter import OBJECT_CLEARANCE_M, clearance_m
+    from craft_ui.annotate.shapes import box_m
+
+    cable = np.stack([np.linspace(-0.2, 0.2, 201), np.zeros(201)], axis=1)
+    across = box_m((0.0, 0.0), np.pi / 2.0, 0.02, 0.015)
+    assert np.min(np.linalg.norm(across[:, None] - cable[None], axis=2)) > OBJECT_CLEARANCE_M
+    assert clearance_m(across, cable) == 0.0
+    beside = box_m((0.0, 0.05), np.pi / 2.0, 0.02, 0.015)
+    assert 0.025 < clearance_m(beside, cable) < 0.035
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -155,6 +169,37 @@ def test_training_samples_fold_the_tail_only_for_the_share_asked(board: Board) -
     a, b = make_sample(board, 1_000_003), make_sample(board, 1_000_003, near_share=1.0)
     assert not np.array_equal(a.label, b.label)
     assert np.array_equal(a.label, make_sample(board, 1_000_003, near_share=0.0).label)
+
+
+def test_a_taut_lay_runs_in_straight_stretches_clear_of_itself(board: Board) -> None:
+    from craft_ui.annotate.learned.data import on_plate, taut_lay
+    from craft_ui.annotate.shapes import connector_exit_m
+    from craft_ui.geometry import arc_lengths
+
+    r = board.cable.radius_m
+    for seed in (0, 1):
+        lay = taut_lay(board, seed)
+        assert np.array_equal(lay, taut_lay(board, seed))
+        s = arc_lengths(lay)
+        assert abs(s[-1] - board.cable.length_m) < 0.003 and on_plate(board, lay)
+        assert np.linalg.norm(lay[0] - connector_exit_m(board)[0]) < 1e-9
+        # Straight: the heading holds (within 2°) over 12 cm somewhere along the cable
+        # (the random lays of the static boards at seeds 0-3 hold it over 3-8 cm).
+        t = np.diff(lay, axis=0)
+        heading = np.unwrap(np.arctan2(t[:, 1], t[:, 0]))
+        n = round(0.12 / 0.002)
+        spread = [np.ptp(heading[i : i + n]) for i in range(len(heading) - n)]
+        assert min(spread) < np.radians(2.0)
+        d = np.linalg.norm(lay[:, None, :] - lay[None, :, :], axis=2)
+        far = np.abs(s[:, None] - s[None, :]) > 0.1
+        assert float(d[far].min()) - 2.0 * r > 0.004
+
+
+def test_training_samples_lay_the_cable_taut_only_for_the_share_asked(board: Board) -> None:
+    a = make_sample(board, 1_000_003)
+    b = make_sample(board, 1_000_003, taut_share=1.0)
+    assert not np.array_equal(a.label, b.label)
+    assert np.array_equal(a.label, make_sample(board, 1_000_003, taut_share=0.0).label)
 
 
 def test_a_lay_for_the_eval_stays_on_the_plate(board: Board) -> None:

@@ -8,7 +8,8 @@ jittered), with its label: where cable is seen.
 
 A share of the images (``near_share``, the training script's ``--near-touching``) may lay
 the cable with its tail folded back along itself a few millimetres away
-(:func:`near_touching_lay`).
+(:func:`near_touching_lay`), another (``taut_share``, ``--taut``) in straight stretches
+with rounded corners, as a cable pulled taut between fixtures lies (:func:`taut_lay`).
 
 Seeds: training uses seeds from :data:`TRAIN_SEED_BASE` up; the evaluation bench draws
 from 0 up, so no evaluation image was trained on.
@@ -141,10 +142,13 @@ class Sample:
     seed: int
 
 
-def make_sample(board: Board, seed: int, near_share: float = 0.0) -> Sample:
+def make_sample(
+    board: Board, seed: int, near_share: float = 0.0, taut_share: float = 0.0
+) -> Sample:
     """Render training image ``seed`` of ``board`` (its camera dropped, so the renderer
     frames it with a random tilt); with probability ``near_share`` its cable's tail is
-    folded back alongside itself (:func:`near_touching_lay`).
+    folded back alongside itself (:func:`near_touching_lay`), with probability
+    ``taut_share`` it lies in straight stretches (:func:`taut_lay`).
 
     Raises:
         RenderError: no lay of the cable fits the board with this seed.
@@ -153,15 +157,29 @@ def make_sample(board: Board, seed: int, near_share: float = 0.0) -> Sample:
     w, h = net_size_px(board, float(rng.uniform(0.8, 1.25)))
     opt = random_look(seed, w, h)
     # The random lay never comes near itself; where a real cable does, the network must
-    # still see two cables, not one thick one.
-    lay = near_touching_lay(board, seed) if rng.random() < near_share else None
+    # still see two cables, not one thick one. Nor is it ever straight for long, while the
+    # plate's bevelled edge and a screwdriver's shaft are: a cable pulled taut between
+    # fixtures must still be cable.
+    u = rng.random()
+    lay = (
+        near_touching_lay(board, seed)
+        if u < near_share
+        else taut_lay(board, seed)
+        if u < near_share + taut_share
+        else None
+    )
     r = render_overhead(board.with_(camera=None), opt, centreline_board_m=lay)
     assert r.cable_px is not None
     return Sample(image_rgb=r.image_rgb, label=r.cable_px, board=board.name, seed=seed)
 
 
 def make_samples(
-    boards: Sequence[Board], n_images: int, seed: int, log: bool = False, near_share: float = 0.0
+    boards: Sequence[Board],
+    n_images: int,
+    seed: int,
+    log: bool = False,
+    near_share: float = 0.0,
+    taut_share: float = 0.0,
 ) -> list[Sample]:
     """``n_images`` training samples over ``boards`` in turn (a seed whose lay does not fit
     is skipped)."""
@@ -174,7 +192,7 @@ def make_samples(
         s = TRAIN_SEED_BASE + seed * 100_000 + k
         k += 1
         try:
-            out.append(make_sample(board, s, near_share))
+            out.append(make_sample(board, s, near_share, taut_share))
         except CraftError:
             continue
         if log and len(out) % 50 == 0:
@@ -324,3 +342,82 @@ def near_touching_lay(board: Board, seed: int, tries: int = 40) -> Array:
             if _keeps_clear(board, line, NEAR_GAP_M[0] - 0.0003):
                 return line
     raise RenderError(f"no lay with a folded tail fits board '{board.name}'")
+
+
+TAUT_STRETCH_M = (0.06, 0.22)
+"""Lengths of a taut lay's straight stretches."""
+
+TAUT_CORNER_M = 0.03
+"""Over how much cable a taut lay's corner is rounded (a moving average along it)."""
+
+TAUT_CLEAR_M = 0.03
+"""How close a taut lay's stretch comes to a fixture's hole, the plate's edge or an earlier
+stretch of itself (centre lines; the finished lay is checked as every lay is)."""
+
+
+def taut_lay(board: Board, seed: int, tries: int = 60) -> Array:
+    """A lay in straight stretches of :data:`TAUT_STRETCH_M`, turning up to 115° between
+    them at corners rounded over :data:`TAUT_CORNER_M`: a cable pulled taut between
+    fixtures, from F0's cable exit, the whole cable on the plate, off the fixtures and
+    never near itself. The random lay bends all along, and the straight lines of the
+    training images were no cable (the plate's bevelled edge, a screwdriver's shaft): a
+    network trained without taut lays lost straight stretches of the cable. On the eval's
+    taut condition (seeds 0–7) it followed 91.6 % of the cable, to the end on 6 of 8
+    images, where the classical tracer followed 99.8 %, on all 8.
+
+    Raises:
+        RenderError: no such lay in ``tries`` draws.
+    """
+    from craft_ui.annotate.shapes import connector_exit_m
+
+    rng = np.random.default_rng([seed, 31337])
+    length = board.cable.length_m
+    lo, hi = plate_rect_m(board)
+    lo, hi = lo + TAUT_CLEAR_M, hi - TAUT_CLEAR_M
+    holes = np.array([board.grid.xy_of_hole(f.hole) for f in board.fixtures]).reshape(-1, 2)
+    start, exit_u = connector_exit_m(board)
+    spacing = 0.005
+    recent = round(TAUT_CLEAR_M * 4.0 / 3.0 / spacing)  # the stretch's own start is near
+    for _ in range(tries):
+        pts = [start, start + 0.04 * exit_u]
+        heading = math.atan2(exit_u[1], exit_u[0])
+        laid = 0.04
+        dense = resample(np.array(pts), spacing)
+        while laid < length + 0.05:
+            for _ in range(40):
+                h = heading + float(rng.uniform(-2.0, 2.0))
+                stretch = float(rng.uniform(*TAUT_STRETCH_M))
+                end = pts[-1] + stretch * np.array([math.cos(h), math.sin(h)])
+                seg = resample(np.array([pts[-1], end]), spacing)
+                if np.any(seg < lo) or np.any(seg > hi):
+                    continue
+                if len(holes) and _nearest(seg, holes) < TAUT_CLEAR_M:
+                    continue
+                if len(dense) > recent and _nearest(seg, dense[:-recent]) < TAUT_CLEAR_M:
+                    continue
+                pts.append(end)
+                heading, laid = h, laid + stretch
+                dense = np.concatenate([dense, seg])
+                break
+            else:
+                break  # boxed in: draw again
+        if laid < length + 0.05:
+            continue
+        line = resample(np.array(pts), 0.002)
+        k = 2 * round(TAUT_CORNER_M / 0.004) + 1
+        padded = np.pad(line, ((k // 2, k // 2), (0, 0)), mode="edge")
+        kernel = np.ones(k) / k
+        rounded = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in (0, 1)], 1)
+        rounded[0] = line[0]  # leaves F0 where the connector holds it
+        rounded = resample(rounded, 0.002)
+        s = arc_lengths(rounded)
+        if s[-1] < length:
+            continue
+        rounded = rounded[s <= length + 1e-9]
+        if _keeps_clear(board, rounded, 0.004):
+            return rounded
+    raise RenderError(f"no taut lay of the cable fits board '{board.name}'")
+
+
+def _nearest(a: Array, b: Array) -> float:
+    return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))

@@ -29,25 +29,30 @@ CROP_PX = 80
 
 
 def _render_share(
-    args: tuple[list[str], int, int, int, float],
+    args: tuple[list[str], int, int, int, float, float],
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     from craft_ui.annotate.learned.data import make_samples
     from craft_ui.board import load_board
 
-    names, n, seed, worker, near_share = args
+    names, n, seed, worker, near_share, taut_share = args
     boards = [load_board(b) for b in names]
-    samples = make_samples(boards, n, seed * 1000 + worker, log=worker == 0, near_share=near_share)
+    samples = make_samples(boards, n, seed * 1000 + worker, worker == 0, near_share, taut_share)
     return [(s.image_rgb, s.label) for s in samples]
 
 
 def render_dataset(
-    boards: Sequence[str], n_images: int, seed: int, workers: int, near_share: float = 0.0
+    boards: Sequence[str],
+    n_images: int,
+    seed: int,
+    workers: int,
+    near_share: float = 0.0,
+    taut_share: float = 0.0,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The training images, rendered in ``workers`` processes (deterministic per seed and
     number of processes: process ``i`` draws its share as
     :func:`~craft_ui.annotate.learned.data.make_samples` does at seed ``seed · 1000 + i``)."""
     shares = [n_images // workers + (1 if i < n_images % workers else 0) for i in range(workers)]
-    jobs = [(list(boards), n, seed, i, near_share) for i, n in enumerate(shares)]
+    jobs = [(list(boards), n, seed, i, near_share, taut_share) for i, n in enumerate(shares)]
     if workers == 1:
         return _render_share(jobs[0])
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
@@ -61,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         description=(__doc__ or "").split("\n\n")[0],
     )
     p.add_argument("--images", type=int, default=400, help="training images to render")
-    p.add_argument("--epochs", type=float, default=6.0)
+    p.add_argument("--epochs", type=float, default=12.0)
     p.add_argument("--batch", type=int, default=12)
     p.add_argument("--lr", type=float, default=3e-3)
     p.add_argument("--seed", type=int, default=0)
@@ -69,10 +74,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument(
         "--near-touching",
         type=float,
-        default=0.0,
+        default=0.2,
         metavar="SHARE",
-        help="share of the images whose cable's tail runs back alongside itself 1-4 mm away "
-        "(the shipped weights: 0)",
+        help="share of the images whose cable's tail runs back alongside itself 1-4 mm away",
+    )
+    p.add_argument(
+        "--taut",
+        type=float,
+        default=0.25,
+        metavar="SHARE",
+        help="share of the images whose cable lies in straight stretches, as one pulled taut "
+        "between fixtures",
     )
     p.add_argument("--workers", type=int, default=2, help="processes that render the images")
     p.add_argument("--threads", type=int, default=2, help="torch threads")
@@ -117,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"loaded {len(data)} rendered images from {cache}", flush=True)
     else:
         data = render_dataset(
-            boards, args.images, args.seed, max(1, args.workers), args.near_touching
+            boards, args.images, args.seed, max(1, args.workers), args.near_touching, args.taut
         )
         if cache is not None:
             arrays = {f"image{i}": im for i, (im, _) in enumerate(data)}
@@ -148,6 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "seed": args.seed,
             "images": len(data),
             "near_touching": float(args.near_touching),
+            "taut": float(args.taut),
             # Each rendering process draws its own samples (at seed · 1000 + process): the
             # images, and so the weights, depend on how many processes rendered them.
             "workers": max(1, args.workers),
