@@ -156,7 +156,8 @@ class WalkFrom(NamedTuple):
 def walk_graph(start: WalkFrom, want_px: float = 0.0) -> Walk:
     """Walk the graph from the start edge (:func:`_walk_once`); where the walk ends short of
     ``want_px``, walk again taking the next continuation at the junctions on the way, the
-    latest first (up to :data:`_MAX_BACKTRACKS` walks), and keep the longest."""
+    latest first, each junction's continuations in turn (up to :data:`_MAX_BACKTRACKS`
+    walks), and keep the longest."""
 
     def once(forced: dict[int, int]) -> Walk:
         return _walk_once(start, forced)
