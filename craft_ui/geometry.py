@@ -29,12 +29,6 @@ def wrap_pi(angle_rad: float) -> float:
     return a - math.pi
 
 
-def wrap_half_pi(angle_rad: float) -> float:
-    """An angle plus a multiple of π, in [−π/2, π/2): a direction whose sense does not
-    matter (the cable's, the symmetric jaws')."""
-    return (angle_rad + math.pi / 2.0) % math.pi - math.pi / 2.0
-
-
 def rot2(angle_rad: float) -> Array:
     """2×2 counter-clockwise rotation matrix."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)

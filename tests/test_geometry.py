@@ -196,13 +196,3 @@ def test_random_cable_lay_is_deterministic_whole_and_clear_of_fixtures() -> None
     for fid in (1, 2):
         r = board.geometry_of(fid).radius_m
         assert np.min(np.linalg.norm(lay - board.xy_of(fid), axis=1)) >= r + 0.012 - 1e-9
-
-
-def test_wrap_half_pi_folds_a_direction_into_the_half_turn_about_zero() -> None:
-    from craft_ui.geometry import wrap_half_pi
-
-    assert wrap_half_pi(0.3) == pytest.approx(0.3)
-    assert wrap_half_pi(math.pi - 0.3) == pytest.approx(-0.3)
-    assert wrap_half_pi(-math.pi + 0.3) == pytest.approx(0.3)
-    assert wrap_half_pi(math.pi / 2.0) == pytest.approx(-math.pi / 2.0)
-    assert wrap_half_pi(7.0 * math.pi + 0.1) == pytest.approx(0.1)

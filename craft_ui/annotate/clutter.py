@@ -25,7 +25,9 @@ OBJECT_CLEARANCE_M = 0.01
 """Closest an object comes to the cable or a fixture."""
 
 
-def _min_distance(a: Array, b: Array) -> float:
+def min_distance_m(a: Array, b: Array) -> float:
+    """The least distance between two point sets ((N, 2) and (M, 2)); inf where one is
+    empty."""
     if len(a) == 0 or len(b) == 0:
         return math.inf
     return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))
@@ -45,7 +47,7 @@ def clearance_m(poly: Array, pts: Array) -> float:
     crosses = ((y0 > y) != (y1 > y)) & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0 + 1e-300))
     if np.any(np.count_nonzero(crosses, axis=1) % 2 == 1):
         return 0.0
-    return _min_distance(outline, pts)
+    return min_distance_m(outline, pts)
 
 
 def _obstacles(board: Board) -> Array:
@@ -76,9 +78,9 @@ def loose_cable_m(
         line = start + np.concatenate([[np.zeros(2)], np.cumsum(steps, axis=0)])
         if np.any(line < lo + 0.01) or np.any(line > hi - 0.01):
             continue
-        if _min_distance(line, avoid_m) < clearance_m:
+        if min_distance_m(line, avoid_m) < clearance_m:
             continue
-        if _min_distance(line, fixtures) < 0.008:
+        if min_distance_m(line, fixtures) < 0.008:
             continue
         return line
     return None

@@ -404,8 +404,7 @@ class StepWriter:
         run-time look may slide P̃_l along; see :class:`Step`)."""
         v = self.params.approach_speed_m_s
         above = max(self.z_travel, z)
-        line = look_line_m
-        self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v, look_line_m=line)
+        self.add(arm, phase, "move", xy[0], xy[1], above, cable_yaw, v, look_line_m=look_line_m)
         if z < above:
             self.add(
                 arm,
@@ -417,9 +416,9 @@ class StepWriter:
                 cable_yaw,
                 v,
                 from_end_m=from_end_m,
-                look_line_m=line,
+                look_line_m=look_line_m,
             )
-        self.act(arm, phase, action, from_end_m=from_end_m, look_line_m=line)
+        self.act(arm, phase, action, from_end_m=from_end_m, look_line_m=look_line_m)
 
     def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
         """Open, then retreat straight up to the travel height plus ``above_m``."""

@@ -28,7 +28,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from craft_ui.geometry import Grasp, wrap_half_pi
+from craft_ui.geometry import Grasp
+from craft_ui.planner.hold import half_turn_delta
 from craft_ui.planner.plan import LookLine, Pose, Step
 
 LINE_TAU_RANGE = (0.15, 0.85)
@@ -100,6 +101,6 @@ def grasp_steps(steps: Sequence[Step], g: Grasp, *, z_m: float | None = None) ->
         z = s.pose.z_m
         if z_m is not None:
             z = z_m if abs(z - grasp_z) < 1e-9 else max(z, z_m)
-        yaw_s = s.pose.yaw_rad + wrap_half_pi(yaw - s.pose.yaw_rad)
+        yaw_s = s.pose.yaw_rad + half_turn_delta(yaw, s.pose.yaw_rad)
         out.append(dataclasses.replace(s, pose=Pose(float(x), float(y), z, yaw_s)))
     return out

@@ -36,7 +36,8 @@ import numpy.typing as npt
 
 from craft_ui.annotate import PerceptionError, TraceResult, trace_cable
 from craft_ui.board import Board, Camera
-from craft_ui.geometry import resample, wrap_half_pi
+from craft_ui.geometry import resample
+from craft_ui.planner.hold import half_turn_delta
 from craft_ui.robot.runner import CableLook, ImageCapture
 
 log = logging.getLogger(__name__)
@@ -293,7 +294,7 @@ def grasp_offset(
     k = int(np.argmin(d))
     a, b = fine[max(0, k - 4)], fine[min(len(fine) - 1, k + 4)]
     true_yaw = math.atan2(b[1] - a[1], b[0] - a[0])
-    diff = abs(wrap_half_pi(cable_yaw_rad - true_yaw))
+    diff = abs(half_turn_delta(cable_yaw_rad, true_yaw))
     return GraspOffset(off_cable_m=float(d[k]), yaw_error_deg=math.degrees(diff))
 
 
@@ -311,7 +312,7 @@ def end_offset(
         d = fine[-1] - fine[k]
         return math.atan2(d[1], d[0])
 
-    diff = abs(wrap_half_pi(tail_yaw(seen) - tail_yaw(true_xy)))
+    diff = abs(half_turn_delta(tail_yaw(seen), tail_yaw(true_xy)))
     return GraspOffset(
         off_cable_m=float(np.linalg.norm(seen[-1] - true_xy[-1])), yaw_error_deg=math.degrees(diff)
     )

@@ -151,3 +151,14 @@ def test_the_planner_s_wrist_is_the_yumi_model_s() -> None:
 
     assert WRIST_RANGE_RAD == pytest.approx(JOINT6_UPPER_RAD - JOINT6_LOWER_RAD, abs=1e-3)
     assert WRIST_MARGIN_RAD == pytest.approx(HOLD_MARGIN_RAD)
+
+
+def test_half_turn_delta_folds_a_direction_into_the_half_turn_about_the_reference() -> None:
+    from craft_ui.planner.hold import half_turn_delta
+
+    assert half_turn_delta(0.3, 0.0) == pytest.approx(0.3)
+    assert half_turn_delta(math.pi - 0.3, 0.0) == pytest.approx(-0.3)
+    assert half_turn_delta(-math.pi + 0.3, 0.0) == pytest.approx(0.3)
+    assert half_turn_delta(math.pi / 2.0, 0.0) == pytest.approx(math.pi / 2.0)
+    assert half_turn_delta(7.0 * math.pi + 0.1, 0.0) == pytest.approx(0.1)
+    assert half_turn_delta(2.0 + math.pi, 1.8) == pytest.approx(0.2)

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from craft_ui.annotate.calibration import pixel_scale_px_per_m
+from craft_ui.annotate.clutter import min_distance_m
 from craft_ui.annotate.errors import RenderError
 from craft_ui.annotate.learned import NET_CABLE_WIDTH_PX
 from craft_ui.annotate.render import (
@@ -391,9 +392,9 @@ def taut_lay(board: Board, seed: int, tries: int = 60) -> Array:
                 seg = resample(np.array([pts[-1], end]), spacing)
                 if np.any(seg < lo) or np.any(seg > hi):
                     continue
-                if len(holes) and _nearest(seg, holes) < TAUT_CLEAR_M:
+                if len(holes) and min_distance_m(seg, holes) < TAUT_CLEAR_M:
                     continue
-                if len(dense) > recent and _nearest(seg, dense[:-recent]) < TAUT_CLEAR_M:
+                if len(dense) > recent and min_distance_m(seg, dense[:-recent]) < TAUT_CLEAR_M:
                     continue
                 pts.append(end)
                 heading, laid = h, laid + stretch
@@ -417,7 +418,3 @@ def taut_lay(board: Board, seed: int, tries: int = 60) -> Array:
         if _keeps_clear(board, rounded, 0.004):
             return rounded
     raise RenderError(f"no taut lay of the cable fits board '{board.name}'")
-
-
-def _nearest(a: Array, b: Array) -> float:
-    return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))
