@@ -13,6 +13,7 @@ the run's failure.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Sequence
 from typing import Protocol, runtime_checkable
 
@@ -80,6 +81,9 @@ def follower_look(
     forearm over the cable it has just pulled, the stretch left between it and a
     fixture dropped as a speck).
 
+    A look whose nearest cable in view lies farther from P̃_l than the board the robot
+    hid around it is treated as one that found none there.
+
     Then the open follower moves aside and back (:func:`look_aside`) and the look is
     taken again. Its grasp is taken where it shows a cable and the robot hid nothing
     nearer P̃_l than that cable; else, where the leader's arm still hides P̃_l, at
@@ -101,7 +105,19 @@ def follower_look(
         p_l = (q.x_m, q.y_m)
 
         try:
-            return refine(steps)
+            seen = refine(steps)
+            off_m = math.hypot(seen[0].pose.x_m - p_l[0], seen[0].pose.y_m - p_l[1])
+            # The cable in view nearest P̃_l is the nearest cable only where the robot hid
+            # nothing nearer, as on the second look: a stretch under the leader's arm a few
+            # millimetres from P̃_l may be the one the leader holds, and the one in view
+            # centimetres off is another (t4 s2155: the tail 39 mm off taken, the leader's
+            # stretch 7 mm from P̃_l hidden; the jaws closed on nothing).
+            if off_m <= unseen_within_m or not hidden_within(p_l, off_m - width_m):
+                return seen
+            hidden = GraspError(
+                f"the cable in view nearest P̃_l lies {1000 * off_m:.0f} mm from it, "
+                "and the robot hid the board nearer"
+            )
         except GraspError as err:
             if not hidden_within(p_l, unseen_within_m):
                 reason = f"item {item}: perception lost: looking for the follower's grasp: {err}"  # fmt: skip

@@ -248,6 +248,32 @@ def test_a_second_look_that_shows_a_cable_farther_than_the_board_still_hidden_ke
     assert (taken.x_m, taken.y_m) == pytest.approx(tuple(p_l), abs=1e-9)
 
 
+@pytest.mark.parametrize(("robot_gap_m", "taken_at_once"), [(0.003, False), (0.03, True)])
+def test_a_first_look_whose_cable_in_view_lies_beyond_the_board_the_robot_hid_looks_again(
+    robot_gap_m: float, taken_at_once: bool, board: Board
+) -> None:
+    # The first look sees a stretch 25 mm from P̃_l, and the leader's arm (a disc whose rim
+    # ends 3 mm beside P̃_l on the other side) hides the board nearer: the stretch beneath
+    # may be the one the leader holds, the one in view another (t4 s2155, the tail). The
+    # follower moves aside, the second look still shows only that stretch with the board
+    # nearer hidden, and the planned grasp stands; without the check, the first look took
+    # the stretch 25 mm off. Where the arm ends 30 mm off, beyond the stretch, nothing
+    # nearer was hidden: the stretch is taken at once.
+    line = [[-0.025, -0.01], [-0.025, 0.01]]
+
+    def robot(camera: Camera, shape: Any, p_l: Any, moved: bool) -> npt.NDArray[np.bool_]:
+        return _robot_disc(camera, shape, robot_gap_m, p_l)
+
+    result, backend, follow, p_l = _hidden_p_l_run(board, line, robot)
+    assert result.state is SupervisorState.DONE and result.failure is None
+    assert sum(s.phase == "aside" for s in backend.ran) == (0 if taken_at_once else 2)
+    taken = next(s for s in backend.ran if s.index == follow.index and s.phase != "aside").pose
+    if taken_at_once:
+        assert taken.x_m - p_l[0] == pytest.approx(-0.025, abs=0.004)
+    else:
+        assert (taken.x_m, taken.y_m) == pytest.approx(tuple(p_l), abs=1e-9)
+
+
 @pytest.mark.parametrize(("off_line_m", "slides"), [(0.0, True), (0.03, False)])
 def test_a_p_l_the_leaders_arm_still_hides_slides_along_eq_7s_line_to_the_cable_in_view(
     off_line_m: float, slides: bool, board: Board
