@@ -420,14 +420,18 @@ class StepWriter:
             )
         self.act(arm, phase, action, from_end_m=from_end_m, look_line_m=look_line_m)
 
-    def release(self, arm: Arm, phase: str, *, above_m: float = 0.0) -> None:
-        """Open, then retreat straight up to the travel height plus ``above_m``."""
+    def release(
+        self, arm: Arm, phase: str, *, above_m: float = 0.0, rise_m_s: float | None = None
+    ) -> None:
+        """Open, then retreat straight up to the travel height plus ``above_m``, at
+        ``rise_m_s`` (None: the approach speed)."""
         self.act(arm, phase, "release")
         p = self.pose[arm]
         assert p is not None
         z = self.z_travel + above_m
+        v = self.params.approach_speed_m_s if rise_m_s is None else rise_m_s
         if p.z_m < z:
-            self.add(arm, phase, "move", p.x_m, p.y_m, z, p.yaw_rad, self.params.approach_speed_m_s)
+            self.add(arm, phase, "move", p.x_m, p.y_m, z, p.yaw_rad, v)
 
     def plan(self, route: Route, planner: str, diff: Difficulty) -> Plan:
         """The plan, with ``completes_item`` set on the last step of every item and each

@@ -338,39 +338,30 @@ class _Craft:
         G2 = along(P_i1, e_phi, sign_g * p.gamma_m)
         z2 = Z0_M + p.omega * h
         w.add(lead, "G2", "move", *G2, z2, phi, p.speed_m_s, holds_yaw=True)
-        # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), then the follower's grasp G̃3 near it.
-        pinned = w.holding[follow]
-        if pinned:  # G_F still pins the cable at M (F1 is a clip): the initial
-            w.working_on(stop, "initial")  # stage's release, before its grasp G̃3 (which a
-            w.release(follow, "GF")  # run-time refiner finds as the follower's first phase)
-            w.working_on(stop, "bimanual")
-        # (d) G̃4 by eq. 6 with the opposite sign, then both descend ω·h into the clip.
+        # (d) G̃4 by eq. 6 with the opposite sign.
         Gt4 = along(P_i1, e_phi, -sign_g * p.gamma_m)
-        # DEVIATION (F1's short span): eq. 7 puts P̃_l τ(d + γ) from P_i, past G̃4 (d − γ
-        # from it, the slot along the span) wherever d = d(P_i, P_{i+1}) < γ(1 + τ)/(1 − τ),
-        # 16 cm by default: nearly always for F1, whose P_i is M, half of d(F0, F1) away.
-        # Gripping there, the follower carried its grasp back to G̃4 by (1 + τ)γ − (1 − τ)d,
-        # 4 cm with F1 6 cm from M, pushing that much cable into the span behind it, which
-        # for F1 hangs from F0's raised exit where G_F (this arm) had just let it go: it
-        # stood up in a loop behind the follower's jaws and came out of the slot with them
-        # as they rose from the released cable (a random tier-2 board, seed 4308). Taking
-        # the cable nearer P_i instead looks for it where G_F has just let it drop (a
-        # seed-4321 tier-3 board: the look found another stretch). So for F1, where G̃4 lies
-        # behind P̃_l, the follower cages the cable at P̃_l, slides back along it to G̃4
-        # (feeding none back) and grips there. A later clip's span behind lies on the board
-        # from the previous fixture, where a few centimetres fed back lie flat: eq. 7 as
-        # printed there.
-        back = pinned and _foot_fraction(P_i, G2, Gt4) < p.tau
-        # Where G_F has just let the cable drop at M, eq. 7's line is not the cable's run
-        # nearer M (see above): no look line, the look keeps P̃_l's τ.
-        self._follower_grasp(
-            P_i, z_i, G2, z2, "Gt3", action="cage" if back else "grip", look_line=not pinned
-        )
-        w.add(
-            follow, "Gt4", "slide" if back else "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True
-        )
-        if back:
+        if w.holding[follow]:
+            # DEVIATION (F1's clip, G_F still holding at M): the paper's G_F lets go and the
+            # follower takes the cable again at G̃3, eq. 7's P̃_l on the straight cable from
+            # M to G2. Where F1 is close to F0, G_F's grasp lies further along the cable
+            # than M is from F0 (its 4.5 cm minimum), and the cable between them is held
+            # in a bow. Let go, that bow springs and sweeps the stretch from M to G2 aside,
+            # up to 5 cm off the straight line (random tier-4 boards, seeds 2144, 2155,
+            # 2165, 2183 and 2185: the grasp at P̃_l closed on nothing at step 13), often
+            # under the leader's arm, where the look cannot see it. G_F holds the cable,
+            # pulled straight from M to the leader's G2; it loosens to a cage in place and
+            # slides along it to G̃4 and grips there, with nothing to let go of or look
+            # for, and no cable carried along as it goes.
+            w.working_on(stop, "initial")  # G_F's loosening, as its release would have been
+            w.act(follow, "GF", "cage")
+            w.working_on(stop, "bimanual")
+            w.add(follow, "Gt4", "slide", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True)
             w.add(follow, "Gt4", "grip", *Gt4, z2, phi, p.speed_m_s)
+        else:
+            # (c) eq. 7: P̃_l = P_i + τ(G2 − P_i), the follower's grasp G̃3 near it.
+            self._follower_grasp(P_i, z_i, G2, z2, "Gt3")
+            w.add(follow, "Gt4", "move", *Gt4, z2, phi, p.speed_m_s, holds_yaw=True)
+        # Both descend ω·h into the clip.
         # DEVIATION (simultaneous descent): the paper lowers both grippers together; a Step
         # is one arm's command, so the ω·h descent alternates leader and follower in
         # ``insert_stages`` equal stages. The cable over the slot then never tilts by more
@@ -381,7 +372,10 @@ class _Craft:
             z = Z0_M + p.omega * h * (n - q) / n  # exactly z0 at the last stage
             w.add(lead, "insert", "move", *G2, z, phi, p.insert_speed_m_s, holds_yaw=True)
             w.add(follow, "insert", "move", *Gt4, z, phi, p.insert_speed_m_s, holds_yaw=True)
-        w.release(follow, "Gt4")
+        # The open jaws rise from the cable just seated as slowly as they came down: at
+        # the approach speed they dragged it up out of the slot (dev t4 s2165: seated 3 mm
+        # deep at the release, 23 mm up, over the walls, once the follower had risen).
+        w.release(follow, "Gt4", rise_m_s=p.insert_speed_m_s)
 
     def _follower_grasp(
         self,
@@ -391,12 +385,10 @@ class _Craft:
         z_b: float,
         phase: str,
         action: Action = "grip",
-        *,
-        look_line: bool = True,
     ) -> Grasp:
         """The follower takes the cable near P̃_l = a + τ(b − a) (eq. 7), the cable assumed
         straight from a (height z_a) to b (z_b); its height is read off that segment, which
-        the grasp's steps carry as their look line (``look_line``; :class:`Step`)."""
+        the grasp's steps carry as their look line (:class:`Step`)."""
         w, p = self.w, self.p
         P_l = (a[0] + p.tau * (b[0] - a[0]), a[1] + p.tau * (b[1] - a[1]))
         if self.selector is None:
@@ -407,7 +399,7 @@ class _Craft:
         if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(grasp.cable_yaw_rad)):
             raise PlanError(f"{w.stop.where}: the grasp selector returned a non-finite grasp")
         t = _foot_fraction(a, b, (gx, gy))
-        line = ((a[0], a[1], z_a), (b[0], b[1], z_b)) if look_line else None
+        line = ((a[0], a[1], z_a), (b[0], b[1], z_b))
         z = z_a + t * (z_b - z_a)
         w.grasp(w.follow, phase, (gx, gy), z, grasp.cable_yaw_rad, action, look_line_m=line)
         return grasp

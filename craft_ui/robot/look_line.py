@@ -11,12 +11,10 @@ serves the paper's construction; :func:`line_candidates` gives the line's other 
 nearest the planned τ first, so the look takes P̃_l where the camera sees the cable and
 the grasp's height from the same line there (:func:`grasp_steps`).
 
-F1's clip has no line: its P_i is M, where G_F has just let the cable drop from F0's
-height, and a P̃_l slid along the line took the falling stretch there (dev boards t4
-s2086 and s2093: the clip missed, the cable lost in the follower's slide to G̃4), which
-leaves 2094 and 2096, both F1 clips, as they were. On 36 development trials (seeds
-2086–2097, tiers 2–4) no later clip's look then needed the line; on 2089 the cable bows
-more than :data:`LINE_MAX_OFF_M` off it and the planned grasp still stands.
+F1's clip has no G̃3 and so no line: G_F keeps the cable there and slides to G̃4
+(:meth:`craft_ui.planner.craft._Craft.bimanual`). On 36 development trials (seeds
+2086–2097, tiers 2–4) no later clip's look needed the line; on 2089 the cable bows more
+than :data:`LINE_MAX_OFF_M` off it and the planned grasp still stands.
 """
 
 from __future__ import annotations

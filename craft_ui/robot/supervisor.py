@@ -161,9 +161,10 @@ Raising keeps the planned grasp (the supervisor reports it and the run goes on),
 
 
 def is_follower_grasp(step: Step) -> bool:
-    """Whether ``step`` belongs to a bimanual item's follower, the arm whose first phase in
-    that item is its grasp of the cable, refined from an image (:data:`GraspRefiner`)."""
-    return step.primitive == "bimanual" and step.role == "follow"
+    """Whether ``step`` belongs to a bimanual item's follower grasp G̃3, the phase that takes
+    the cable again, refined from an image (:data:`GraspRefiner`). At F1's clip the
+    follower holds the cable from the initial stage on and has none."""
+    return step.primitive == "bimanual" and step.role == "follow" and step.phase == "Gt3"
 
 
 def follower_grasp_phase(steps: Sequence[Step], index: int) -> list[int]:

@@ -418,6 +418,24 @@ def test_clip_descent_alternates_in_stages(stages: int) -> None:
     assert inserts[-1].pose.z_m == pytest.approx(0.0)
 
 
+@pytest.mark.parametrize("route", ["0, +1, 2", "0, 2"])
+def test_the_follower_rises_from_the_seated_cable_as_slowly_as_it_came_down(route: str) -> None:
+    # Open jaws rising at the approach speed dragged the cable just seated up out of the
+    # slot (the simulator, dev t4 s2165): the follower's retreat after its release in the
+    # clip runs at the insertion speed, at a later clip and at F1's.
+    board = make_board(
+        [(0, "connector", (2, 20), 0.0), (1, "peg", (10, 20), None), (2, "u_clip", (20, 20), 0.0)]
+    )
+    steps = item_steps(plan_of(board, route), 2 if route.count(",") == 2 else 1, "bimanual")
+    follower = next(t for t in steps if t.phase == "Gt4").arm
+    mine = [t for t in steps if t.arm == follower]
+    k = next(i for i, t in enumerate(mine) if t.action == "release")
+    rise = mine[k + 1]
+    assert rise.action == "move" and rise.pose.z_m > mine[k].pose.z_m
+    assert pos(rise) == pytest.approx(pos(mine[k]))
+    assert rise.speed_m_s == P.insert_speed_m_s
+
+
 def test_insert_stages_must_be_whole() -> None:
     with pytest.raises(ParamError, match="whole number"):
         P.with_(insert_stages=2.5)
@@ -457,13 +475,13 @@ def follower_gripped_moves(steps: list[Step], arm: str) -> list[tuple[np.ndarray
 
 
 @pytest.mark.parametrize("f1_col", [6, 8, 10, 14])
-def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
-    # F1 a U-clip 4–12 holes from F0: P_i is M, so eq. 7's P̃_l lies τ(d + γ) from M with
-    # d = d(F0, F1)/2, past G̃4 (d − γ from M) while d < γ(1 + τ)/(1 − τ). Gripped there and
-    # carried back to G̃4, the cable was pushed into the span behind the follower, which G_F
-    # had just let go at F0's height: it stood up behind the jaws and came out of the slot
-    # with them. The follower cages at P̃_l (eq. 7 unchanged), slides back to G̃4 and grips
-    # there: no move it makes gripping goes back toward P_i along the span.
+def test_at_f1s_clip_g_f_keeps_the_cable_and_slides_along_it_to_gt4(f1_col: int) -> None:
+    # F1 a U-clip 4–12 holes from F0: G_F holds the cable at M. Let go there, the bow it
+    # held between F0 and its grasp sprang and swept the stretch to G2 aside, and the
+    # follower's grasp at eq. 7's P̃_l closed on nothing. G_F keeps the cable: after the
+    # leader reaches G2 it loosens to a cage where it stands, slides to G̃4 and grips there;
+    # it lets go only after the descent into the clip, and has no grasp G̃3 to take or
+    # look for. No move it makes gripping goes back toward M along the span.
     board = make_board(
         [
             (0, "connector", (2, 20), 0.0),
@@ -473,16 +491,28 @@ def test_follower_feeds_no_cable_back_into_the_span_behind(f1_col: int) -> None:
     )
     steps = item_steps(plan_of(board, "0, 1, -2"), 1)
     M = (xy((2, 20)) + xy((f1_col, 20))) / 2.0
+    follower = steps[0].arm
+    mine = [t for t in steps if t.arm == follower]
+    assert [t.action for t in mine if t.action not in ("move", "slide")] == [
+        "grip",
+        "cage",
+        "grip",
+        "release",
+    ]
+    assert not any(t.phase == "Gt3" for t in steps)
     g2 = next(t for t in steps if t.phase == "G2")
-    take = next(t for t in steps if t.phase == "Gt3" and t.action in ("grip", "cage"))
-    assert pos(take) == pytest.approx(M + P.tau * (pos(g2) - M))
-    assert take.action == "cage"
-    gt4 = [t for t in steps if t.phase == "Gt4" and t.arm == take.arm]
+    cage = next(t for t in mine if t.action == "cage")
+    assert steps.index(g2) < steps.index(cage)
+    before = mine[mine.index(cage) - 1]
+    assert before.phase == "GF" and pos(before) == pytest.approx(M)
+    assert cage.pose == before.pose and (cage.primitive, cage.phase) == ("initial", "GF")
+    gt4 = [t for t in mine if t.phase == "Gt4"]
     assert [t.action for t in gt4] == ["slide", "grip", "release", "move"]
-    assert pos(gt4[0]) == pytest.approx(pos(gt4[1]))
+    assert pos(gt4[0]) == pytest.approx(pos(gt4[1])) and gt4[0].holds_yaw
+    assert gt4[0].pose.z_m == pytest.approx(g2.pose.z_m)
     span = pos(g2) - M
     bimanual = [t for t in steps if t.primitive == "bimanual"]
-    for a, b in follower_gripped_moves(bimanual, take.arm):
+    for a, b in follower_gripped_moves(bimanual, follower):
         assert float(np.dot(b - a, span)) >= -1e-9
 
 
@@ -504,33 +534,6 @@ def test_a_later_clip_keeps_eq_7(clip_col: int) -> None:
     assert take.action == "grip"
     gt4 = [t for t in steps if t.phase == "Gt4" and t.arm == take.arm]
     assert [t.action for t in gt4] == ["move", "release", "move"]
-
-
-def test_clip_as_f1_releases_the_pin_before_the_follower_grasp() -> None:
-    board = make_board(
-        [(0, "connector", (2, 20), 0.0), (1, "u_clip", (12, 20), 90.0), (2, "peg", (22, 22), None)]
-    )
-    plan = plan_of(board, "0, 1, -2")
-    steps = item_steps(plan, 1)
-    follower = steps[0].arm
-    mine = [t for t in steps if t.arm == follower]
-    # G̃4 lies behind P̃_l (F1 5 cm from M): the follower cages at G̃3, slides to G̃4, grips.
-    assert [t.action for t in mine if t.action not in ("move", "slide")] == [
-        "grip",
-        "release",
-        "cage",
-        "grip",
-        "release",
-    ]
-    # The follower's first bimanual phase is its grasp G̃3 (what a run-time refiner moves):
-    # approach at the predicted grasp, descend, close. The pin's release is the initial stage's.
-    first = [t for t in mine if t.primitive == "bimanual"]
-    g3 = [t for t in first if t.phase == first[0].phase]
-    assert first[0].phase == "Gt3" and [t.action for t in g3] == ["move", "move", "cage"]
-    assert len({(t.pose.x_m, t.pose.y_m) for t in g3}) == 1
-    release = next(t for t in mine if t.action == "release")
-    assert release.primitive == "initial" and release.phase == "GF"
-    assert steps.index(release) < steps.index(g3[0])
 
 
 # --------------------------------------------------------------------------------------

@@ -84,7 +84,9 @@ def make_plan(
     route: str | None = None,
     bimanual_items: frozenset[int] = frozenset(),
 ) -> Plan:
-    """A plan of ``n_items`` items of ``steps_per_item`` small moves each, over the board's middle."""
+    """A plan of ``n_items`` items of ``steps_per_item`` small moves each, over the board's
+    middle; in ``bimanual_items`` the last move is the other arm's, the follower's grasp
+    (phase ``Gt3``)."""
     r = board.route(route)
     steps: list[Step] = []
     for item in range(1, n_items + 1):
@@ -92,17 +94,16 @@ def make_plan(
             i = len(steps)
             arm: Arm = "right" if item % 2 else "left"
             bimanual = item in bimanual_items
+            follows = bimanual and k == steps_per_item - 1
             steps.append(
                 Step(
                     index=i,
-                    arm=arm
-                    if not bimanual or k < steps_per_item - 1
-                    else ("left" if arm == "right" else "right"),
-                    role="lead" if not bimanual or k < steps_per_item - 1 else "follow",
+                    arm=("left" if arm == "right" else "right") if follows else arm,
+                    role="follow" if follows else "lead",
                     primitive="bimanual" if bimanual else "unimanual",
                     fixture=item,
                     item=item,
-                    phase=f"G{k + 1}",
+                    phase="Gt3" if follows else f"G{k + 1}",
                     action="move",
                     pose=Pose(0.15 + 0.01 * k, 0.2 + 0.01 * item, 0.05, math.radians(10 * k)),
                     speed_m_s=0.1,

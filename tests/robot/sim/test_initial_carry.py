@@ -94,8 +94,9 @@ def _execute_through(b: SimBackend, plan: Plan, action: str) -> None:
 @pytest.mark.parametrize(
     ("make", "through"),
     [
-        # The carry to M, then the leader's slide over F1, up to G_F's release at M.
-        (_close_f1_board, "release"),
+        # The carry to M, then the leader's slide over F1, up to G_F's loosening at M (F1 is
+        # a clip: G_F keeps the cable, as a cage, and slides to G̃4).
+        (_close_f1_board, "cage"),
         # The pinch itself: the vertex past the jaws lies beyond what the hold reaches.
         (_pegs_board, "grip"),
     ],
@@ -111,6 +112,26 @@ def test_g_f_holds_the_cable_from_its_pinch_through_its_carry_to_m(
             board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
         )
         _execute_through(b, plan, through)
+    finally:
+        b.close()
+
+
+@pytest.mark.slow
+def test_at_a_clip_f1_g_f_slides_from_m_to_gt4_and_the_clip_is_routed() -> None:
+    """G_F keeps the cable at F1's clip: caged, it slides along the cable the leader has
+    pulled straight from M to G2, grips at G̃4, and the descent seats the cable."""
+    board = _close_f1_board()
+    b = SimBackend(board, seed=0)
+    b.connect()
+    try:
+        plan = build_plan_for_board(
+            board, board.route(None), initial_cable=b.cable_xyz()[:, :2], planner="craft"
+        )
+        done = next(s for s in plan.steps if s.item == 1 and s.completes_item)
+        for step in plan.steps[: done.index + 1]:
+            res = b.execute(step)
+            assert res.ok, res.failure
+        assert res.routed, b.check(1, 0).reason
     finally:
         b.close()
 
