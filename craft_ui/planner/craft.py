@@ -346,12 +346,13 @@ class _Craft:
             # M to G2. Where F1 is close to F0, G_F's grasp lies further along the cable
             # than M is from F0 (its 4.5 cm minimum), and the cable between them is held
             # in a bow. Let go, that bow springs and sweeps the stretch from M to G2 aside,
-            # up to 5 cm off the straight line (random tier-4 boards, seeds 2144, 2155,
-            # 2165, 2183 and 2185: the grasp at P̃_l closed on nothing at step 13), often
-            # under the leader's arm, where the look cannot see it. G_F holds the cable,
-            # pulled straight from M to the leader's G2; it loosens to a cage in place and
-            # slides along it to G̃4 and grips there, with nothing to let go of or look
-            # for, and no cable carried along as it goes.
+            # up to 5 cm off the straight line, often under the leader's arm, where the look
+            # cannot see it (random tier-4 boards, seeds 2144, 2165, 2183 and 2185: the grasp
+            # at P̃_l closed on nothing at step 13; on 2165 the cable, straight from M to G2
+            # before the release, lay 22 mm from P̃_l and 7 mm above it after). G_F holds
+            # the cable, pulled straight from M to the leader's G2; it loosens to a cage in
+            # place and slides along it to G̃4 and grips there, with nothing to let go of
+            # or look for, and no cable carried along as it goes.
             w.working_on(stop, "initial")  # G_F's loosening, as its release would have been
             w.act(follow, "GF", "cage")
             w.working_on(stop, "bimanual")
