@@ -131,7 +131,8 @@ def test_at_a_clip_f1_g_f_slides_from_m_to_gt4_and_the_clip_is_routed() -> None:
         for step in plan.steps[: done.index + 1]:
             res = b.execute(step)
             assert res.ok, res.failure
-        assert res.routed, b.check(1, 0).reason
+        check = b.check(1, 0)
+        assert check.routed, check.detail
     finally:
         b.close()
 
