@@ -64,7 +64,7 @@ def _move(
 def test_connect_at_abb_home_calibrates_both_grippers_and_the_move_to_ready_gets_there(
     fake: FakeYuMiController, board: Board
 ) -> None:
-    robot = fake.backend(board, rws_timeout_s=0.5, **FAST_READY)
+    robot = fake.backend(board, rws_timeout_s=0.5, watchdog_s=2.0, **FAST_READY)
     try:
         assert isinstance(robot, MovesToReady) and isinstance(robot, ReportsFault)
         robot.connect()
@@ -293,7 +293,9 @@ def test_the_runner_moves_to_ready_then_runs_a_plans_first_steps_from_abb_home(
 ) -> None:
     from craft_ui.planner import build_plan_for_board
 
-    robot = fake.backend(board, rws_timeout_s=0.5, **FAST_READY)
+    # The watchdog is not what this checks, and 6 s of streaming from the in-process fake
+    # stalled past 0.5 s on a loaded 2-core CI run (as the other streaming tests allow).
+    robot = fake.backend(board, rws_timeout_s=0.5, watchdog_s=2.0, **FAST_READY)
     robot.connect()
     try:
         plan = build_plan_for_board(board, board.route(None))
