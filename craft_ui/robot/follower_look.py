@@ -100,6 +100,13 @@ def follower_look(
         """Whether the last image's robot hid the board within ``r_m`` of ``at``."""
         return isinstance(capture, HidesPoints) and capture.hides(at, r_m)
 
+    def hid_nearer(at: tuple[float, float], off_m: float) -> bool:
+        """Whether the robot hid the board nearer ``at`` than the cable in view ``off_m``
+        from it. The cable in view nearest a point is the nearest cable only where it did
+        not: a stretch hidden closer (under the leader's arm) may be the one the leader
+        holds, and the one in view another span."""
+        return off_m > unseen_within_m and hidden_within(at, off_m - width_m)
+
     def look(steps: Sequence[Step]) -> Sequence[Step]:
         item, q = steps[0].item, steps[0].pose
         p_l = (q.x_m, q.y_m)
@@ -107,12 +114,9 @@ def follower_look(
         try:
             seen = refine(steps)
             off_m = math.hypot(seen[0].pose.x_m - p_l[0], seen[0].pose.y_m - p_l[1])
-            # The cable in view nearest P̃_l is the nearest cable only where the robot hid
-            # nothing nearer, as on the second look: a stretch under the leader's arm a few
-            # millimetres from P̃_l may be the one the leader holds, and the one in view
-            # centimetres off is another (t4 s2155: the tail 39 mm off taken, the leader's
+            # As on the second look (t4 s2155: the tail 39 mm off taken, the leader's
             # stretch 7 mm from P̃_l hidden; the jaws closed on nothing).
-            if off_m <= unseen_within_m or not hidden_within(p_l, off_m - width_m):
+            if not hid_nearer(p_l, off_m):
                 return seen
             hidden = GraspError(
                 f"the cable in view nearest P̃_l lies {1000 * off_m:.0f} mm from it, "
@@ -153,11 +157,7 @@ def follower_look(
             except GraspError:
                 continue
             off_m = float(np.linalg.norm(g.xy_board_m - p))
-            # The cable in view nearest the point is the nearest cable only where the
-            # robot hid nothing nearer: a stretch still hidden closer (under the
-            # leader's arm) may be it, and the one in view another span.
-            at = (float(p[0]), float(p[1]))
-            if off_m > unseen_within_m and hidden_within(at, off_m - width_m):
+            if hid_nearer((float(p[0]), float(p[1])), off_m):
                 continue
             if not slid:
                 return grasp_steps(steps, g)
